@@ -1,0 +1,371 @@
+"""The parameter model: one typed, frozen description of motor, drive and load.
+
+All fields are SI. Each field carries its dimension and allowed range in its
+``metadata``; the TOML loader validates against exactly that, so the ranges
+live in one place. Quantities that follow from others (total mass, stiffness
+from the free resonance, equivalent inertia, ...) are properties, never
+stored twice.
+
+The embedded preset ``pad7344`` (``pad_design/data/pad7344.toml``) records for
+each value its unit and its provenance: given by the paper, public fact,
+inferred, or assumed, with the reasoning.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import hashlib
+import json
+import math
+import tomllib
+from dataclasses import dataclass, field, fields, replace
+from importlib import resources
+from pathlib import Path
+from typing import Any
+
+from pad_design.errors import ParameterError
+from pad_design.units import InputError, allowed_units, parse_quantity
+
+__all__ = [
+    "Drive",
+    "Load",
+    "Motor",
+    "PadParams",
+    "ParameterError",
+    "load_params",
+    "preset",
+]
+
+STANDARD_GRAVITY_M_S2 = 9.80665
+
+
+def _q(dimension: str, lo: float, hi: float, doc: str, *, lo_open: bool = True,
+       integer: bool = False) -> Any:
+    """A field spec: dimension, allowed range (lo, hi], integer-ness and a doc line."""
+    return field(metadata={"dimension": dimension, "lo": lo, "hi": hi, "lo_open": lo_open,
+                           "integer": integer, "doc": doc})
+
+
+def _choice(choices: tuple[str, ...], doc: str) -> Any:
+    return field(metadata={"choices": choices, "doc": doc})
+
+
+def _flag(doc: str) -> Any:
+    return field(metadata={"boolean": True, "doc": doc})
+
+
+@dataclass(frozen=True)
+class Motor:
+    """Electromechanical parameters of the PAD (symbols of the paper in brackets)."""
+
+    gear_ratio: float = _q("dimensionless", 1, 10_000, "gear ratio k: electric revolutions per shaft revolution", lo_open=False, integer=True)
+    orbit_radius_m: float = _q("length", 0.0, 1e-3, "orbit radius ρ of the wobbling ring")
+    actuator_mass_kg: float = _q("mass", 0.0, 1.0, "modal mass M of the benders", lo_open=False)
+    ring_mass_kg: float = _q("mass", 0.0, 1.0, "mass M_s of the wobbling crown ring")
+    shaft_inertia_kgm2: float = _q("inertia", 0.0, 1.0, "inertia J_r of shaft, gear, coupling and encoder")
+    f_x_hz: float = _q("frequency", 0.0, 1e6, "free resonance of the x benders (rotor removed)")
+    f_y_hz: float = _q("frequency", 0.0, 1e6, "free resonance of the y benders (rotor removed)")
+    zeta_x: float = _q("dimensionless", 0.0, 1.0, "modal damping ratio of the x benders")
+    zeta_y: float = _q("dimensionless", 0.0, 1.0, "modal damping ratio of the y benders")
+    force_factor_n_per_v: float = _q("force_factor", 0.0, 100.0, "electromechanical ratio N")
+    capacitance_f: float = _q("capacitance", 0.0, 1.0, "blocked capacitance C per channel")
+    viscous_nms: float = _q("rotary_damping", 0.0, 1.0, "shaft-referred viscous loss B", lo_open=False)
+    coulomb_nm: float = _q("torque", 0.0, 1.0, "shaft-referred Coulomb friction torque", lo_open=False)
+
+    @property
+    def total_mass_kg(self) -> float:
+        """M_T = M + M_s, the mass carried by the bender springs."""
+        return self.actuator_mass_kg + self.ring_mass_kg
+
+    @property
+    def stiffness_x_n_per_m(self) -> float:
+        """K_x = M_T (2π f_x)²."""
+        return self.total_mass_kg * (2 * math.pi * self.f_x_hz) ** 2
+
+    @property
+    def stiffness_y_n_per_m(self) -> float:
+        """K_y = M_T (2π f_y)²."""
+        return self.total_mass_kg * (2 * math.pi * self.f_y_hz) ** 2
+
+    @property
+    def stiffness_mean_n_per_m(self) -> float:
+        """K_s of the paper: the mean of K_x and K_y."""
+        return 0.5 * (self.stiffness_x_n_per_m + self.stiffness_y_n_per_m)
+
+    @property
+    def damping_x_ns_per_m(self) -> float:
+        """Modal damping coefficient d_x = 2 ζ_x M_T ω_x."""
+        return 2 * self.zeta_x * self.total_mass_kg * 2 * math.pi * self.f_x_hz
+
+    @property
+    def damping_y_ns_per_m(self) -> float:
+        """Modal damping coefficient d_y = 2 ζ_y M_T ω_y."""
+        return 2 * self.zeta_y * self.total_mass_kg * 2 * math.pi * self.f_y_hz
+
+    @property
+    def damping_mean_ns_per_m(self) -> float:
+        """The single damping coefficient d of the paper's Rayleigh function (5)."""
+        return 0.5 * (self.damping_x_ns_per_m + self.damping_y_ns_per_m)
+
+    @property
+    def torque_constant_nm_per_v(self) -> float:
+        """k N ρ: shaft torque per volt of V_q (α = kθ convention)."""
+        return self.gear_ratio * self.force_factor_n_per_v * self.orbit_radius_m
+
+    @property
+    def reflected_ring_inertia_kgm2(self) -> float:
+        """M_T k² ρ²: the ring's mass seen at the shaft."""
+        return self.total_mass_kg * (self.gear_ratio * self.orbit_radius_m) ** 2
+
+    @property
+    def contact_voltage_v(self) -> float:
+        """K_s ρ / N: the V_d that balances the bender springs at standstill."""
+        return self.stiffness_mean_n_per_m * self.orbit_radius_m / self.force_factor_n_per_v
+
+
+@dataclass(frozen=True)
+class Drive:
+    """Amplifier, sampling and sensor parameters of the drive electronics."""
+
+    voltage_limit_v: float = _q("voltage", 0.0, 10_000.0, "amplifier limit per channel, peak (100 Vpp → 50 V)")
+    sample_rate_hz: float = _q("frequency", 0.0, 1e7, "control loop sample rate f_s")
+    delay_samples: int = _q("counts", 0, 10, "computation delay between sampling and output, in samples", lo_open=False, integer=True)
+    encoder_ppr: int = _q("counts", 0, 1e9, "encoder lines per revolution", integer=True)
+    encoder_decoding: int = _q("counts", 0, 4, "quadrature decoding factor (1, 2 or 4)", integer=True)
+    vd_setpoint_v: float = _q("voltage", 0.0, 10_000.0, "d-axis voltage set-point V_d", lo_open=False)
+    limit_strategy: str = _choice(("circle", "channel"), "voltage limiting: 'circle' keeps V_d and limits V_q so |V| ≤ limit; 'channel' limits V_q to ±limit and lets each amplifier channel clip at ±limit")
+    angle_compensation: bool = _flag("advance the output angle by the measured speed × (delay + ½) samples")
+
+    @property
+    def sample_time_s(self) -> float:
+        """T_s = 1 / f_s."""
+        return 1.0 / self.sample_rate_hz
+
+    @property
+    def counts_per_rev(self) -> int:
+        """Encoder counts per shaft revolution after quadrature decoding."""
+        return int(self.encoder_ppr * self.encoder_decoding)
+
+    @property
+    def vq_limit_v(self) -> float:
+        """The largest |V_q| the limiting strategy allows at the V_d set-point."""
+        if self.limit_strategy == "circle":
+            return math.sqrt(max(self.voltage_limit_v**2 - self.vd_setpoint_v**2, 0.0))
+        return self.voltage_limit_v
+
+
+@dataclass(frozen=True)
+class Load:
+    """Mechanical load on the shaft: constant torque, added inertia, and a lever with a weight.
+
+    The lever torque is ``-m g L cos(θ - θ0)`` (θ0 the shaft angle at which the
+    lever is horizontal); its inertia m L² adds to the shaft's.
+    """
+
+    torque_nm: float = _q("torque", -1.0, 1.0, "constant load torque (positive drives the shaft forward)", lo_open=False)
+    inertia_kgm2: float = _q("inertia", 0.0, 1.0, "inertia added to the shaft", lo_open=False)
+    lever_mass_kg: float = _q("mass", 0.0, 10.0, "mass of the weight on the lever (0: no lever)", lo_open=False)
+    lever_length_m: float = _q("length", 0.0, 1.0, "lever length L from the shaft axis to the weight")
+    lever_zero_angle_rad: float = _q("angle", -1e3, 1e3, "shaft angle at which the lever is horizontal", lo_open=False)
+
+    @property
+    def lever_inertia_kgm2(self) -> float:
+        """m L² of the weight on the lever."""
+        return self.lever_mass_kg * self.lever_length_m**2
+
+    @property
+    def lever_torque_amplitude_nm(self) -> float:
+        """m g L: the largest gravity torque of the lever."""
+        return self.lever_mass_kg * STANDARD_GRAVITY_M_S2 * self.lever_length_m
+
+    @property
+    def total_inertia_kgm2(self) -> float:
+        """Inertia the load adds to the shaft: added inertia plus the lever's."""
+        return self.inertia_kgm2 + self.lever_inertia_kgm2
+
+
+@dataclass(frozen=True)
+class PadParams:
+    """Motor, drive and load together, with the name of the set they came from."""
+
+    motor: Motor
+    drive: Drive
+    load: Load
+    name: str = "pad7344"
+
+    def replace(self, **sections: Any) -> PadParams:
+        """Return a copy with whole sections or fields replaced.
+
+        ``params.replace(load={"lever_mass_kg": 0.03})`` replaces fields of a
+        section; ``params.replace(load=Load(...))`` replaces the section.
+        """
+        updates: dict[str, Any] = {}
+        for key, value in sections.items():
+            if key == "name":
+                updates[key] = value
+                continue
+            current = getattr(self, key)
+            updates[key] = value if not isinstance(value, dict) else replace(current, **value)
+        new = replace(self, **updates)
+        _validate_cross(new)
+        return new
+
+    @property
+    def shaft_inertia_total_kgm2(self) -> float:
+        """J_eq + load: J_r + M_T k² ρ² + added and lever inertia."""
+        return (self.motor.shaft_inertia_kgm2 + self.motor.reflected_ring_inertia_kgm2
+                + self.load.total_inertia_kgm2)
+
+    def to_dict(self) -> dict[str, dict[str, Any]]:
+        """The parameter values as plain SI numbers, keyed by section and field."""
+        return {s: dataclasses.asdict(getattr(self, s)) for s in ("motor", "drive", "load")}
+
+    def sha256(self) -> str:
+        """SHA-256 of the canonical parameter set (sorted keys, values printed with repr)."""
+        canonical = json.dumps(self.to_dict(), sort_keys=True, separators=(",", ":"),
+                               default=repr)
+        return hashlib.sha256(canonical.encode()).hexdigest()
+
+
+_SECTIONS: dict[str, type] = {"motor": Motor, "drive": Drive, "load": Load}
+
+
+def field_specs(section: str) -> dict[str, dict[str, Any]]:
+    """Return the metadata (dimension, range, doc) of every field of ``section``."""
+    return {f.name: dict(f.metadata) for f in fields(_SECTIONS[section])}
+
+
+def _parse_entry(section: str, name: str, raw: Any, spec: dict[str, Any]) -> Any:
+    where = f"{section}.{name}"
+    if isinstance(raw, dict):
+        unknown = set(raw) - {"value", "unit", "source", "note"}
+        if unknown:
+            raise ParameterError(f"{where}: unknown key(s) {sorted(unknown)}; allowed: value, unit, source, note")
+        if "value" not in raw:
+            raise ParameterError(f"{where}: table has no 'value'")
+        value, unit = raw["value"], raw.get("unit", "")
+        if "choices" in spec or "boolean" in spec:
+            raw = value
+        else:
+            if isinstance(value, bool) or not isinstance(value, (int, float)):
+                raise ParameterError(f"{where}: value must be a number, got {value!r}")
+            if not isinstance(unit, str):
+                raise ParameterError(f"{where}: unit must be a string, got {unit!r}")
+            raw = f"{value!r} {unit}" if unit else value
+    if "choices" in spec:
+        if raw not in spec["choices"]:
+            raise ParameterError(f"{where}: {raw!r} is not one of {list(spec['choices'])}")
+        return raw
+    if "boolean" in spec:
+        if not isinstance(raw, bool):
+            raise ParameterError(f"{where}: expected true or false, got {raw!r}")
+        return raw
+    if not isinstance(raw, (str, int, float)) or isinstance(raw, bool):
+        raise ParameterError(f"{where}: expected a quantity ({allowed_units(spec['dimension'])}), got {raw!r}")
+    try:
+        value = parse_quantity(raw, spec["dimension"], name=where, allow_negative=True)
+    except InputError as exc:
+        raise ParameterError(str(exc)) from None
+    lo, hi = spec["lo"], spec["hi"]
+    ok_lo = value > lo if spec["lo_open"] else value >= lo
+    if not (ok_lo and value <= hi):
+        bracket = "(" if spec["lo_open"] else "["
+        raise ParameterError(f"{where} = {raw!r} is outside the allowed range {bracket}{lo:g}, {hi:g}] (SI)")
+    if spec["integer"]:
+        if value != int(value):
+            raise ParameterError(f"{where} = {raw!r} must be a whole number")
+        return int(value)
+    return value
+
+
+def _validate_cross(p: PadParams) -> None:
+    d = p.drive
+    if d.encoder_decoding not in (1, 2, 4):
+        raise ParameterError(f"drive.encoder_decoding = {d.encoder_decoding} must be 1, 2 or 4")
+    if d.vd_setpoint_v > d.voltage_limit_v:
+        raise ParameterError(
+            f"drive.vd_setpoint_v = {d.vd_setpoint_v:g} V exceeds drive.voltage_limit_v = "
+            f"{d.voltage_limit_v:g} V; it must be ≤ the limit")
+    if p.load.lever_mass_kg > 0 and p.load.lever_length_m <= 0:
+        raise ParameterError("load.lever_length_m must be > 0 when load.lever_mass_kg > 0")
+
+
+def _build(data: dict[str, Any], base: PadParams | None, origin: str) -> PadParams:
+    if not isinstance(data, dict):
+        raise ParameterError(f"{origin}: expected a table of sections")
+    name = data.get("name", base.name if base else Path(origin).stem)
+    if not isinstance(name, str):
+        raise ParameterError(f"{origin}: 'name' must be a string, got {name!r}")
+    unknown = set(data) - {*_SECTIONS, "name", "base", "description"}
+    if unknown:
+        raise ParameterError(f"{origin}: unknown section(s) {sorted(unknown)}; allowed: motor, drive, load, name, base")
+    built = {}
+    for section, cls in _SECTIONS.items():
+        raw_section = data.get(section, {})
+        if not isinstance(raw_section, dict):
+            raise ParameterError(f"{origin}: [{section}] must be a table")
+        specs = field_specs(section)
+        unknown = set(raw_section) - set(specs)
+        if unknown:
+            raise ParameterError(f"{section}: unknown key(s) {sorted(unknown)}; allowed: {', '.join(specs)}")
+        values = {}
+        for fname, spec in specs.items():
+            if fname in raw_section:
+                values[fname] = _parse_entry(section, fname, raw_section[fname], spec)
+            elif base is not None:
+                values[fname] = getattr(getattr(base, section), fname)
+            else:
+                raise ParameterError(f"{section}.{fname} is missing (a file with base = \"none\" must set every field)")
+        built[section] = cls(**values)
+    params = PadParams(name=name, **built)
+    _validate_cross(params)
+    return params
+
+
+_PRESETS = ("pad7344",)
+
+
+def preset(name: str = "pad7344") -> PadParams:
+    """Return an embedded parameter preset (default: the PAD 7344)."""
+    if name not in _PRESETS:
+        raise ParameterError(f"unknown preset {name!r}; available: {', '.join(_PRESETS)}")
+    text = resources.files("pad_design.data").joinpath(f"{name}.toml").read_text("utf-8")
+    return _build(tomllib.loads(text), None, name)
+
+
+def load_params(path: str | Path | None = None) -> PadParams:
+    """Load a parameter set from a TOML file, or the embedded preset when ``path`` is None.
+
+    A file overrides the preset named by its top-level ``base`` key (default
+    ``"pad7344"``); ``base = "none"`` makes it a complete set in which every
+    field is required. Values are tables ``{value = 25, unit = "um"}`` or
+    strings ``"25 um"``; bare numbers only for dimensionless fields.
+
+    Raises
+    ------
+    ParameterError
+        For an unreadable file, unknown or missing keys, wrong types or
+        units, and non-finite or out-of-range values; the message names the
+        field, the value and what is allowed.
+    """
+    if path is None:
+        return preset()
+    p = Path(path)
+    try:
+        text = p.read_text("utf-8")
+    except FileNotFoundError:
+        raise ParameterError(f"parameter file {str(p)!r} does not exist") from None
+    except (OSError, UnicodeDecodeError) as exc:
+        raise ParameterError(f"cannot read parameter file {str(p)!r}: {exc}") from None
+    try:
+        data = tomllib.loads(text)
+    except tomllib.TOMLDecodeError as exc:
+        raise ParameterError(f"{p.name}: not valid TOML ({exc})") from None
+    base_name = data.get("base", "pad7344")
+    if base_name == "none":
+        base = None
+    elif isinstance(base_name, str) and base_name in _PRESETS:
+        base = preset(base_name)
+    else:
+        raise ParameterError(f"{p.name}: base = {base_name!r}; allowed: 'none' or one of {list(_PRESETS)}")
+    return _build(data, base, str(p))

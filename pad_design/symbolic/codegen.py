@@ -1,0 +1,150 @@
+"""Print the derived equations as plain numpy code: ``pad_design/_equations.py``.
+
+The numeric model never retypes an equation: every function in
+``_equations.py`` is printed here from an expression of
+:mod:`pad_design.symbolic.derivation`. The module is committed so that the
+numeric commands do not import sympy; ``tests/test_generated.py`` fails when
+it is stale. Regenerate with ``python -m pad_design.symbolic.regenerate``.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import sympy as sp
+from sympy.printing.numpy import NumPyPrinter
+
+from pad_design.symbolic.derivation import (
+    S,
+    derive,
+    dq_equations,
+    dq_rotation,
+    free_ring_equations,
+    symmetric,
+)
+
+__all__ = ["GeneratedFunction", "generate_module", "generated_functions"]
+
+#: sympy symbol name -> python argument name (SI units)
+ARG_NAMES = {
+    "Omega": "omega", "Omegadot": "omega_dot", "theta": "theta", "alpha": "alpha", "T": "torque",
+    "V_x": "v_x", "V_y": "v_y", "V_d": "v_d", "V_q": "v_q",
+    "k": "k", "rho": "rho", "M_T": "m_t", "M": "m", "M_s": "m_s", "J_r": "j_r",
+    "K_x": "k_x", "K_y": "k_y", "K_s": "k_s", "N": "n", "C": "c", "d": "d",
+    "d_x": "d_x", "d_y": "d_y", "u_x": "u_x", "u_y": "u_y", "udot_x": "udot_x",
+    "udot_y": "udot_y", "F_cx": "f_cx", "F_cy": "f_cy",
+}
+
+
+@dataclass(frozen=True)
+class GeneratedFunction:
+    """A numeric function to print: its name, arguments, expression(s) and docstring."""
+
+    name: str
+    args: tuple[str, ...]  # sympy symbol names, in call order
+    exprs: tuple[sp.Expr, ...]
+    doc: str
+
+
+def _sym(name: str) -> sp.Symbol:
+    for sym in S.__dict__.values():
+        if isinstance(sym, sp.Symbol) and sym.name == name:
+            return sym
+    return sp.Symbol(name, real=True)
+
+
+def generated_functions() -> tuple[GeneratedFunction, ...]:
+    """The functions of ``_equations.py`` with the expressions they come from."""
+    d = derive("alpha=k*theta")
+    dq = dq_equations()
+    ring = free_ring_equations()
+    rot = dq_rotation(S.al)
+    inv = rot.T
+    xy = rot * sp.Matrix([S.Vd, S.Vq])
+    dqv = inv * sp.Matrix([S.Vx, S.Vy])
+    motor = ("k", "rho", "M_T", "J_r", "K_x", "K_y", "N", "d")
+    return (
+        GeneratedFunction(
+            "normal_force", ("Omega", "theta", "V_x", "V_y", "k", "rho", "M_T", "K_x", "K_y", "N"),
+            (d.normal_force,),
+            "Contact force F_N (N) of eq. (6a), derived; positive while the ring presses on the gear."),
+        GeneratedFunction(
+            "shaft_acceleration", ("Omega", "theta", "V_x", "V_y", "T", *motor),
+            (d.omega_dot,),
+            "dΩ/dt (rad/s²) of the engaged rigid model, eq. (6b) derived (α = kθ); T is the "
+            "external shaft torque (N·m) and J_r must include any load inertia."),
+        GeneratedFunction(
+            "normal_force_dq", ("Omega", "theta", "V_d", "V_q", "k", "rho", "M_T", "K_x", "K_y", "N"),
+            (dq["normal_force"],),
+            "F_N (N) in the rotating frame, eq. (13a) derived; the K_x ≠ K_y term varies at 2α."),
+        GeneratedFunction(
+            "shaft_acceleration_dq", ("Omega", "theta", "V_d", "V_q", "T", *motor),
+            (dq["omega_dot"],),
+            "dΩ/dt (rad/s²) in the rotating frame, eq. (13b) derived."),
+        GeneratedFunction(
+            "tooth_torque", ("Omega", "theta", "V_x", "V_y", "Omegadot", "k", "rho", "M_T", "K_x",
+                             "K_y", "N", "d"),
+            (d.tooth_torque,),
+            "Gear multiplier λ_g (N·m): the torque the mesh transmits about the ring's orbit; "
+            "the tangential tooth force is λ_g / ρ and the shaft receives −k λ_g."),
+        GeneratedFunction(
+            "charges", ("theta", "V_x", "V_y", "k", "rho", "N", "C"), d.charges,
+            "Charges (Q_x, Q_y) in C supplied per channel, eqs. (7a), (7b)."),
+        GeneratedFunction(
+            "rigid_coefficients", ("k", "rho", "M_T", "J_r", "N", "d"),
+            (d.shaft_inertia, d.shaft_damping, d.drive_gain),
+            "Coefficients (J_eq, B_ring, G) of the shaft equation J_eq Ω̇ + B_ring Ω = G V_q + T: "
+            "inertia (kg·m²), damping reflected from the benders (N·m·s), torque per volt (N·m/V)."),
+        GeneratedFunction(
+            "normal_force_sensitivities", ("Omega", "k", "rho", "M_T", "N"),
+            (sp.diff(symmetric(dq["normal_force"]), S.Vd), sp.diff(symmetric(dq["normal_force"]), S.Omega)),
+            "(∂F_N/∂V_d in N/V, ∂F_N/∂Ω in N·s/rad) of eq. (13a), for the linear d-axis plant."),
+        GeneratedFunction(
+            "dq_to_xy", ("V_d", "V_q", "alpha"), (xy[0], xy[1]),
+            "Corrected transform (12): rotating-frame (d, q) to stationary (x, y) at angle α."),
+        GeneratedFunction(
+            "xy_to_dq", ("V_x", "V_y", "alpha"), (dqv[0], dqv[1]),
+            "Inverse of :func:`dq_to_xy`: stationary (x, y) to rotating (d, q) at angle α."),
+        GeneratedFunction(
+            "ring_acceleration", ("u_x", "u_y", "udot_x", "udot_y", "V_x", "V_y", "F_cx", "F_cy",
+                                  "M_T", "K_x", "K_y", "N", "d_x", "d_y"),
+            (ring["u_x_ddot"], ring["u_y_ddot"]),
+            "Accelerations (m/s²) of the free ring (Lagrangian (3) in Cartesian coordinates, "
+            "no constraint) under external contact forces F_c (N)."),
+    )
+
+
+def _fn_source(fn: GeneratedFunction, printer: NumPyPrinter) -> str:
+    args = ", ".join(ARG_NAMES.get(a, a.lower()) for a in fn.args)
+    subs = {_sym(a): sp.Symbol(ARG_NAMES.get(a, a.lower()), real=True) for a in fn.args}
+    used = set().union(*(e.free_symbols for e in fn.exprs))
+    missing = {s.name for s in used} - set(fn.args)
+    if missing:
+        raise ValueError(f"{fn.name}: expression uses {sorted(missing)} not in its arguments")
+    body = [printer.doprint(e.xreplace(subs)) for e in fn.exprs]
+    ret = body[0] if len(body) == 1 else "(\n        " + ",\n        ".join(body) + ",\n    )"
+    return f'def {fn.name}({args}):\n    """{fn.doc}"""\n    return {ret}\n'
+
+
+HEADER = '''"""Numeric equations of the PAD, printed from the symbolic derivation.
+
+GENERATED by ``python -m pad_design.symbolic.regenerate`` from
+pad_design/symbolic/derivation.py -- do not edit. tests/test_generated.py
+fails when this file is stale. Arguments are SI; the electric angle is
+alpha = k * theta (k = 178).
+"""
+
+import numpy
+
+__all__ = [
+{names}]
+
+'''
+
+
+def generate_module() -> str:
+    """Return the source text of ``pad_design/_equations.py``."""
+    fns = generated_functions()
+    printer = NumPyPrinter({"fully_qualified_modules": True, "standard": "python3"})
+    names = "".join(f'    "{f.name}",\n' for f in sorted(fns, key=lambda f: f.name))
+    return HEADER.format(names=names) + "\n\n".join(_fn_source(f, printer) for f in fns)

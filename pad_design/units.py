@@ -1,0 +1,224 @@
+"""Quantity parsing: the one place where text with units becomes SI numbers.
+
+Every command-line option and every parameter file goes through
+:func:`parse_quantity`. Inside the package all values are SI (Hz for
+frequencies given as ``*_hz``, rad/s for angular speeds, V for voltage
+*amplitudes*, N·m for torques, s for times).
+
+Voltage convention: a bare ``V`` is a peak value (an amplitude or a dq
+component); ``Vpp`` is peak-to-peak and is halved; ``Vpk`` is explicit peak.
+"""
+
+from __future__ import annotations
+
+import math
+import re
+
+from pad_design.errors import InputError
+
+__all__ = ["DIMENSIONS", "format_quantity", "parse_quantity"]
+
+_TWO_PI = 2.0 * math.pi
+
+# dimension -> {normalised unit spelling: factor to SI}
+DIMENSIONS: dict[str, dict[str, float]] = {
+    "frequency": {  # SI: Hz (cycles per second)
+        "hz": 1.0,
+        "khz": 1e3,
+        "mhz": 1e6,
+        "rad/s": 1.0 / _TWO_PI,
+    },
+    "angular_speed": {  # SI: rad/s
+        "rad/s": 1.0,
+        "rpm": _TWO_PI / 60.0,
+        "rev/min": _TWO_PI / 60.0,
+        "rev/s": _TWO_PI,
+        "rps": _TWO_PI,
+        "deg/s": math.pi / 180.0,
+    },
+    "voltage": {  # SI: V peak
+        "v": 1.0,
+        "vpk": 1.0,
+        "vpp": 0.5,
+        "vpk-pk": 0.5,
+        "mv": 1e-3,
+        "kv": 1e3,
+    },
+    "torque": {  # SI: N·m
+        "nm": 1.0,
+        "mnm": 1e-3,
+        "unm": 1e-6,
+    },
+    "time": {  # SI: s
+        "s": 1.0,
+        "ms": 1e-3,
+        "us": 1e-6,
+        "ns": 1e-9,
+    },
+    "length": {  # SI: m
+        "m": 1.0,
+        "cm": 1e-2,
+        "mm": 1e-3,
+        "um": 1e-6,
+        "nm_length": 1e-9,  # not reachable by spelling: "nm" is torque
+    },
+    "mass": {"kg": 1.0, "g": 1e-3, "mg": 1e-6},
+    "inertia": {  # SI: kg·m²
+        "kgm2": 1.0,
+        "gcm2": 1e-7,
+        "gmm2": 1e-9,
+        "kgmm2": 1e-6,
+    },
+    "stiffness": {"n/m": 1.0, "n/mm": 1e3, "n/um": 1e6},
+    "force": {"n": 1.0, "mn": 1e-3},
+    "force_factor": {"n/v": 1.0, "mn/v": 1e-3},
+    "capacitance": {"f": 1.0, "uf": 1e-6, "nf": 1e-9, "pf": 1e-12},
+    "rotary_damping": {"nms": 1.0, "nms/rad": 1.0, "mnms": 1e-3, "unms": 1e-6},
+    "translational_damping": {"ns/m": 1.0, "kg/s": 1.0},
+    "acceleration": {"m/s2": 1.0},
+    "angle": {"rad": 1.0, "deg": 3.141592653589793 / 180.0, "mrad": 1e-3},
+    "dimensionless": {"": 1.0, "1": 1.0},
+    "counts": {"": 1.0, "ppr": 1.0, "counts": 1.0, "samples": 1.0},
+}
+
+_NUMBER = re.compile(r"^\s*([+-]?(?:\d+\.?\d*|\.\d+)(?:[eE][+-]?\d+)?|[+-]?(?:nan|inf|infinity))\s*(.*?)\s*$",
+                     re.IGNORECASE)
+
+
+def _normalise_unit(unit: str) -> str:
+    u = unit.strip().lower()
+    for a, b in (("µ", "u"), ("μ", "u"), ("·", ""), ("*", ""), ("⋅", ""), (" ", ""), ("²", "2"),
+                 ("^2", "2"), ("_", "-")):
+        u = u.replace(a, b)
+    if u in ("vpkpk", "vp-p"):
+        u = "vpp"
+    return u
+
+
+def allowed_units(dimension: str) -> str:
+    """Return a human-readable list of the unit spellings accepted for ``dimension``."""
+    pretty = {
+        "frequency": "Hz, kHz, rad/s",
+        "angular_speed": "rad/s, rpm, rev/s, deg/s",
+        "voltage": "V (peak), Vpk, Vpp, mV",
+        "torque": "N·m, mN·m (mNm), uN·m",
+        "time": "s, ms, us",
+        "length": "m, cm, mm, um",
+        "mass": "kg, g, mg",
+        "inertia": "kg·m², g·cm², kg·mm²",
+        "stiffness": "N/m, N/mm, N/um",
+        "force": "N, mN",
+        "force_factor": "N/V, mN/V",
+        "capacitance": "F, uF, nF, pF",
+        "rotary_damping": "N·m·s, mN·m·s, uN·m·s",
+        "translational_damping": "N·s/m",
+        "acceleration": "m/s²",
+        "angle": "rad, mrad, deg",
+        "dimensionless": "no unit",
+        "counts": "no unit",
+    }
+    return pretty.get(dimension, ", ".join(DIMENSIONS[dimension]))
+
+
+def parse_quantity(
+    text: str | float | int,
+    dimension: str,
+    *,
+    name: str = "value",
+    allow_negative: bool = False,
+    allow_zero: bool = True,
+) -> float:
+    """Parse ``text`` such as ``"13Hz"`` or ``"15 mN·m"`` into an SI float.
+
+    Parameters
+    ----------
+    text
+        The quantity. A bare number is accepted only for dimensionless and
+        count quantities; everything else needs its unit.
+    dimension
+        A key of :data:`DIMENSIONS`, e.g. ``"frequency"``.
+    name
+        What the value is, used in error messages (e.g. ``"--bandwidth"``).
+    allow_negative, allow_zero
+        Whether negative values / zero are allowed.
+
+    Returns
+    -------
+    float
+        The value in SI units (frequency in Hz, angular speed in rad/s,
+        voltage as a peak value in V, ...).
+
+    Raises
+    ------
+    InputError
+        When the number or unit cannot be read, the unit does not belong to
+        ``dimension``, or the value is NaN, infinite, or out of sign range.
+    """
+    if dimension not in DIMENSIONS:
+        raise ValueError(f"unknown dimension {dimension!r}")
+    units = DIMENSIONS[dimension]
+    if isinstance(text, bool):
+        raise InputError(f"{name}: expected a {dimension.replace('_', ' ')}, got {text!r}")
+    if isinstance(text, (int, float)):
+        if "" not in units:
+            raise InputError(f"{name}: {text!r} has no unit; use one of {allowed_units(dimension)}")
+        number, unit = float(text), ""
+    else:
+        match = _NUMBER.match(str(text))
+        if not match:
+            raise InputError(
+                f"{name}: cannot read {text!r} as a number with a unit "
+                f"(allowed units: {allowed_units(dimension)})"
+            )
+        number = float(match.group(1))
+        unit = _normalise_unit(match.group(2))
+        if unit not in units or unit == "nm_length":
+            if unit == "":
+                raise InputError(
+                    f"{name}: {text!r} has no unit; use one of {allowed_units(dimension)}"
+                )
+            raise InputError(
+                f"{name}: unit {match.group(2)!r} is not a {dimension.replace('_', ' ')} unit "
+                f"(allowed: {allowed_units(dimension)})"
+            )
+    if not math.isfinite(number):
+        raise InputError(f"{name}: {text!r} is not a finite number")
+    value = number * units[unit]
+    if value < 0 and not allow_negative:
+        raise InputError(f"{name}: {text!r} is negative; it must be ≥ 0")
+    if value == 0 and not allow_zero:
+        raise InputError(f"{name}: {text!r} is zero; it must be > 0")
+    return value
+
+
+_SI_UNIT = {
+    "frequency": "Hz",
+    "angular_speed": "rad/s",
+    "voltage": "V",
+    "torque": "N·m",
+    "time": "s",
+    "length": "m",
+    "mass": "kg",
+    "inertia": "kg·m²",
+    "stiffness": "N/m",
+    "force": "N",
+    "force_factor": "N/V",
+    "capacitance": "F",
+    "rotary_damping": "N·m·s",
+    "translational_damping": "N·s/m",
+    "acceleration": "m/s²",
+    "angle": "rad",
+    "dimensionless": "",
+    "counts": "",
+}
+
+
+def si_unit(dimension: str) -> str:
+    """Return the SI unit symbol used internally for ``dimension``."""
+    return _SI_UNIT[dimension]
+
+
+def format_quantity(value: float, dimension: str, digits: int = 6) -> str:
+    """Format an SI value with its SI unit, e.g. ``format_quantity(13.0, "frequency")``."""
+    unit = _SI_UNIT[dimension]
+    return f"{value:.{digits}g} {unit}".strip()
