@@ -110,24 +110,42 @@ class SpeedController:
     angle_compensation: bool
 
     @classmethod
-    def from_params(cls, params: PadParams, ki_v_per_rad: float,
-                    kp_v_s_per_rad: float = 0.0, vd_v: float | None = None) -> SpeedController:
+    def from_params(
+        cls,
+        params: PadParams,
+        ki_v_per_rad: float,
+        kp_v_s_per_rad: float = 0.0,
+        vd_v: float | None = None,
+    ) -> SpeedController:
         """Build the controller for a parameter set and gains."""
         d = params.drive
         return cls(
-            ki_v_per_rad=float(ki_v_per_rad), kp_v_s_per_rad=float(kp_v_s_per_rad),
-            ts_s=d.sample_time_s, vd_v=d.vd_setpoint_v if vd_v is None else float(vd_v),
-            v_limit_v=d.voltage_limit_v, limit_strategy=d.limit_strategy,
-            counts_per_rev=d.counts_per_rev, gear_ratio=int(params.motor.gear_ratio),
-            delay_samples=d.delay_samples, angle_compensation=d.angle_compensation)
+            ki_v_per_rad=float(ki_v_per_rad),
+            kp_v_s_per_rad=float(kp_v_s_per_rad),
+            ts_s=d.sample_time_s,
+            vd_v=d.vd_setpoint_v if vd_v is None else float(vd_v),
+            v_limit_v=d.voltage_limit_v,
+            limit_strategy=d.limit_strategy,
+            counts_per_rev=d.counts_per_rev,
+            gear_ratio=int(params.motor.gear_ratio),
+            delay_samples=d.delay_samples,
+            angle_compensation=d.angle_compensation,
+        )
 
     # ---- the float32 constants the step uses (also printed into the C header) ----
     @property
     def constants(self) -> dict[str, np.float32]:
         """Every float32 constant of the step, by name (the C header prints these)."""
-        vq_lim = (math.sqrt(max(self.v_limit_v**2 - self.vd_v**2, 0.0))
-                  if self.limit_strategy == "circle" else self.v_limit_v)
-        adv = self.gear_ratio * (self.delay_samples + 0.5) * self.ts_s if self.angle_compensation else 0.0
+        vq_lim = (
+            math.sqrt(max(self.v_limit_v**2 - self.vd_v**2, 0.0))
+            if self.limit_strategy == "circle"
+            else self.v_limit_v
+        )
+        adv = (
+            self.gear_ratio * (self.delay_samples + 0.5) * self.ts_s
+            if self.angle_compensation
+            else 0.0
+        )
         return {
             "ki_ts": F32(self.ki_v_per_rad * self.ts_s),
             "kp": F32(self.kp_v_s_per_rad),
@@ -144,8 +162,9 @@ class SpeedController:
         """The V_q limit of the limiting strategy at this V_d."""
         return float(self.constants["vq_limit"])
 
-    def init_state(self, batch: int = 1, counts: np.ndarray | int = 0,
-                   integrator_v: np.ndarray | float = 0.0) -> ControllerState:
+    def init_state(
+        self, batch: int = 1, counts: np.ndarray | int = 0, integrator_v: np.ndarray | float = 0.0
+    ) -> ControllerState:
         """A fresh state for ``batch`` controllers, with the encoder at ``counts``."""
         return ControllerState(
             integrator_v=np.broadcast_to(np.asarray(integrator_v, F32), (batch,)).copy(),
@@ -153,8 +172,9 @@ class SpeedController:
             v_q_unlimited_v=np.zeros(batch, F32),
         )
 
-    def speed_law(self, state: ControllerState, omega_meas: np.ndarray,
-                  omega_ref: np.ndarray) -> np.ndarray:
+    def speed_law(
+        self, state: ControllerState, omega_meas: np.ndarray, omega_ref: np.ndarray
+    ) -> np.ndarray:
         """Step 2: update the integrator and return V_q (float32), limited.
 
         The integrator is clamped so that ``Kp·e + I`` stays within ±V_q,limit
@@ -190,8 +210,9 @@ class SpeedController:
         adv = np.minimum(np.maximum(adv, F32(-math.pi)), F32(math.pi))
         return (angle + adv).astype(F32)
 
-    def step(self, state: ControllerState, counts: np.ndarray,
-             omega_ref: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    def step(
+        self, state: ControllerState, counts: np.ndarray, omega_ref: np.ndarray
+    ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """One control period: counts and Ω_ref in; (V_x, V_y, V_q) out (float32 arrays).
 
         Parameters

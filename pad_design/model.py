@@ -15,8 +15,13 @@ import numpy as np
 from pad_design import _equations as eq
 from pad_design.params import STANDARD_GRAVITY_M_S2, Load, Motor, PadParams
 
-__all__ = ["RigidCoefficients", "load_torque", "normal_force_dq", "rigid_coefficients",
-           "shaft_acceleration_dq"]
+__all__ = [
+    "RigidCoefficients",
+    "load_torque",
+    "normal_force_dq",
+    "rigid_coefficients",
+    "shaft_acceleration_dq",
+]
 
 
 @dataclass(frozen=True)
@@ -47,17 +52,29 @@ class RigidCoefficients:
 
 
 def _motor_args(m: Motor, extra_inertia: float = 0.0) -> dict[str, float]:
-    return {"k": m.gear_ratio, "rho": m.orbit_radius_m, "m_t": m.total_mass_kg,
-            "j_r": m.shaft_inertia_kgm2 + extra_inertia, "k_x": m.stiffness_x_n_per_m,
-            "k_y": m.stiffness_y_n_per_m, "n": m.force_factor_n_per_v, "d": m.damping_mean_ns_per_m}
+    return {
+        "k": m.gear_ratio,
+        "rho": m.orbit_radius_m,
+        "m_t": m.total_mass_kg,
+        "j_r": m.shaft_inertia_kgm2 + extra_inertia,
+        "k_x": m.stiffness_x_n_per_m,
+        "k_y": m.stiffness_y_n_per_m,
+        "n": m.force_factor_n_per_v,
+        "d": m.damping_mean_ns_per_m,
+    }
 
 
 def rigid_coefficients(params: PadParams) -> RigidCoefficients:
     """J, B and G of the engaged model (eq. (13b) derived) for ``params``."""
     m = params.motor
-    j_eq, b_ring, g = eq.rigid_coefficients(m.gear_ratio, m.orbit_radius_m, m.total_mass_kg,
-                                            m.shaft_inertia_kgm2, m.force_factor_n_per_v,
-                                            m.damping_mean_ns_per_m)
+    j_eq, b_ring, g = eq.rigid_coefficients(
+        m.gear_ratio,
+        m.orbit_radius_m,
+        m.total_mass_kg,
+        m.shaft_inertia_kgm2,
+        m.force_factor_n_per_v,
+        m.damping_mean_ns_per_m,
+    )
     return RigidCoefficients(
         inertia_kgm2=float(j_eq) + params.load.total_inertia_kgm2,
         damping_nms=float(b_ring) + m.viscous_nms,
@@ -73,16 +90,21 @@ def load_torque(load: Load, theta: np.ndarray | float, omega: np.ndarray | float
     while the lever rises from horizontal.
     """
     del omega  # the load models here do not depend on speed (viscous loss is the motor's)
-    lever = -load.lever_mass_kg * STANDARD_GRAVITY_M_S2 * load.lever_length_m * np.cos(
-        np.asarray(theta) - load.lever_zero_angle_rad)
+    lever = (
+        -load.lever_mass_kg
+        * STANDARD_GRAVITY_M_S2
+        * load.lever_length_m
+        * np.cos(np.asarray(theta) - load.lever_zero_angle_rad)
+    )
     return load.torque_nm + lever
 
 
 def normal_force_dq(params: PadParams, omega, theta, v_d, v_q):
     """F_N (N) of the engaged model in the rotating frame (eq. (13a) derived)."""
     a = _motor_args(params.motor)
-    return eq.normal_force_dq(omega, theta, v_d, v_q, a["k"], a["rho"], a["m_t"], a["k_x"],
-                              a["k_y"], a["n"])
+    return eq.normal_force_dq(
+        omega, theta, v_d, v_q, a["k"], a["rho"], a["m_t"], a["k_x"], a["k_y"], a["n"]
+    )
 
 
 def shaft_acceleration_dq(params: PadParams, omega, theta, v_d, v_q, torque_ext):
@@ -92,5 +114,11 @@ def shaft_acceleration_dq(params: PadParams, omega, theta, v_d, v_q, torque_ext)
     (load, viscous and Coulomb losses).
     """
     a = _motor_args(params.motor, params.load.total_inertia_kgm2)
-    return eq.shaft_acceleration_dq(omega, theta, v_d, v_q, torque_ext, **{
-        k: a[k] for k in ("k", "rho", "m_t", "j_r", "k_x", "k_y", "n", "d")})
+    return eq.shaft_acceleration_dq(
+        omega,
+        theta,
+        v_d,
+        v_q,
+        torque_ext,
+        **{k: a[k] for k in ("k", "rho", "m_t", "j_r", "k_x", "k_y", "n", "d")},
+    )

@@ -39,11 +39,20 @@ __all__ = [
 STANDARD_GRAVITY_M_S2 = 9.80665
 
 
-def _q(dimension: str, lo: float, hi: float, doc: str, *, lo_open: bool = True,
-       integer: bool = False) -> Any:
+def _q(
+    dimension: str, lo: float, hi: float, doc: str, *, lo_open: bool = True, integer: bool = False
+) -> Any:
     """A field spec: dimension, allowed range (lo, hi], integer-ness and a doc line."""
-    return field(metadata={"dimension": dimension, "lo": lo, "hi": hi, "lo_open": lo_open,
-                           "integer": integer, "doc": doc})
+    return field(
+        metadata={
+            "dimension": dimension,
+            "lo": lo,
+            "hi": hi,
+            "lo_open": lo_open,
+            "integer": integer,
+            "doc": doc,
+        }
+    )
 
 
 def _choice(choices: tuple[str, ...], doc: str) -> Any:
@@ -58,19 +67,32 @@ def _flag(doc: str) -> Any:
 class Motor:
     """Electromechanical parameters of the PAD (symbols of the paper in brackets)."""
 
-    gear_ratio: float = _q("dimensionless", 1, 10_000, "gear ratio k: electric revolutions per shaft revolution", lo_open=False, integer=True)
+    gear_ratio: float = _q(
+        "dimensionless",
+        1,
+        10_000,
+        "gear ratio k: electric revolutions per shaft revolution",
+        lo_open=False,
+        integer=True,
+    )
     orbit_radius_m: float = _q("length", 0.0, 1e-3, "orbit radius ρ of the wobbling ring")
     actuator_mass_kg: float = _q("mass", 0.0, 1.0, "modal mass M of the benders", lo_open=False)
     ring_mass_kg: float = _q("mass", 0.0, 1.0, "mass M_s of the wobbling crown ring")
-    shaft_inertia_kgm2: float = _q("inertia", 0.0, 1.0, "inertia J_r of shaft, gear, coupling and encoder")
+    shaft_inertia_kgm2: float = _q(
+        "inertia", 0.0, 1.0, "inertia J_r of shaft, gear, coupling and encoder"
+    )
     f_x_hz: float = _q("frequency", 0.0, 1e6, "free resonance of the x benders (rotor removed)")
     f_y_hz: float = _q("frequency", 0.0, 1e6, "free resonance of the y benders (rotor removed)")
     zeta_x: float = _q("dimensionless", 0.0, 1.0, "modal damping ratio of the x benders")
     zeta_y: float = _q("dimensionless", 0.0, 1.0, "modal damping ratio of the y benders")
     force_factor_n_per_v: float = _q("force_factor", 0.0, 100.0, "electromechanical ratio N")
     capacitance_f: float = _q("capacitance", 0.0, 1.0, "blocked capacitance C per channel")
-    viscous_nms: float = _q("rotary_damping", 0.0, 1.0, "shaft-referred viscous loss B", lo_open=False)
-    coulomb_nm: float = _q("torque", 0.0, 1.0, "shaft-referred Coulomb friction torque", lo_open=False)
+    viscous_nms: float = _q(
+        "rotary_damping", 0.0, 1.0, "shaft-referred viscous loss B", lo_open=False
+    )
+    coulomb_nm: float = _q(
+        "torque", 0.0, 1.0, "shaft-referred Coulomb friction torque", lo_open=False
+    )
 
     @property
     def total_mass_kg(self) -> float:
@@ -127,14 +149,33 @@ class Motor:
 class Drive:
     """Amplifier, sampling and sensor parameters of the drive electronics."""
 
-    voltage_limit_v: float = _q("voltage", 0.0, 10_000.0, "amplifier limit per channel, peak (100 Vpp → 50 V)")
+    voltage_limit_v: float = _q(
+        "voltage", 0.0, 10_000.0, "amplifier limit per channel, peak (100 Vpp → 50 V)"
+    )
     sample_rate_hz: float = _q("frequency", 0.0, 1e7, "control loop sample rate f_s")
-    delay_samples: int = _q("counts", 0, 10, "computation delay between sampling and output, in samples", lo_open=False, integer=True)
+    delay_samples: int = _q(
+        "counts",
+        0,
+        10,
+        "computation delay between sampling and output, in samples",
+        lo_open=False,
+        integer=True,
+    )
     encoder_ppr: int = _q("counts", 0, 1e9, "encoder lines per revolution", integer=True)
-    encoder_decoding: int = _q("counts", 0, 4, "quadrature decoding factor (1, 2 or 4)", integer=True)
-    vd_setpoint_v: float = _q("voltage", 0.0, 10_000.0, "d-axis voltage set-point V_d", lo_open=False)
-    limit_strategy: str = _choice(("circle", "channel"), "voltage limiting: 'circle' keeps V_d and limits V_q so |V| ≤ limit; 'channel' limits V_q to ±limit and lets each amplifier channel clip at ±limit")
-    angle_compensation: bool = _flag("advance the output angle by the measured speed × (delay + ½) samples")
+    encoder_decoding: int = _q(
+        "counts", 0, 4, "quadrature decoding factor (1, 2 or 4)", integer=True
+    )
+    vd_setpoint_v: float = _q(
+        "voltage", 0.0, 10_000.0, "d-axis voltage set-point V_d", lo_open=False
+    )
+    limit_strategy: str = _choice(
+        ("circle", "channel"),
+        "voltage limiting: 'circle' keeps V_d and limits V_q so |V| ≤ limit; "
+        "'channel' limits V_q to ±limit and lets each amplifier channel clip at ±limit",
+    )
+    angle_compensation: bool = _flag(
+        "advance the output angle by the measured speed × (delay + ½) samples"
+    )
 
     @property
     def sample_time_s(self) -> float:
@@ -162,11 +203,23 @@ class Load:
     lever is horizontal); its inertia m L² adds to the shaft's.
     """
 
-    torque_nm: float = _q("torque", -1.0, 1.0, "constant load torque (positive drives the shaft forward)", lo_open=False)
+    torque_nm: float = _q(
+        "torque",
+        -1.0,
+        1.0,
+        "constant load torque (positive drives the shaft forward)",
+        lo_open=False,
+    )
     inertia_kgm2: float = _q("inertia", 0.0, 1.0, "inertia added to the shaft", lo_open=False)
-    lever_mass_kg: float = _q("mass", 0.0, 10.0, "mass of the weight on the lever (0: no lever)", lo_open=False)
-    lever_length_m: float = _q("length", 0.0, 1.0, "lever length L from the shaft axis to the weight")
-    lever_zero_angle_rad: float = _q("angle", -1e3, 1e3, "shaft angle at which the lever is horizontal", lo_open=False)
+    lever_mass_kg: float = _q(
+        "mass", 0.0, 10.0, "mass of the weight on the lever (0: no lever)", lo_open=False
+    )
+    lever_length_m: float = _q(
+        "length", 0.0, 1.0, "lever length L from the shaft axis to the weight"
+    )
+    lever_zero_angle_rad: float = _q(
+        "angle", -1e3, 1e3, "shaft angle at which the lever is horizontal", lo_open=False
+    )
 
     @property
     def lever_inertia_kgm2(self) -> float:
@@ -213,8 +266,11 @@ class PadParams:
     @property
     def shaft_inertia_total_kgm2(self) -> float:
         """J_eq + load: J_r + M_T k² ρ² + added and lever inertia."""
-        return (self.motor.shaft_inertia_kgm2 + self.motor.reflected_ring_inertia_kgm2
-                + self.load.total_inertia_kgm2)
+        return (
+            self.motor.shaft_inertia_kgm2
+            + self.motor.reflected_ring_inertia_kgm2
+            + self.load.total_inertia_kgm2
+        )
 
     def to_dict(self) -> dict[str, dict[str, Any]]:
         """The parameter values as plain SI numbers, keyed by section and field."""
@@ -222,8 +278,7 @@ class PadParams:
 
     def sha256(self) -> str:
         """SHA-256 of the canonical parameter set (sorted keys, values printed with repr)."""
-        canonical = json.dumps(self.to_dict(), sort_keys=True, separators=(",", ":"),
-                               default=repr)
+        canonical = json.dumps(self.to_dict(), sort_keys=True, separators=(",", ":"), default=repr)
         return hashlib.sha256(canonical.encode()).hexdigest()
 
 
@@ -240,7 +295,9 @@ def _parse_entry(section: str, name: str, raw: Any, spec: dict[str, Any]) -> Any
     if isinstance(raw, dict):
         unknown = set(raw) - {"value", "unit", "source", "note"}
         if unknown:
-            raise ParameterError(f"{where}: unknown key(s) {sorted(unknown)}; allowed: value, unit, source, note")
+            raise ParameterError(
+                f"{where}: unknown key(s) {sorted(unknown)}; allowed: value, unit, source, note"
+            )
         if "value" not in raw:
             raise ParameterError(f"{where}: table has no 'value'")
         value, unit = raw["value"], raw.get("unit", "")
@@ -261,7 +318,9 @@ def _parse_entry(section: str, name: str, raw: Any, spec: dict[str, Any]) -> Any
             raise ParameterError(f"{where}: expected true or false, got {raw!r}")
         return raw
     if not isinstance(raw, (str, int, float)) or isinstance(raw, bool):
-        raise ParameterError(f"{where}: expected a quantity ({allowed_units(spec['dimension'])}), got {raw!r}")
+        raise ParameterError(
+            f"{where}: expected a quantity ({allowed_units(spec['dimension'])}), got {raw!r}"
+        )
     try:
         value = parse_quantity(raw, spec["dimension"], name=where, allow_negative=True)
     except InputError as exc:
@@ -270,7 +329,9 @@ def _parse_entry(section: str, name: str, raw: Any, spec: dict[str, Any]) -> Any
     ok_lo = value > lo if spec["lo_open"] else value >= lo
     if not (ok_lo and value <= hi):
         bracket = "(" if spec["lo_open"] else "["
-        raise ParameterError(f"{where} = {raw!r} is outside the allowed range {bracket}{lo:g}, {hi:g}] (SI)")
+        raise ParameterError(
+            f"{where} = {raw!r} is outside the allowed range {bracket}{lo:g}, {hi:g}] (SI)"
+        )
     if spec["integer"]:
         if value != int(value):
             raise ParameterError(f"{where} = {raw!r} must be a whole number")
@@ -285,7 +346,8 @@ def _validate_cross(p: PadParams) -> None:
     if d.vd_setpoint_v > d.voltage_limit_v:
         raise ParameterError(
             f"drive.vd_setpoint_v = {d.vd_setpoint_v:g} V exceeds drive.voltage_limit_v = "
-            f"{d.voltage_limit_v:g} V; it must be ≤ the limit")
+            f"{d.voltage_limit_v:g} V; it must be ≤ the limit"
+        )
     if p.load.lever_mass_kg > 0 and p.load.lever_length_m <= 0:
         raise ParameterError("load.lever_length_m must be > 0 when load.lever_mass_kg > 0")
 
@@ -298,7 +360,10 @@ def _build(data: dict[str, Any], base: PadParams | None, origin: str) -> PadPara
         raise ParameterError(f"{origin}: 'name' must be a string, got {name!r}")
     unknown = set(data) - {*_SECTIONS, "name", "base", "description"}
     if unknown:
-        raise ParameterError(f"{origin}: unknown section(s) {sorted(unknown)}; allowed: motor, drive, load, name, base")
+        raise ParameterError(
+            f"{origin}: unknown section(s) {sorted(unknown)}; "
+            "allowed: motor, drive, load, name, base"
+        )
     built = {}
     for section, cls in _SECTIONS.items():
         raw_section = data.get(section, {})
@@ -307,7 +372,9 @@ def _build(data: dict[str, Any], base: PadParams | None, origin: str) -> PadPara
         specs = field_specs(section)
         unknown = set(raw_section) - set(specs)
         if unknown:
-            raise ParameterError(f"{section}: unknown key(s) {sorted(unknown)}; allowed: {', '.join(specs)}")
+            raise ParameterError(
+                f"{section}: unknown key(s) {sorted(unknown)}; allowed: {', '.join(specs)}"
+            )
         values = {}
         for fname, spec in specs.items():
             if fname in raw_section:
@@ -315,7 +382,10 @@ def _build(data: dict[str, Any], base: PadParams | None, origin: str) -> PadPara
             elif base is not None:
                 values[fname] = getattr(getattr(base, section), fname)
             else:
-                raise ParameterError(f"{section}.{fname} is missing (a file with base = \"none\" must set every field)")
+                raise ParameterError(
+                    f"{section}.{fname} is missing "
+                    '(a file with base = "none" must set every field)'
+                )
         built[section] = cls(**values)
     params = PadParams(name=name, **built)
     _validate_cross(params)
@@ -367,5 +437,7 @@ def load_params(path: str | Path | None = None) -> PadParams:
     elif isinstance(base_name, str) and base_name in _PRESETS:
         base = preset(base_name)
     else:
-        raise ParameterError(f"{p.name}: base = {base_name!r}; allowed: 'none' or one of {list(_PRESETS)}")
+        raise ParameterError(
+            f"{p.name}: base = {base_name!r}; allowed: 'none' or one of {list(_PRESETS)}"
+        )
     return _build(data, base, str(p))

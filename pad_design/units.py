@@ -81,14 +81,25 @@ DIMENSIONS: dict[str, dict[str, float]] = {
     "counts": {"": 1.0, "ppr": 1.0, "counts": 1.0, "samples": 1.0},
 }
 
-_NUMBER = re.compile(r"^\s*([+-]?(?:\d+\.?\d*|\.\d+)(?:[eE][+-]?\d+)?|[+-]?(?:nan|inf|infinity))\s*(.*?)\s*$",
-                     re.IGNORECASE)
+_NUMBER = re.compile(
+    r"^\s*([+-]?(?:\d+\.?\d*|\.\d+)(?:[eE][+-]?\d+)?|[+-]?(?:nan|inf|infinity))\s*(.*?)\s*$",
+    re.IGNORECASE,
+)
 
 
 def _normalise_unit(unit: str) -> str:
     u = unit.strip().lower()
-    for a, b in (("µ", "u"), ("μ", "u"), ("·", ""), ("*", ""), ("⋅", ""), (" ", ""), ("²", "2"),
-                 ("^2", "2"), ("_", "-")):
+    for a, b in (
+        ("µ", "u"),
+        ("μ", "u"),
+        ("·", ""),
+        ("*", ""),
+        ("⋅", ""),
+        (" ", ""),
+        ("²", "2"),
+        ("^2", "2"),
+        ("_", "-"),
+    ):
         u = u.replace(a, b)
     if u in ("vpkpk", "vp-p"):
         u = "vpp"
@@ -161,7 +172,9 @@ def parse_quantity(
         raise InputError(f"{name}: expected a {dimension.replace('_', ' ')}, got {text!r}")
     if isinstance(text, (int, float)):
         if "" not in units:
-            raise InputError(f"{name}: {text!r} has no unit; use one of {allowed_units(dimension)}")
+            raise InputError(
+                f"{name}: {text!r} has no unit; use one of {allowed_units(dimension)}"
+            )
         number, unit = float(text), ""
     else:
         match = _NUMBER.match(str(text))

@@ -98,11 +98,15 @@ def lagrangian_terms() -> dict[str, sp.Expr]:
     ux, uy = s.r * sp.cos(s.alpha), s.r * sp.sin(s.alpha)
     vx, vy = sp.diff(ux, s.t), sp.diff(uy, s.t)
     L_x = sp.Rational(1, 2) * s.M * vx**2 - (
-        sp.Rational(1, 2) * s.K_x * ux**2 - s.N * s.V_x * s.r * sp.cos(s.alpha)
-        - sp.Rational(1, 2) * s.C * s.V_x**2)
+        sp.Rational(1, 2) * s.K_x * ux**2
+        - s.N * s.V_x * s.r * sp.cos(s.alpha)
+        - sp.Rational(1, 2) * s.C * s.V_x**2
+    )
     L_y = sp.Rational(1, 2) * s.M * vy**2 - (
-        sp.Rational(1, 2) * s.K_y * uy**2 - s.N * s.V_y * s.r * sp.sin(s.alpha)
-        - sp.Rational(1, 2) * s.C * s.V_y**2)
+        sp.Rational(1, 2) * s.K_y * uy**2
+        - s.N * s.V_y * s.r * sp.sin(s.alpha)
+        - sp.Rational(1, 2) * s.C * s.V_y**2
+    )
     L_r = sp.Rational(1, 2) * s.J_r * sp.diff(s.theta, s.t) ** 2
     L_s = sp.Rational(1, 2) * s.M_s * (vx**2 + vy**2)
     return {"L_x": L_x, "L_y": L_y, "L_r": L_r, "L_s": L_s}
@@ -175,12 +179,18 @@ class Derivation:
         return sp.expand(self.normal_force).coeff(S.Omega, 2) * S.Omega**2
 
 
-def _euler_lagrange(L: sp.Expr, R: sp.Expr, q: sp.Expr, generalised_force: sp.Expr,
-                    multiplier_terms: sp.Expr) -> sp.Expr:
+def _euler_lagrange(
+    L: sp.Expr, R: sp.Expr, q: sp.Expr, generalised_force: sp.Expr, multiplier_terms: sp.Expr
+) -> sp.Expr:
     """d/dt ∂L/∂q̇ − ∂L/∂q + ∂R/∂q̇ − Q − Σ λ ∂g/∂q (zero on solutions)."""
     qd = sp.diff(q, S.t)
-    return (sp.diff(sp.diff(L, qd), S.t) - sp.diff(L, q) + sp.diff(R, qd)
-            - generalised_force - multiplier_terms)
+    return (
+        sp.diff(sp.diff(L, qd), S.t)
+        - sp.diff(L, q)
+        + sp.diff(R, qd)
+        - generalised_force
+        - multiplier_terms
+    )
 
 
 @cache
@@ -219,8 +229,11 @@ def derive(convention: str = "alpha=k*theta") -> Derivation:
     on_constraint = {}
     for order in (2, 1, 0):  # highest derivatives first
         on_constraint[sp.diff(s.r, s.t, order) if order else s.r] = s.rho if order == 0 else 0
-    theta_subs = {sp.diff(s.theta, s.t, 2): s.Omega_dot, sp.diff(s.theta, s.t): s.Omega,
-                  s.theta: s.th}
+    theta_subs = {
+        sp.diff(s.theta, s.t, 2): s.Omega_dot,
+        sp.diff(s.theta, s.t): s.Omega,
+        s.theta: s.th,
+    }
     voltage_subs = {s.V_x: s.Vx, s.V_y: s.Vy}
 
     def constrained(expr: sp.Expr) -> sp.Expr:
@@ -286,8 +299,11 @@ def dq_equations() -> dict[str, sp.Expr]:
         "omega_dot": wd,
         "normal_force_symmetric": symmetric(fn),
         "omega_dot_symmetric": symmetric(wd),
-        "torque_em": sp.simplify(to_dq(d.drive_gain * (-S.Vx * sp.sin(d.electric_angle)
-                                                         + S.Vy * sp.cos(d.electric_angle)))),
+        "torque_em": sp.simplify(
+            to_dq(
+                d.drive_gain * (-S.Vx * sp.sin(d.electric_angle) + S.Vy * sp.cos(d.electric_angle))
+            )
+        ),
     }
 
 
@@ -316,18 +332,26 @@ def free_ring_equations() -> dict[str, sp.Expr]:
     ux, uy = s.u_x, s.u_y
     vx, vy = sp.diff(ux, s.t), sp.diff(uy, s.t)
     d_x, d_y = sp.symbols("d_x d_y", positive=True)
-    L = (sp.Rational(1, 2) * s.M_T * (vx**2 + vy**2)
-         - sp.Rational(1, 2) * s.K_x * ux**2 - sp.Rational(1, 2) * s.K_y * uy**2
-         + s.N * (s.V_x * ux + s.V_y * uy)
-         + sp.Rational(1, 2) * s.C * (s.V_x**2 + s.V_y**2))
+    L = (
+        sp.Rational(1, 2) * s.M_T * (vx**2 + vy**2)
+        - sp.Rational(1, 2) * s.K_x * ux**2
+        - sp.Rational(1, 2) * s.K_y * uy**2
+        + s.N * (s.V_x * ux + s.V_y * uy)
+        + sp.Rational(1, 2) * s.C * (s.V_x**2 + s.V_y**2)
+    )
     R = sp.Rational(1, 2) * (d_x * vx**2 + d_y * vy**2)
     ex = _euler_lagrange(L, R, ux, s.F_cx, 0)
     ey = _euler_lagrange(L, R, uy, s.F_cy, 0)
     ax = sp.solve(ex, sp.diff(ux, s.t, 2))[0]
     ay = sp.solve(ey, sp.diff(uy, s.t, 2))[0]
-    plain = {sp.diff(ux, s.t): sp.Symbol("udot_x", real=True), sp.diff(uy, s.t): sp.Symbol("udot_y", real=True),
-             ux: sp.Symbol("u_x", real=True), uy: sp.Symbol("u_y", real=True),
-             s.V_x: s.Vx, s.V_y: s.Vy}
+    plain = {
+        sp.diff(ux, s.t): sp.Symbol("udot_x", real=True),
+        sp.diff(uy, s.t): sp.Symbol("udot_y", real=True),
+        ux: sp.Symbol("u_x", real=True),
+        uy: sp.Symbol("u_y", real=True),
+        s.V_x: s.Vx,
+        s.V_y: s.Vy,
+    }
     return {
         "lagrangian": L,
         "u_x_ddot": sp.expand(ax.subs(plain)),

@@ -34,7 +34,8 @@ def printed_forms() -> dict[str, sp.Expr]:
     kt = s.k * s.th
     J_eq = s.M_T * s.rho**2 / s.k**2 + s.J_r
     return {
-        "(6a) F_N": s.M_T * s.rho * s.k**2 * s.Omega**2 - s.K_s * s.rho
+        "(6a) F_N": s.M_T * s.rho * s.k**2 * s.Omega**2
+        - s.K_s * s.rho
         + s.N * (s.Vx * sp.cos(kt) + s.Vy * sp.sin(kt)),
         "(6b) J_eq": J_eq,
         "(6b) damping": s.k * s.d * s.rho**2,
@@ -91,67 +92,147 @@ def term_checks() -> tuple[TermCheck, ...]:
     s = S
     pf = printed_forms()
     dA, dB = derive(A), derive(B)
-    coeffs = {c: sp.Matrix([d.shaft_inertia, d.shaft_damping, d.drive_gain, 1])
-              for c, d in ((A, dA), (B, dB))}
+    coeffs = {
+        c: sp.Matrix([d.shaft_inertia, d.shaft_damping, d.drive_gain, 1])
+        for c, d in ((A, dA), (B, dB))
+    }
     checks: list[TermCheck] = []
 
-    def add(eq: str, printed: sp.Expr, derived_a: sp.Expr, derived_b: sp.Expr, why: str,
-            compare=_same) -> None:
-        checks.append(TermCheck(eq, printed, derived_a, compare(printed, derived_a),
-                                compare(printed, derived_b), why))
+    def add(
+        eq: str, printed: sp.Expr, derived_a: sp.Expr, derived_b: sp.Expr, why: str, compare=_same
+    ) -> None:
+        checks.append(
+            TermCheck(
+                eq,
+                printed,
+                derived_a,
+                compare(printed, derived_a),
+                compare(printed, derived_b),
+                why,
+            )
+        )
 
-    add("(6a) F_N", pf["(6a) F_N"], _fn_printed_symmetric(A), _fn_printed_symmetric(B),
+    add(
+        "(6a) F_N",
+        pf["(6a) F_N"],
+        _fn_printed_symmetric(A),
+        _fn_printed_symmetric(B),
         "Matches α = kθ. Under the printed constraint θ = kα the centrifugal term would be "
-        "M_T ρ Ω²/k² and the angle θ/k: (6a) already uses α = kθ, contradicting (4).")
-    add("(6b) J_eq", pf["(6b) J_eq"], dA.shaft_inertia, dB.shaft_inertia,
+        "M_T ρ Ω²/k² and the angle θ/k: (6a) already uses α = kθ, contradicting (4).",
+    )
+    add(
+        "(6b) J_eq",
+        pf["(6b) J_eq"],
+        dA.shaft_inertia,
+        dB.shaft_inertia,
         "Printed M_T ρ²/k² + J_r follows θ = kα (k = 1/178). With α = kθ, k = 178 the ring "
-        "reflects as M_T k² ρ²; the printed ring term (~2e-17 kg·m² with the preset) would make its "
-        "inertia vanish.")
-    add("(6b) damping", pf["(6b) damping"], dA.shaft_damping, dB.shaft_damping,
-        "Printed k d ρ² matches neither convention: k² d ρ² (α = kθ) or d ρ²/k² (θ = kα).")
-    add("(6b) drive gain", pf["(6b) drive gain"], dA.drive_gain, dB.drive_gain,
-        "Printed N ρ / k follows θ = kα; with α = kθ the torque per volt of V_q is k N ρ.")
-    add("(6b) as a whole", pf["(6b) coefficients"], coeffs[A], coeffs[B],
+        "reflects as M_T k² ρ²; the printed ring term (~2e-17 kg·m² with the preset) "
+        "would make its "
+        "inertia vanish.",
+    )
+    add(
+        "(6b) damping",
+        pf["(6b) damping"],
+        dA.shaft_damping,
+        dB.shaft_damping,
+        "Printed k d ρ² matches neither convention: k² d ρ² (α = kθ) or d ρ²/k² (θ = kα).",
+    )
+    add(
+        "(6b) drive gain",
+        pf["(6b) drive gain"],
+        dA.drive_gain,
+        dB.drive_gain,
+        "Printed N ρ / k follows θ = kα; with α = kθ the torque per volt of V_q is k N ρ.",
+    )
+    add(
+        "(6b) as a whole",
+        pf["(6b) coefficients"],
+        coeffs[A],
+        coeffs[B],
         "No common factor makes the printed (J_eq, damping, gain, 1) proportional to a "
-        "derived shaft equation.", compare=_proportional)
-    add("(7a) Q_x", pf["(7a) Q_x"], dA.charges[0], dB.charges[0],
-        "Matches α = kθ (the printed angle kθ).")
-    add("(7b) Q_y", pf["(7b) Q_y"], dA.charges[1], dB.charges[1],
-        "Matches α = kθ (the printed angle kθ).")
+        "derived shaft equation.",
+        compare=_proportional,
+    )
+    add(
+        "(7a) Q_x",
+        pf["(7a) Q_x"],
+        dA.charges[0],
+        dB.charges[0],
+        "Matches α = kθ (the printed angle kθ).",
+    )
+    add(
+        "(7b) Q_y",
+        pf["(7b) Q_y"],
+        dA.charges[1],
+        dB.charges[1],
+        "Matches α = kθ (the printed angle kθ).",
+    )
     tm_b = sp.simplify(torque_from_phase() * dB.drive_gain / dA.drive_gain)
-    add("(11) T_m", pf["(11) T_m"], torque_from_phase(), tm_b,
+    add(
+        "(11) T_m",
+        pf["(11) T_m"],
+        torque_from_phase(),
+        tm_b,
         "The printed N ρ V sin φ drops the gear ratio: k N ρ V sin φ (α = kθ) or "
-        "N ρ V sin φ / k (θ = kα). Eq. (8) and (9) carry 1/k, the θ = kα form.")
+        "N ρ V sin φ / k (θ = kα). Eq. (8) and (9) carry 1/k, the θ = kα form.",
+    )
     dq = dq_equations()
     fn13 = dq["normal_force_symmetric"].subs(S.M_T, S.M + S.M_s)
-    add("(13a) F_N", pf["(13a) F_N"], fn13, fn13.subs(s.k, 1 / s.k),
-        "Matches α = kθ with the corrected transform (12).")
-    add("(13b) as a whole", pf["(13b) coefficients"], coeffs[A], coeffs[B],
+    add(
+        "(13a) F_N",
+        pf["(13a) F_N"],
+        fn13,
+        fn13.subs(s.k, 1 / s.k),
+        "Matches α = kθ with the corrected transform (12).",
+    )
+    add(
+        "(13b) as a whole",
+        pf["(13b) coefficients"],
+        coeffs[A],
+        coeffs[B],
         "Printed J_eq Ω̇ + k d ρ² Ω = N ρ V_q + k T: (6b) times k on the right only. "
         "Derived (α = kθ): (J_r + M_T k² ρ²) Ω̇ + k² d ρ² Ω = k N ρ V_q + T. No single "
-        "convention makes all its ratios consistent.", compare=_proportional)
+        "convention makes all its ratios consistent.",
+        compare=_proportional,
+    )
     # (12): with the printed matrix, the projection of V on the ring direction is not V_d.
     al = dA.electric_angle
     vxy = dq_rotation_printed(al) * sp.Matrix([s.Vd, s.Vq])
     proj_printed = sp.simplify(sp.trigsimp(vxy[0] * sp.cos(al) + vxy[1] * sp.sin(al)))
-    add("(12) transform", proj_printed, s.Vd, s.Vd,
+    add(
+        "(12) transform",
+        proj_printed,
+        s.Vd,
+        s.Vd,
         "With the printed matrix [[cos, sin], [−sin, cos]] the d component would not be "
         "the projection n·V of (6a); the matrix is transposed. The consistent map is "
         "z_xy = [[cos α, −sin α], [sin α, cos α]] z_dq, which with (10) gives "
-        "V_d = V cos φ and V_q = V sin φ.")
+        "V_d = V cos φ and V_q = V sin φ.",
+    )
     return tuple(checks)
 
 
 def other_remarks() -> tuple[tuple[str, str], ...]:
     """Misprints that are not a single term of (6)–(13), with the reason."""
     return (
-        ("(1) factor 2", "F_a = 2(N V − K_s u) disagrees with the Lagrangian (3), which gives "
-         "N V − K_s u per axis; the derivation follows (3) (a factor 2 can be absorbed into "
-         "N and K_s)."),
-        ("Lagrange procedure", "The dissipation enters as −∂W_diss/∂q̇ (Rayleigh), not "
-         "−∂W_diss/∂q as printed; ∂/∂q of (5) would add a spurious r α̇² force."),
-        ("(4) constraint", "θ − kα = 0 as printed needs k = 1/178, but (6a), (7), (10) and "
-         "sec. V use α = kθ with k = 178; the toolkit uses α − kθ = 0."),
-        ("(8)/(9) T_m", "The printed 1/k factor follows θ = kα; with α = kθ, "
-         "T_m = k N ρ V_q = k u ∧ F."),
+        (
+            "(1) factor 2",
+            "F_a = 2(N V − K_s u) disagrees with the Lagrangian (3), which gives "
+            "N V − K_s u per axis; the derivation follows (3) (a factor 2 can be absorbed into "
+            "N and K_s).",
+        ),
+        (
+            "Lagrange procedure",
+            "The dissipation enters as −∂W_diss/∂q̇ (Rayleigh), not "
+            "−∂W_diss/∂q as printed; ∂/∂q of (5) would add a spurious r α̇² force.",
+        ),
+        (
+            "(4) constraint",
+            "θ − kα = 0 as printed needs k = 1/178, but (6a), (7), (10) and "
+            "sec. V use α = kθ with k = 178; the toolkit uses α − kθ = 0.",
+        ),
+        (
+            "(8)/(9) T_m",
+            "The printed 1/k factor follows θ = kα; with α = kθ, T_m = k N ρ V_q = k u ∧ F.",
+        ),
     )

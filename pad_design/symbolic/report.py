@@ -29,12 +29,26 @@ def _plain_time(expr: sp.Expr) -> sp.Expr:
     """Show r(t), α(t), ... as r, α with dots for derivatives (for printing only)."""
     s = S
     reps = {}
-    for f, name in ((s.r, "r"), (s.alpha, "alpha"), (s.theta, "theta"), (s.V_x, "V_x"),
-                    (s.V_y, "V_y")):
-        reps[sp.diff(f, s.t, 2)] = sp.Symbol(f"\\ddot{{{name}}}" if name != "alpha" else "\\ddot{\\alpha}")
-        reps[sp.diff(f, s.t)] = sp.Symbol(f"\\dot{{{name}}}" if name != "alpha" else "\\dot{\\alpha}")
-    for f, name in ((s.r, "r"), (s.alpha, "alpha"), (s.theta, "theta"), (s.V_x, "V_x"),
-                    (s.V_y, "V_y")):
+    for f, name in (
+        (s.r, "r"),
+        (s.alpha, "alpha"),
+        (s.theta, "theta"),
+        (s.V_x, "V_x"),
+        (s.V_y, "V_y"),
+    ):
+        reps[sp.diff(f, s.t, 2)] = sp.Symbol(
+            f"\\ddot{{{name}}}" if name != "alpha" else "\\ddot{\\alpha}"
+        )
+        reps[sp.diff(f, s.t)] = sp.Symbol(
+            f"\\dot{{{name}}}" if name != "alpha" else "\\dot{\\alpha}"
+        )
+    for f, name in (
+        (s.r, "r"),
+        (s.alpha, "alpha"),
+        (s.theta, "theta"),
+        (s.V_x, "V_x"),
+        (s.V_y, "V_y"),
+    ):
         reps[f] = sp.Symbol(name)
     return expr.subs(reps)
 
@@ -48,21 +62,36 @@ def _equations() -> list[tuple[str, str, sp.Expr, sp.Expr | None]]:
     lag = lagrangian_terms()
     Jeq_p = pf["(6b) J_eq"]
     rot = dq_rotation(sp.Symbol("alpha"))
-    shaft_sym = sp.Eq(symmetric(dA.shaft_inertia) * sp.Symbol("\\dot{\\Omega}")
-                      + dA.shaft_damping * s.Omega,
-                      dA.drive_gain * (-s.Vx * sp.sin(s.k * s.th) + s.Vy * sp.cos(s.k * s.th)) + s.T)
-    shaft_p = sp.Eq(sp.Symbol("J_{eq}") * sp.Symbol("\\dot{\\Omega}") + s.k * s.d * s.rho**2 * s.Omega,
-                    s.N * s.rho / s.k * (-s.Vx * sp.sin(s.k * s.th) + s.Vy * sp.cos(s.k * s.th)) + s.T)
-    sh13 = sp.Eq(symmetric(dA.shaft_inertia) * sp.Symbol("\\dot{\\Omega}") + dA.shaft_damping * s.Omega,
-                 dA.drive_gain * s.Vq + s.T)
-    sh13_p = sp.Eq(sp.Symbol("J_{eq}") * sp.Symbol("\\dot{\\Omega}") + s.k * s.d * s.rho**2 * s.Omega,
-                   s.N * s.rho * s.Vq + s.k * s.T)
+    shaft_sym = sp.Eq(
+        symmetric(dA.shaft_inertia) * sp.Symbol("\\dot{\\Omega}") + dA.shaft_damping * s.Omega,
+        dA.drive_gain * (-s.Vx * sp.sin(s.k * s.th) + s.Vy * sp.cos(s.k * s.th)) + s.T,
+    )
+    shaft_p = sp.Eq(
+        sp.Symbol("J_{eq}") * sp.Symbol("\\dot{\\Omega}") + s.k * s.d * s.rho**2 * s.Omega,
+        s.N * s.rho / s.k * (-s.Vx * sp.sin(s.k * s.th) + s.Vy * sp.cos(s.k * s.th)) + s.T,
+    )
+    sh13 = sp.Eq(
+        symmetric(dA.shaft_inertia) * sp.Symbol("\\dot{\\Omega}") + dA.shaft_damping * s.Omega,
+        dA.drive_gain * s.Vq + s.T,
+    )
+    sh13_p = sp.Eq(
+        sp.Symbol("J_{eq}") * sp.Symbol("\\dot{\\Omega}") + s.k * s.d * s.rho**2 * s.Omega,
+        s.N * s.rho * s.Vq + s.k * s.T,
+    )
     return [
-        ("(3)", "Lagrangian L = L_x + L_y + L_s + L_r (K_x, K_y per axis)",
-         _plain_time(sp.expand(sum(lag.values()))), None),
+        (
+            "(3)",
+            "Lagrangian L = L_x + L_y + L_s + L_r (K_x, K_y per axis)",
+            _plain_time(sp.expand(sum(lag.values()))),
+            None,
+        ),
         ("(5)", "Rayleigh dissipation", _plain_time(sp.simplify(rayleigh())), None),
-        ("(4)", "Constraints (toolkit: alpha - k theta = 0)",
-         sp.Matrix([sp.Symbol("r") - s.rho, sp.Symbol("alpha") - s.k * s.th]), None),
+        (
+            "(4)",
+            "Constraints (toolkit: alpha - k theta = 0)",
+            sp.Matrix([sp.Symbol("r") - s.rho, sp.Symbol("alpha") - s.k * s.th]),
+            None,
+        ),
         ("(6a)", "Normal force F_N (K_x = K_y = K_s)", symmetric(dA.normal_force), pf["(6a) F_N"]),
         ("(6a')", "Normal force with K_x != K_y", dA.normal_force, None),
         ("(6b)", "Shaft equation (K_x = K_y)", shaft_sym, shaft_p),
@@ -70,13 +99,28 @@ def _equations() -> list[tuple[str, str, sp.Expr, sp.Expr | None]]:
         ("(6b')", "Shaft acceleration with the 2 alpha ripple (K_x != K_y)", dA.omega_dot, None),
         ("(7a)", "Charge Q_x", dA.charges[0], pf["(7a) Q_x"]),
         ("(7b)", "Charge Q_y", dA.charges[1], pf["(7b) Q_y"]),
-        ("(8)", "Electromechanical torque T_m",
-         dA.drive_gain * (-s.Vx * sp.sin(sp.Symbol("alpha")) + s.Vy * sp.cos(sp.Symbol("alpha"))),
-         s.N * s.rho / s.k * (-s.Vx * sp.sin(sp.Symbol("alpha")) + s.Vy * sp.cos(sp.Symbol("alpha")))),
+        (
+            "(8)",
+            "Electromechanical torque T_m",
+            dA.drive_gain
+            * (-s.Vx * sp.sin(sp.Symbol("alpha")) + s.Vy * sp.cos(sp.Symbol("alpha"))),
+            s.N
+            * s.rho
+            / s.k
+            * (-s.Vx * sp.sin(sp.Symbol("alpha")) + s.Vy * sp.cos(sp.Symbol("alpha"))),
+        ),
         ("(11)", "Torque under the supply law (10)", torque_from_phase(), pf["(11) T_m"]),
-        ("(12)", "Rotating-frame map z_xy = R(alpha) z_dq (corrected)", rot,
-         sp.Matrix([[sp.cos(sp.Symbol("alpha")), sp.sin(sp.Symbol("alpha"))],
-                    [-sp.sin(sp.Symbol("alpha")), sp.cos(sp.Symbol("alpha"))]])),
+        (
+            "(12)",
+            "Rotating-frame map z_xy = R(alpha) z_dq (corrected)",
+            rot,
+            sp.Matrix(
+                [
+                    [sp.cos(sp.Symbol("alpha")), sp.sin(sp.Symbol("alpha"))],
+                    [-sp.sin(sp.Symbol("alpha")), sp.cos(sp.Symbol("alpha"))],
+                ]
+            ),
+        ),
         ("(13a)", "Normal force in the d, q frame", dq["normal_force_symmetric"], pf["(13a) F_N"]),
         ("(13b)", "Shaft equation in the d, q frame", sh13, sh13_p),
     ]
@@ -103,28 +147,46 @@ def render(fmt: str = "text") -> str:
     out: list[str] = []
     md, tex = fmt == "markdown", fmt == "latex"
     if md:
-        out += ["# Derived equations of the PAD model",
-                "",
-                "Generated by `python -m pad_design.symbolic.regenerate` (also "
-                "`pad-design derive --format markdown`) from `pad_design/symbolic/derivation.py`. "
-                "Do not edit; `tests/test_generated.py` fails when this file is stale.",
-                "",
-                "Convention: electric angle α = kθ with k = 178 (one electric revolution moves the "
-                "shaft one tooth). Constraints (4) are imposed with Lagrange multipliers, the "
-                "Rayleigh function (5) enters as −∂R/∂q̇, and the contact force is F_N = −λ_r.",
-                ""]
+        out += [
+            "# Derived equations of the PAD model",
+            "",
+            "Generated by `python -m pad_design.symbolic.regenerate` (also "
+            "`pad-design derive --format markdown`) from `pad_design/symbolic/derivation.py`. "
+            "Do not edit; `tests/test_generated.py` fails when this file is stale.",
+            "",
+            "Convention: electric angle α = kθ with k = 178 (one electric revolution moves the "
+            "shaft one tooth). Constraints (4) are imposed with Lagrange multipliers, the "
+            "Rayleigh function (5) enters as −∂R/∂q̇, and the contact force is F_N = −λ_r.",
+            "",
+        ]
     elif tex:
-        out += ["% Derived equations of the PAD model (pad-design), convention alpha = k theta", ""]
+        out += [
+            "% Derived equations of the PAD model (pad-design), convention alpha = k theta",
+            "",
+        ]
     else:
         out += ["Derived equations of the PAD model (convention: alpha = k*theta, k = 178)", ""]
     for label, desc, derived, printed in _equations():
         if md:
-            out += [f"## {label} {desc}", "", "Derived:", "", "$$", _fmt_expr(derived, "latex"), "$$", ""]
+            out += [
+                f"## {label} {desc}",
+                "",
+                "Derived:",
+                "",
+                "$$",
+                _fmt_expr(derived, "latex"),
+                "$$",
+                "",
+            ]
             if printed is not None:
                 out += ["Printed in the paper:", "", "$$", _fmt_expr(printed, "latex"), "$$", ""]
         elif tex:
-            out += [f"% {label} {desc}", r"\begin{equation}", _fmt_expr(derived, "latex"),
-                    r"\end{equation}"]
+            out += [
+                f"% {label} {desc}",
+                r"\begin{equation}",
+                _fmt_expr(derived, "latex"),
+                r"\end{equation}",
+            ]
             if printed is not None:
                 out += [f"% printed: {_fmt_expr(printed, 'latex')}"]
             out += [""]
@@ -139,16 +201,25 @@ def render(fmt: str = "text") -> str:
 def _misprint_table(fmt: str) -> list[str]:
     rows = []
     for c in term_checks():
-        verdict = ("matches" if c.matches_alpha_k_theta else
-                   "misprint (follows θ = kα)" if c.matches_theta_k_alpha else
-                   "misprint (neither convention)")
+        verdict = (
+            "matches"
+            if c.matches_alpha_k_theta
+            else "misprint (follows θ = kα)"
+            if c.matches_theta_k_alpha
+            else "misprint (neither convention)"
+        )
         rows.append((c.equation, verdict, c.explanation))
     rows += [(name, "misprint", why) for name, why in other_remarks()]
     if fmt == "markdown":
-        lines = ["## Printed terms checked against the derivation", "",
-                 "Each verdict is computed by `sympy.simplify(printed - derived) == 0` in both gear "
-                 "conventions (`pad_design.symbolic.misprints`).", "",
-                 "| equation | verdict | explanation |", "|---|---|---|"]
+        lines = [
+            "## Printed terms checked against the derivation",
+            "",
+            "Each verdict is computed by `sympy.simplify(printed - derived) == 0` in both gear "
+            "conventions (`pad_design.symbolic.misprints`).",
+            "",
+            "| equation | verdict | explanation |",
+            "|---|---|---|",
+        ]
         lines += [f"| {a} | {b} | {c} |" for a, b, c in rows]
         return [*lines, ""]
     if fmt == "latex":

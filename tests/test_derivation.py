@@ -1,0 +1,129 @@
+"""The symbolic derivation against the closed forms the issue names.
+
+Every comparison is ``sympy.simplify(a - b) == 0``, never a string comparison.
+"""
+
+import pytest
+import sympy as sp
+
+from pad_design.symbolic.derivation import (
+    S,
+    derive,
+    dq_equations,
+    free_ring_equations,
+    lagrangian_terms,
+    symmetric,
+    torque_from_phase,
+)
+from pad_design.symbolic.misprints import term_checks
+
+s = S
+
+
+def same(a, b):
+    return sp.simplify(sp.expand(a - b)) == 0
+
+
+@pytest.fixture(scope="module")
+def d():
+    return derive("alpha=k*theta")
+
+
+def test_normal_force_closed_form(d):
+    expected = (
+        s.N * (s.Vx * sp.cos(s.k * s.th) + s.Vy * sp.sin(s.k * s.th))
+        - s.K_s * s.rho
+        + s.M_T * s.rho * s.k**2 * s.Omega**2
+    )
+    assert same(symmetric(d.normal_force), expected)
+
+
+def test_shaft_equation_closed_form(d):
+    j_eq = s.J_r + s.M_T * s.k**2 * s.rho**2
+    assert same(d.shaft_inertia, j_eq)
+    assert same(d.shaft_damping, s.k**2 * s.d * s.rho**2)
+    assert same(d.drive_gain, s.k * s.N * s.rho)
+    vq = -s.Vx * sp.sin(s.k * s.th) + s.Vy * sp.cos(s.k * s.th)
+    expected = (s.k * s.N * s.rho * vq + s.T - s.k**2 * s.d * s.rho**2 * s.Omega) / j_eq
+    assert same(symmetric(d.omega_dot), expected)
+
+
+def test_asymmetric_stiffness_gives_2alpha_ripple(d):
+    """K_x != K_y: the torque gets k ρ² (K_x − K_y)/2 · sin 2α (notes: 2α ripple)."""
+    j_eq = s.J_r + s.M_T * s.k**2 * s.rho**2
+    ripple = sp.expand(d.omega_dot * j_eq - symmetric(d.omega_dot).subs(s.K_s, 0) * j_eq)
+    expected = s.k * s.rho**2 * (s.K_x - s.K_y) / 2 * sp.sin(2 * s.k * s.th)
+    assert same(ripple, expected)
+
+
+def test_torque_under_supply_law():
+    """Eq. (11) derived: T_m = k N ρ V sin φ."""
+    assert same(torque_from_phase(), s.k * s.N * s.rho * s.V * sp.sin(s.phi))
+
+
+def test_dq_decoupling():
+    """(13): V_d only in F_N, V_q only in the torque."""
+    dq = dq_equations()
+    assert sp.diff(dq["omega_dot"], s.Vd) == 0
+    assert sp.diff(dq["normal_force"], s.Vq) == 0
+    assert same(sp.diff(dq["normal_force"], s.Vd), s.N)
+    assert same(
+        sp.diff(dq["omega_dot_symmetric"], s.Vq) * (s.J_r + s.M_T * s.k**2 * s.rho**2),
+        s.k * s.N * s.rho,
+    )
+
+
+def test_charges(d):
+    assert same(d.charges[0], s.N * s.rho * sp.cos(s.k * s.th) + s.C * s.Vx)
+    assert same(d.charges[1], s.N * s.rho * sp.sin(s.k * s.th) + s.C * s.Vy)
+
+
+def test_tooth_torque_balances_the_shaft(d):
+    """J_r Ω̇ = T − k λ_g: the multiplier is the torque the mesh carries."""
+    shaft_residual = s.J_r * s.Omega_dot - s.T + s.k * d.tooth_torque
+    omega_dot = d.omega_dot
+    assert same(shaft_residual.subs(s.Omega_dot, omega_dot), 0)
+
+
+def test_printed_convention_gives_printed_inertia():
+    """With θ = kα (k = 1/178) the printed J_eq = M_T ρ²/k² + J_r is what comes out."""
+    d_b = derive("theta=k*alpha")
+    assert same(d_b.shaft_inertia, s.M_T * s.rho**2 / s.k**2 + s.J_r)
+    assert same(d_b.drive_gain, s.N * s.rho / s.k)
+
+
+def test_cartesian_ring_lagrangian_is_the_papers():
+    """The free-ring Lagrangian in (u_x, u_y) equals (3) under u = r(cos α, sin α)."""
+    polar = sum(lagrangian_terms().values()) - lagrangian_terms()["L_r"]
+    cart = free_ring_equations()["lagrangian"]
+    sub = {s.u_x: s.r * sp.cos(s.alpha), s.u_y: s.r * sp.sin(s.alpha)}
+    cart_polar = cart.subs(sub).doit().subs(s.M_T, s.M + s.M_s)
+    assert same(sp.trigsimp(cart_polar - polar), 0)
+
+
+def test_free_ring_resonance():
+    """Rotor removed: ü_x = −(K_x/M_T) u_x − ... → ω_x² = K_x/M_T."""
+    ax = free_ring_equations()["u_x_ddot"]
+    assert same(sp.diff(ax, sp.Symbol("u_x", real=True)), -s.K_x / s.M_T)
+
+
+MISPRINT_VERDICTS = {
+    # equation: (matches α = kθ, matches θ = kα)
+    "(6a) F_N": (True, False),
+    "(6b) J_eq": (False, True),
+    "(6b) damping": (False, False),
+    "(6b) drive gain": (False, True),
+    "(6b) as a whole": (False, False),
+    "(7a) Q_x": (True, False),
+    "(7b) Q_y": (True, False),
+    "(11) T_m": (False, False),
+    "(13a) F_N": (True, False),
+    "(13b) as a whole": (False, False),
+    "(12) transform": (False, False),
+}
+
+
+def test_misprint_table_verdicts():
+    """The notes' findings: J_eq, drive gain follow θ = kα; damping and (13b) match neither."""
+    found = {c.equation: (c.matches_alpha_k_theta, c.matches_theta_k_alpha) for c in term_checks()}
+    assert found == MISPRINT_VERDICTS
