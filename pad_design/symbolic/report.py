@@ -25,35 +25,29 @@ __all__ = ["FORMATS", "render"]
 FORMATS = ("text", "latex", "markdown")
 
 
-def _plain_time(expr: sp.Expr) -> sp.Expr:
+def _dot(name: str, order: int, fmt: str) -> sp.Symbol:
+    """A printable symbol for a time derivative: LaTeX \\dot{r} or unicode ṙ."""
+    if fmt == "text":
+        name = {"alpha": "α", "theta": "θ", "Omega": "Ω"}.get(name, name)
+        return sp.Symbol(name + ("\u0307" if order == 1 else "\u0308"))
+    tex = {"alpha": "\\alpha", "theta": "\\theta", "Omega": "\\Omega"}.get(name, name)
+    return sp.Symbol(("\\dot{%s}" if order == 1 else "\\ddot{%s}") % tex)
+
+
+def _plain_time(expr: sp.Expr, fmt: str) -> sp.Expr:
     """Show r(t), α(t), ... as r, α with dots for derivatives (for printing only)."""
     s = S
+    pairs = ((s.r, "r"), (s.alpha, "alpha"), (s.theta, "theta"), (s.V_x, "V_x"), (s.V_y, "V_y"))
     reps = {}
-    for f, name in (
-        (s.r, "r"),
-        (s.alpha, "alpha"),
-        (s.theta, "theta"),
-        (s.V_x, "V_x"),
-        (s.V_y, "V_y"),
-    ):
-        reps[sp.diff(f, s.t, 2)] = sp.Symbol(
-            f"\\ddot{{{name}}}" if name != "alpha" else "\\ddot{\\alpha}"
-        )
-        reps[sp.diff(f, s.t)] = sp.Symbol(
-            f"\\dot{{{name}}}" if name != "alpha" else "\\dot{\\alpha}"
-        )
-    for f, name in (
-        (s.r, "r"),
-        (s.alpha, "alpha"),
-        (s.theta, "theta"),
-        (s.V_x, "V_x"),
-        (s.V_y, "V_y"),
-    ):
+    for f, name in pairs:
+        reps[sp.diff(f, s.t, 2)] = _dot(name, 2, fmt)
+        reps[sp.diff(f, s.t)] = _dot(name, 1, fmt)
+    for f, name in pairs:
         reps[f] = sp.Symbol(name)
     return expr.subs(reps)
 
 
-def _equations() -> list[tuple[str, str, sp.Expr, sp.Expr | None]]:
+def _equations(fmt: str) -> list[tuple[str, str, sp.Expr, sp.Expr | None]]:
     """(label, description, derived expression or equation, printed form or None)."""
     s = S
     dA = derive("alpha=k*theta")
@@ -62,30 +56,31 @@ def _equations() -> list[tuple[str, str, sp.Expr, sp.Expr | None]]:
     lag = lagrangian_terms()
     Jeq_p = pf["(6b) J_eq"]
     rot = dq_rotation(sp.Symbol("alpha"))
+    omega_dot = _dot("Omega", 1, fmt)
     shaft_sym = sp.Eq(
-        symmetric(dA.shaft_inertia) * sp.Symbol("\\dot{\\Omega}") + dA.shaft_damping * s.Omega,
+        symmetric(dA.shaft_inertia) * omega_dot + dA.shaft_damping * s.Omega,
         dA.drive_gain * (-s.Vx * sp.sin(s.k * s.th) + s.Vy * sp.cos(s.k * s.th)) + s.T,
     )
     shaft_p = sp.Eq(
-        sp.Symbol("J_{eq}") * sp.Symbol("\\dot{\\Omega}") + s.k * s.d * s.rho**2 * s.Omega,
+        sp.Symbol("J_{eq}") * omega_dot + s.k * s.d * s.rho**2 * s.Omega,
         s.N * s.rho / s.k * (-s.Vx * sp.sin(s.k * s.th) + s.Vy * sp.cos(s.k * s.th)) + s.T,
     )
     sh13 = sp.Eq(
-        symmetric(dA.shaft_inertia) * sp.Symbol("\\dot{\\Omega}") + dA.shaft_damping * s.Omega,
+        symmetric(dA.shaft_inertia) * omega_dot + dA.shaft_damping * s.Omega,
         dA.drive_gain * s.Vq + s.T,
     )
     sh13_p = sp.Eq(
-        sp.Symbol("J_{eq}") * sp.Symbol("\\dot{\\Omega}") + s.k * s.d * s.rho**2 * s.Omega,
+        sp.Symbol("J_{eq}") * omega_dot + s.k * s.d * s.rho**2 * s.Omega,
         s.N * s.rho * s.Vq + s.k * s.T,
     )
     return [
         (
             "(3)",
             "Lagrangian L = L_x + L_y + L_s + L_r (K_x, K_y per axis)",
-            _plain_time(sp.expand(sum(lag.values()))),
+            _plain_time(sp.trigsimp(sp.expand(sum(lag.values()))), fmt),
             None,
         ),
-        ("(5)", "Rayleigh dissipation", _plain_time(sp.simplify(rayleigh())), None),
+        ("(5)", "Rayleigh dissipation", _plain_time(sp.simplify(rayleigh()), fmt), None),
         (
             "(4)",
             "Constraints (toolkit: alpha - k theta = 0)",
@@ -166,7 +161,7 @@ def render(fmt: str = "text") -> str:
         ]
     else:
         out += ["Derived equations of the PAD model (convention: alpha = k*theta, k = 178)", ""]
-    for label, desc, derived, printed in _equations():
+    for label, desc, derived, printed in _equations(fmt):
         if md:
             out += [
                 f"## {label} {desc}",
