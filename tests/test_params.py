@@ -147,3 +147,28 @@ def test_derived_properties_follow_their_definitions():
     m = preset().motor
     assert m.stiffness_x_n_per_m == pytest.approx(m.total_mass_kg * (2 * math.pi * 720) ** 2)
     assert m.torque_constant_nm_per_v == pytest.approx(178 * m.force_factor_n_per_v * 25e-6)
+
+
+def test_atomic_write_keeps_old_file_on_failure(tmp_path):
+    from pad_design.io import atomic_open, atomic_write_text
+
+    target = tmp_path / "out.txt"
+    atomic_write_text(target, "old")
+    with pytest.raises(RuntimeError), atomic_open(target) as fh:
+        fh.write("half-written")
+        raise RuntimeError("simulated failure")
+    assert target.read_text() == "old"
+    assert [p.name for p in tmp_path.iterdir()] == ["out.txt"]  # no temporary left behind
+
+
+def test_atomic_write_gives_new_files_ordinary_permissions(tmp_path):
+    import os
+
+    from pad_design.io import atomic_write_text
+
+    umask = os.umask(0o022)
+    try:
+        atomic_write_text(tmp_path / "new.txt", "x")
+    finally:
+        os.umask(umask)
+    assert (tmp_path / "new.txt").stat().st_mode & 0o777 == 0o644
