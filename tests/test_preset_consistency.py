@@ -67,8 +67,8 @@ def test_rated_torque_within_100vpp_under_vector_control(rpm):
     amplitude = math.hypot(P.drive.vd_setpoint_v, vq)
     assert amplitude <= P.drive.voltage_limit_v  # 100 Vpp = 50 V peak
     # and contact holds at that operating point
-    fn = normal_force_dq(P, omega, 0.0, P.drive.vd_setpoint_v, vq)
-    assert fn > 0
+    theta = np.linspace(0, 2 * math.pi / P.motor.gear_ratio, 361)
+    assert np.min(normal_force_dq(P, omega, theta, P.drive.vd_setpoint_v, vq)) > 0
 
 
 def open_loop_min_amplitude(torque_nm, omega):
@@ -102,7 +102,8 @@ def test_open_loop_needs_about_90vpp_under_rated_load():
 
 def test_contact_holds_at_vd_10v():
     """Fig. 8 runs vector control at V_d = 10 V without losing contact."""
-    assert normal_force_dq(P, 0.0, 0.0, 10.0, 0.0) > 0
+    theta = np.linspace(0, 2 * math.pi / P.motor.gear_ratio, 361)  # one electric period
+    assert np.min(normal_force_dq(P, 0.0, theta, 10.0, 0.0)) > 0  # worst axis is the stiffer y
     assert P.motor.contact_voltage_v < 10.0
 
 

@@ -60,6 +60,8 @@ class TermCheck:
     matches_alpha_k_theta: bool
     matches_theta_k_alpha: bool
     explanation: str
+    #: False for misprints that no gear convention explains (e.g. a transposed matrix)
+    convention_dependent: bool = True
 
     @property
     def is_misprint(self) -> bool:
@@ -99,7 +101,13 @@ def term_checks() -> tuple[TermCheck, ...]:
     checks: list[TermCheck] = []
 
     def add(
-        eq: str, printed: sp.Expr, derived_a: sp.Expr, derived_b: sp.Expr, why: str, compare=_same
+        eq: str,
+        printed: sp.Expr,
+        derived_a: sp.Expr,
+        derived_b: sp.Expr,
+        why: str,
+        compare=_same,
+        convention_dependent: bool = True,
     ) -> None:
         checks.append(
             TermCheck(
@@ -109,6 +117,7 @@ def term_checks() -> tuple[TermCheck, ...]:
                 compare(printed, derived_a),
                 compare(printed, derived_b),
                 why,
+                convention_dependent,
             )
         )
 
@@ -204,10 +213,12 @@ def term_checks() -> tuple[TermCheck, ...]:
         proj_printed,
         s.Vd,
         s.Vd,
-        "With the printed matrix [[cos, sin], [−sin, cos]] the d component would not be "
-        "the projection n·V of (6a); the matrix is transposed. The consistent map is "
+        "Not a gear-convention matter: the printed [[cos, sin], [−sin, cos]] is the inverse "
+        "map (xy → dq) written as dq → xy; used as printed, the d component is not the "
+        "projection n·V of (6a). The consistent map is "
         "z_xy = [[cos α, −sin α], [sin α, cos α]] z_dq, which with (10) gives "
         "V_d = V cos φ and V_q = V sin φ.",
+        convention_dependent=False,
     )
     return tuple(checks)
 
@@ -224,7 +235,18 @@ def other_remarks() -> tuple[tuple[str, str], ...]:
         (
             "Lagrange procedure",
             "The dissipation enters as −∂W_diss/∂q̇ (Rayleigh), not "
-            "−∂W_diss/∂q as printed; ∂/∂q of (5) would add a spurious r α̇² force.",
+            "−∂W_diss/∂q as printed: taken literally, ∂/∂r of (5) adds a spurious d r α̇² "
+            "force and ∂/∂α = 0 removes all damping from (6b).",
+        ),
+        (
+            "W_c sign",
+            "With W_c = +(r − ρ) F_N and +∂W_c/∂q as printed, the procedure gives −F_N of "
+            "(6a); the printed (6a) holds with F_N = −λ_r, the force with which the ring "
+            "presses on the gear (positive in contact), which the toolkit uses.",
+        ),
+        (
+            "n·F (sec. III-A)",
+            "(V_x cos α + V_y sin α) = n·F misses the factor N: n·F = N (V_x cos α + V_y sin α).",
         ),
         (
             "(4) constraint",

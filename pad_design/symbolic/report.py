@@ -197,7 +197,9 @@ def _misprint_table(fmt: str) -> list[str]:
     rows = []
     for c in term_checks():
         verdict = (
-            "matches"
+            "misprint (no convention: transposed)"
+            if not c.convention_dependent
+            else "matches"
             if c.matches_alpha_k_theta
             else "misprint (follows θ = kα)"
             if c.matches_theta_k_alpha
