@@ -89,7 +89,7 @@ def load_torque(load: Load, theta: np.ndarray | float, omega: np.ndarray | float
     The lever torque is ``−m g L cos(θ − θ0)``: it opposes forward rotation
     while the lever rises from horizontal.
     """
-    del omega  # the load models here do not depend on speed (viscous loss is the motor's)
+    _ = omega  # the load models here do not depend on speed (viscous loss is the motor's)
     lever = (
         -load.lever_mass_kg
         * STANDARD_GRAVITY_M_S2

@@ -16,7 +16,7 @@ from pad_design import __version__
 from pad_design.errors import PadDesignError
 
 #: subcommand modules, in the order --help lists them
-COMMANDS = ("derive",)
+COMMANDS = ("derive", "tune", "simulate", "pullout_map")
 
 
 class _Parser(argparse.ArgumentParser):

@@ -1,0 +1,161 @@
+"""``pad-design simulate``: one nonlinear run of the sampled drive, with its pull-out report."""
+
+from __future__ import annotations
+
+import argparse
+import math
+
+from pad_design.errors import InputError
+
+LOAD_HELP = (
+    "load: a torque ('15mNm', positive brakes the shaft) or a lever "
+    "'lever:mass=30g,length=5cm[,zero=90deg]' (horizontal at θ = zero)"
+)
+
+
+def add_common(p: argparse.ArgumentParser) -> None:
+    """Options shared by ``simulate`` and ``pullout-map``."""
+    p.add_argument("--params", metavar="FILE", help="parameter TOML (default: embedded preset)")
+    p.add_argument("--duration", default="0.5s", help="run length (default 0.5s)")
+    p.add_argument(
+        "--bandwidth",
+        default="13Hz",
+        help="speed-loop crossover for vector mode (default 13Hz; PI with a lever)",
+    )
+
+
+def register(sub: argparse._SubParsersAction) -> None:
+    """Add the ``simulate`` subcommand."""
+    p = sub.add_parser(
+        "simulate",
+        help="simulate the nonlinear PAD with the sampled drive and report the pull-out margins",
+        description="Simulate the ring, contact, mesh and shaft with the sampled "
+        "vector control or the open-loop generator; print the PulloutReport. "
+        "Exit 1 when the run pulls out (teeth slip or stall).",
+    )
+    p.add_argument("--mode", choices=("vector", "open"), default="vector")
+    g = p.add_mutually_exclusive_group()
+    g.add_argument("--speed", help="shaft speed (rpm, rad/s, rev/s); default 0.56rev/s")
+    g.add_argument("--frequency", help="electric frequency (Hz)")
+    p.add_argument("--voltage", default="100Vpp", help="open-loop amplitude (default 100Vpp)")
+    p.add_argument("--vd", help="vector-mode V_d (default: the parameter set's)")
+    p.add_argument("--load", default="none", help=LOAD_HELP)
+    p.add_argument("--ramp", default="0.1s", help="ramp time of the frequency/speed (0: step)")
+    add_common(p)
+    p.add_argument("--csv", metavar="FILE", help="write the recorded channels as CSV")
+    p.add_argument("--plot", metavar="FILE", help="plot speed and Δα (PNG/PDF/SVG)")
+    p.set_defaults(run=run)
+
+
+def parse_load(text: str, base):
+    """``none``, a torque, or ``lever:mass=..,length=..[,zero=..]`` → (label, Load)."""
+    from dataclasses import replace
+
+    from pad_design.units import parse_quantity
+
+    text = text.strip()
+    if text in ("", "none", "0"):
+        return "none", base
+    if text.startswith("lever:"):
+        fields = {}
+        for part in text[6:].split(","):
+            key, sep, value = part.partition("=")
+            if not sep or key.strip() not in ("mass", "length", "zero"):
+                raise InputError(f"--load {text!r}: expected lever:mass=..,length=..[,zero=..]")
+            fields[key.strip()] = value.strip()
+        if "mass" not in fields:
+            raise InputError(f"--load {text!r}: the lever needs mass=...")
+        mass = parse_quantity(fields["mass"], "mass", name="--load mass", allow_zero=False)
+        length = parse_quantity(
+            fields.get("length", "5cm"), "length", name="--load length", allow_zero=False
+        )
+        zero = parse_quantity(
+            fields.get("zero", "90deg"), "angle", name="--load zero", allow_negative=True
+        )
+        return text, replace(
+            base, lever_mass_kg=mass, lever_length_m=length, lever_zero_angle_rad=zero
+        )
+    torque = parse_quantity(text, "torque", name="--load", allow_negative=True)
+    return text, replace(base, torque_nm=-torque)
+
+
+def electric_hz(args, k: int) -> float:
+    """The electric frequency from --speed or --frequency (default 0.56 rev/s)."""
+    from pad_design.units import parse_quantity
+
+    if args.frequency is not None:
+        return parse_quantity(args.frequency, "frequency", name="--frequency", allow_zero=False)
+    speed = parse_quantity(
+        args.speed or "0.56rev/s", "angular_speed", name="--speed", allow_zero=False
+    )
+    return speed * k / (2 * math.pi)
+
+
+def controller_for(params, bandwidth_hz: float, vd_v: float):
+    """The tuned controller (PI when the load adds inertia) at ``vd_v``."""
+    from pad_design.simulation.drive import tuned_controller
+
+    kind = "pi" if params.load.total_inertia_kgm2 > 0 else "i"
+    return tuned_controller(params, bandwidth_hz, vd_v=vd_v, controller=kind)[0]
+
+
+def run(args: argparse.Namespace) -> int:
+    """Simulate, print the report, write CSV/plot; 1 when it pulls out."""
+    from pad_design.io import atomic_write_text
+    from pad_design.params import load_params
+    from pad_design.simulation.drive import OpenLoopDrive, VectorDrive, frequency_ramp
+    from pad_design.simulation.integrate import simulate
+    from pad_design.simulation.model import PadModel
+    from pad_design.simulation.report import pullout_report
+    from pad_design.units import parse_quantity
+
+    params = load_params(args.params)
+    k = params.motor.gear_ratio
+    label, load = parse_load(args.load, params.load)
+    params = params.replace(load=load)
+    duration = parse_quantity(args.duration, "time", name="--duration", allow_zero=False)
+    ramp = parse_quantity(args.ramp, "time", name="--ramp")
+    f_e = electric_hz(args, k)
+    ref = 2 * math.pi * f_e / k
+    if args.mode == "vector":
+        vd = (
+            parse_quantity(args.vd, "voltage", name="--vd")
+            if args.vd is not None
+            else params.drive.vd_setpoint_v
+        )
+        if vd > params.drive.voltage_limit_v:
+            raise InputError(
+                f"--vd {args.vd}: exceeds the {params.drive.voltage_limit_v:g} V amplifier limit"
+            )
+        bw = parse_quantity(args.bandwidth, "frequency", name="--bandwidth", allow_zero=False)
+        ctrl = controller_for(params, bw, vd)
+        drive = VectorDrive(ctrl, (lambda t: ref * min(t / ramp, 1.0)) if ramp > 0 else ref)
+    else:
+        amp = parse_quantity(args.voltage, "voltage", name="--voltage", allow_zero=False)
+        drive = OpenLoopDrive(
+            amp,
+            frequency_ramp(f_e, 0.0, ramp) if ramp > 0 else f_e,
+            params.drive.sample_time_s,
+            k,
+            params.drive.voltage_limit_v,
+        )
+    res = simulate(PadModel(params), drive, duration)
+    rep = pullout_report(res, 0, target_speed_rad_s=ref)
+    print(
+        f"{args.mode} drive, {f_e:g} Hz electric ({ref:.4g} rad/s), load {label}, "
+        f"{res.duration_s:g} s"
+    )
+    print(rep.format())
+    if args.csv:
+        names = list(res.channels)
+        lines = ["t_s," + ",".join(names)]
+        for i, t in enumerate(res.t_s):
+            lines.append(f"{t:.6g}," + ",".join(f"{res[n][i, 0]:.9g}" for n in names))
+        atomic_write_text(args.csv, "\n".join(lines) + "\n")
+        print(f"wrote {args.csv}")
+    if args.plot:
+        from pad_design.plotting.pullout import plot_run
+
+        plot_run(res, args.plot, title=f"{args.mode}, {f_e:g} Hz, load {label}")
+        print(f"wrote {args.plot}")
+    return 0 if rep.passed else 1

@@ -1,0 +1,176 @@
+"""``pad-design tune``: tune the speed controller for a crossover and verify it.
+
+``run`` is structured as parse → tune/verify (API) → print → write outputs, so
+further outputs (e.g. a firmware header) are one more step at the end.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import shlex
+import sys
+from pathlib import Path
+
+from pad_design.firmware.cli_options import (
+    add_header_options,
+    check_header_options,
+    write_header_outputs,
+)
+
+DEFAULT_SPEEDS = "0,100,200,300,400,500Hz"
+
+
+def register(sub: argparse._SubParsersAction) -> None:
+    """Add the ``tune`` subcommand."""
+    p = sub.add_parser(
+        "tune",
+        help="tune the speed controller for a crossover and verify it over a speed grid",
+        description="Solve the speed-controller gain for a gain crossover of the sampled open "
+        "loop (ZOH + computation delay) and verify it at every speed of a grid: every crossing, "
+        "PM, GM, delay margin, Ms, closed-loop bandwidth and stability, then speed and "
+        "load steps. Exit 0 verified, 1 criteria not met, 2 bad input.",
+    )
+    p.add_argument(
+        "--bandwidth",
+        required=True,
+        metavar="F",
+        help="gain-crossover frequency of the discrete loop, e.g. 13Hz (0 < F ≤ fs/10)",
+    )
+    p.add_argument(
+        "--params",
+        metavar="FILE",
+        help="parameter file (TOML); default: the embedded pad7344 preset",
+    )
+    p.add_argument(
+        "--fs", metavar="F", help="sample rate, e.g. 4kHz (default: from the parameters)"
+    )
+    p.add_argument(
+        "--controller",
+        choices=("i", "pi"),
+        default="i",
+        help="i: the paper's integral controller (default); pi: Kp/Ki = J/B",
+    )
+    p.add_argument(
+        "--speeds",
+        metavar="LIST",
+        default=DEFAULT_SPEEDS,
+        help=f"electric speeds of the verification grid (default {DEFAULT_SPEEDS}); "
+        "the unit after the last value applies to all",
+    )
+    p.add_argument(
+        "--phase-margin",
+        metavar="DEG",
+        default="45deg",
+        help="minimum phase margin (default 45deg)",
+    )
+    p.add_argument(
+        "--gain-margin", metavar="DB", default="6", help="minimum gain margin in dB (default 6)"
+    )
+    p.add_argument(
+        "--max-sensitivity",
+        metavar="MS",
+        default="2",
+        help="maximum sensitivity peak Ms (default 2)",
+    )
+    p.add_argument("--json", metavar="FILE", help="write the full result as JSON (SI units)")
+    p.add_argument(
+        "--plot", metavar="DIR", help="write Bode, Nyquist and step-response PNGs into DIR"
+    )
+    p.add_argument("--quiet", action="store_true", help="print nothing; use the exit code")
+    add_header_options(p)  # --header, --format, --header-json, --reference-c
+    p.set_defaults(run=run)
+
+
+def _parse_speeds(text: str) -> list[float]:
+    from pad_design.errors import InputError
+    from pad_design.units import parse_quantity
+
+    parts = [s.strip() for s in text.split(",")]
+    if not parts or any(not s for s in parts):
+        raise InputError(f"--speeds: cannot read {text!r}; give e.g. {DEFAULT_SPEEDS}")
+    last = parts[-1]
+    unit = last.lstrip("0123456789.+-eE ")
+    values = []
+    for s in parts:
+        has_unit = s.lstrip("0123456789.+-eE ") != ""
+        values.append(
+            parse_quantity(s if has_unit else f"{s} {unit}", "frequency", name="--speeds")
+        )
+    return values
+
+
+def _parse_number(text: str, name: str, unit_suffixes: tuple[str, ...] = ()) -> float:
+    import math
+
+    from pad_design.errors import InputError
+
+    t = text.strip()
+    for suffix in unit_suffixes:
+        if t.lower().endswith(suffix):
+            t = t[: -len(suffix)].strip()
+            break
+    try:
+        value = float(t)
+    except ValueError:
+        raise InputError(f"{name}: cannot read {text!r} as a number") from None
+    if not math.isfinite(value) or value <= 0:
+        raise InputError(f"{name}: {text!r} must be a finite number > 0")
+    return value
+
+
+def run(args: argparse.Namespace) -> int:
+    """Parse, tune and verify, print the table, write the outputs; return the exit code."""
+    import math
+
+    from pad_design.params import load_params
+    from pad_design.tuning import tune
+    from pad_design.units import parse_quantity
+    from pad_design.verification import Criteria
+
+    # ---- parse
+    params = load_params(args.params)
+    if args.fs is not None:
+        fs_hz = parse_quantity(args.fs, "frequency", name="--fs", allow_zero=False)
+        params = params.replace(drive={"sample_rate_hz": fs_hz})
+    bandwidth_hz = parse_quantity(
+        args.bandwidth, "frequency", name="--bandwidth", allow_negative=True
+    )
+    speeds_hz = _parse_speeds(args.speeds)
+    pm_deg = math.degrees(
+        parse_quantity(args.phase_margin, "angle", name="--phase-margin", allow_zero=False)
+    )
+    criteria = Criteria(
+        pm_min_deg=pm_deg,
+        gm_min_db=_parse_number(args.gain_margin, "--gain-margin", ("db",)),
+        ms_max=_parse_number(args.max_sensitivity, "--max-sensitivity"),
+    )
+    command_line = shlex.join(["pad-design", *sys.argv[1:]])
+    check_header_options(args)
+
+    # ---- tune and verify
+    result = tune(
+        params, bandwidth_hz, args.controller, speeds_hz, criteria, command_line=command_line
+    )
+
+    # ---- print
+    if not args.quiet:
+        print(result.table(), end="")
+
+    # ---- write outputs
+    if args.json:
+        from pad_design.io import atomic_write_text
+
+        atomic_write_text(args.json, json.dumps(result.to_json(), indent=2) + "\n")
+        if not args.quiet:
+            print(f"wrote {args.json}")
+    if args.plot:
+        from pad_design.plotting.loop import write_plots
+
+        for path in write_plots(result, Path(args.plot)):
+            if not args.quiet:
+                print(f"wrote {path}")
+    for path in write_header_outputs(args, result, command_line):
+        if not args.quiet:
+            print(f"wrote {path}")
+    return 0 if result.passed else 1

@@ -1,0 +1,25 @@
+"""Firmware output: the C gain header and the reference C controller.
+
+* :mod:`pad_design.firmware.header` — ``pad_gains.h`` and its JSON sidecar;
+* :mod:`pad_design.firmware.fixed_point` — Q-format quantisation;
+* :mod:`pad_design.firmware.reference` — the C controller step that mirrors
+  :meth:`pad_design.controller.SpeedController.step` operation for operation;
+* :mod:`pad_design.firmware.cli_options` — the ``pad-design tune`` header options.
+
+The names below are imported on first use, so that ``pad-design --help``
+(which loads :mod:`~pad_design.firmware.cli_options`) stays light.
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+__all__ = ["HeaderInputs", "header_json", "render_header", "write_header"]
+
+
+def __getattr__(name: str) -> Any:
+    if name in __all__:
+        from pad_design.firmware import header
+
+        return getattr(header, name)
+    raise AttributeError(f"module 'pad_design.firmware' has no attribute {name!r}")

@@ -1,0 +1,97 @@
+"""The firmware options of ``pad-design tune``: ``--header``, ``--format``, ``--header-json``,
+``--reference-c``.
+
+``pad_design.cli.tune`` calls :func:`add_header_options` in ``register`` and
+:func:`write_header_outputs` in ``run`` once the tuning is done.
+"""
+
+from __future__ import annotations
+
+import argparse
+import shlex
+import sys
+from pathlib import Path
+from typing import Any
+
+__all__ = ["add_header_options", "check_header_options", "command_line", "write_header_outputs"]
+
+
+def add_header_options(parser: argparse.ArgumentParser) -> None:
+    """Add the header options to a subcommand's parser."""
+    g = parser.add_argument_group("firmware header")
+    g.add_argument(
+        "--header",
+        metavar="FILE",
+        help="write the C gain header (e.g. pad_gains.h) for the tuned controller",
+    )
+    g.add_argument(
+        "--format",
+        default="float",
+        metavar="float|q24|qN",
+        help="number format of the header's loop constants: float (default), or "
+        "Q format qN (1 <= N <= 30) written as 32-bit integers as well",
+    )
+    g.add_argument(
+        "--header-json", metavar="FILE", help="write the header's numbers as JSON (needs --header)"
+    )
+    g.add_argument(
+        "--reference-c",
+        metavar="DIR",
+        help="write the reference C controller (pad_controller.c/.h) into DIR",
+    )
+
+
+def command_line(argv: list[str] | None = None) -> str:
+    """The full command as typed, for the header's provenance."""
+    args = sys.argv[1:] if argv is None else argv
+    return shlex.join(["pad-design", *args])
+
+
+def check_header_options(args: argparse.Namespace) -> int | None:
+    """Validate the header options before any work; returns the Q bits (None: float).
+
+    Raises
+    ------
+    InputError
+        A bad ``--format``, ``--format``/``--header-json``/``--reference-c``
+        without ``--header``, or ``--reference-c`` that is not a directory.
+    """
+    from pad_design.errors import InputError
+    from pad_design.firmware.fixed_point import parse_format
+
+    q_bits = parse_format(args.format)
+    if args.header is None:
+        if args.header_json or args.reference_c or args.format != "float":
+            raise InputError("--format, --header-json and --reference-c need --header FILE")
+        return q_bits
+    if args.reference_c is not None and not Path(args.reference_c).is_dir():
+        raise InputError(f"--reference-c {args.reference_c!r} is not a directory")
+    if args.reference_c is not None and q_bits is not None:
+        raise InputError(
+            "--reference-c writes the float32 reference controller; it needs --format float"
+        )
+    return q_bits
+
+
+def write_header_outputs(args: argparse.Namespace, result: Any, command: str) -> list[str]:
+    """Write what the header options ask for from a tuning result; returns the paths written.
+
+    Raises
+    ------
+    InputError
+        A bad ``--format``, ``--header-json`` or ``--reference-c`` without
+        ``--header``, or gains that cannot be represented in the Q format.
+        Nothing is written then.
+    """
+    from pad_design.firmware.header import HeaderInputs, write_header
+    from pad_design.firmware.reference import write_reference_sources
+
+    q_bits = check_header_options(args)
+    if args.header is None:
+        return []
+    inputs = HeaderInputs.from_tuning(result, command)
+    write_header(args.header, inputs, q_bits, json_path=args.header_json)
+    written = [args.header] + ([args.header_json] if args.header_json else [])
+    if args.reference_c is not None:
+        written += [str(p) for p in write_reference_sources(args.reference_c)]
+    return written

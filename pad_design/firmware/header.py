@@ -1,0 +1,627 @@
+"""The firmware gain header: every constant the C2000 loop needs, with provenance.
+
+:func:`render_header` turns what the tuning produced (:class:`HeaderInputs`)
+into a C header; :func:`header_json` gives the same numbers as a JSON-ready
+dict; :func:`write_header` writes both atomically.
+
+The loop constants are exactly :attr:`SpeedController.constants
+<pad_design.controller.SpeedController.constants>` (float32, printed with
+``%.9g`` so that they read back bit for bit), so the reference C controller
+(:mod:`pad_design.firmware.reference`) and the Python step compute with the
+same numbers. With ``q_bits`` set the loop constants are also written as
+Q\\ *N* integers (``L`` suffix) with their quantisation errors.
+
+The output is deterministic: no timestamp unless ``SOURCE_DATE_EPOCH`` is
+set, and ``PAD_GAINS_CRC32`` is the CRC-32 (zlib / IEEE 802.3) of the
+header's bytes without its own ``#define PAD_GAINS_CRC32`` line.
+"""
+
+from __future__ import annotations
+
+import datetime as _dt
+import json
+import math
+import os
+import zlib
+from collections.abc import Callable
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+
+from pad_design import __version__
+from pad_design.controller import SpeedController
+from pad_design.errors import InputError
+from pad_design.firmware.fixed_point import QValue, quantise
+from pad_design.io import atomic_write_text
+from pad_design.params import PadParams
+
+__all__ = [
+    "CRC_DEFINE",
+    "HeaderInputs",
+    "crc32_of_header",
+    "format_f32",
+    "header_json",
+    "quantised_constants",
+    "render_header",
+    "write_header",
+]
+
+CRC_DEFINE = "#define PAD_GAINS_CRC32"
+INTEGRATOR_FORM = "backward Euler"  # I[n] = I[n-1] + Ki*Ts*e[n]; C(z) = Ki*Ts*z/(z-1)
+
+#: loop constants of SpeedController.constants -> (macro stem, unit text, doc)
+_LOOP_CONSTANTS: dict[str, tuple[str, str, str]] = {
+    "ki_ts": (
+        "PAD_KI_TS_V_S_PER_RAD",
+        "V*s/rad",
+        "integral gain per sample Ki*Ts: I[n] = I[n-1] + Ki*Ts*e[n], e in rad/s",
+    ),
+    "kp": (
+        "PAD_KP_V_S_PER_RAD",
+        "V*s/rad",
+        "proportional gain Kp: V_q = Kp*e + I (0 for the integral-only controller)",
+    ),
+    "vd": ("PAD_VD_V", "V", "d-axis voltage set-point V_d (peak)"),
+    "vq_limit": (
+        "PAD_VQ_LIMIT_V",
+        "V",
+        "limit of |V_q| (also the integrator clamp: I in [-lim - Kp*e, lim - Kp*e])",
+    ),
+    "v_limit": ("PAD_V_LIMIT_V", "V", "amplifier limit per channel; V_x, V_y clipped to +-this"),
+    "speed_scale": (
+        "PAD_SPEED_SCALE_RAD_S_PER_COUNT",
+        "rad/s per count",
+        "2*pi/(CPR*Ts): shaft speed from the count difference of one sample",
+    ),
+    "angle_scale": (
+        "PAD_ANGLE_SCALE_RAD_PER_COUNT",
+        "rad per count",
+        "2*pi/CPR: electric angle = ((counts mod CPR)*k mod CPR) * this",
+    ),
+    "advance_s": (
+        "PAD_ANGLE_ADVANCE_S",
+        "s",
+        "k*(delay + 1/2)*Ts: electric angle advance = Omega_meas * this (0: off)",
+    ),
+}
+
+
+def format_f32(value: float | np.floating) -> str:
+    """A C ``float`` literal that reads back as exactly ``np.float32(value)``.
+
+    ``%.9g`` is enough digits for any float32; an ``f`` suffix keeps the
+    constant single precision where ``double`` is 64-bit; negative values are
+    parenthesised so that macros expand safely.
+    """
+    v = float(np.float32(value))
+    if not math.isfinite(v):
+        raise InputError(f"cannot write {value!r} as a C float constant (not finite)")
+    text = f"{v:.9g}"
+    if not any(ch in text for ch in ".en"):
+        text += ".0"
+    text += "f"
+    return f"({text})" if v < 0 or text.startswith("-") else text
+
+
+def _format_int(value: int) -> str:
+    return f"({value}L)" if value < 0 else f"{value}L"
+
+
+@dataclass(frozen=True)
+class HeaderInputs:
+    """What the header records: the controller and the tuning's results.
+
+    Parameters
+    ----------
+    controller
+        The tuned :class:`~pad_design.controller.SpeedController`.
+    params
+        The parameter set it was tuned for (its SHA-256 goes in the header).
+    bandwidth_hz
+        Target bandwidth of the tuning.
+    crossover_hz, pm_deg, gm_db, gm_f_hz, ms, settling_s
+        Achieved crossover, phase margin, gain margin and its frequency,
+        peak sensitivity Ms and settling time of the discrete loop.
+    command
+        The full command that produced the header (recorded as provenance).
+    discretisation
+        How the loop was discretised for the margins.
+    crossover_of
+        Optional ``controller -> crossover_hz`` of the discrete loop, used to
+        report the crossover after quantising the gains (Q formats).
+    """
+
+    controller: SpeedController
+    params: PadParams
+    bandwidth_hz: float
+    crossover_hz: float
+    pm_deg: float
+    gm_db: float
+    gm_f_hz: float
+    ms: float
+    settling_s: float
+    command: str
+    discretisation: str = "plant ZOH at Ts with the computation delay; integrator backward Euler"
+    crossover_of: Callable[[SpeedController], float] | None = None
+
+    @classmethod
+    def from_tuning(cls, result: Any, command: str) -> HeaderInputs:
+        """Build the inputs from a :class:`pad_design.tuning.TuningResult`.
+
+        Margins are those of the discrete loop at the design speed; the
+        crossover after quantisation is found on the same loop and grid.
+        """
+        m = result.design_margins
+        params, omega_e = result.params, 2 * math.pi * result.design_speed_hz
+
+        def crossover_of(controller: SpeedController) -> float:
+            from pad_design.margins import loop_margins
+            from pad_design.plant import DiscreteLoop, sampled_plant_matrices
+            from pad_design.verification import _loop_grid
+
+            # the same loop and grid as pad_design.tuning.tune's design margins
+            loop = DiscreteLoop(sampled_plant_matrices(params, omega_e), controller)
+            grid = _loop_grid(params, result.design_speed_hz)
+            return loop_margins(loop.response, grid, nyquist=True).crossover_w_rad_s / (
+                2 * math.pi
+            )
+
+        return cls(
+            controller=result.controller,
+            params=params,
+            bandwidth_hz=float(result.bandwidth_hz),
+            crossover_hz=float(result.crossover_hz),
+            pm_deg=float(m.pm_deg),
+            gm_db=float(m.gm_db),
+            gm_f_hz=float(m.gm_w_rad_s) / (2 * math.pi),
+            ms=float(m.ms),
+            settling_s=float(result.settling_s),
+            command=command,
+            discretisation=f"plant ZOH at Ts with {params.drive.delay_samples} sample(s) "
+            f"delay, at {result.design_speed_hz:g} Hz electric; integrator "
+            f"{INTEGRATOR_FORM}",
+            crossover_of=crossover_of,
+        )
+
+
+def quantised_constants(controller: SpeedController, q_bits: int) -> dict[str, QValue]:
+    """The loop constants quantised to Q\\ *q_bits* (raises InputError if one cannot be)."""
+    out = {}
+    for key, (stem, _unit, _doc) in _LOOP_CONSTANTS.items():
+        out[key] = quantise(stem, float(controller.constants[key]), q_bits)
+    out["pi"] = quantise("PAD_ANGLE_ADVANCE_LIMIT_RAD", float(np.float32(math.pi)), q_bits)
+    return out
+
+
+def _quantised_controller(controller: SpeedController, q: dict[str, QValue]) -> SpeedController:
+    from dataclasses import replace
+
+    ts = controller.ts_s
+    return replace(
+        controller, ki_v_per_rad=q["ki_ts"].quantised / ts, kp_v_s_per_rad=q["kp"].quantised
+    )
+
+
+def _epoch_line(source_date_epoch: str | None) -> str | None:
+    if source_date_epoch is None:
+        return None
+    try:
+        stamp = _dt.datetime.fromtimestamp(int(source_date_epoch), tz=_dt.UTC)
+    except (ValueError, OverflowError, OSError):
+        raise InputError(
+            f"SOURCE_DATE_EPOCH = {source_date_epoch!r} is not a Unix time (whole seconds)"
+        ) from None
+    return stamp.strftime("%Y-%m-%dT%H:%M:%SZ")
+
+
+def _check_representable(c: SpeedController) -> None:
+    cpr, k = c.counts_per_rev, c.gear_ratio
+    if cpr * k >= 2**32:
+        raise InputError(
+            f"counts_per_rev * gear_ratio = {cpr * k} does not fit 32 bits; the "
+            "firmware computes (counts mod CPR)*k in uint32_t (allowed < 2^32)"
+        )
+    if c.limit_strategy not in ("circle", "channel"):
+        raise InputError(f"limit strategy {c.limit_strategy!r}; allowed: circle, channel")
+
+
+def _summary(inputs: HeaderInputs, q_bits: int | None) -> dict[str, Any]:
+    """The numbers of the header as plain Python values (shared by header and JSON)."""
+    c = inputs.controller
+    _check_representable(c)
+    consts = c.constants
+    summary: dict[str, Any] = {
+        "pad_design_version": __version__,
+        "command": inputs.command,
+        "params_name": inputs.params.name,
+        "params_sha256": inputs.params.sha256(),
+        "format": "float" if q_bits is None else f"q{q_bits}",
+        "tuning": {
+            "target_bandwidth_hz": float(inputs.bandwidth_hz),
+            "crossover_hz": float(inputs.crossover_hz),
+            "phase_margin_deg": float(inputs.pm_deg),
+            "gain_margin_db": float(inputs.gm_db),
+            "gain_margin_freq_hz": float(inputs.gm_f_hz),
+            "sensitivity_peak_ms": float(inputs.ms),
+            "settling_time_s": float(inputs.settling_s),
+            "discretisation": inputs.discretisation,
+        },
+        "loop": {
+            "fs_hz": 1.0 / c.ts_s,
+            "ts_s": c.ts_s,
+            "ki_v_per_rad": c.ki_v_per_rad,
+            "kp_v_s_per_rad": c.kp_v_s_per_rad,
+            "integrator_form": INTEGRATOR_FORM,
+            "anti_windup": "clamping",
+            "limit_strategy": c.limit_strategy,
+            "gear_ratio": c.gear_ratio,
+            "counts_per_rev": c.counts_per_rev,
+            "delay_samples": c.delay_samples,
+            "angle_compensation": bool(c.angle_compensation),
+        },
+        "constants_f32": {k: float(v) for k, v in consts.items()},
+    }
+    if q_bits is not None:
+        q = quantised_constants(c, q_bits)
+        qc = _quantised_controller(c, q)
+        crossover_q = None if inputs.crossover_of is None else float(inputs.crossover_of(qc))
+        summary["fixed_point"] = {
+            "q_bits": q_bits,
+            "lsb": 2.0**-q_bits,
+            "constants": {
+                k: {
+                    "integer": v.integer,
+                    "value": v.value,
+                    "quantised": v.quantised,
+                    "rel_error": v.rel_error,
+                }
+                for k, v in q.items()
+            },
+            "crossover_after_quantisation_hz": crossover_q,
+        }
+    return summary
+
+
+def header_json(inputs: HeaderInputs, q_bits: int | None = None) -> dict[str, Any]:
+    """The header's numbers as a JSON-ready dict (the ``--header-json`` sidecar)."""
+    return _summary(inputs, q_bits)
+
+
+def crc32_of_header(text: str) -> int:
+    """CRC-32 of ``text`` (UTF-8) with its ``#define PAD_GAINS_CRC32`` line removed."""
+    body = "".join(
+        line for line in text.splitlines(keepends=True) if not line.startswith(CRC_DEFINE)
+    )
+    return zlib.crc32(body.encode("utf-8")) & 0xFFFFFFFF
+
+
+class _Writer:
+    """Collects header lines; every define gets a doc comment."""
+
+    def __init__(self) -> None:
+        self.lines: list[str] = []
+
+    def raw(self, *lines: str) -> None:
+        self.lines.extend(lines)
+
+    def define(self, name: str, value: str, doc: str) -> None:
+        self.lines.append(f"/** {doc} */")
+        self.lines.append(f"#define {name} {value}")
+
+    def section(self, title: str) -> None:
+        self.lines.extend(["", f"/* ---- {title} " + "-" * max(3, 66 - len(title)) + " */", ""])
+
+
+def _g(x: float) -> str:
+    return f"{x:.9g}"
+
+
+def render_header(
+    inputs: HeaderInputs,
+    q_bits: int | None = None,
+    *,
+    guard: str = "PAD_GAINS_H",
+    source_date_epoch: str | None = None,
+) -> str:
+    """Render the C header text.
+
+    Parameters
+    ----------
+    inputs
+        Controller and tuning results.
+    q_bits
+        None for a float header, N for Q\\ *N* integer loop constants as well.
+    guard
+        Include-guard macro.
+    source_date_epoch
+        Overrides the ``SOURCE_DATE_EPOCH`` environment variable; when either
+        is set a generation time is recorded, otherwise none (reproducible).
+
+    Raises
+    ------
+    InputError
+        A constant rounds to zero or overflows in Q\\ *N*, or the encoder
+        scaling does not fit 32-bit arithmetic.
+    """
+    s = _summary(inputs, q_bits)
+    c = inputs.controller
+    t, lp = s["tuning"], s["loop"]
+    if source_date_epoch is None:
+        source_date_epoch = os.environ.get("SOURCE_DATE_EPOCH")
+    stamp = _epoch_line(source_date_epoch)
+    w = _Writer()
+    w.raw(
+        f"#ifndef {guard}",
+        f"#define {guard}",
+        "",
+        "/*",
+        " * GENERATED FILE - DO NOT EDIT.",
+        f" * Written by pad-design {__version__}; regenerate it with the command below.",
+        " *",
+        f" * command:        {inputs.command}",
+        f" * parameter set:  {inputs.params.name}, SHA-256 {s['params_sha256']}",
+        f" * target:         bandwidth {_g(t['target_bandwidth_hz'])} Hz, "
+        f"fs {_g(lp['fs_hz'])} Hz, Ts {_g(lp['ts_s'])} s",
+        f" * discretisation: {t['discretisation']}",
+        f" * achieved:       crossover {_g(t['crossover_hz'])} Hz, PM {_g(t['phase_margin_deg'])} "
+        f"deg, GM {_g(t['gain_margin_db'])} dB at {_g(t['gain_margin_freq_hz'])} Hz,",
+        f" *                 Ms {_g(t['sensitivity_peak_ms'])}, settling time "
+        f"{_g(t['settling_time_s'])} s",
+    )
+    if stamp is not None:
+        w.raw(f" * generated:      {stamp} (SOURCE_DATE_EPOCH)")
+    w.raw(
+        " *",
+        " * Types for a TI C2000 (C28x): int is 16 bits there, so counts and Q values are",
+        " * int32_t/uint32_t (L literals); double may be 64-bit, so every float constant has",
+        " * an f suffix and is printed with %.9g, which reads back as the same float32.",
+        " *",
+        " * The firmware must define PAD_FIRMWARE_LOOP_HZ (its loop rate, integer Hz) before",
+        " * including this file"
+        + (", and PAD_FIRMWARE_Q_BITS (its Q format)." if q_bits is not None else "."),
+        " */",
+    )
+
+    w.section("identity")
+    w.define("PAD_GAINS_TOOL_VERSION", f'"{__version__}"', "pad-design version that wrote this")
+    w.define(
+        "PAD_GAINS_PARAMS_SHA256",
+        f'"{s["params_sha256"]}"',
+        "SHA-256 of the canonical parameter set (PadParams.sha256())",
+    )
+    w.define("PAD_GAINS_FORMAT", f'"{s["format"]}"', "number format of the loop constants")
+    w.raw(
+        "/** CRC-32 (zlib) of this file without this line; report it over telemetry */",
+        f"{CRC_DEFINE} 0x@CRC@UL",
+    )
+
+    w.section("loop rate, and the firmware's own (build fails on a mismatch)")
+    fs_mhz = round(lp["fs_hz"] * 1000.0)
+    w.define("PAD_FS_HZ", format_f32(lp["fs_hz"]), "control loop sample rate fs [Hz]")
+    w.define("PAD_TS_S", format_f32(lp["ts_s"]), "sample time Ts = 1/fs [s]")
+    w.define("PAD_GAINS_LOOP_MILLIHZ", f"{fs_mhz}L", "fs in mHz, integer, for the #if check")
+    w.raw(
+        "#if !defined(PAD_FIRMWARE_LOOP_HZ)",
+        "#error \"pad_gains.h: define PAD_FIRMWARE_LOOP_HZ (the firmware's loop rate in Hz) "
+        'before including it"',
+        "#elif (PAD_FIRMWARE_LOOP_HZ) * 1000L != PAD_GAINS_LOOP_MILLIHZ",
+        f'#error "pad_gains.h: PAD_FIRMWARE_LOOP_HZ disagrees with the {_g(lp["fs_hz"])} Hz '
+        'these gains were tuned for; regenerate the header"',
+        "#endif",
+    )
+    if q_bits is None:
+        w.raw(
+            "#if defined(PAD_FIRMWARE_Q_BITS)",
+            '#error "pad_gains.h: this header is float; the firmware uses Q format '
+            'PAD_FIRMWARE_Q_BITS (regenerate with --format qN)"',
+            "#endif",
+        )
+    else:
+        w.define(
+            "PAD_GAINS_Q_BITS",
+            f"{q_bits}L",
+            f"Q format of the *_Q constants: value = integer / 2^{q_bits}",
+        )
+        w.raw(
+            "#if !defined(PAD_FIRMWARE_Q_BITS)",
+            f'#error "pad_gains.h: this header is Q{q_bits}; define PAD_FIRMWARE_Q_BITS"',
+            "#elif (PAD_FIRMWARE_Q_BITS) != PAD_GAINS_Q_BITS",
+            f'#error "pad_gains.h: PAD_FIRMWARE_Q_BITS disagrees with the header\'s Q{q_bits}"',
+            "#endif",
+            "#if defined(GLOBAL_Q)",
+            f"#if GLOBAL_Q != {q_bits}",
+            f'#error "pad_gains.h: IQmath GLOBAL_Q disagrees with the header\'s Q{q_bits}"',
+            "#endif",
+            "#endif",
+        )
+
+    w.section("tuning results (for telemetry and checks; not used by the loop)")
+    w.define(
+        "PAD_TARGET_BANDWIDTH_HZ",
+        format_f32(t["target_bandwidth_hz"]),
+        "target bandwidth of the tuning [Hz]",
+    )
+    w.define(
+        "PAD_CROSSOVER_HZ",
+        format_f32(t["crossover_hz"]),
+        "achieved gain crossover of the discrete loop [Hz]",
+    )
+    w.define("PAD_PHASE_MARGIN_DEG", format_f32(t["phase_margin_deg"]), "phase margin [deg]")
+    if math.isfinite(t["gain_margin_db"]):
+        w.define("PAD_GAIN_MARGIN_DB", format_f32(t["gain_margin_db"]), "gain margin [dB]")
+        w.define(
+            "PAD_GAIN_MARGIN_FREQ_HZ",
+            format_f32(t["gain_margin_freq_hz"]),
+            "frequency of the gain margin (phase crossover) [Hz]",
+        )
+    else:
+        w.define("PAD_GAIN_MARGIN_INFINITE", "1", "the loop has no phase crossover")
+    w.define(
+        "PAD_SENSITIVITY_PEAK",
+        format_f32(t["sensitivity_peak_ms"]),
+        "peak sensitivity Ms = max |1/(1+L)| [1]",
+    )
+    w.define(
+        "PAD_SETTLING_TIME_S",
+        format_f32(t["settling_time_s"]),
+        "settling time of the speed step response [s]",
+    )
+
+    w.section("speed controller (paper sec. IV-B): V_q = Kp*e + I, e = Omega_ref - Omega_meas")
+    w.define(
+        "PAD_KI_V_PER_RAD",
+        format_f32(c.ki_v_per_rad),
+        "continuous integral gain Ki: V_q = Ki * integral(e dt) [V/rad]",
+    )
+    w.define(
+        "PAD_KP_V_S_PER_RAD",
+        format_f32(c.kp_v_s_per_rad),
+        "proportional gain Kp"
+        + (" (0: integral-only controller)" if c.kp_v_s_per_rad == 0 else "")
+        + " [V*s/rad]",
+    )
+    w.define(
+        "PAD_KI_TS_V_S_PER_RAD",
+        format_f32(c.constants["ki_ts"]),
+        "per-sample integral gain Ki*Ts, what the loop uses [V*s/rad]",
+    )
+    w.define(
+        "PAD_INTEGRATOR_FORM_BACKWARD_EULER",
+        "1",
+        "integrator form: backward Euler, I[n] = I[n-1] + Ki*Ts*e[n], C(z) = Kp + Ki*Ts*z/(z-1)",
+    )
+    w.define(
+        "PAD_ANTI_WINDUP_CLAMPING",
+        "1",
+        "anti-windup: I clamped to [-VQ_LIMIT - Kp*e, VQ_LIMIT - Kp*e] every sample",
+    )
+
+    w.section("voltages and limits")
+    circle = c.limit_strategy == "circle"
+    w.define("PAD_VD_V", format_f32(c.constants["vd"]), "d-axis voltage set-point V_d [V]")
+    w.define(
+        "PAD_V_LIMIT_V",
+        format_f32(c.constants["v_limit"]),
+        "amplifier limit per channel, peak; V_x and V_y clipped to +-this [V]",
+    )
+    w.define(
+        "PAD_VQ_LIMIT_V",
+        format_f32(c.constants["vq_limit"]),
+        "|V_q| limit: "
+        + (
+            "sqrt(V_LIMIT^2 - V_D^2), so |V| <= V_LIMIT"
+            if circle
+            else "V_LIMIT (each channel then clips)"
+        )
+        + " [V]",
+    )
+    w.define(
+        "PAD_INTEGRATOR_LIMIT_V",
+        "PAD_VQ_LIMIT_V",
+        "integrator clamp (with Kp = 0 the integrator is V_q itself) [V]",
+    )
+    w.define(
+        "PAD_LIMIT_STRATEGY_CIRCLE" if circle else "PAD_LIMIT_STRATEGY_CHANNEL",
+        "1",
+        "limiting strategy: "
+        + (
+            "keep V_d, limit V_q to the circle"
+            if circle
+            else "V_q to +-V_LIMIT, then per-channel clip"
+        ),
+    )
+
+    w.section("encoder and electric angle (alpha = k*theta)")
+    w.define(
+        "PAD_GEAR_RATIO",
+        f"{c.gear_ratio}L",
+        "gear ratio k: electric revolutions per shaft revolution",
+    )
+    w.define(
+        "PAD_ENCODER_COUNTS_PER_REV",
+        f"{c.counts_per_rev}L",
+        "encoder counts per shaft revolution after quadrature decoding (CPR)",
+    )
+    w.define(
+        "PAD_SPEED_SCALE_RAD_S_PER_COUNT",
+        format_f32(c.constants["speed_scale"]),
+        "2*pi/(CPR*Ts): Omega_meas = (int32 count difference) * this [rad/s per count]",
+    )
+    w.define(
+        "PAD_ANGLE_SCALE_RAD_PER_COUNT",
+        format_f32(c.constants["angle_scale"]),
+        "2*pi/CPR: alpha = (((counts mod CPR)*k) mod CPR) * this, integer first "
+        "(CPR/k is not an integer) [rad per count]",
+    )
+    w.define(
+        "PAD_DELAY_SAMPLES",
+        f"{c.delay_samples}L",
+        "computation delay between encoder read and output, samples",
+    )
+    w.define(
+        "PAD_ANGLE_COMPENSATION",
+        "1" if c.angle_compensation else "0",
+        "1: output angle advanced by Omega_meas*k*(delay + 1/2)*Ts",
+    )
+    w.define(
+        "PAD_ANGLE_ADVANCE_S",
+        format_f32(c.constants["advance_s"]),
+        "k*(delay + 1/2)*Ts, or 0 without compensation: advance = Omega_meas * this [s]",
+    )
+    w.define(
+        "PAD_ANGLE_ADVANCE_LIMIT_RAD",
+        format_f32(np.float32(math.pi)),
+        "the angle advance is clamped to +-this (float32 pi) [rad]",
+    )
+
+    fx = s.get("fixed_point")
+    if fx is not None:
+        w.section(
+            f"fixed point Q{q_bits}: integer = round(value * 2^{q_bits}), LSB {2.0**-q_bits:.3g}"
+        )
+        for qv in quantised_constants(c, q_bits).values():
+            name = qv.name + "_Q"
+            w.define(
+                name,
+                _format_int(qv.integer),
+                f"{qv.name} in Q{q_bits}: {qv.quantised:.9g} (rel. error {qv.rel_error:+.2e})",
+            )
+        xq = fx["crossover_after_quantisation_hz"]
+        if xq is not None:
+            w.define(
+                "PAD_CROSSOVER_QUANTISED_HZ",
+                format_f32(xq),
+                f"crossover of the discrete loop with the Q{q_bits} gains [Hz]",
+            )
+        else:
+            w.raw("/* crossover after quantisation: not computed (no loop model given) */")
+
+    w.raw("", f"#endif /* {guard} */", "")
+    text = "\n".join(w.lines)
+    crc = crc32_of_header(text)
+    return text.replace("0x@CRC@UL", f"0x{crc:08X}UL")
+
+
+def write_header(
+    path: str | os.PathLike[str],
+    inputs: HeaderInputs,
+    q_bits: int | None = None,
+    *,
+    json_path: str | os.PathLike[str] | None = None,
+) -> str:
+    """Render and write the header (and optionally its JSON sidecar) atomically.
+
+    Everything is rendered before anything is written, so a refused format
+    leaves existing files untouched. Returns the header text.
+    """
+    text = render_header(inputs, q_bits)
+    data = None
+    if json_path is not None:
+        data = header_json(inputs, q_bits)
+        data["crc32"] = f"0x{crc32_of_header(text):08X}"
+        data = json.dumps(data, indent=2, sort_keys=True, allow_nan=True) + "\n"
+    atomic_write_text(path, text)
+    if data is not None:
+        atomic_write_text(json_path, data)
+    return text

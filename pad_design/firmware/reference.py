@@ -1,0 +1,92 @@
+"""The reference C controllers: the Python steps, line for line, in C99.
+
+The sources are templates (``pad_design/firmware/templates``) with the
+sine/cosine constants filled in from :mod:`pad_design.controller`, so the C
+and the Python step share every constant: the loop constants through
+``pad_gains.h`` (:mod:`pad_design.firmware.header`), the polynomial here.
+
+* float32 (``--format float``): ``pad_controller.c/.h`` mirror
+  :meth:`pad_design.controller.SpeedController.step`, bit for bit;
+* fixed point (``--format qN``): ``pad_controller_q.c/.h`` mirror
+  :meth:`pad_design.controller.FixedPointController.step`, integer for integer.
+"""
+
+from __future__ import annotations
+
+import os
+from importlib import resources
+from pathlib import Path
+
+import numpy as np
+
+from pad_design import __version__
+from pad_design import controller as _ctl
+from pad_design.firmware.header import format_f32
+from pad_design.io import atomic_write_text
+
+__all__ = ["Q_SOURCE_NAMES", "SOURCE_NAMES", "reference_sources", "write_reference_sources"]
+
+SOURCE_NAMES = ("pad_controller.h", "pad_controller.c")
+Q_SOURCE_NAMES = ("pad_controller_q.h", "pad_controller_q.c")
+
+#: C name -> float32 constant of pad_design.controller.sincos_f32
+_SINCOS = {
+    "PAD_TWO_OVER_PI": _ctl._TWO_OVER_PI,
+    "PAD_PIO2_HI": _ctl._PIO2_HI,
+    "PAD_PIO2_LO": _ctl._PIO2_LO,
+    "PAD_S1": _ctl._S1,
+    "PAD_S2": _ctl._S2,
+    "PAD_S3": _ctl._S3,
+    "PAD_C1": _ctl._C1,
+    "PAD_C2": _ctl._C2,
+    "PAD_C3": _ctl._C3,
+    "PAD_HALF": _ctl._HALF,
+    "PAD_ONE": _ctl._ONE,
+}
+
+
+def _c_long(value: int) -> str:
+    return f"({value}L)" if value < 0 else f"{value}L"
+
+
+def reference_sources(q_bits: int | None = None) -> dict[str, str]:
+    """The reference controller's C sources, by file name.
+
+    Parameters
+    ----------
+    q_bits
+        None: the float32 controller, ``pad_controller.c/.h``, which include a
+        float header from :func:`pad_design.firmware.header.render_header`.
+        N: the fixed-point controller, ``pad_controller_q.c/.h``, which need a
+        Q\\ *N* header (``render_header(inputs, N)``); the sources themselves
+        do not depend on N (they read ``PAD_GAINS_Q_BITS``).
+    """
+    if q_bits is None:
+        names, key = SOURCE_NAMES, "@SINCOS_CONSTANTS@"
+        consts = "\n".join(
+            f"#define {name} {format_f32(np.float32(v))}" for name, v in _SINCOS.items()
+        )
+    else:
+        names, key = Q_SOURCE_NAMES, "@SINCOS_Q30_CONSTANTS@"
+        consts = "\n".join(
+            f"#define {name} {_c_long(v)}" for name, v in _ctl.sincos_q30_constants().items()
+        )
+    out = {}
+    for name in names:
+        text = (
+            resources.files("pad_design.firmware").joinpath("templates", name).read_text("utf-8")
+        )
+        out[name] = text.replace("@VERSION@", __version__).replace(key, consts)
+    return out
+
+
+def write_reference_sources(
+    directory: str | os.PathLike[str], q_bits: int | None = None
+) -> list[Path]:
+    """Write the reference controller sources for ``q_bits`` into ``directory`` (atomically)."""
+    paths = []
+    for name, text in reference_sources(q_bits).items():
+        path = Path(directory) / name
+        atomic_write_text(path, text)
+        paths.append(path)
+    return paths

@@ -1,0 +1,118 @@
+/*
+ * pad_controller.c - reference speed controller step of pad-design (float32).
+ *
+ * GENERATED FILE - DO NOT EDIT (written by pad-design @VERSION@).
+ *
+ * Each line mirrors pad_design.controller.SpeedController.step (same float32
+ * constants from pad_gains.h, same operation order, same clamps). Build with
+ * -ffp-contract=off (TI cl2000: --fp_mode=strict). Needs PAD_FIRMWARE_LOOP_HZ
+ * defined (see pad_gains.h).
+ */
+#include <math.h> /* floorf */
+
+#include "pad_controller.h"
+#include "pad_gains.h"
+
+/* sincos_f32: two-term pi/2 reduction and Cephes single-precision polynomials */
+@SINCOS_CONSTANTS@
+
+/* numpy's maximum/minimum: the second argument when equal (signed zeros match) */
+static float pad_maxf(float a, float b) { return (a > b) ? a : b; }
+static float pad_minf(float a, float b) { return (a < b) ? a : b; }
+static float pad_clampf(float x, float lo, float hi) { return pad_minf(pad_maxf(x, lo), hi); }
+
+/* now - last as a signed 32-bit difference (counter wrap), without
+   implementation-defined unsigned-to-signed conversion */
+static int32_t pad_count_delta(uint32_t now, uint32_t last)
+{
+    uint32_t d = now - last;
+    if (d <= 0x7FFFFFFFUL) {
+        return (int32_t)d;
+    }
+    return -(int32_t)(~d) - 1;
+}
+
+/* x mod CPR in [0, CPR) for any int32 x */
+static int32_t pad_mod_cpr(int32_t x)
+{
+    int32_t m = x % PAD_ENCODER_COUNTS_PER_REV;
+    return (m < 0) ? (int32_t)(m + PAD_ENCODER_COUNTS_PER_REV) : m;
+}
+
+void pad_sincosf(float angle_rad, float *sin_out, float *cos_out)
+{
+    float x = angle_rad;
+    float n = floorf(x * PAD_TWO_OVER_PI + PAD_HALF);
+    float r = (x - n * PAD_PIO2_HI) - n * PAD_PIO2_LO;
+    float z = r * r;
+    float s = ((PAD_S3 * z + PAD_S2) * z + PAD_S1) * z * r + r;
+    float c = ((PAD_C3 * z + PAD_C2) * z + PAD_C1) * z * z - PAD_HALF * z + PAD_ONE;
+    uint32_t q = ((uint32_t)(int32_t)n) & 3UL;
+    if (q == 0UL) {
+        *sin_out = s;
+        *cos_out = c;
+    } else if (q == 1UL) {
+        *sin_out = c;
+        *cos_out = -s;
+    } else if (q == 2UL) {
+        *sin_out = -s;
+        *cos_out = -c;
+    } else {
+        *sin_out = -c;
+        *cos_out = s;
+    }
+}
+
+void pad_ctrl_init(pad_ctrl_state_t *state, uint32_t counts, float integrator_v)
+{
+    state->integrator_v = integrator_v;
+    state->last_counts = counts;
+    state->shaft_counts_mod = pad_mod_cpr(pad_count_delta(counts, 0UL));
+}
+
+void pad_ctrl_step(pad_ctrl_state_t *state, uint32_t counts, float omega_ref_rad_s,
+                   pad_ctrl_output_t *out)
+{
+    const float lim = PAD_VQ_LIMIT_V;
+    const float vlim = PAD_V_LIMIT_V;
+    const float v_d = PAD_VD_V;
+    int32_t delta;
+    int32_t m;
+    uint32_t e_counts;
+    float omega_meas, err, p, integ, v_q, angle, adv, s, co, v_x, v_y;
+
+    /* 1. speed from counts: backward difference, wrap-safe */
+    delta = pad_count_delta(counts, state->last_counts);
+    state->last_counts = counts;
+    omega_meas = (float)delta * PAD_SPEED_SCALE_RAD_S_PER_COUNT;
+
+    /* 2. speed law with clamping anti-windup */
+    err = omega_ref_rad_s - omega_meas;
+    p = PAD_KP_V_S_PER_RAD * err;
+    integ = state->integrator_v + PAD_KI_TS_V_S_PER_RAD * err;
+    integ = pad_clampf(integ, -lim - p, lim - p);
+    state->integrator_v = integ;
+    v_q = p + integ;
+    v_q = pad_clampf(v_q, -lim, lim);
+
+    /* 3. electric angle alpha = k*theta mod 2*pi in integers, then the advance */
+    m = pad_mod_cpr(delta);
+    m = state->shaft_counts_mod + m; /* both in [0, CPR): no overflow */
+    if (m >= PAD_ENCODER_COUNTS_PER_REV) {
+        m -= PAD_ENCODER_COUNTS_PER_REV;
+    }
+    state->shaft_counts_mod = m;
+    e_counts = ((uint32_t)m * (uint32_t)PAD_GEAR_RATIO) % (uint32_t)PAD_ENCODER_COUNTS_PER_REV;
+    angle = (float)e_counts * PAD_ANGLE_SCALE_RAD_PER_COUNT;
+    adv = omega_meas * PAD_ANGLE_ADVANCE_S;
+    adv = pad_clampf(adv, -PAD_ANGLE_ADVANCE_LIMIT_RAD, PAD_ANGLE_ADVANCE_LIMIT_RAD);
+    angle = angle + adv;
+
+    /* 4. inverse transform (12) (corrected) and the per-channel limit */
+    pad_sincosf(angle, &s, &co);
+    v_x = co * v_d - s * v_q;
+    v_y = s * v_d + co * v_q;
+    out->v_x_v = pad_clampf(v_x, -vlim, vlim);
+    out->v_y_v = pad_clampf(v_y, -vlim, vlim);
+    out->v_q_v = v_q;
+}

@@ -1,0 +1,157 @@
+/*
+ * pad_controller_q.c - reference speed controller step of pad-design (fixed point).
+ *
+ * GENERATED FILE - DO NOT EDIT (written by pad-design @VERSION@).
+ *
+ * Each line mirrors pad_design.controller.FixedPointController.step (same
+ * integer constants from a --format qN pad_gains.h, same operation order, same
+ * rounding and clamps). Integers only: no float, no plain int (16 bits on the
+ * C28x), no right shift of a negative value (implementation-defined in C99).
+ * Needs PAD_FIRMWARE_LOOP_HZ and PAD_FIRMWARE_Q_BITS defined (see pad_gains.h).
+ */
+#include "pad_controller_q.h"
+#include "pad_gains.h"
+
+#if !defined(PAD_GAINS_Q_BITS)
+#error "pad_controller_q.c needs a fixed-point pad_gains.h (pad-design tune --format qN)"
+#endif
+
+/* sincos_q30: the sincos_f32 polynomial in Q30, 2*pi in Q28 */
+@SINCOS_Q30_CONSTANTS@
+
+#define PAD_Q30_ONE ((int64_t)1 << 30)
+
+/* floor((x + 2^(s-1)) / 2^s): divide by 2^s rounding half up, for 1 <= s <= 62 */
+static int64_t pad_q_round_shift(int64_t x, int32_t s)
+{
+    int64_t y = x + ((int64_t)1 << (s - 1));
+    if (y >= 0) {
+        return y >> s;
+    }
+    return -((-y + ((int64_t)1 << s) - 1) >> s);
+}
+
+static int64_t pad_q_clamp(int64_t x, int64_t lo, int64_t hi)
+{
+    int64_t y = (x > lo) ? x : lo;
+    return (y < hi) ? y : hi;
+}
+
+static int32_t pad_q_sat32(int64_t x)
+{
+    return (int32_t)pad_q_clamp(x, -(int64_t)0x7FFFFFFF - 1, (int64_t)0x7FFFFFFF);
+}
+
+/* now - last as a signed 32-bit difference (counter wrap), without
+   implementation-defined unsigned-to-signed conversion */
+static int32_t pad_q_count_delta(uint32_t now, uint32_t last)
+{
+    uint32_t d = now - last;
+    if (d <= 0x7FFFFFFFUL) {
+        return (int32_t)d;
+    }
+    return -(int32_t)(~d) - 1;
+}
+
+/* x mod CPR in [0, CPR) for any int32 x */
+static int32_t pad_q_mod_cpr(int32_t x)
+{
+    int32_t m = x % PAD_ENCODER_COUNTS_PER_REV;
+    return (m < 0) ? (int32_t)(m + PAD_ENCODER_COUNTS_PER_REV) : m;
+}
+
+void pad_sincos_q30(uint32_t turns, int32_t *sin_out, int32_t *cos_out)
+{
+    uint32_t u = turns + 0x20000000UL; /* + 1/8 turn: quadrant = floor(4*turns + 1/2) */
+    uint32_t q = u >> 30;
+    int64_t r32 = (int64_t)(u & 0x3FFFFFFFUL) - (int64_t)0x20000000L; /* [-1/8, 1/8) turn */
+    int64_t r = pad_q_round_shift(r32 * PAD_Q28_TWO_PI, 30);          /* Q30 rad */
+    int64_t z = pad_q_round_shift(r * r, 30);
+    int64_t t, s, c;
+
+    t = pad_q_round_shift(PAD_Q30_S3 * z, 30) + PAD_Q30_S2;
+    t = pad_q_round_shift(t * z, 30) + PAD_Q30_S1;
+    t = pad_q_round_shift(t * z, 30);
+    s = pad_q_round_shift(t * r, 30) + r;
+    t = pad_q_round_shift(PAD_Q30_C3 * z, 30) + PAD_Q30_C2;
+    t = pad_q_round_shift(t * z, 30) + PAD_Q30_C1;
+    t = pad_q_round_shift(t * z, 30);
+    t = pad_q_round_shift(t * z, 30);
+    c = t - pad_q_round_shift(z, 1) + PAD_Q30_ONE;
+    if (q == 0UL) {
+        *sin_out = (int32_t)s;
+        *cos_out = (int32_t)c;
+    } else if (q == 1UL) {
+        *sin_out = (int32_t)c;
+        *cos_out = (int32_t)-s;
+    } else if (q == 2UL) {
+        *sin_out = (int32_t)-s;
+        *cos_out = (int32_t)-c;
+    } else {
+        *sin_out = (int32_t)-c;
+        *cos_out = (int32_t)s;
+    }
+}
+
+void pad_ctrl_q_init(pad_ctrl_q_state_t *state, uint32_t counts, int32_t integrator_q)
+{
+    state->integrator_q = integrator_q;
+    state->last_counts = counts;
+    state->shaft_counts_mod = pad_q_mod_cpr(pad_q_count_delta(counts, 0UL));
+}
+
+void pad_ctrl_q_step(pad_ctrl_q_state_t *state, uint32_t counts, int32_t omega_ref_q,
+                     pad_ctrl_q_output_t *out)
+{
+    const int64_t lim = PAD_VQ_LIMIT_V_Q;
+    const int64_t vlim = PAD_V_LIMIT_V_Q;
+    const int64_t v_d = PAD_VD_V_Q;
+    const int64_t cpr = PAD_ENCODER_COUNTS_PER_REV;
+    const int64_t i32_min = -(int64_t)0x7FFFFFFF - 1;
+    const int64_t i32_max = (int64_t)0x7FFFFFFF;
+    int32_t delta, m, err, p, s, co;
+    uint32_t e_counts, turns;
+    int64_t integ, v_q, a, v_x, v_y;
+
+    /* 1. speed error from counts: backward difference, wrap-safe; QN rad/s */
+    delta = pad_q_count_delta(counts, state->last_counts);
+    state->last_counts = counts;
+    err = pad_q_sat32((int64_t)omega_ref_q - (int64_t)delta * PAD_SPEED_SCALE_RAD_S_PER_COUNT_Q);
+
+    /* 2. speed law with clamping anti-windup; QN V */
+    p = pad_q_sat32(pad_q_round_shift((int64_t)PAD_KP_V_S_PER_RAD_Q * err, PAD_GAINS_Q_BITS));
+    integ = (int64_t)state->integrator_q +
+            pad_q_round_shift((int64_t)PAD_KI_TS_V_S_PER_RAD_Q * err, PAD_GAINS_Q_BITS);
+    integ = pad_q_clamp(integ, pad_q_clamp(-lim - p, i32_min, i32_max),
+                        pad_q_clamp(lim - p, i32_min, i32_max));
+    state->integrator_q = (int32_t)integ;
+    v_q = pad_q_clamp((int64_t)p + integ, -lim, lim);
+
+    /* 3. electric angle exactly, in half counts of 2*pi/(2*CPR):
+       a = 2*((theta mod CPR)*k mod CPR) + clamp(delta*k*(2d + 1), +-CPR) */
+    m = pad_q_mod_cpr(delta);
+    m = state->shaft_counts_mod + m; /* both in [0, CPR): no overflow */
+    if (m >= PAD_ENCODER_COUNTS_PER_REV) {
+        m -= PAD_ENCODER_COUNTS_PER_REV;
+    }
+    state->shaft_counts_mod = m;
+    e_counts = ((uint32_t)m * (uint32_t)PAD_GEAR_RATIO) % (uint32_t)PAD_ENCODER_COUNTS_PER_REV;
+    a = 2 * (int64_t)e_counts;
+#if PAD_ANGLE_COMPENSATION
+    a += pad_q_clamp((int64_t)delta * ((int64_t)PAD_GEAR_RATIO * (2 * PAD_DELAY_SAMPLES + 1)), -cpr, cpr);
+#endif
+    a %= 2 * cpr;
+    if (a < 0) {
+        a += 2 * cpr;
+    }
+    /* binary angle round(a * 2^32 / (2 CPR)); 2^32 wraps to 0 */
+    turns = (uint32_t)((((uint64_t)a << 32) + (uint64_t)cpr) / (uint64_t)(2 * cpr));
+
+    /* 4. inverse transform (12) (corrected) in Q30 x QN, and the per-channel limit */
+    pad_sincos_q30(turns, &s, &co);
+    v_x = pad_q_round_shift((int64_t)co * v_d - (int64_t)s * v_q, 30);
+    v_y = pad_q_round_shift((int64_t)s * v_d + (int64_t)co * v_q, 30);
+    out->v_x_q = (int32_t)pad_q_clamp(v_x, -vlim, vlim);
+    out->v_y_q = (int32_t)pad_q_clamp(v_y, -vlim, vlim);
+    out->v_q_q = (int32_t)v_q;
+}

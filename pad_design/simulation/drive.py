@@ -1,0 +1,209 @@
+"""The sampled drive electronics: vector control and the open-loop generator.
+
+Both run at the control rate f_s with a zero-order hold: the voltage computed
+at sample n is held over a whole period. The vector drive reads a simulated
+encoder (``counts = floor(θ · CPR / 2π)``), calls the one controller
+implementation :meth:`pad_design.controller.SpeedController.step` (float32,
+limiting strategy and anti-windup inside), and applies its output
+``delay_samples`` periods later. The open-loop drive is the paper's sine
+generator: fixed amplitude, frequency steps or ramps (Fig. 4), no feedback,
+sampled and held like the DSP output of the rig.
+"""
+
+from __future__ import annotations
+
+import math
+from collections import deque
+from collections.abc import Callable
+from dataclasses import dataclass
+
+import numpy as np
+
+from pad_design import _equations as eq
+from pad_design.controller import SpeedController
+from pad_design.errors import InputError
+
+__all__ = [
+    "DriveSample",
+    "OpenLoopDrive",
+    "VectorDrive",
+    "frequency_ramp",
+    "frequency_step",
+    "tuned_controller",
+]
+
+#: a schedule: ``value(t_s) -> array of shape (batch,)``, or a constant/array
+Schedule = Callable[[float], np.ndarray] | float | np.ndarray
+
+
+def _evaluate(schedule: Schedule, t_s: float, batch: int) -> np.ndarray:
+    value = schedule(t_s) if callable(schedule) else schedule
+    return np.broadcast_to(np.asarray(value, float), (batch,))
+
+
+def frequency_step(
+    f_hz: float | np.ndarray, t_step_s: float, f0_hz: float = 0.0
+) -> Callable[[float], np.ndarray]:
+    """Electric frequency f0 until ``t_step_s``, then ``f_hz`` (the paper's Fig. 4 test)."""
+    f = np.asarray(f_hz, float)
+    return lambda t: f if t >= t_step_s else np.full_like(f, f0_hz)
+
+
+def frequency_ramp(
+    f_hz: float | np.ndarray, t_start_s: float, t_end_s: float
+) -> Callable[[float], np.ndarray]:
+    """Electric frequency ramped linearly from 0 at ``t_start_s`` to ``f_hz`` at ``t_end_s``."""
+    if not t_end_s > t_start_s:
+        raise InputError(f"ramp end {t_end_s:g} s must be after its start {t_start_s:g} s")
+    f = np.asarray(f_hz, float)
+    return lambda t: f * min(max((t - t_start_s) / (t_end_s - t_start_s), 0.0), 1.0)
+
+
+@dataclass
+class DriveSample:
+    """What the drive applies over one control period (arrays of shape (batch,))."""
+
+    v_x: np.ndarray
+    v_y: np.ndarray
+    angle_rad: np.ndarray
+    """Electric angle of the applied voltage vector (unwrapped for the open loop)."""
+    in_limit: np.ndarray
+    """The applied voltage is limited (V_q or a channel at its limit)."""
+    v_q_cmd: np.ndarray
+    """V_q computed by the controller (open loop: NaN)."""
+
+
+class VectorDrive:
+    """Sampled vector (dq) speed control around :class:`~pad_design.controller.SpeedController`.
+
+    Parameters
+    ----------
+    controller
+        The discrete controller (gains, V_d, limits, strategy, delay).
+    speed_ref_rad_s
+        Shaft speed reference: constant, per-member array, or ``fn(t_s)``.
+    """
+
+    mode = "vector"
+
+    def __init__(self, controller: SpeedController, speed_ref_rad_s: Schedule) -> None:
+        self.controller = controller
+        self.speed_ref = speed_ref_rad_s
+        self.ts_s = controller.ts_s
+        self.cpr = controller.counts_per_rev
+        self.k = controller.gear_ratio
+        self.initial_vd_v = controller.vd_v
+
+    def counts(self, theta_rad: np.ndarray) -> np.ndarray:
+        """The encoder: ``floor(θ · CPR / 2π)`` (int64)."""
+        return np.floor(theta_rad * (self.cpr / (2 * math.pi))).astype(np.int64)
+
+    def start(self, theta0_rad: np.ndarray) -> None:
+        """Reset for a run starting at shaft angle ``theta0_rad`` (one per member).
+
+        The outputs queued for the first ``delay`` periods are the V_d vector
+        along the measured electric angle (the drive was holding the contact
+        before t = 0).
+        """
+        batch = theta0_rad.shape[0]
+        self.batch = batch
+        c0 = self.counts(theta0_rad)
+        self.state = self.controller.init_state(batch, counts=c0)
+        alpha0 = self.controller.electric_angle(c0, np.zeros(batch, np.float32))
+        v_x, v_y = eq.dq_to_xy(self.controller.vd_v, 0.0, alpha0.astype(float))
+        hold = DriveSample(
+            np.asarray(v_x, float),
+            np.asarray(v_y, float),
+            np.asarray(alpha0, float),
+            np.zeros(batch, bool),
+            np.zeros(batch),
+        )
+        self.queue: deque[DriveSample] = deque([hold] * self.controller.delay_samples)
+
+    def sample(self, n: int, t_s: float, theta_rad: np.ndarray) -> DriveSample:
+        """Run the controller at sample n and return the output applied now (after the delay)."""
+        ref = _evaluate(self.speed_ref, t_s, self.batch)
+        v_x, v_y, v_q = self.controller.step(self.state, self.counts(theta_rad), ref)
+        lim_q = np.float32(self.controller.vq_limit_v)
+        lim = np.float32(self.controller.v_limit_v)
+        in_limit = (np.abs(v_q) >= lim_q) | (np.abs(v_x) >= lim) | (np.abs(v_y) >= lim)
+        v_x = v_x.astype(float)
+        v_y = v_y.astype(float)
+        out = DriveSample(v_x, v_y, np.arctan2(v_y, v_x), in_limit, v_q.astype(float))
+        self.queue.append(out)
+        return self.queue.popleft()
+
+
+class OpenLoopDrive:
+    """The open-loop two-phase sine generator (no feedback), sampled and held.
+
+    ``V_x = V cos ψ, V_y = V sin ψ`` with ``ψ_{n+1} = ψ_n + 2π f(t_n) T_s`` and
+    ``ψ_0 = kθ₀`` (the voltage first holds the ring in contact, then the
+    frequency is set, as in the paper's Fig. 4 test).
+
+    Parameters
+    ----------
+    amplitude_v
+        Peak amplitude V per channel (constant or per member).
+    frequency_hz
+        Electric frequency: constant, per-member array or ``fn(t_s)``
+        (see :func:`frequency_step`, :func:`frequency_ramp`).
+    ts_s
+        Sample period of the generator.
+    gear_ratio
+        k, for the initial phase.
+    v_limit_v
+        Amplifier limit per channel (peak); each channel is clipped at it.
+    """
+
+    mode = "open"
+
+    def __init__(
+        self,
+        amplitude_v: float | np.ndarray,
+        frequency_hz: Schedule,
+        ts_s: float,
+        gear_ratio: int,
+        v_limit_v: float = math.inf,
+    ) -> None:
+        self.amplitude = amplitude_v
+        self.frequency = frequency_hz
+        self.ts_s = ts_s
+        self.k = gear_ratio
+        self.v_limit_v = v_limit_v
+        self.initial_vd_v = amplitude_v
+
+    def start(self, theta0_rad: np.ndarray) -> None:
+        """Reset the phase to the ring position kθ₀."""
+        self.batch = theta0_rad.shape[0]
+        self.psi = self.k * np.asarray(theta0_rad, float).copy()
+        self.amp = np.broadcast_to(np.asarray(self.amplitude, float), (self.batch,))
+
+    def sample(self, n: int, t_s: float, theta_rad: np.ndarray) -> DriveSample:
+        """The voltage held over period n; advance the phase."""
+        psi = self.psi.copy()
+        v_x = self.amp * np.cos(psi)
+        v_y = self.amp * np.sin(psi)
+        in_limit = (np.abs(v_x) > self.v_limit_v) | (np.abs(v_y) > self.v_limit_v)
+        v_x = np.clip(v_x, -self.v_limit_v, self.v_limit_v)
+        v_y = np.clip(v_y, -self.v_limit_v, self.v_limit_v)
+        self.psi += 2 * math.pi * self.ts_s * _evaluate(self.frequency, t_s, self.batch)
+        return DriveSample(v_x, v_y, psi, in_limit, np.full(self.batch, np.nan))
+
+
+def tuned_controller(
+    params, bandwidth_hz: float = 13.0, vd_v: float | None = None, controller: str = "i"
+) -> tuple[SpeedController, float]:
+    """The tuned speed controller for ``params`` and the 2 % settling time its tuning reports.
+
+    A thin wrapper over :func:`pad_design.tuning.tune` (``controller`` is
+    ``"i"``, the paper's integral controller, or ``"pi"``, which cancels the
+    mechanical pole: use it with the lever's inertia). ``vd_v`` overrides the
+    V_d set-point of ``params`` first.
+    """
+    from pad_design.tuning import tune
+
+    if vd_v is not None:
+        params = params.replace(drive={"vd_setpoint_v": float(vd_v)})
+    result = tune(params, bandwidth_hz=bandwidth_hz, controller=controller)
+    return result.controller, float(result.settling_s)

@@ -1,0 +1,462 @@
+"""Discrete-aware tuning of the speed controller for a requested crossover frequency.
+
+The gain is solved on the sampled loop ``L(z) = C(z)(1 − z⁻¹)/T_s · z^(−d) · P_θ(z)``
+(:class:`pad_design.plant.DiscreteLoop`) so that ``|L(e^{jω_c T_s})| = 1`` at the
+requested ω_c, at the design speed (default standstill). Both controllers are
+linear in Ki for a fixed Kp/Ki, so the gain follows directly from the loop
+evaluated with Ki = 1:
+
+* ``"i"``: the paper's integral controller V_q = Ki ∫(Ω_ref − Ω) dt (sec. IV-B);
+  with the backward-difference speed this is the position loop Ki·(θ_ref − θ);
+* ``"pi"``: Kp/Ki = J/B, which cancels the mechanical pole B/J of the shaft
+  (13b); useful when a lever or added inertia drops that pole below the crossover.
+
+The result is verified over the speed grid by :func:`pad_design.verification.verify`.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Sequence
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+
+from pad_design import __version__
+from pad_design.controller import SpeedController
+from pad_design.errors import InfeasibleError, InputError
+from pad_design.margins import LoopMargins, loop_margins
+from pad_design.model import RigidCoefficients, rigid_coefficients
+from pad_design.params import PadParams
+from pad_design.plant import DiscreteLoop, sampled_plant_matrices
+from pad_design.verification import (
+    DEFAULT_SPEEDS_HZ,
+    SETTLING_BAND,
+    Criteria,
+    SpeedPoint,
+    _loop_grid,
+    asymmetry_peak_ratio,
+    horizon_s,
+    simulate_steps,
+    verify,
+)
+
+__all__ = [
+    "CONTROLLERS",
+    "TuningResult",
+    "bandwidth_for_settling",
+    "design_controller",
+    "max_bandwidth_hz",
+    "settling_time_s",
+    "tune",
+]
+
+CONTROLLERS = {"i": "integral", "pi": "PI (Kp/Ki = J/B)"}
+#: the largest crossover accepted, as a fraction of the sample rate
+BANDWIDTH_CAP_FRACTION = 0.1
+
+
+def max_bandwidth_hz(params: PadParams) -> float:
+    """The largest crossover the tuner accepts: f_s / 10."""
+    return BANDWIDTH_CAP_FRACTION * params.drive.sample_rate_hz
+
+
+def _check_bandwidth(params: PadParams, bandwidth_hz: float) -> None:
+    cap = max_bandwidth_hz(params)
+    if not (math.isfinite(bandwidth_hz) and bandwidth_hz > 0):
+        raise InputError(
+            f"bandwidth {bandwidth_hz:g} Hz must be > 0; the largest feasible "
+            f"bandwidth is {cap:g} Hz (f_s/10)"
+        )
+    if bandwidth_hz > cap:
+        raise InfeasibleError(
+            f"bandwidth {bandwidth_hz:g} Hz is above f_s/10 = {cap:g} Hz at "
+            f"f_s = {params.drive.sample_rate_hz:g} Hz; the largest feasible "
+            f"bandwidth is {cap:g} Hz"
+        )
+
+
+def design_controller(
+    params: PadParams, bandwidth_hz: float, controller: str = "i", design_speed_hz: float = 0.0
+) -> SpeedController:
+    """The controller whose sampled loop crosses |L| = 1 at ``bandwidth_hz``.
+
+    Parameters
+    ----------
+    params
+        Parameter set.
+    bandwidth_hz
+        Requested gain-crossover frequency of the discrete open loop (Hz).
+    controller
+        ``"i"`` (integral) or ``"pi"`` (Kp/Ki = J/B).
+    design_speed_hz
+        Electric speed at which the loop is solved (Hz).
+
+    Returns
+    -------
+    SpeedController
+    """
+    if controller not in CONTROLLERS:
+        raise InputError(f"controller {controller!r} is not one of {', '.join(CONTROLLERS)}")
+    _check_bandwidth(params, bandwidth_hz)
+    rc = rigid_coefficients(params)
+    ratio_s = rc.inertia_kgm2 / rc.damping_nms if controller == "pi" else 0.0
+    unit = SpeedController.from_params(params, 1.0, ratio_s)
+    omega_e = 2 * math.pi * design_speed_hz
+    loop = DiscreteLoop(sampled_plant_matrices(params, omega_e), unit)
+    gain_at_unit = abs(loop.response(np.array([2 * math.pi * bandwidth_hz]))[0])
+    ki = 1.0 / gain_at_unit  # |L| is linear in Ki for a fixed Kp/Ki
+    return SpeedController.from_params(params, ki, ki * ratio_s)
+
+
+def _fmt(x: float, spec: str, none: str = "—") -> str:
+    return none if x is None or not math.isfinite(x) else format(x, spec)
+
+
+def _num(x: float | None) -> float | None:
+    """JSON-safe float (NaN and ±inf become null)."""
+    return float(x) if x is not None and math.isfinite(x) else None
+
+
+def _hz(w_rad_s: float) -> float:
+    return w_rad_s / (2 * math.pi)
+
+
+@dataclass
+class TuningResult:
+    """A tuned and verified speed controller, with everything a report or header needs.
+
+    Attributes
+    ----------
+    params
+        The parameter set tuned for.
+    controller
+        The tuned :class:`~pad_design.controller.SpeedController` (gains, limits, scalings).
+    controller_kind
+        ``"i"`` or ``"pi"``.
+    bandwidth_hz
+        The requested gain crossover.
+    design_speed_hz
+        Electric speed at which the gain was solved.
+    design_margins
+        Margins of the loop at the design speed (its ``crossover_w_rad_s`` is the
+        achieved crossover).
+    points
+        Verification at each grid speed.
+    criteria
+        Pass criteria used.
+    asymmetry_ratio, asymmetry_peak
+        Peak |Δg| relative to peak |ḡ|, and peak |Δg| (ḡ(0) = 1).
+    command_line
+        The command line that produced this result (None from the API).
+    """
+
+    params: PadParams
+    controller: SpeedController
+    controller_kind: str
+    bandwidth_hz: float
+    design_speed_hz: float
+    design_margins: LoopMargins
+    points: list[SpeedPoint]
+    criteria: Criteria
+    asymmetry_ratio: float
+    asymmetry_peak: float
+    command_line: str | None = None
+    rigid: RigidCoefficients = field(init=False)
+
+    def __post_init__(self) -> None:
+        self.rigid = rigid_coefficients(self.params)
+
+    @property
+    def crossover_hz(self) -> float:
+        """Achieved gain crossover of the discrete loop at the design speed (Hz)."""
+        return _hz(self.design_margins.crossover_w_rad_s)
+
+    @property
+    def passed(self) -> bool:
+        """True when every grid point is stable and meets every criterion."""
+        return all(p.passed for p in self.points)
+
+    @property
+    def failures(self) -> list[str]:
+        """Every failed criterion, naming the speed and frequency."""
+        return [f for p in self.points for f in p.failures]
+
+    def _slack(self, p: SpeedPoint) -> float:
+        if not p.stable:
+            return -math.inf
+        c, m = self.criteria, p.margins
+        gm_db = m.gm_db if math.isfinite(m.gm_db) else math.inf
+        return min(m.pm_deg / c.pm_min_deg - 1, gm_db / c.gm_min_db - 1, c.ms_max / m.ms - 1)
+
+    @property
+    def worst(self) -> SpeedPoint:
+        """The grid point with the least relative slack to the criteria."""
+        return min(self.points, key=self._slack)
+
+    @property
+    def settling_s(self) -> float:
+        """2 % settling time of the speed step at the design speed (or the first grid point)."""
+        point = next((p for p in self.points if p.f_e_hz == self.design_speed_hz), self.points[0])
+        return point.step.settling_s if point.step else math.nan
+
+    # ------------------------------------------------------------------ report
+    def table(self) -> str:
+        """A readable report: gains, crossover, margins per speed, pass/fail, worst point."""
+        c = self.controller
+        d = self.params.drive
+        lines = [
+            f"pad-design tune: {self.params.name}, {CONTROLLERS[self.controller_kind]} "
+            f"controller, fs {d.sample_rate_hz / 1e3:g} kHz, delay {d.delay_samples} sample(s)",
+            f"  Ki        {c.ki_v_per_rad:.6g} V/rad   (per sample Ki·Ts = "
+            f"{c.ki_v_per_rad * c.ts_s:.6g} V/rad)",
+        ]
+        if c.kp_v_s_per_rad:
+            lines.append(
+                f"  Kp        {c.kp_v_s_per_rad:.6g} V·s/rad (Kp/Ki = J/B = "
+                f"{c.kp_v_s_per_rad / c.ki_v_per_rad * 1e3:.4g} ms)"
+            )
+        lines += [
+            f"  crossover {self.crossover_hz:.4g} Hz achieved "
+            f"(requested {self.bandwidth_hz:g} Hz, "
+            f"discrete loop at {self.design_speed_hz:g} Hz electric)",
+            f"  plant     J {self.rigid.inertia_kgm2:.4g} kg·m², B {self.rigid.damping_nms:.4g} "
+            f"N·m·s, mechanical pole {_hz(self.rigid.mechanical_pole_rad_s):.4g} Hz; bender "
+            f"asymmetry peak |Δg|/|ḡ| = {self.asymmetry_ratio:.2f}",
+            "",
+            " f_e(Hz)  fc(Hz)  PM(deg)  GM(dB) at(Hz)    Ms   BW(Hz)  DM(ms)  settle(ms)  "
+            "OS(%)  Vq_pk(V)  dip(rad/s)  γ_asym  ok",
+        ]
+        for p in self.points:
+            m = p.margins
+            s, ld = p.step, p.load_step
+            lines.append(
+                f" {p.f_e_hz:7.4g} {_fmt(_hz(m.crossover_w_rad_s), '7.4g')} "
+                f"{_fmt(m.pm_deg, '8.1f')} {_fmt(m.gm_db, '7.1f')} "
+                f"{_fmt(_hz(m.gm_w_rad_s), '6.4g'):>6} {m.ms:6.3g} "
+                f"{_fmt(_hz(m.bandwidth_w_rad_s), '7.4g')} {_fmt(m.delay_margin_s * 1e3, '7.3g')} "
+                f"{_fmt(s.settling_s * 1e3 if s else math.nan, '10.4g'):>10}  "
+                f"{_fmt(s.overshoot_pct if s else math.nan, '5.2g'):>5}  "
+                f"{_fmt(s.peak_vq_v if s else math.nan, '8.3g'):>8}  "
+                f"{_fmt(ld.peak_dip_rad_s if ld else math.nan, '10.3g'):>10}  "
+                f"{p.asymmetry_index:6.3g}  {'yes' if p.passed else 'NO'}"
+            )
+        w = self.worst
+        lines.append("")
+        lines.append(
+            f"worst point: {w.f_e_hz:g} Hz electric (PM {_fmt(w.margins.pm_deg, '.1f')}°, "
+            f"GM {_fmt(w.margins.gm_db, '.1f')} dB, Ms {w.margins.ms:.3g})"
+        )
+        cr = self.criteria
+        crit = f"PM ≥ {cr.pm_min_deg:g}°, GM ≥ {cr.gm_min_db:g} dB, Ms ≤ {cr.ms_max:g}"
+        if self.passed:
+            lines.append(f"result: PASS ({crit} at every speed)")
+        else:
+            lines.append(f"result: FAIL ({crit}):")
+            lines += [f"  - {f}" for f in self.failures]
+        return "\n".join(lines) + "\n"
+
+    def to_json(self) -> dict[str, Any]:
+        """The table plus plant, gains and per-speed margins; SI, the unit named in each key."""
+        c = self.controller
+        m = self.params.motor
+
+        def point(p: SpeedPoint) -> dict[str, Any]:
+            mg = p.margins
+            out: dict[str, Any] = {
+                "speed_electric_hz": p.f_e_hz,
+                "crossover_hz": _num(_hz(mg.crossover_w_rad_s)),
+                "phase_margin_deg": _num(mg.pm_deg),
+                "phase_margin_at_hz": _num(_hz(mg.pm_w_rad_s)),
+                "gain_margin_db": _num(mg.gm_db),
+                "gain_margin_at_hz": _num(_hz(mg.gm_w_rad_s)),
+                "delay_margin_s": _num(mg.delay_margin_s),
+                "max_sensitivity": _num(mg.ms),
+                "max_sensitivity_at_hz": _num(_hz(mg.ms_w_rad_s)),
+                "closed_loop_bandwidth_hz": _num(_hz(mg.bandwidth_w_rad_s)),
+                "stable": p.stable,
+                "pole_radius_max": p.pole_radius_max,
+                "asymmetry_small_gain_index": p.asymmetry_index,
+                "gain_crossings": [
+                    {"f_hz": x.f_hz, "phase_margin_deg": x.margin} for x in mg.gain_crossings
+                ],
+                "phase_crossings": [
+                    {"f_hz": x.f_hz, "gain_margin_db": _num(20 * math.log10(x.margin))}
+                    for x in mg.phase_crossings
+                ],
+                "passed": p.passed,
+                "failures": list(p.failures),
+            }
+            if p.step:
+                out["speed_step"] = {
+                    "step_rad_s": p.step.step_rad_s,
+                    "rise_time_s": _num(p.step.rise_s),
+                    "settling_time_2pct_s": _num(p.step.settling_s),
+                    "overshoot_pct": p.step.overshoot_pct,
+                    "peak_vq_v": p.step.peak_vq_v,
+                    "saturated": p.step.saturated,
+                }
+            if p.load_step:
+                out["load_step"] = {
+                    "step_nm": p.load_step.step_nm,
+                    "peak_speed_dip_rad_s": p.load_step.peak_dip_rad_s,
+                    "recovery_time_s": _num(p.load_step.recovery_s),
+                }
+            return out
+
+        return {
+            "tool": f"pad-design {__version__}",
+            "command_line": self.command_line,
+            "params_name": self.params.name,
+            "params_sha256": self.params.sha256(),
+            "controller": {
+                "kind": self.controller_kind,
+                "ki_v_per_rad": c.ki_v_per_rad,
+                "ki_ts_v_per_rad": c.ki_v_per_rad * c.ts_s,
+                "kp_v_s_per_rad": c.kp_v_s_per_rad,
+                "sample_time_s": c.ts_s,
+                "delay_samples": c.delay_samples,
+                "vq_limit_v": c.vq_limit_v,
+                "vd_v": c.vd_v,
+            },
+            "bandwidth_requested_hz": self.bandwidth_hz,
+            "crossover_hz": _num(self.crossover_hz),
+            "design_speed_electric_hz": self.design_speed_hz,
+            "settling_time_2pct_s": _num(self.settling_s),
+            "plant": {
+                "inertia_kgm2": self.rigid.inertia_kgm2,
+                "damping_nms": self.rigid.damping_nms,
+                "torque_constant_nm_per_v": self.rigid.torque_constant_nm_per_v,
+                "mechanical_pole_hz": _hz(self.rigid.mechanical_pole_rad_s),
+                "bender_f_x_hz": m.f_x_hz,
+                "bender_f_y_hz": m.f_y_hz,
+                "bender_zeta_x": m.zeta_x,
+                "bender_zeta_y": m.zeta_y,
+                "asymmetry_peak_ratio": self.asymmetry_ratio,
+                "asymmetry_peak_gain": self.asymmetry_peak,
+            },
+            "criteria": {
+                "phase_margin_min_deg": self.criteria.pm_min_deg,
+                "gain_margin_min_db": self.criteria.gm_min_db,
+                "max_sensitivity_max": self.criteria.ms_max,
+            },
+            "passed": self.passed,
+            "worst_speed_electric_hz": self.worst.f_e_hz,
+            "points": [point(p) for p in self.points],
+            "params": self.params.to_dict(),
+        }
+
+
+def _check_speeds(speeds_hz: Sequence[float]) -> tuple[float, ...]:
+    speeds = tuple(float(s) for s in speeds_hz)
+    if not speeds:
+        raise InputError("the speed grid is empty; give at least one electric speed ≥ 0 Hz")
+    for s in speeds:
+        if not (math.isfinite(s) and s >= 0):
+            raise InputError(f"speed {s:g} Hz in the grid must be finite and ≥ 0 Hz electric")
+    return speeds
+
+
+def tune(
+    params: PadParams,
+    bandwidth_hz: float = 13.0,
+    controller: str = "i",
+    speeds_hz: Sequence[float] = DEFAULT_SPEEDS_HZ,
+    criteria: Criteria | None = None,
+    design_speed_hz: float = 0.0,
+    command_line: str | None = None,
+) -> TuningResult:
+    """Tune the speed controller for a crossover and verify it over a speed grid.
+
+    Parameters
+    ----------
+    params
+        Parameter set (e.g. :func:`pad_design.params.preset`).
+    bandwidth_hz
+        Requested gain crossover of the discrete open loop (Hz), 0 < f ≤ f_s/10.
+    controller
+        ``"i"`` (the paper's integral controller) or ``"pi"``.
+    speeds_hz
+        Electric speeds of the verification grid (Hz).
+    criteria
+        Pass criteria (defaults PM ≥ 45°, GM ≥ 6 dB, Ms ≤ 2).
+    design_speed_hz
+        Electric speed at which the gain is solved (default standstill).
+    command_line
+        Recorded in the result (for reports and headers).
+
+    Returns
+    -------
+    TuningResult
+
+    Raises
+    ------
+    InputError
+        For a bandwidth ≤ 0, an unknown controller or a bad speed grid.
+    InfeasibleError
+        For a bandwidth above f_s/10 (the message gives the largest feasible one).
+    """
+    speeds = _check_speeds(speeds_hz)
+    criteria = criteria or Criteria()
+    ctrl = design_controller(params, bandwidth_hz, controller, design_speed_hz)
+    omega_e = 2 * math.pi * design_speed_hz
+    loop = DiscreteLoop(sampled_plant_matrices(params, omega_e), ctrl)
+    design_margins = loop_margins(loop.response, _loop_grid(params, design_speed_hz), nyquist=True)
+    points = verify(params, ctrl, speeds, criteria)
+    ratio, peak = asymmetry_peak_ratio(params)
+    return TuningResult(
+        params,
+        ctrl,
+        controller,
+        float(bandwidth_hz),
+        float(design_speed_hz),
+        design_margins,
+        points,
+        criteria,
+        ratio,
+        peak,
+        command_line,
+    )
+
+
+def settling_time_s(
+    params: PadParams, bandwidth_hz: float, controller: str = "i", duration_s: float | None = None
+) -> float:
+    """2 % settling time of the speed step at standstill for a tuned ``bandwidth_hz``.
+
+    NaN when the response has not settled within ``duration_s`` (default
+    :func:`pad_design.verification.horizon_s` of the crossover).
+    """
+    ctrl = design_controller(params, bandwidth_hz, controller)
+    loop = DiscreteLoop(sampled_plant_matrices(params, 0.0), ctrl)
+    duration_s = horizon_s(2 * math.pi * bandwidth_hz) if duration_s is None else duration_s
+    sim = simulate_steps([loop], ctrl, duration_s, omega_step_rad_s=1.0)
+    outside = np.flatnonzero(np.abs(sim["omega_rad_s"][0] - 1.0) > SETTLING_BAND)
+    if outside.size and outside[-1] == sim["t_s"].size - 1:
+        return math.nan
+    return float(sim["t_s"][outside[-1] + 1]) if outside.size else 0.0
+
+
+def bandwidth_for_settling(params: PadParams, settling_s: float, controller: str = "i") -> float:
+    """The crossover (Hz) whose tuned loop settles a speed step within 2 % in ``settling_s``.
+
+    Solved with brentq on the simulated settling time at standstill
+    (:func:`settling_time_s`, simulated over 3 × ``settling_s``), within a factor 4 of
+    the first-order estimate ln(50)/(2π t_s) (capped at f_s/10).
+    """
+    from scipy.optimize import brentq
+
+    if not (math.isfinite(settling_s) and settling_s > 0):
+        raise InputError(f"settling time {settling_s:g} s must be > 0")
+
+    def excess(f_hz: float) -> float:
+        t = settling_time_s(params, f_hz, controller, 3 * settling_s)
+        return (t if math.isfinite(t) else 3 * settling_s) - settling_s
+
+    # first-order guess ω_c ≈ ln(50)/t_s; bracket a factor 4 around it
+    guess_hz = math.log(1 / SETTLING_BAND) / (2 * math.pi * settling_s)
+    lo, hi = max(guess_hz / 4, 0.05), min(4 * guess_hz, max_bandwidth_hz(params))
+    if not (excess(lo) > 0 > excess(hi)):
+        raise InfeasibleError(f"no bandwidth in [{lo:g}, {hi:g}] Hz settles in {settling_s:g} s")
+    return float(brentq(excess, lo, hi, xtol=1e-3))

@@ -1,0 +1,316 @@
+"""Verification of a speed controller over a grid of operating speeds.
+
+At each electric speed of the grid the sampled loop (:class:`pad_design.plant.DiscreteLoop`)
+is checked in the frequency domain (every crossing, PM, GM, delay margin, Ms,
+closed-loop bandwidth, with :func:`pad_design.margins.loop_margins`), for
+closed-loop stability from its poles, and — only when stable — in the time
+domain: a speed-reference step and a load-torque step, run by stepping the
+sampled plant's matrices together with the one controller implementation
+:meth:`pad_design.controller.SpeedController.speed_law` (ideal, unquantised
+speed measurement from θ differences).
+
+The x/y bender asymmetry Δg = (g_x − g_y)/2 is not part of the LTI loop (it acts
+at 2ω_e); each point reports its small-gain index
+``γ = max_ν |M(e^{jνT_s})| · max(|Δg(j(ν + ω_e))|, |Δg(j(ν − ω_e))|)`` with
+``M = K·P_θ,rigid / (1 + L)`` the loop seen from the sections' output. γ < 1
+means the asymmetry cannot destabilise the loop (small-gain theorem; the
+modulation and conjugation that Δg comes with do not increase the L2 gain).
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Sequence
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from pad_design.controller import SpeedController
+from pad_design.margins import LoopMargins, frequency_grid, loop_margins
+from pad_design.params import PadParams
+from pad_design.plant import (
+    DiscreteLoop,
+    asymmetry_response,
+    rigid_theta_response,
+    sampled_plant_matrices,
+)
+
+__all__ = [
+    "DEFAULT_SPEEDS_HZ",
+    "Criteria",
+    "LoadStepMetrics",
+    "SpeedPoint",
+    "StepMetrics",
+    "asymmetry_peak_ratio",
+    "horizon_s",
+    "simulate_steps",
+    "verify",
+]
+
+#: default speed grid, electric Hz (0 to 500 Hz, 6 points)
+DEFAULT_SPEEDS_HZ = (0.0, 100.0, 200.0, 300.0, 400.0, 500.0)
+#: speed-reference step of Fig. 6: 0.56 rev/s = 100 Hz electric
+STEP_ELECTRIC_HZ = 100.0
+#: load-torque step (N·m) for the disturbance test
+LOAD_STEP_NM = 1e-3
+SETTLING_BAND = 0.02
+
+
+@dataclass(frozen=True)
+class Criteria:
+    """Pass criteria applied at every grid point."""
+
+    pm_min_deg: float = 45.0
+    gm_min_db: float = 6.0
+    ms_max: float = 2.0
+
+
+@dataclass(frozen=True)
+class StepMetrics:
+    """Speed-reference step response (linear, around the operating point).
+
+    Times in s from the step; ``settling_s`` is NaN when the response has not
+    entered the ±2 % band for good within the simulated horizon.
+    """
+
+    step_rad_s: float
+    rise_s: float
+    settling_s: float
+    overshoot_pct: float
+    peak_vq_v: float
+    saturated: bool
+
+
+@dataclass(frozen=True)
+class LoadStepMetrics:
+    """Load-torque step response: the speed dip and the time to recover within 2 % of it."""
+
+    step_nm: float
+    peak_dip_rad_s: float
+    recovery_s: float
+
+
+@dataclass
+class SpeedPoint:
+    """Everything verified at one grid point (electric speed ``f_e_hz``)."""
+
+    f_e_hz: float
+    margins: LoopMargins
+    stable: bool
+    pole_radius_max: float
+    asymmetry_index: float
+    step: StepMetrics | None = None
+    load_step: LoadStepMetrics | None = None
+    failures: list[str] = field(default_factory=list)
+
+    @property
+    def passed(self) -> bool:
+        """True when stable and every criterion is met."""
+        return not self.failures
+
+
+def _loop_grid(params: PadParams, f_e_hz: float) -> np.ndarray:
+    """Dense log grid to Nyquist, denser around f_res ± f_e."""
+    m, ts = params.motor, params.drive.sample_time_s
+    res = [f + s * f_e_hz for f in (m.f_x_hz, m.f_y_hz) for s in (-1, 1)]
+    res = [abs(f) for f in res]
+    widths = [
+        max(12 * z * f, 2.0)
+        for f, z in zip((m.f_x_hz, m.f_y_hz) * 2, (m.zeta_x, m.zeta_y) * 2, strict=True)
+    ]
+    return frequency_grid(
+        2 * np.pi * 0.01, np.pi / ts, 3000, dense_hz=res, dense_width_hz=widths, n_dense=300
+    )
+
+
+def _failures(point: SpeedPoint, criteria: Criteria) -> list[str]:
+    m = point.margins
+    where = f"at {point.f_e_hz:g} Hz electric"
+    out = []
+    if not point.stable:
+        out.append(f"unstable {where} (closed-loop pole radius {point.pole_radius_max:.6f})")
+    if not m.pm_deg >= criteria.pm_min_deg:
+        out.append(
+            f"PM {m.pm_deg:.1f}° < {criteria.pm_min_deg:g}° {where} "
+            f"(gain crossover {m.pm_w_rad_s / (2 * np.pi):.4g} Hz)"
+        )
+    if not m.gm_db >= criteria.gm_min_db:
+        out.append(
+            f"GM {m.gm_db:.1f} dB < {criteria.gm_min_db:g} dB {where} "
+            f"(phase crossover {m.gm_w_rad_s / (2 * np.pi):.4g} Hz)"
+        )
+    if not m.ms <= criteria.ms_max:
+        out.append(
+            f"Ms {m.ms:.2f} > {criteria.ms_max:g} {where} (at {m.ms_w_rad_s / (2 * np.pi):.4g} Hz)"
+        )
+    return out
+
+
+def _metrics(t_s: np.ndarray, y: np.ndarray, target: float) -> tuple[float, float, float]:
+    """Rise 10→90 %, 2 % settling and overshoot (%) of a step response towards ``target``."""
+    frac = y / target
+    i10 = np.flatnonzero(frac >= 0.1)
+    i90 = np.flatnonzero(frac >= 0.9)
+    rise = float(t_s[i90[0]] - t_s[i10[0]]) if i90.size and i10.size else math.nan
+    outside = np.flatnonzero(np.abs(frac - 1.0) > SETTLING_BAND)
+    if outside.size == 0:
+        settling = 0.0
+    elif outside[-1] == t_s.size - 1:
+        settling = math.nan
+    else:
+        settling = float(t_s[outside[-1] + 1])
+    overshoot = max(float(frac.max()) - 1.0, 0.0) * 100.0
+    return rise, settling, overshoot
+
+
+def simulate_steps(
+    loops: Sequence[DiscreteLoop],
+    controller: SpeedController,
+    duration_s: float,
+    omega_step_rad_s: Sequence[float] | float = 0.0,
+    load_step_nm: Sequence[float] | float = 0.0,
+) -> dict[str, np.ndarray]:
+    """Run the sampled loops with ``SpeedController.speed_law``, batched over ``loops``.
+
+    At sample n the plant output θ_n gives Ω_meas = (θ_n − θ_{n−1})/T_s (ideal,
+    unquantised), the controller returns V_q, and the plant (delay states
+    included) advances: ``x_{n+1} = A x_n + b_q V_q + b_T T_load``. Steps are
+    applied at n = 0 from rest (small-signal deviations from the operating point).
+
+    Returns
+    -------
+    dict
+        ``t_s`` (N,), and (batch, N) arrays ``omega_rad_s`` (plant speed at the
+        samples) and ``v_q_v`` (controller output).
+    """
+    ts = controller.ts_s
+    n_steps = math.ceil(duration_s / ts)
+    a = np.stack([lp.plant.a for lp in loops])
+    b = np.stack([lp.plant.b for lp in loops])
+    c = np.stack([lp.plant.c for lp in loops])
+    batch, n = a.shape[0], a.shape[1]
+    omega_ref = np.broadcast_to(np.asarray(omega_step_rad_s, float), (batch,))
+    t_load = np.broadcast_to(np.asarray(load_step_nm, float), (batch,))
+    bq, bt = b[:, :, 1], b[:, :, 2] * t_load[:, None]
+    c_omega, c_theta = c[:, 1, :], c[:, 2, :]
+    x = np.zeros((batch, n))
+    state = controller.init_state(batch)
+    theta_last = np.zeros(batch)
+    omega = np.empty((batch, n_steps))
+    v_q = np.empty((batch, n_steps))
+    for k in range(n_steps):
+        theta = np.einsum("bi,bi->b", c_theta, x)
+        omega[:, k] = np.einsum("bi,bi->b", c_omega, x)
+        omega_meas = (theta - theta_last) / ts
+        theta_last = theta
+        v_q[:, k] = controller.speed_law(state, omega_meas, omega_ref)
+        x = np.einsum("bij,bj->bi", a, x) + bq * v_q[:, k : k + 1] + bt
+    return {"t_s": np.arange(n_steps) * ts, "omega_rad_s": omega, "v_q_v": v_q}
+
+
+def horizon_s(crossover_w_rad_s: float) -> float:
+    """Simulated time: 12 time constants of the crossover (at least 50 ms, at most 4 s)."""
+    return float(min(max(12.0 / crossover_w_rad_s, 0.05), 4.0))
+
+
+def verify(
+    params: PadParams,
+    controller: SpeedController,
+    speeds_hz: Sequence[float] = DEFAULT_SPEEDS_HZ,
+    criteria: Criteria | None = None,
+) -> list[SpeedPoint]:
+    """Verify ``controller`` on ``params`` at each electric speed of ``speeds_hz``.
+
+    Parameters
+    ----------
+    params
+        Parameter set (plant, sample rate, delay).
+    controller
+        The controller to verify (its gains close the loop).
+    speeds_hz
+        Electric speeds f_e of the grid (Hz).
+    criteria
+        Pass criteria (defaults: PM ≥ 45°, GM ≥ 6 dB, Ms ≤ 2).
+
+    Returns
+    -------
+    list of SpeedPoint
+        One per grid speed, with margins, stability, step metrics (when
+        stable) and the list of failed criteria.
+    """
+    criteria = criteria or Criteria()
+    k = params.motor.gear_ratio
+    ts = params.drive.sample_time_s
+    grids = [_loop_grid(params, f_e) for f_e in speeds_hz]
+    # the rigid path does not depend on speed: one evaluation on every grid at once
+    rigid_all = rigid_theta_response(params, np.concatenate(grids), ts)
+    rigid_parts = np.split(rigid_all, np.cumsum([g.size for g in grids])[:-1])
+    points: list[SpeedPoint] = []
+    loops: list[DiscreteLoop] = []
+    for f_e, grid, rigid in zip(speeds_hz, grids, rigid_parts, strict=True):
+        omega_e = 2 * np.pi * f_e
+        loop = DiscreteLoop(sampled_plant_matrices(params, omega_e), controller)
+        lw = loop.response(grid)
+        margins = loop_margins(loop.response, grid, nyquist=True)
+        poles = loop.closed_loop_poles()
+        radius = float(np.abs(poles).max())
+        # asymmetry small-gain index (module docstring)
+        m_resp = loop.factor_response(grid) * rigid / (1 + lw)
+        _, dg_plus = asymmetry_response(params, grid + omega_e)
+        _, dg_minus = asymmetry_response(params, np.abs(grid - omega_e))
+        gamma = float(np.max(np.abs(m_resp) * np.maximum(np.abs(dg_plus), np.abs(dg_minus))))
+        points.append(SpeedPoint(float(f_e), margins, radius < 1.0, radius, gamma))
+        loops.append(loop)
+
+    stable = [i for i, p in enumerate(points) if p.stable]
+    if stable:
+        wc = min(points[i].margins.crossover_w_rad_s for i in stable)
+        duration = horizon_s(wc if np.isfinite(wc) else 1.0)
+        step = 2 * np.pi * STEP_ELECTRIC_HZ / k
+        runs = [loops[i] for i in stable]
+        nst = len(stable)
+        sim = simulate_steps(
+            runs * 2,
+            controller,
+            duration,
+            omega_step_rad_s=[step] * nst + [0.0] * nst,
+            load_step_nm=[0.0] * nst + [-LOAD_STEP_NM] * nst,
+        )
+        t = sim["t_s"]
+        lim = controller.vq_limit_v
+        for j, i in enumerate(stable):
+            y = sim["omega_rad_s"][j]
+            vq = sim["v_q_v"][j]
+            rise, settle, over = _metrics(t, y, step)
+            peak = float(np.max(np.abs(vq)))
+            points[i].step = StepMetrics(
+                step, rise, settle, over, peak, bool(peak >= lim * (1 - 1e-6))
+            )
+            dip = sim["omega_rad_s"][nst + j]
+            peak_dip = float(np.max(np.abs(dip)))
+            outside = np.flatnonzero(np.abs(dip) > SETTLING_BAND * peak_dip)
+            rec = (
+                math.nan
+                if outside.size == 0 or outside[-1] == t.size - 1
+                else float(t[outside[-1] + 1])
+            )
+            points[i].load_step = LoadStepMetrics(LOAD_STEP_NM, peak_dip, rec)
+    for p in points:
+        p.failures = _failures(p, criteria)
+    return points
+
+
+def asymmetry_peak_ratio(params: PadParams) -> tuple[float, float]:
+    """Peak |Δg(jω)| relative to peak |ḡ(jω)|, and peak |Δg| itself (ḡ(0) = 1)."""
+    m = params.motor
+    w = frequency_grid(
+        2 * np.pi * 1.0,
+        2 * np.pi * 10 * max(m.f_x_hz, m.f_y_hz),
+        2000,
+        dense_hz=(m.f_x_hz, m.f_y_hz),
+        dense_width_hz=100.0,
+        n_dense=2000,
+    )
+    g_mean, g_delta = asymmetry_response(params, w)
+    peak_delta = float(np.abs(g_delta).max())
+    return peak_delta / float(np.abs(g_mean).max()), peak_delta

@@ -1,0 +1,113 @@
+#ifndef PAD_GAINS_H
+#define PAD_GAINS_H
+
+/*
+ * GENERATED FILE - DO NOT EDIT.
+ * Written by pad-design 0.1.0; regenerate it with the command below.
+ *
+ * command:        pad-design tune --bandwidth 13Hz --header pad_gains.h
+ * parameter set:  pad7344, SHA-256 dc51e4d793aee0dafb67f8bd2fa1615d0eaceb927bc7cc33809442187db0dfe4
+ * target:         bandwidth 13 Hz, fs 4000 Hz, Ts 0.00025 s
+ * discretisation: plant ZOH at Ts with 1 sample(s) delay, at 0 Hz electric; integrator backward Euler
+ * achieved:       crossover 13 Hz, PM 79.9613476 deg, GM 29.7176767 dB at 186.081072 Hz,
+ *                 Ms 1.13084169, settling time 0.04 s
+ *
+ * Types for a TI C2000 (C28x): int is 16 bits there, so counts and Q values are
+ * int32_t/uint32_t (L literals); double may be 64-bit, so every float constant has
+ * an f suffix and is printed with %.9g, which reads back as the same float32.
+ *
+ * The firmware must define PAD_FIRMWARE_LOOP_HZ (its loop rate, integer Hz) before
+ * including this file.
+ */
+
+/* ---- identity ---------------------------------------------------------- */
+
+/** pad-design version that wrote this */
+#define PAD_GAINS_TOOL_VERSION "0.1.0"
+/** SHA-256 of the canonical parameter set (PadParams.sha256()) */
+#define PAD_GAINS_PARAMS_SHA256 "dc51e4d793aee0dafb67f8bd2fa1615d0eaceb927bc7cc33809442187db0dfe4"
+/** number format of the loop constants */
+#define PAD_GAINS_FORMAT "float"
+/** CRC-32 (zlib) of this file without this line; report it over telemetry */
+#define PAD_GAINS_CRC32 0x79331718UL
+
+/* ---- loop rate, and the firmware's own (build fails on a mismatch) ----- */
+
+/** control loop sample rate fs [Hz] */
+#define PAD_FS_HZ 4000.0f
+/** sample time Ts = 1/fs [s] */
+#define PAD_TS_S 0.000250000012f
+/** fs in mHz, integer, for the #if check */
+#define PAD_GAINS_LOOP_MILLIHZ 4000000L
+#if !defined(PAD_FIRMWARE_LOOP_HZ)
+#error "pad_gains.h: define PAD_FIRMWARE_LOOP_HZ (the firmware's loop rate in Hz) before including it"
+#elif (PAD_FIRMWARE_LOOP_HZ) * 1000L != PAD_GAINS_LOOP_MILLIHZ
+#error "pad_gains.h: PAD_FIRMWARE_LOOP_HZ disagrees with the 4000 Hz these gains were tuned for; regenerate the header"
+#endif
+#if defined(PAD_FIRMWARE_Q_BITS)
+#error "pad_gains.h: this header is float; the firmware uses Q format PAD_FIRMWARE_Q_BITS (regenerate with --format qN)"
+#endif
+
+/* ---- tuning results (for telemetry and checks; not used by the loop) --- */
+
+/** target bandwidth of the tuning [Hz] */
+#define PAD_TARGET_BANDWIDTH_HZ 13.0f
+/** achieved gain crossover of the discrete loop [Hz] */
+#define PAD_CROSSOVER_HZ 13.0f
+/** phase margin [deg] */
+#define PAD_PHASE_MARGIN_DEG 79.9613495f
+/** gain margin [dB] */
+#define PAD_GAIN_MARGIN_DB 29.7176762f
+/** frequency of the gain margin (phase crossover) [Hz] */
+#define PAD_GAIN_MARGIN_FREQ_HZ 186.08107f
+/** peak sensitivity Ms = max |1/(1+L)| [1] */
+#define PAD_SENSITIVITY_PEAK 1.13084173f
+/** settling time of the speed step response [s] */
+#define PAD_SETTLING_TIME_S 0.0399999991f
+
+/* ---- speed controller (paper sec. IV-B): V_q = Kp*e + I, e = Omega_ref - Omega_meas --- */
+
+/** continuous integral gain Ki: V_q = Ki * integral(e dt) [V/rad] */
+#define PAD_KI_V_PER_RAD 36.6929359f
+/** proportional gain Kp (0: integral-only controller) [V*s/rad] */
+#define PAD_KP_V_S_PER_RAD 0.0f
+/** per-sample integral gain Ki*Ts, what the loop uses [V*s/rad] */
+#define PAD_KI_TS_V_S_PER_RAD 0.00917323399f
+/** integrator form: backward Euler, I[n] = I[n-1] + Ki*Ts*e[n], C(z) = Kp + Ki*Ts*z/(z-1) */
+#define PAD_INTEGRATOR_FORM_BACKWARD_EULER 1
+/** anti-windup: I clamped to [-VQ_LIMIT - Kp*e, VQ_LIMIT - Kp*e] every sample */
+#define PAD_ANTI_WINDUP_CLAMPING 1
+
+/* ---- voltages and limits ----------------------------------------------- */
+
+/** d-axis voltage set-point V_d [V] */
+#define PAD_VD_V 10.0f
+/** amplifier limit per channel, peak; V_x and V_y clipped to +-this [V] */
+#define PAD_V_LIMIT_V 50.0f
+/** |V_q| limit: sqrt(V_LIMIT^2 - V_D^2), so |V| <= V_LIMIT [V] */
+#define PAD_VQ_LIMIT_V 48.9897957f
+/** integrator clamp (with Kp = 0 the integrator is V_q itself) [V] */
+#define PAD_INTEGRATOR_LIMIT_V PAD_VQ_LIMIT_V
+/** limiting strategy: keep V_d, limit V_q to the circle */
+#define PAD_LIMIT_STRATEGY_CIRCLE 1
+
+/* ---- encoder and electric angle (alpha = k*theta) ---------------------- */
+
+/** gear ratio k: electric revolutions per shaft revolution */
+#define PAD_GEAR_RATIO 178L
+/** encoder counts per shaft revolution after quadrature decoding (CPR) */
+#define PAD_ENCODER_COUNTS_PER_REV 40000L
+/** 2*pi/(CPR*Ts): Omega_meas = (int32 count difference) * this [rad/s per count] */
+#define PAD_SPEED_SCALE_RAD_S_PER_COUNT 0.628318548f
+/** 2*pi/CPR: alpha = (((counts mod CPR)*k) mod CPR) * this, integer first (CPR/k is not an integer) [rad per count] */
+#define PAD_ANGLE_SCALE_RAD_PER_COUNT 0.00015707963f
+/** computation delay between encoder read and output, samples */
+#define PAD_DELAY_SAMPLES 1L
+/** 1: output angle advanced by Omega_meas*k*(delay + 1/2)*Ts */
+#define PAD_ANGLE_COMPENSATION 1
+/** k*(delay + 1/2)*Ts, or 0 without compensation: advance = Omega_meas * this [s] */
+#define PAD_ANGLE_ADVANCE_S 0.0667499974f
+/** the angle advance is clamped to +-this (float32 pi) [rad] */
+#define PAD_ANGLE_ADVANCE_LIMIT_RAD 3.14159274f
+
+#endif /* PAD_GAINS_H */

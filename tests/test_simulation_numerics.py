@@ -1,0 +1,98 @@
+"""Accuracy of the batched RK4: against solve_ivp, step halving, energy balance."""
+
+import math
+
+import numpy as np
+from scipy.integrate import solve_ivp
+
+from pad_design.controller import SpeedController
+from pad_design.params import Load, preset
+from pad_design.simulation.drive import OpenLoopDrive, VectorDrive, frequency_ramp
+from pad_design.simulation.integrate import rk4_step, simulate
+from pad_design.simulation.model import PadModel
+
+P = preset()
+K = P.motor.gear_ratio
+TS = P.drive.sample_time_s
+CTRL = SpeedController.from_params(P, ki_v_per_rad=36.0)
+REF = 2 * math.pi * 100 / K
+
+
+def _replay(model, v_x, v_y, n_periods, substeps):
+    """RK4 of the model under a recorded voltage sequence; states at every sample."""
+    x = model.initial_state(0.0, 0.0, P.drive.vd_setpoint_v)
+    kb, xt = np.empty((4, *x.shape)), np.empty_like(x)
+    h = TS / substeps
+    out = [x.copy()]
+    for n in range(n_periods):
+        for s in range(substeps):
+            rk4_step(model, n * TS + s * h, x, h, v_x[n], v_y[n], kb, xt)
+        out.append(x.copy())
+    return np.array(out)[..., 0]
+
+
+def test_rk4_matches_dop853_one_call_per_control_interval():
+    model = PadModel(P)
+    res = simulate(model, VectorDrive(CTRL, REF), 0.03)
+    v_x, v_y = res["v_x"][:, :1], res["v_y"][:, :1]
+    n = v_x.shape[0]
+    rk = _replay(model, v_x, v_y, n, 10)
+    x = model.initial_state(0.0, 0.0, P.drive.vd_setpoint_v)[:, 0]
+    buf = np.empty((model.n_state, 1))
+    ref = [x.copy()]
+    for i in range(n):
+
+        def f(t, y, i=i):
+            model.rhs(t, y[:, None], v_x[i], v_y[i], buf)
+            return buf[:, 0].copy()
+
+        sol = solve_ivp(
+            f,
+            (i * TS, (i + 1) * TS),
+            x,
+            method="DOP853",
+            rtol=1e-11,
+            atol=np.array([1e-15, 1e-15, 1e-11, 1e-11, 1e-12, 1e-10]),
+        )
+        x = sol.y[:, -1]
+        ref.append(x.copy())
+    ref = np.array(ref)
+    # shaft angle to 1e-4 electric rad, speed to 1e-3 of the reference, ring to 0.1 % of ρ
+    assert np.max(np.abs(rk[:, 4] - ref[:, 4])) * K < 1e-4
+    assert np.max(np.abs(rk[:, 5] - ref[:, 5])) < 1e-3 * REF
+    assert np.max(np.abs(rk[:, :2] - ref[:, :2])) < 1e-3 * P.motor.orbit_radius_m
+
+
+def test_step_halving_converges_at_fourth_order():
+    model = PadModel(P)
+    res = simulate(model, VectorDrive(CTRL, REF), 0.02)
+    v_x, v_y = res["v_x"][:, :1], res["v_y"][:, :1]
+    n = v_x.shape[0]
+    x10, x20, x40 = (_replay(model, v_x, v_y, n, s) for s in (10, 20, 40))
+    e1 = np.max(np.abs(x10[:, 5] - x40[:, 5]))
+    e2 = np.max(np.abs(x20[:, 5] - x40[:, 5]))
+    assert e2 < e1 / 8  # ≥ 8× smaller for half the step (16× ideal)
+    assert e1 < 1e-3 * REF
+
+
+def test_energy_balance_within_one_percent():
+    lever = Load(
+        torque_nm=0.0,
+        inertia_kgm2=0.0,
+        lever_mass_kg=0.01,
+        lever_length_m=0.05,
+        lever_zero_angle_rad=math.pi / 2,
+    )
+    model = PadModel(P, 1, loads=lever, track_energy=True)
+    drive = OpenLoopDrive(40.0, frequency_ramp(100.0, 0.0, 0.05), TS, K, 50.0)
+    res = simulate(model, drive, 0.15)
+    assert res.teeth_slipped_abs[0] == 0 and res.min_normal_force_n[0] > 0
+    assert res.mesh_saturated_s[0] == 0
+    x0 = model.initial_state(0.0, 0.0, 40.0)
+    x1 = res.final_state
+    w_el, w_load, w_diss = x1[6, 0], x1[7, 0], x1[8, 0]
+    d_stored = model.stored_energy(x1)[0] - model.stored_energy(x0)[0]
+    # electrical input (N V·u̇) + work of the load = dissipation + change of stored energy
+    imbalance = w_el + w_load - w_diss - d_stored
+    assert abs(imbalance) < 0.01 * w_el
+    assert w_load < 0 and w_diss > 0.1 * w_el  # both terms matter, the test has teeth

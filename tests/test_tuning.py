@@ -1,0 +1,149 @@
+"""Tuning and verification: crossover, independent margin check, settling, lever, time domain."""
+
+import json
+import math
+
+import control
+import numpy as np
+import pytest
+from scipy.optimize import brentq
+
+from pad_design.model import rigid_coefficients
+from pad_design.params import preset
+from pad_design.plant import DiscreteLoop, dq_plant, sampled_plant_matrices
+from pad_design.tuning import bandwidth_for_settling, settling_time_s, tune
+from pad_design.verification import simulate_steps
+
+P = preset()
+TS = P.drive.sample_time_s
+LEVER = P.replace(load={"lever_mass_kg": 0.03})
+
+
+@pytest.fixture(scope="module")
+def result():
+    return tune(P, 13.0)
+
+
+def _independent_loop(params, ki, kp, f_e_hz, w):
+    """L on a grid from python-control's c2d and tf algebra (not pad_design.plant's numpy)."""
+    ts = params.drive.sample_time_s
+    p_theta = control.c2d(dq_plant(params, 2 * np.pi * f_e_hz), ts, "zoh")[2, 1]
+    z = np.exp(1j * w * ts)
+    c = kp + ki * ts * z / (z - 1)
+    return (
+        c
+        * (1 - 1 / z)
+        / ts
+        * z ** (-params.drive.delay_samples)
+        * (p_theta.frequency_response(w).complex.ravel())
+    )
+
+
+def test_13hz_request_gives_13hz_crossover_on_the_discrete_loop(result):
+    assert result.crossover_hz == pytest.approx(13.0, rel=0.01)
+    assert result.points[0].margins.crossover_w_rad_s / (2 * np.pi) == pytest.approx(13, rel=0.01)
+    assert result.passed
+
+
+def test_reported_margins_agree_with_a_fine_grid_numpy_check(result):
+    c = result.controller
+    for point in (result.points[0], result.points[-1]):
+        w = 2 * np.pi * np.geomspace(0.5, 1999.9, 100_000)
+        lw = _independent_loop(P, c.ki_v_per_rad, c.kp_v_s_per_rad, point.f_e_hz, w)
+        mag = np.abs(lw)
+        i = np.flatnonzero(np.diff(np.sign(mag - 1)))[0]
+        assert w[i] == pytest.approx(point.margins.crossover_w_rad_s, rel=2e-4)
+        pm = 180 + np.degrees(np.angle(lw[i]))
+        assert pm == pytest.approx(point.margins.pm_deg, abs=0.05)
+        ph = np.flatnonzero((np.diff(np.sign(lw.imag)) != 0) & (lw.real[:-1] < 0))
+        gm_db = -20 * np.log10(mag[ph]).max()
+        assert gm_db == pytest.approx(point.margins.gm_db, abs=0.05)
+        assert np.max(1 / np.abs(1 + lw)) == pytest.approx(point.margins.ms, rel=1e-3)
+
+
+def test_bandwidth_reproducing_fig6_settling_matches_closed_form():
+    """Fig. 6 settles in ≈ 75 ms. Closed form: J s² + B s + K G = 0 (rigid loop), 2 % settling."""
+    settling_s = 0.075
+    f_bw = bandwidth_for_settling(P, settling_s)
+    rc = rigid_coefficients(P)
+    j, b = rc.inertia_kgm2, rc.damping_nms
+
+    def settling_of(f_hz):
+        wc = 2 * np.pi * f_hz
+        kg = wc * abs(1j * wc * j + b)  # |L(jω_c)| = 1 for L = K G/(s (J s + B))
+        p1, p2 = np.sort(-np.roots([j, b, kg]).real)
+
+        def y(t):
+            return 1 - (p2 * np.exp(-p1 * t) - p1 * np.exp(-p2 * t)) / (p2 - p1)
+
+        return brentq(lambda t: y(t) - 0.98, 1e-6, 10.0)
+
+    f_closed = brentq(lambda f: settling_of(f) - settling_s, 2.0, 18.0)
+    assert f_bw == pytest.approx(f_closed, rel=0.05)  # sampling and delay make the rest
+    # and roughly the first-order estimate ω_c ≈ ln(50)/t_s of the paper's "first order"
+    assert f_bw == pytest.approx(math.log(50) / settling_s / (2 * math.pi), rel=0.15)
+    # the 13 Hz default settles faster than ln(50)/ω_c: the 90 Hz mechanical pole
+    assert settling_time_s(P, 13.0) == pytest.approx(settling_of(13.0), rel=0.05)
+    assert settling_time_s(P, 13.0) < math.log(50) / (2 * math.pi * 13.0)
+
+
+def test_lever_load_integral_design_solves_and_shows_the_lost_margin():
+    r = tune(LEVER, 13.0, speeds_hz=(0.0, 500.0))
+    assert r.crossover_hz == pytest.approx(13.0, rel=0.01)
+    rc = rigid_coefficients(LEVER)
+    wc = 2 * np.pi * 13
+    # L ≈ Ki G/(s(Js + B)) · z^-d ZOH: PM = atan(B/(J ω_c)) − ω_c T_s (d + ½)
+    pm_closed = math.degrees(
+        math.atan(rc.damping_nms / (rc.inertia_kgm2 * wc))
+        - wc * TS * (LEVER.drive.delay_samples + 0.5)
+    )
+    assert r.points[0].margins.pm_deg == pytest.approx(pm_closed, abs=0.3)
+    assert not r.passed and any("PM" in f for f in r.failures)
+    assert r.points[0].step is None  # no time domain on an unstable loop
+    pi = tune(LEVER, 13.0, controller="pi", speeds_hz=(0.0, 500.0))
+    assert pi.crossover_hz == pytest.approx(13.0, rel=0.01)
+    assert pi.points[0].margins.pm_deg > 80.0 and pi.points[0].stable
+    assert pi.controller.kp_v_s_per_rad / pi.controller.ki_v_per_rad == pytest.approx(
+        rc.inertia_kgm2 / rc.damping_nms
+    )
+    # the PI's proportional gain lifts the frame-shifted resonance f_res − f_e (220–240 Hz)
+    m500 = pi.points[1].margins
+    assert m500.gm_db < 6.0 and 200 < m500.gm_w_rad_s / (2 * np.pi) < 245
+    assert any("GM" in f and "500 Hz electric" in f for f in pi.failures)
+
+
+def test_time_domain_matches_python_control_closed_loop():
+    """speed_law stepped with the plant matrices vs control.forced_response of the linear loop."""
+    r = tune(P, 13.0, speeds_hz=(300.0,))
+    c = r.controller
+    omega_e = 2 * np.pi * 300
+    loop = DiscreteLoop(sampled_plant_matrices(P, omega_e), c)
+    step = 0.5  # rad/s: far from the V_q limit
+    sim = simulate_steps([loop], c, 0.1, omega_step_rad_s=step)
+    plant = control.c2d(dq_plant(P, omega_e), TS, "zoh")
+    p_vq = plant[[1, 2], 1]  # v_q → (Ω, θ)
+    # state space throughout: a 10-state resonant tf would be ill-conditioned
+    delay = control.ss(control.tf([1], [1, 0], TS))
+    c_num, c_den = c.error_to_vq()
+    ctrl = control.ss(control.tf(c_num, c_den, TS))
+    meas = control.ss(control.tf([1, -1], [TS, 0], TS))
+    p_theta = p_vq[1, 0]
+    # u = C (Ω_ref − meas·θ), θ = delay·P_θ·u, Ω = delay·P_Ω·u
+    u_over_ref = control.feedback(ctrl, meas * delay * p_theta)
+    omega_over_ref = u_over_ref * delay * p_vq[0, 0]
+    n = sim["t_s"].size
+    resp = control.forced_response(omega_over_ref, T=sim["t_s"], U=np.full(n, step))
+    np.testing.assert_allclose(sim["omega_rad_s"][0], resp.outputs, atol=2e-5 * step)
+    assert r.points[0].step.settling_s > 0
+
+
+def test_json_is_si_with_units_in_keys(result):
+    data = json.loads(json.dumps(result.to_json()))
+    assert data["crossover_hz"] == pytest.approx(13.0, rel=0.01)
+    assert data["controller"]["ki_ts_v_per_rad"] == pytest.approx(
+        result.controller.ki_v_per_rad * TS
+    )
+    assert len(data["points"]) == 6
+    assert data["points"][0]["phase_margin_deg"] == pytest.approx(result.points[0].margins.pm_deg)
+    assert data["worst_speed_electric_hz"] == result.worst.f_e_hz
+    assert 0 < data["plant"]["asymmetry_peak_ratio"] < 2
