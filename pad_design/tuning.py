@@ -210,7 +210,7 @@ class TuningResult:
             f"pad-design tune: {self.params.name}, {CONTROLLERS[self.controller_kind]} "
             f"controller, fs {d.sample_rate_hz / 1e3:g} kHz, delay {d.delay_samples} sample(s)",
             f"  Ki        {c.ki_v_per_rad:.6g} V/rad   (per sample Ki·Ts = "
-            f"{c.ki_v_per_rad * c.ts_s:.6g} V/rad)",
+            f"{c.ki_v_per_rad * c.ts_s:.6g} V·s/rad)",
         ]
         if c.kp_v_s_per_rad:
             lines.append(
@@ -313,7 +313,7 @@ class TuningResult:
             "controller": {
                 "kind": self.controller_kind,
                 "ki_v_per_rad": c.ki_v_per_rad,
-                "ki_ts_v_per_rad": c.ki_v_per_rad * c.ts_s,
+                "ki_ts_v_s_per_rad": c.ki_v_per_rad * c.ts_s,
                 "kp_v_s_per_rad": c.kp_v_s_per_rad,
                 "sample_time_s": c.ts_s,
                 "delay_samples": c.delay_samples,

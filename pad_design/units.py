@@ -77,6 +77,7 @@ DIMENSIONS: dict[str, dict[str, float]] = {
     "translational_damping": {"ns/m": 1.0, "kg/s": 1.0},
     "acceleration": {"m/s2": 1.0},
     "angle": {"rad": 1.0, "deg": 3.141592653589793 / 180.0, "mrad": 1e-3},
+    "gain_db": {"db": 1.0, "": 1.0},
     "dimensionless": {"": 1.0, "1": 1.0},
     "counts": {"": 1.0, "ppr": 1.0, "counts": 1.0, "samples": 1.0},
 }
@@ -125,6 +126,7 @@ def allowed_units(dimension: str) -> str:
         "translational_damping": "N·s/m",
         "acceleration": "m/s²",
         "angle": "rad, mrad, deg",
+        "gain_db": "dB (or a bare number in dB)",
         "dimensionless": "no unit",
         "counts": "no unit",
     }
@@ -221,6 +223,7 @@ _SI_UNIT = {
     "translational_damping": "N·s/m",
     "acceleration": "m/s²",
     "angle": "rad",
+    "gain_db": "dB",
     "dimensionless": "",
     "counts": "",
 }

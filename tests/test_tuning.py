@@ -140,7 +140,7 @@ def test_time_domain_matches_python_control_closed_loop():
 def test_json_is_si_with_units_in_keys(result):
     data = json.loads(json.dumps(result.to_json()))
     assert data["crossover_hz"] == pytest.approx(13.0, rel=0.01)
-    assert data["controller"]["ki_ts_v_per_rad"] == pytest.approx(
+    assert data["controller"]["ki_ts_v_s_per_rad"] == pytest.approx(
         result.controller.ki_v_per_rad * TS
     )
     assert len(data["points"]) == 6

@@ -65,7 +65,7 @@ def register(sub: argparse._SubParsersAction) -> None:
         help="minimum phase margin (default 45deg)",
     )
     p.add_argument(
-        "--gain-margin", metavar="DB", default="6", help="minimum gain margin in dB (default 6)"
+        "--gain-margin", metavar="DB", default="6dB", help="minimum gain margin in dB (default 6)"
     )
     p.add_argument(
         "--max-sensitivity",
@@ -100,25 +100,6 @@ def _parse_speeds(text: str) -> list[float]:
     return values
 
 
-def _parse_number(text: str, name: str, unit_suffixes: tuple[str, ...] = ()) -> float:
-    import math
-
-    from pad_design.errors import InputError
-
-    t = text.strip()
-    for suffix in unit_suffixes:
-        if t.lower().endswith(suffix):
-            t = t[: -len(suffix)].strip()
-            break
-    try:
-        value = float(t)
-    except ValueError:
-        raise InputError(f"{name}: cannot read {text!r} as a number") from None
-    if not math.isfinite(value) or value <= 0:
-        raise InputError(f"{name}: {text!r} must be a finite number > 0")
-    return value
-
-
 def run(args: argparse.Namespace) -> int:
     """Parse, tune and verify, print the table, write the outputs; return the exit code."""
     import math
@@ -142,8 +123,10 @@ def run(args: argparse.Namespace) -> int:
     )
     criteria = Criteria(
         pm_min_deg=pm_deg,
-        gm_min_db=_parse_number(args.gain_margin, "--gain-margin", ("db",)),
-        ms_max=_parse_number(args.max_sensitivity, "--max-sensitivity"),
+        gm_min_db=parse_quantity(args.gain_margin, "gain_db", name="--gain-margin"),
+        ms_max=parse_quantity(
+            args.max_sensitivity, "dimensionless", name="--max-sensitivity", allow_zero=False
+        ),
     )
     command_line = shlex.join(["pad-design", *sys.argv[1:]])
     check_header_options(args)

@@ -35,8 +35,12 @@ def write_plots(result: TuningResult, directory: Path) -> list[Path]:
     from pad_design.errors import InputError
 
     directory = Path(directory)
-    if not directory.is_dir():
-        raise InputError(f"--plot: directory {str(directory)!r} does not exist")
+    try:
+        directory.mkdir(parents=True, exist_ok=True)
+    except OSError as exc:
+        raise InputError(
+            f"--plot: cannot create directory {str(directory)!r}: {exc.strerror}"
+        ) from None
     params, ctrl = result.params, result.controller
     loops = [
         DiscreteLoop(sampled_plant_matrices(params, 2 * np.pi * p.f_e_hz), ctrl)
