@@ -435,13 +435,13 @@ class FixedPointController:
         from pad_design.errors import InputError
         from pad_design.firmware.header import quantised_constants
 
-        q = quantised_constants(controller, q_bits)
         cpr, k, d = controller.counts_per_rev, controller.gear_ratio, controller.delay_samples
         if not (1 <= cpr < 2**30 and cpr * k < 2**32 and k * (2 * d + 1) < 2**31):
             raise InputError(
                 f"counts_per_rev = {cpr}, gear_ratio = {k}, delay = {d}: the fixed-point step "
                 "needs CPR < 2^30, CPR*k < 2^32 and k*(2*delay + 1) < 2^31"
             )
+        q = quantised_constants(controller, q_bits)
         return cls(controller, int(q_bits), {key: v.integer for key, v in q.items()})
 
     @property
@@ -457,7 +457,7 @@ class FixedPointController:
     def init_state(
         self, batch: int = 1, counts: np.ndarray | int = 0, integrator_q: np.ndarray | int = 0
     ) -> FixedPointState:
-        """A fresh state for ``batch`` controllers, encoder at ``counts``, integrator in Q\\ *N*."""
+        """A fresh state: ``batch`` controllers, encoder at ``counts``, integrator in Q\\ *N*."""
         return FixedPointState(
             integrator_q=np.broadcast_to(np.asarray(integrator_q, np.int64), (batch,)).copy(),
             last_counts=np.broadcast_to(np.asarray(counts, np.int64), (batch,)).copy(),

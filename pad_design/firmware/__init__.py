@@ -2,8 +2,10 @@
 
 * :mod:`pad_design.firmware.header` — ``pad_gains.h`` and its JSON sidecar;
 * :mod:`pad_design.firmware.fixed_point` — Q-format quantisation;
-* :mod:`pad_design.firmware.reference` — the C controller step that mirrors
-  :meth:`pad_design.controller.SpeedController.step` operation for operation;
+* :mod:`pad_design.firmware.reference` — the C controller steps that mirror
+  :meth:`pad_design.controller.SpeedController.step` (float32) and
+  :meth:`pad_design.controller.FixedPointController.step` (Q format) operation
+  for operation;
 * :mod:`pad_design.firmware.cli_options` — the ``pad-design tune`` header options.
 
 The names below are imported on first use, so that ``pad-design --help``

@@ -37,7 +37,8 @@ def add_header_options(parser: argparse.ArgumentParser) -> None:
     g.add_argument(
         "--reference-c",
         metavar="DIR",
-        help="write the reference C controller (pad_controller.c/.h) into DIR",
+        help="write the reference C controller into DIR: pad_controller.c/.h (float32), "
+        "or pad_controller_q.c/.h (integer) with --format qN",
     )
 
 
@@ -55,6 +56,8 @@ def check_header_options(args: argparse.Namespace) -> int | None:
     InputError
         A bad ``--format``, ``--format``/``--header-json``/``--reference-c``
         without ``--header``, or ``--reference-c`` that is not a directory.
+        (With ``--format qN``, ``--reference-c`` writes the fixed-point
+        controller.)
     """
     from pad_design.errors import InputError
     from pad_design.firmware.fixed_point import parse_format
@@ -66,10 +69,6 @@ def check_header_options(args: argparse.Namespace) -> int | None:
         return q_bits
     if args.reference_c is not None and not Path(args.reference_c).is_dir():
         raise InputError(f"--reference-c {args.reference_c!r} is not a directory")
-    if args.reference_c is not None and q_bits is not None:
-        raise InputError(
-            "--reference-c writes the float32 reference controller; it needs --format float"
-        )
     return q_bits
 
 
@@ -90,8 +89,10 @@ def write_header_outputs(args: argparse.Namespace, result: Any, command: str) ->
     if args.header is None:
         return []
     inputs = HeaderInputs.from_tuning(result, command)
+    if args.reference_c is not None and q_bits is not None:
+        inputs.controller.fixed_point(q_bits)  # refuse before writing anything
     write_header(args.header, inputs, q_bits, json_path=args.header_json)
     written = [args.header] + ([args.header_json] if args.header_json else [])
     if args.reference_c is not None:
-        written += [str(p) for p in write_reference_sources(args.reference_c)]
+        written += [str(p) for p in write_reference_sources(args.reference_c, q_bits)]
     return written

@@ -580,6 +580,13 @@ def render_header(
         w.section(
             f"fixed point Q{q_bits}: integer = round(value * 2^{q_bits}), LSB {2.0**-q_bits:.3g}"
         )
+        w.raw(
+            "/* The fixed-point reference controller (pad_controller_q.c, --reference-c) uses",
+            " * the gain, voltage, limit and speed-scale constants below; it computes the",
+            " * electric angle exactly from CPR, k and the delay as a binary angle (2^32 = one",
+            " * turn), so the angle-scale, advance and pi constants are for firmware that keeps",
+            " * the angle in Q radians. Products are int64, rounded half up. */",
+        )
         for qv in quantised_constants(c, q_bits).values():
             name = qv.name + "_Q"
             w.define(
