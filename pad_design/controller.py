@@ -31,6 +31,7 @@ controller mirrors operation for operation.
 from __future__ import annotations
 
 import math
+from functools import cached_property
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -65,15 +66,17 @@ def sincos_f32(angle: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     to about 2 ulp for |angle| < 100 rad.
     """
     x = np.asarray(angle, dtype=F32)
-    n = np.floor(x * _TWO_OVER_PI + _HALF).astype(F32)
+    n = np.floor(x * _TWO_OVER_PI + _HALF)  # float32 in, float32 out
     r = (x - n * _PIO2_HI) - n * _PIO2_LO
     z = r * r
     s = ((_S3 * z + _S2) * z + _S1) * z * r + r
     c = ((_C3 * z + _C2) * z + _C1) * z * z - _HALF * z + _ONE
-    q = n.astype(np.int64) & 3
-    sin = np.where(q == 0, s, np.where(q == 1, c, np.where(q == 2, -s, -c))).astype(F32)
-    cos = np.where(q == 0, c, np.where(q == 1, -s, np.where(q == 2, -c, s))).astype(F32)
-    return sin, cos
+    q = n.astype(np.int64)
+    # quadrant q: (sin, cos) = (s, c), (c, −s), (−s, −c), (−c, s); negation is exact
+    odd = (q & 1) == 1
+    s1, c1 = np.where(odd, c, s), np.where(odd, -s, c)
+    upper = (q & 2) == 2
+    return np.where(upper, -s1, s1), np.where(upper, -c1, c1)
 
 
 @dataclass
@@ -147,7 +150,7 @@ class SpeedController:
         )
 
     # ---- the float32 constants the step uses (also printed into the C header) ----
-    @property
+    @cached_property
     def constants(self) -> dict[str, np.float32]:
         """Every float32 constant of the step, by name (the C header prints these)."""
         vq_lim = (
@@ -201,10 +204,10 @@ class SpeedController:
         lim = c["vq_limit"]
         integ = state.integrator_v + c["ki_ts"] * err
         integ = np.minimum(np.maximum(integ, -lim - p), lim - p)
-        state.integrator_v = integ.astype(F32)
-        v_q = p + state.integrator_v
+        state.integrator_v = integ  # every operand is float32, so is the result
+        v_q = p + integ
         state.v_q_unlimited_v = v_q
-        return np.minimum(np.maximum(v_q, -lim), lim).astype(F32)
+        return np.minimum(np.maximum(v_q, -lim), lim)
 
     def measure(self, state: ControllerState, counts: np.ndarray) -> np.ndarray:
         """Step 1: Ω_meas (rad/s, float32) from the counts since the last step."""
@@ -222,7 +225,7 @@ class SpeedController:
         angle = e_counts.astype(F32) * c["angle_scale"]
         adv = np.asarray(omega_meas, F32) * c["advance_s"]
         adv = np.minimum(np.maximum(adv, F32(-math.pi)), F32(math.pi))
-        return (angle + adv).astype(F32)
+        return angle + adv
 
     def step(
         self, state: ControllerState, counts: np.ndarray, omega_ref: np.ndarray
@@ -247,9 +250,7 @@ class SpeedController:
         v_x = co * v_d - s * v_q
         v_y = s * v_d + co * v_q
         lim = c["v_limit"]
-        v_x = np.minimum(np.maximum(v_x, -lim), lim).astype(F32)
-        v_y = np.minimum(np.maximum(v_y, -lim), lim).astype(F32)
-        return v_x, v_y, v_q
+        return np.minimum(np.maximum(v_x, -lim), lim), np.minimum(np.maximum(v_y, -lim), lim), v_q
 
     def error_to_vq(self) -> tuple[np.ndarray, np.ndarray]:
         """Linear speed law C(z) = Kp + Ki·T_s·z/(z − 1), as (num, den) in z (descending).

@@ -94,7 +94,7 @@ def load_torque(load: Load, theta: np.ndarray | float, omega: np.ndarray | float
         -load.lever_mass_kg
         * STANDARD_GRAVITY_M_S2
         * load.lever_length_m
-        * np.cos(np.asarray(theta) - load.lever_zero_angle_rad)
+        * np.cos(theta - load.lever_zero_angle_rad)
     )
     return load.torque_nm + lever
 

@@ -8,7 +8,7 @@ from scipy.integrate import solve_ivp
 from pad_design.controller import SpeedController
 from pad_design.params import Load, preset
 from pad_design.simulation.drive import OpenLoopDrive, VectorDrive, frequency_ramp
-from pad_design.simulation.integrate import rk4_step, simulate
+from pad_design.simulation.integrate import PeriodStepper, simulate
 from pad_design.simulation.model import PadModel
 
 P = preset()
@@ -21,12 +21,10 @@ REF = 2 * math.pi * 100 / K
 def _replay(model, v_x, v_y, n_periods, substeps):
     """RK4 of the model under a recorded voltage sequence; states at every sample."""
     x = model.initial_state(0.0, 0.0, P.drive.vd_setpoint_v)
-    kb, xt = np.empty((4, *x.shape)), np.empty_like(x)
-    h = TS / substeps
+    stepper = PeriodStepper(model, substeps)
     out = [x.copy()]
     for n in range(n_periods):
-        for s in range(substeps):
-            rk4_step(model, n * TS + s * h, x, h, v_x[n], v_y[n], kb, xt)
+        stepper.step(x, v_x[n], v_y[n], TS)
         out.append(x.copy())
     return np.array(out)[..., 0]
 

@@ -70,38 +70,115 @@ def test_a_open_loop_frequency_steps_are_synchronous_with_electric_ripple():
         assert np.std(x) > 0.005 * sync  # there is a visible ripple
 
 
+def window_mean_speed(t_s, theta, n=PERIOD_100HZ):
+    """Mean shaft speed over one 100 Hz electric period, from θ (centred times).
+
+    This is what an encoder sees (Fig. 6). The *sampled* Ω is not used: with the
+    vector held over each period while the rotor turns 0.16 rad electric, the
+    V_d·sin(δ) torque makes a ripple at the 4 kHz control rate, and samples taken
+    at one phase of it are biased by 1–2 % of the speed.
+    """
+    w = (theta[n:] - theta[:-n]) / (n * TS)
+    return t_s[: w.size] + 0.5 * n * TS, w
+
+
+def settling_time(t_s, w, target, band=0.02):
+    """First time after which ``w`` stays within ``band`` of ``target``."""
+    outside = np.nonzero(np.abs(w - target) > band * target)[0]
+    assert outside.size and outside[-1] < w.size - 1
+    return t_s[outside[-1] + 1]
+
+
 def test_b_vector_step_follows_reference_and_settles_as_tuned():
+    from pad_design.plant import DiscreteLoop, sampled_plant_matrices
+    from pad_design.verification import simulate_steps
+
     ctrl, settling_tuned_s = tuned_controller(P, 13.0)
     ref = 2 * math.pi * 0.56  # 0.56 rev/s: 100 Hz electric (Fig. 6)
-    res = simulate(PadModel(P), VectorDrive(ctrl, ref), 0.15)
+    res = simulate(PadModel(P), VectorDrive(ctrl, ref), 0.25)
     rep = pullout_report(res)
     assert rep.passed and rep.teeth_slipped == 0
-    w = period_mean(res["omega"][:, 0])
-    t = res.t_s[: w.size] + 0.5 * TS * (res.t_s.size - w.size)
-    outside = np.nonzero(np.abs(w - ref) > 0.02 * ref)[0]
-    settling_s = t[outside[-1] + 1]
+    t, w = window_mean_speed(res.t_s, res["theta"][:, 0])
+    settling_s = settling_time(t, w, ref)
     assert settling_s == pytest.approx(settling_tuned_s, rel=0.2)
-    assert np.mean(w[-40:]) == pytest.approx(ref, rel=0.01)
+    assert np.mean(w[t > 0.15]) == pytest.approx(ref, rel=0.005)
+    # like with like: the tuning's linear step response through the same window
+    loop = DiscreteLoop(sampled_plant_matrices(P, 0.0), ctrl)
+    lin = simulate_steps([loop], ctrl, 0.25, ref)
+    theta_lin = np.concatenate([[0.0], np.cumsum(lin["omega_rad_s"][0]) * TS])
+    t_l, w_l = window_mean_speed(np.arange(theta_lin.size) * TS, theta_lin)
+    assert settling_s == pytest.approx(settling_time(t_l, w_l, ref), rel=0.2)
+
+
+#: the Fig. 7 load: full (rated) load braking until T_EASE, then a third of it
+FULL_LOAD_NM, EASED_LOAD_NM, T_EASE_S = 15e-3, 5e-3, 0.25
+
+
+def braking_load(t_s, theta, omega):
+    """User load torque: −15 mN·m (braking) until T_EASE_S, then −5 mN·m."""
+    return np.full(theta.shape, -(FULL_LOAD_NM if t_s < T_EASE_S else EASED_LOAD_NM))
 
 
 def test_c_500hz_full_load_saturates_without_skipping_and_recovers():
-    params = P.replace(load=LEVER, drive={"limit_strategy": "channel", "vd_setpoint_v": 50.0})
-    ctrl, _ = tuned_controller(params, 3.0, controller="pi")
+    params = P.replace(drive={"limit_strategy": "channel", "vd_setpoint_v": 50.0})
+    ctrl, _ = tuned_controller(params, 13.0)
     ref = 2 * math.pi * 500 / K  # 2.5 × the rated 200 Hz
-    res = simulate(
-        PadModel(params), VectorDrive(ctrl, lambda t: ref * min(t / 0.1, 1.0)), 0.6, record_every=4
-    )
+    drive = VectorDrive(ctrl, lambda t: ref * min(t / 0.05, 1.0))
+    res = simulate(PadModel(params, torque_fn=braking_load), drive, 0.5)
     rep = pullout_report(res)
-    assert rep.teeth_slipped == 0
-    assert rep.min_normal_force_n > 0
-    assert rep.time_in_limit_s > 0.02  # V_q saturates while the lever brakes
-    assert -math.pi / 2 < rep.delta_alpha_min_e_rad and rep.delta_alpha_max_e_rad < math.pi
-    # once the lever goes over the top and assists, the speed is back on the reference
-    theta, w = res["theta"][:, 0], res["omega"][:, 0]
-    assisting = np.sin(theta - LEVER.lever_zero_angle_rad + math.pi / 2) < -0.5
-    late = assisting & (res.t_s > 0.2)
-    assert late.sum() > 10
-    assert np.median(w[late]) == pytest.approx(ref, rel=0.05)
+    assert rep.teeth_slipped == 0 and rep.min_normal_force_n > 0  # synchronism conserved
+    t, w = window_mean_speed(res.t_s, res["theta"][:, 0])
+    braking = (t > 0.1) & (t < T_EASE_S)
+    assert np.all(w[braking] < 0.5 * ref)  # the load exceeds what 50 V can give at 500 Hz
+    sel = (res.t_s > 0.1) & (res.t_s < T_EASE_S)
+    v_q = res["v_q"][sel, 0]
+    assert np.mean(v_q >= ctrl.vq_limit_v - 1e-3) > 0.95  # V_q saturated while braking
+    da = res["delta_alpha"][sel, 0]
+    assert np.all(np.abs(da) < math.pi / 2)  # Δα bounded: the angle does not drift
+    # the load eases: the controller recovers and holds the reference
+    late = t > T_EASE_S + 0.15
+    assert np.mean(w[late]) == pytest.approx(ref, rel=0.01)
+    assert np.all(np.abs(w[late] - ref) < 0.05 * ref)
+    assert rep.passed
+
+
+def test_small_signal_vq_to_speed_matches_python_control_plant():
+    """V_q sine on an engaged operating point vs the sampled plant (2–40 Hz band).
+
+    The linear plant (:mod:`pad_design.plant`) assumes the dq voltage is applied
+    exactly in the rotor frame; the simulated drive applies it at the encoder
+    angle (floor-quantised, advanced by the measured speed), whose error makes
+    V_d produce speed-dependent torque: above ~50 Hz the two part by > 1 dB.
+    """
+    from pad_design.model import rigid_coefficients
+    from pad_design.plant import sampled_plant_matrices, ss_frequency_response
+    from pad_design.simulation.drive import VqDrive
+
+    ctrl, _ = tuned_controller(P, 13.0)
+    rc = rigid_coefficients(P)
+    w0 = 2 * math.pi * 100 / K
+    vq0 = (rc.damping_nms * w0 + P.motor.coulomb_nm) / rc.torque_constant_nm_per_v
+    f_hz = np.array([2.0, 5.0, 10.0, 20.0, 30.0, 40.0])
+    t_on, n_cyc = 0.05, np.maximum(np.round(f_hz * 0.1), 1)
+
+    def vq(t):
+        return vq0 + (np.sin(2 * math.pi * f_hz * (t - t_on)) if t >= t_on else 0 * f_hz)
+
+    duration = t_on + float(np.max(n_cyc / f_hz)) + 0.005
+    res = simulate(PadModel(P, f_hz.size), VqDrive(ctrl, vq), duration, omega0_rad_s=w0)
+    assert np.all(res.teeth_slipped_abs == 0)
+    t, th = res.t_s, res["theta"]
+    w_op = float(np.mean((th[-1] - th[t.searchsorted(t_on)]) / (t[-1] - t_on)))
+    sp = sampled_plant_matrices(P, K * w_op)  # linearised at the operating speed reached
+    h_plant = ss_frequency_response(sp.a, sp.b[:, 1], sp.c[1], 0.0, 2 * math.pi * f_hz, TS)
+    for i, f in enumerate(f_hz):
+        sel = (t >= t_on) & (t < t_on + n_cyc[i] / f)
+        z = np.exp(-2j * math.pi * f * t[sel])
+        w_sel, v_sel = res["omega"][sel, i], res["v_q"][sel, i]
+        h_sim = np.sum((w_sel - w_sel.mean()) * z) / np.sum((v_sel - v_sel.mean()) * z)
+        ratio = h_sim / h_plant[i]
+        assert abs(20 * np.log10(abs(ratio))) < 1.0, f"{f} Hz"
+        assert abs(np.degrees(np.angle(ratio))) < 5.0, f"{f} Hz"
 
 
 def test_d_open_loop_stalls_below_90vpp_vector_control_never_skips():
@@ -144,18 +221,17 @@ def test_e_rotor_removed_ring_resonances():
 
 def _lock_in(model, f_hz):
     """Steady amplitude of u_x, u_y under V = (cos, sin)·1 V, 40 kHz ZOH, RK4."""
-    from pad_design.simulation.integrate import rk4_step
+    from pad_design.simulation.integrate import PeriodStepper
 
     h = TS / 40
     x = model.initial_state()
-    kb = np.empty((4, *x.shape))
-    xt = np.empty_like(x)
+    stepper = PeriodStepper(model, 1)
     n_total, n_keep = int(0.12 / h), int(0.05 / h)
     acc = np.zeros((4, f_hz.size), complex)
     for n in range(n_total):
         t = n * h
         ph = 2 * math.pi * f_hz * t
-        rk4_step(model, t, x, h, np.cos(ph), np.sin(ph), kb, xt)
+        stepper.step(x, np.cos(ph), np.sin(ph), h)
         if n >= n_total - n_keep:
             z = np.exp(-1j * 2 * math.pi * f_hz * (t + h))
             acc[0] += x[0] * z

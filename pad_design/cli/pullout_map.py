@@ -50,9 +50,8 @@ def run(args: argparse.Namespace) -> int:
 
     import numpy as np
 
-    from pad_design.cli.simulate import controller_for, parse_load
+    from pad_design.cli.simulate import controller_for, parse_load, write_text
     from pad_design.errors import InputError
-    from pad_design.io import atomic_write_text
     from pad_design.params import load_params
     from pad_design.simulation.sweep import pullout_map
     from pad_design.units import parse_quantity
@@ -115,10 +114,17 @@ def run(args: argparse.Namespace) -> int:
             ",".join(json.dumps(r[c]) if isinstance(r[c], str) else repr(r[c]) for c in keys)
             for r in records
         ]
-        atomic_write_text(args.csv, "\n".join(lines) + "\n")
+        write_text(args.csv, "\n".join(lines) + "\n")
         print(f"wrote {args.csv}")
     if args.json:
-        atomic_write_text(args.json, json.dumps(records, indent=1) + "\n")
+        safe = [
+            {
+                key: (None if isinstance(v, float) and not np.isfinite(v) else v)
+                for key, v in r.items()
+            }
+            for r in records
+        ]  # NaN (no slip) and inf are not JSON: null
+        write_text(args.json, json.dumps(safe, indent=1, allow_nan=False) + "\n")
         print(f"wrote {args.json}")
     if args.plot:
         from pad_design.plotting.pullout import plot_delta_alpha_vs_angle, plot_stall_map

@@ -99,9 +99,22 @@ def controller_for(params, bandwidth_hz: float, vd_v: float):
     return tuned_controller(params, bandwidth_hz, vd_v=vd_v, controller=kind)[0]
 
 
+def write_text(path: str, text: str) -> None:
+    """Write an output atomically; an OS failure becomes a one-line error (exit 2).
+
+    The file is replaced only once the new content is complete
+    (:func:`pad_design.io.atomic_write_text`): a failed write leaves it untouched.
+    """
+    from pad_design.io import atomic_write_text
+
+    try:
+        atomic_write_text(path, text)
+    except OSError as exc:
+        raise InputError(f"cannot write {path!r}: {exc.strerror or exc}") from None
+
+
 def run(args: argparse.Namespace) -> int:
     """Simulate, print the report, write CSV/plot; 1 when it pulls out."""
-    from pad_design.io import atomic_write_text
     from pad_design.params import load_params
     from pad_design.simulation.drive import OpenLoopDrive, VectorDrive, frequency_ramp
     from pad_design.simulation.integrate import simulate
@@ -109,6 +122,8 @@ def run(args: argparse.Namespace) -> int:
     from pad_design.simulation.report import pullout_report
     from pad_design.units import parse_quantity
 
+    if args.plot and not str(args.plot).lower().endswith((".png", ".pdf", ".svg")):
+        raise InputError(f"--plot {args.plot!r}: the file name must end in .png, .pdf or .svg")
     params = load_params(args.params)
     k = params.motor.gear_ratio
     label, load = parse_load(args.load, params.load)
@@ -151,7 +166,7 @@ def run(args: argparse.Namespace) -> int:
         lines = ["t_s," + ",".join(names)]
         for i, t in enumerate(res.t_s):
             lines.append(f"{t:.6g}," + ",".join(f"{res[n][i, 0]:.9g}" for n in names))
-        atomic_write_text(args.csv, "\n".join(lines) + "\n")
+        write_text(args.csv, "\n".join(lines) + "\n")
         print(f"wrote {args.csv}")
     if args.plot:
         from pad_design.plotting.pullout import plot_run

@@ -27,6 +27,7 @@ __all__ = [
     "DriveSample",
     "OpenLoopDrive",
     "VectorDrive",
+    "VqDrive",
     "frequency_ramp",
     "frequency_step",
     "tuned_controller",
@@ -38,6 +39,8 @@ Schedule = Callable[[float], np.ndarray] | float | np.ndarray
 
 def _evaluate(schedule: Schedule, t_s: float, batch: int) -> np.ndarray:
     value = schedule(t_s) if callable(schedule) else schedule
+    if np.ndim(value) == 0:  # the common case; np.full is much cheaper than broadcast_to
+        return np.full(batch, float(value))
     return np.broadcast_to(np.asarray(value, float), (batch,))
 
 
@@ -132,6 +135,35 @@ class VectorDrive:
         out = DriveSample(v_x, v_y, np.arctan2(v_y, v_x), in_limit, v_q.astype(float))
         self.queue.append(out)
         return self.queue.popleft()
+
+
+class VqDrive(VectorDrive):
+    """Vector drive with the speed loop opened: V_d and a commanded V_q imposed at the rotor angle.
+
+    Everything but the speed law is the vector drive's (encoder, electric angle
+    and its advance, inverse transform (12), limits, delay): the controller is
+    the given one with zero gains, and its integrator is set to the commanded
+    V_q before each step, so that :meth:`SpeedController.step` returns it
+    (limited). Used to identify the plant from V_q to the speed.
+
+    Parameters
+    ----------
+    controller
+        Supplies V_d, limits, scalings and delay (its gains are not used).
+    vq_v
+        Commanded V_q: constant, per-member array or ``fn(t_s)``.
+    """
+
+    def __init__(self, controller: SpeedController, vq_v: Schedule) -> None:
+        from dataclasses import replace
+
+        super().__init__(replace(controller, ki_v_per_rad=0.0, kp_v_s_per_rad=0.0), 0.0)
+        self.vq_v = vq_v
+
+    def sample(self, n: int, t_s: float, theta_rad: np.ndarray) -> DriveSample:
+        """Impose the commanded V_q for sample n and return the output applied now."""
+        self.state.integrator_v = _evaluate(self.vq_v, t_s, self.batch).astype(np.float32)
+        return super().sample(n, t_s, theta_rad)
 
 
 class OpenLoopDrive:

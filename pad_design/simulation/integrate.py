@@ -1,12 +1,15 @@
 """Batched fixed-step RK4 of the sampled-data loop, with decimated recording.
 
-Per control period T_s: the drive samples the shaft angle and returns the
-voltage held over the period (zero-order hold), then ``substeps`` RK4 steps
-of size ``h = T_s / substeps`` advance every batch member at once (arrays
-``(state, batch)``, stage buffers reused in place). The contact quantities of
-each substep's first stage give the run's minimum F_N, mesh saturation and
+Per control period T_s: the drive (Python, numpy; the controller step is
+:meth:`pad_design.controller.SpeedController.step`, vectorised over the batch)
+samples the shaft angle and returns the voltage held over the period
+(zero-order hold); then one call of the compiled kernel
+(:func:`pad_design.simulation.kernel.advance_period`) runs all ``substeps`` RK4
+steps of size ``h = T_s / substeps`` for every batch member (arrays
+``(state, batch)``, prange over the batch). The contact quantities of each
+substep's first stage give the run's minimum F_N, mesh saturation and
 tooth-slip count without storing substeps; channels are recorded every
-``record_every`` periods only.
+``record_every`` periods into preallocated arrays.
 """
 
 from __future__ import annotations
@@ -18,41 +21,59 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from pad_design.errors import InputError
+from pad_design.simulation import kernel as _kernel
 
-__all__ = ["SimulationResult", "rk4_step", "simulate"]
+__all__ = ["PeriodStepper", "SimulationResult", "simulate"]
+
+CHANNELS = ("theta", "omega", "f_n", "delta_alpha", "v_x", "v_y", "v_q", "mesh_error", "r")
 
 
-def rk4_step(
-    model,
-    t_s: float,
-    x: np.ndarray,
-    h_s: float,
-    v_x: np.ndarray,
-    v_y: np.ndarray,
-    k: np.ndarray,
-    xt: np.ndarray,
-) -> dict[str, np.ndarray]:
-    """One classical RK4 step of ``model.rhs`` in place on ``x``.
+class PeriodStepper:
+    """Advance a model's batch state over whole control periods with the compiled RK4.
 
-    ``k`` is a ``(4, n_state, batch)`` buffer and ``xt`` a ``(n_state, batch)``
-    buffer. Returns the contact quantities of the first stage (at ``t_s``, ``x``).
+    Holds the kernel's scratch and the running summaries (min F_N, tooth
+    skips, mesh saturation) of one run.
+
+    Parameters
+    ----------
+    model
+        :class:`~pad_design.simulation.model.PadModel` or ``RigidModel``.
+    substeps
+        RK4 steps per period.
     """
-    cf = model.rhs(t_s, x, v_x, v_y, k[0])
-    np.multiply(k[0], 0.5 * h_s, out=xt)
-    xt += x
-    model.rhs(t_s + 0.5 * h_s, xt, v_x, v_y, k[1])
-    np.multiply(k[1], 0.5 * h_s, out=xt)
-    xt += x
-    model.rhs(t_s + 0.5 * h_s, xt, v_x, v_y, k[2])
-    np.multiply(k[2], h_s, out=xt)
-    xt += x
-    model.rhs(t_s + h_s, xt, v_x, v_y, k[3])
-    k[1] += k[2]
-    k[1] *= 2.0
-    k[1] += k[0]
-    k[1] += k[3]
-    x += (h_s / 6.0) * k[1]
-    return cf
+
+    def __init__(self, model, substeps: int) -> None:
+        if not (isinstance(substeps, int) and substeps >= 1):
+            raise InputError(f"substeps = {substeps!r}; it must be a whole number ≥ 1")
+        self.model = model
+        self.substeps = substeps
+        batch, n_state = model.batch, model.n_state
+        self.work = np.zeros((batch, 5, n_state))
+        #: rows: min F_N, previous mesh error, shaft angle at the first skip
+        self.summary = np.empty((3, batch))
+        self.summary[0] = np.inf
+        self.summary[1:] = np.nan
+        #: rows: net teeth slipped, all skips, substeps at the wedge limit
+        self.counts = np.zeros((3, batch), np.int64)
+        #: (F_N, mesh error, r) at the start of the last period
+        self.at_sample = np.zeros((3, batch))
+
+    def step(self, x: np.ndarray, v_x: np.ndarray, v_y: np.ndarray, ts_s: float) -> None:
+        """Advance ``x`` (C-contiguous ``(n_state, batch)``) in place by one period ``ts_s``."""
+        _kernel.advance_period(
+            self.model.kind,
+            x,
+            np.ascontiguousarray(v_x, float),
+            np.ascontiguousarray(v_y, float),
+            ts_s / self.substeps,
+            self.substeps,
+            self.model.p,
+            self.model.pm,
+            self.work,
+            self.summary,
+            self.counts,
+            self.at_sample,
+        )
 
 
 @dataclass
@@ -133,39 +154,25 @@ def simulate(
     -------
     SimulationResult
     """
-    if not (isinstance(substeps, int) and substeps >= 1):
-        raise InputError(f"substeps = {substeps!r}; it must be a whole number ≥ 1")
     if not (math.isfinite(duration_s) and duration_s > 0):
         raise InputError(f"duration = {duration_s!r} s; it must be > 0")
+    stepper = PeriodStepper(model, substeps)
     ts = drive.ts_s
     n_total = max(round(duration_s / ts), 1)
-    h = ts / substeps
     batch = model.batch
-    x = model.initial_state(theta0_rad, omega0_rad_s, drive.initial_vd_v)
-    theta_row = 4 if x.shape[0] >= 6 else 0
-    omega_row = theta_row + 1
-    drive.start(x[theta_row].copy())
-    k_buf = np.empty((4, *x.shape))
-    xt = np.empty_like(x)
+    x = np.ascontiguousarray(model.initial_state(theta0_rad, omega0_rad_s, drive.initial_vd_v))
+    drive.start(x[4].copy())
     k_gear = float(model.k)
-    rho = model.params.motor.orbit_radius_m
-
-    min_fn = np.full(batch, np.inf)
-    slips = np.zeros(batch, np.int64)
-    slips_abs = np.zeros(batch, np.int64)
-    sat_steps = np.zeros(batch, np.int64)
     limit_steps = np.zeros(batch, np.int64)
     da_min = np.full(batch, np.inf)
     da_max = np.full(batch, -np.inf)
-    theta_slip = np.full(batch, np.nan)
-    e_prev = None
-    names = ("theta", "omega", "f_n", "delta_alpha", "v_x", "v_y", "v_q", "mesh_error", "r")
-    rec: dict[str, list[np.ndarray]] = {n: [] for n in names}
-    rec_t: list[float] = []
+    n_rec = -(-n_total // record_every) if record_every else 0
+    ch = {name: np.empty((n_rec, batch)) for name in CHANNELS}
     vector = drive.mode == "vector"
     for n in range(n_total):
         t = n * ts
-        theta = x[theta_row]
+        model.sample_user_torque(t, x)
+        theta = x[4]
         out = drive.sample(n, t, theta)
         da = out.angle_rad - k_gear * theta
         if vector:
@@ -175,59 +182,39 @@ def simulate(
         limit_steps += out.in_limit
         keep = bool(record_every) and n % record_every == 0
         if keep:
-            rec_t.append(t)
-            rec["theta"].append(theta.copy())
-            rec["omega"].append(x[omega_row].copy())
-            rec["delta_alpha"].append(da)
-            rec["v_x"].append(out.v_x)
-            rec["v_y"].append(out.v_y)
-            rec["v_q"].append(out.v_q_cmd)
-        for s in range(substeps):
-            cf = rk4_step(model, t + s * h, x, h, out.v_x, out.v_y, k_buf, xt)
-            if s == 0 and keep:  # contact quantities at the sample instant
-                for name, key in (("f_n", "f_n"), ("mesh_error", "e"), ("r", "r")):
-                    rec[name].append(np.array(cf[key], float))
-            np.minimum(min_fn, cf["f_n"], out=min_fn)
-            sat_steps += cf["saturated"]
-            e = cf["e"]
-            if e_prev is not None:
-                jump = e - e_prev
-                wrapped = (np.abs(jump) > math.pi) & (cf["r"] > 0.5 * rho)
-                if wrapped.any():
-                    # e fell from +π to −π: the ring moved one tooth ahead of the shaft
-                    step = np.where(wrapped, -np.sign(jump), 0).astype(np.int64)
-                    slips += step
-                    slips_abs += np.abs(step)
-                    first = wrapped & np.isnan(theta_slip)
-                    theta_slip[first] = x[theta_row][first]
-            e_prev = e
+            j = n // record_every
+            ch["theta"][j] = theta
+            ch["omega"][j] = x[5]
+            ch["delta_alpha"][j] = da
+            ch["v_x"][j] = out.v_x
+            ch["v_y"][j] = out.v_y
+            ch["v_q"][j] = out.v_q_cmd
+        stepper.step(x, out.v_x, out.v_y, ts)
+        if keep:  # contact quantities at the sample instant
+            ch["f_n"][j], ch["mesh_error"][j], ch["r"][j] = stepper.at_sample
         if on_sample is not None and n % 100 == 0:
             on_sample(n, n_total)
-    channels = (
-        {n: np.array(v) for n, v in rec.items()}
-        if rec_t
-        else {n: np.empty((0, batch)) for n in names}
-    )
     ref = getattr(drive, "speed_ref", None)
     omega_ref = None
     if ref is not None:
         omega_ref = np.broadcast_to(
             np.asarray(ref(n_total * ts) if callable(ref) else ref, float), (batch,)
         ).copy()
+    summary, counts = stepper.summary, stepper.counts
     return SimulationResult(
         mode=drive.mode,
         gear_ratio=int(model.k),
         ts_s=ts,
         substeps=substeps,
         duration_s=n_total * ts,
-        t_s=np.array(rec_t),
-        channels=channels,
-        min_normal_force_n=min_fn,
-        teeth_slipped=slips,
-        teeth_slipped_abs=slips_abs,
-        mesh_saturated_s=sat_steps * h,
+        t_s=np.arange(n_rec) * (record_every * ts) if n_rec else np.empty(0),
+        channels=ch,
+        min_normal_force_n=summary[0].copy(),
+        teeth_slipped=counts[0].copy(),
+        teeth_slipped_abs=counts[1].copy(),
+        mesh_saturated_s=counts[2] * (ts / substeps),
         time_in_limit_s=limit_steps * ts,
-        theta_first_slip_rad=theta_slip,
+        theta_first_slip_rad=summary[2].copy(),
         delta_alpha_min_rad=da_min,
         delta_alpha_max_rad=da_max,
         final_state=x.copy(),

@@ -15,7 +15,11 @@ shape ``(M_COUNT, batch)``, indexed by the ``M_*`` names). States are laid out
 This module imports numba; only :mod:`pad_design.simulation` imports it, never
 the ``import pad_design`` / ``pad-design --help`` / ``tune`` path. Compiled code
 is cached on disk (``cache=True``); the first call of a fresh install compiles
-it (see :func:`warm_up`).
+it (see :func:`warm_up`). numba checks a cached kernel only against the
+timestamp of the file that defines it, not against the functions it calls, so
+a regenerated ``_equations.py`` would silently reuse stale machine code: the
+cache therefore lives in a directory named after a hash of every source the
+kernel compiles (``$NUMBA_CACHE_DIR`` or ``~/.cache``, ``pad-design-numba/``).
 """
 
 from __future__ import annotations
@@ -30,7 +34,7 @@ from pad_design import _equations as eq
 from pad_design import model as rigid
 from pad_design.simulation import model as sim_model
 
-__all__ = ["advance_period", "derivatives", "contact_batch", "warm_up"]
+__all__ = ["advance_period", "contact_batch", "derivatives", "warm_up"]
 
 # ---- indices into p (constants) ----
 P_K, P_RHO, P_M_T, P_K_X, P_K_Y, P_D_X, P_D_Y, P_N = 0, 1, 2, 3, 4, 5, 6, 7
@@ -43,7 +47,36 @@ M_COUNT = 6
 #: model kinds
 KIND_FLEX, KIND_RIGID = 0, 1
 
-_jit = numba.njit(cache=True)
+_JIT_OPTIONS = {"cache": True, "error_model": "numpy"}
+
+
+def _cache_dir() -> str:
+    """Cache directory keyed by numba's version and a hash of the compiled sources."""
+    import hashlib
+    import os
+    from pathlib import Path
+
+    digest = hashlib.sha256(numba.__version__.encode())
+    for module_file in (eq.__file__, rigid.__file__, sim_model.__file__, __file__):
+        digest.update(Path(module_file).read_bytes())
+    base = os.environ.get("NUMBA_CACHE_DIR") or os.path.join(
+        os.environ.get("XDG_CACHE_HOME") or os.path.join(os.path.expanduser("~"), ".cache"),
+        "pad-design-numba",
+    )
+    return os.path.join(base, digest.hexdigest()[:16])
+
+
+def _jit(fn, **options):
+    """``numba.njit`` with the module's options, cached under :func:`_cache_dir`."""
+    saved = numba.config.CACHE_DIR
+    numba.config.CACHE_DIR = _CACHE_DIR  # read once, when the cache locator is made
+    try:
+        return numba.njit(**_JIT_OPTIONS, **options)(fn)
+    finally:
+        numba.config.CACHE_DIR = saved
+
+
+_CACHE_DIR = _cache_dir()
 
 # the generated equations and the load model, compiled as they are (no copy)
 _ring_acceleration = _jit(eq.ring_acceleration)
@@ -64,8 +97,9 @@ _wrap = _jit(sim_model.wrap_angle)
 @_jit
 def _shaft_torques(p, pm, b, theta, omega):
     """(load torque, loss torque) on the shaft of member b, N·m."""
-    rec = _LoadRecord(pm[M_TORQUE, b], pm[M_LEVER_MASS, b], pm[M_LEVER_LENGTH, b],
-                      pm[M_LEVER_ZERO, b])
+    rec = _LoadRecord(
+        pm[M_TORQUE, b], pm[M_LEVER_MASS, b], pm[M_LEVER_LENGTH, b], pm[M_LEVER_ZERO, b]
+    )
     t_load = _load_torque(rec, theta, omega) + pm[M_USER, b]
     t_loss = -p[P_B_VISC] * omega - p[P_T_COUL] * math.tanh(omega / p[P_OMEGA_S])
     return t_load, t_loss
@@ -111,15 +145,42 @@ def _deriv(kind, p, pm, b, x, v_x, v_y, out):
         out[2] = 0.0
         out[3] = 0.0
         out[4] = omega
-        out[5] = _shaft_acceleration_dq(omega, x[4], v_d, v_q, t_load + t_loss, k, p[P_RHO],
-                                        p[P_M_T], pm[M_J_SHAFT, b], p[P_K_X], p[P_K_Y],
-                                        p[P_N], p[P_D_MEAN])
-        f_n = _normal_force_dq(omega, x[4], v_d, v_q, k, p[P_RHO], p[P_M_T], p[P_K_X],
-                               p[P_K_Y], p[P_N])
+        out[5] = _shaft_acceleration_dq(
+            omega,
+            x[4],
+            v_d,
+            v_q,
+            t_load + t_loss,
+            k,
+            p[P_RHO],
+            p[P_M_T],
+            pm[M_J_SHAFT, b],
+            p[P_K_X],
+            p[P_K_Y],
+            p[P_N],
+            p[P_D_MEAN],
+        )
+        f_n = _normal_force_dq(
+            omega, x[4], v_d, v_q, k, p[P_RHO], p[P_M_T], p[P_K_X], p[P_K_Y], p[P_N]
+        )
         return f_n, 0.0, p[P_RHO], False
-    r, f_n, e, e_dot, tau, sat, f_x, f_y, delta, delta_dot = _contact(p, x)
-    a_x, a_y = _ring_acceleration(x[0], x[1], x[2], x[3], v_x, v_y, f_x, f_y, p[P_M_T],
-                                  p[P_K_X], p[P_K_Y], p[P_N], p[P_D_X], p[P_D_Y])
+    r, f_n, e, e_dot, tau, sat, f_x, f_y, _delta, delta_dot = _contact(p, x)
+    a_x, a_y = _ring_acceleration(
+        x[0],
+        x[1],
+        x[2],
+        x[3],
+        v_x,
+        v_y,
+        f_x,
+        f_y,
+        p[P_M_T],
+        p[P_K_X],
+        p[P_K_Y],
+        p[P_N],
+        p[P_D_X],
+        p[P_D_Y],
+    )
     out[0] = x[2]
     out[1] = x[3]
     out[2] = a_x
@@ -192,9 +253,20 @@ def _advance_period(kind, x, v_x, v_y, h, substeps, p, pm, work, summary, counts
             x[i, b] = xb[i]
 
 
+def _renamed(fn, name: str):
+    """A copy of ``fn`` under another name: numba names its cache files after the
+    function, not after the compile options, so two builds of one function need two names."""
+    import types
+
+    copy = types.FunctionType(fn.__code__, fn.__globals__, name, fn.__defaults__)
+    copy.__qualname__ = name
+    copy.__doc__ = fn.__doc__
+    return copy
+
+
 #: serial and parallel (prange over the batch) builds of the same function
-advance_serial = numba.njit(cache=True)(_advance_period)
-advance_parallel = numba.njit(cache=True, parallel=True)(_advance_period)
+advance_serial = _jit(_renamed(_advance_period, "_advance_period_serial"))
+advance_parallel = _jit(_renamed(_advance_period, "_advance_period_parallel"), parallel=True)
 #: batches at least this large use the parallel build (threads cost ~µs per period)
 PARALLEL_MIN_BATCH = 16
 
@@ -247,8 +319,20 @@ def warm_up() -> float:
         v = np.zeros(2)
         for kind in (KIND_FLEX, KIND_RIGID):
             for fn in (advance_serial, advance_parallel):
-                fn(kind, x.copy(), v, v, 1e-6, 1, p, pm, np.zeros((2, 5, n_state)),
-                   np.zeros((3, 2)), np.zeros((3, 2), np.int64), np.zeros((3, 2)))
+                fn(
+                    kind,
+                    x.copy(),
+                    v,
+                    v,
+                    1e-6,
+                    1,
+                    p,
+                    pm,
+                    np.zeros((2, 5, n_state)),
+                    np.zeros((3, 2)),
+                    np.zeros((3, 2), np.int64),
+                    np.zeros((3, 2)),
+                )
             derivatives(kind, p, pm, x, v, v, np.empty_like(x))
         contact_batch(p, x)
     return time.perf_counter() - t0

@@ -24,6 +24,11 @@ external contact forces). The only new physics here is the contact and the mesh:
   mesh does no net work apart from its damper). When contact is lost
   (``F_N = 0``) the mesh carries nothing and teeth skip; ``e`` wraps by 2π per
   tooth (1/178 rev) and the mesh re-engages on the next tooth.
+
+These equations are evaluated by the compiled kernel
+(:mod:`pad_design.simulation.kernel`), the one implementation; the classes here
+hold the parameters, build the kernel's arrays and offer a numpy API
+(``rhs`` for reference integrators, ``contact_forces``, ``stored_energy``).
 """
 
 from __future__ import annotations

@@ -1,0 +1,130 @@
+"""``pad-design simulate`` and ``pad-design pullout-map``: runs, exit codes, outputs."""
+
+import json
+
+import pytest
+
+import pad_design.io
+from pad_design.cli.main import main
+
+SHORT = ["--duration", "0.1s"]
+#: open loop at 40 V pk-pk under the paper's lever: stalls (Fig. 8), exit code 1
+PULLS_OUT = [
+    "simulate",
+    "--mode",
+    "open",
+    "--voltage",
+    "40Vpp",
+    "--frequency",
+    "100Hz",
+    "--load",
+    "lever:mass=30g,length=5cm",
+    "--duration",
+    "0.3s",
+]
+
+
+def test_simulate_runs_with_no_input_and_passes(capsys):
+    assert main(["simulate", *SHORT]) == 0
+    out = capsys.readouterr().out
+    assert "verdict              PASS" in out and "teeth slipped        0" in out
+
+
+def test_simulate_exit_code_1_when_it_pulls_out(capsys):
+    assert main(PULLS_OUT) == 1
+    out = capsys.readouterr().out
+    assert "PULL-OUT" in out and "teeth slipped" in out
+
+
+@pytest.mark.parametrize(
+    ("argv", "needle"),
+    [
+        (["simulate", "--load", "15xyz"], "--load"),
+        (["simulate", "--duration=-1s"], "--duration"),
+        (["simulate", "--mode", "sideways"], "--mode"),
+        (["simulate", "--vd", "80V"], "--vd"),
+        (["simulate", "--load", "lever:length=5cm"], "mass"),
+        (["simulate", "--plot", "out.bmpx"], "--plot"),
+        (["simulate", "--csv", "/no/such/dir/out.csv", *SHORT], "does not exist"),
+        (["pullout-map", "--modes", "sideways"], "--modes"),
+        (["pullout-map", "--voltages", ""], "--voltages"),
+    ],
+)
+def test_bad_input_is_one_line_and_exit_2(capsys, argv, needle):
+    try:
+        code = main(argv)
+    except SystemExit as exc:  # argparse's own errors (choices) exit directly
+        code = exc.code
+    assert code == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and needle in err and "Traceback" not in err
+
+
+def test_simulate_csv_is_written(tmp_path, capsys):
+    path = tmp_path / "run.csv"
+    assert main(["simulate", *SHORT, "--csv", str(path)]) == 0
+    lines = path.read_text().splitlines()
+    assert lines[0].split(",")[:3] == ["t_s", "theta", "omega"]
+    assert len(lines) == 1 + 400  # one row per control sample of 0.1 s at 4 kHz
+    assert float(lines[-1].split(",")[0]) == pytest.approx(0.1 - 0.00025)
+
+
+def test_failing_write_leaves_the_existing_file_untouched(tmp_path, capsys, monkeypatch):
+    path = tmp_path / "run.csv"
+    path.write_text("previous content\n")
+
+    def disk_full(src, dst):
+        raise OSError(28, "No space left on device")
+
+    monkeypatch.setattr(pad_design.io.os, "replace", disk_full)
+    assert main(["simulate", *SHORT, "--csv", str(path)]) == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and "No space left" in err
+    assert path.read_text() == "previous content\n"
+    assert [p.name for p in tmp_path.iterdir()] == ["run.csv"]  # no temporary left
+
+
+def test_pullout_map_writes_csv_and_json(tmp_path, capsys):
+    csv_path, json_path = tmp_path / "map.csv", tmp_path / "map.json"
+    argv = [
+        "pullout-map",
+        "--voltages",
+        "40Vpp,100Vpp",
+        "--frequencies",
+        "100Hz",
+        "--duration",
+        "0.3s",
+        "--csv",
+        str(csv_path),
+        "--json",
+        str(json_path),
+    ]
+    assert main(argv) == 0
+    records = json.loads(json_path.read_text())
+    assert [r["voltage_v"] for r in records] == [20.0, 50.0]
+    # the lever stalls the open loop at 40 V pk-pk, not at 100 V pk-pk (Fig. 8)
+    assert [r["passed"] for r in records] == [False, True]
+    assert records[1]["first_slip_angle_rad"] is None
+    assert len(csv_path.read_text().splitlines()) == 3
+
+
+def test_plots_are_written(tmp_path, capsys):
+    run_png, prefix = tmp_path / "run.png", tmp_path / "map"
+    assert main(["simulate", *SHORT, "--plot", str(run_png)]) == 0
+    argv = ["pullout-map", "--voltages", "100Vpp", "--frequencies", "100Hz"]
+    assert main([*argv, "--duration", "0.1s", "--plot", str(prefix)]) == 0
+    for path in (run_png, tmp_path / "map_delta_alpha.png", tmp_path / "map_stall_map.png"):
+        assert path.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+
+
+def test_fast_path_does_not_import_numba():
+    import subprocess
+    import sys
+
+    code = (
+        "import sys; import pad_design; from pad_design.cli.main import build_parser; "
+        "build_parser(); print(sorted(m for m in ('numba', 'sympy', 'matplotlib') "
+        "if m in sys.modules))"
+    )
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
+    assert out.stdout.strip() == "[]"
