@@ -13,7 +13,7 @@ import pad_design  # noqa: E402
 
 project = "pad-design"
 author = "pad-design developers"
-copyright = "2026, pad-design developers"  # noqa: A001
+copyright = "2026, pad-design developers"
 release = pad_design.__version__
 
 extensions = [

@@ -31,8 +31,8 @@ controller mirrors operation for operation.
 from __future__ import annotations
 
 import math
-from functools import cached_property
 from dataclasses import dataclass, field
+from functools import cached_property
 
 import numpy as np
 

@@ -1,4 +1,4 @@
-"""Sphinx extension for pad-design: the CLI reference and the preset table, generated, never retyped.
+"""Sphinx extension for pad-design: the CLI reference and the preset table, never retyped.
 
 Nothing is retyped: each subcommand's section is its ``--help`` text as argparse prints it.
 """
@@ -72,8 +72,16 @@ class PresetTable(SphinxDirective):
 
             row(("field", "value", "unit", "source", "note"), head)
             for key, entry in data[section].items():
-                row((key, entry.get("value"), entry.get("unit", ""), entry.get("source", ""),
-                     entry.get("note", "")), body)
+                row(
+                    (
+                        key,
+                        entry.get("value"),
+                        entry.get("unit", ""),
+                        entry.get("source", ""),
+                        entry.get("note", ""),
+                    ),
+                    body,
+                )
             title = nodes.rubric(text=f"[{section}]")
             out += [title, table]
         return out
@@ -85,7 +93,7 @@ def _escape_bars(app, what, name, obj, options, lines):
         lines[i] = line.replace("|", "\\|")
 
 
-def setup(app):  # noqa: D103
+def setup(app):
     app.connect("autodoc-process-docstring", _escape_bars)
     app.add_directive("pad-design-cli", CliReference)
     app.add_directive("pad-design-preset", PresetTable)
