@@ -110,6 +110,18 @@ def design_controller(
     return SpeedController.from_params(params, ki, ki * ratio_s)
 
 
+def design_margins(
+    params: PadParams, controller: SpeedController, design_speed_hz: float = 0.0
+) -> LoopMargins:
+    """Margins of the discrete loop at the design speed (the loop the gain is solved on).
+
+    Used by :func:`tune` and by the firmware header, e.g. to recompute the
+    crossover after the gains are quantised.
+    """
+    loop = DiscreteLoop(sampled_plant_matrices(params, 2 * math.pi * design_speed_hz), controller)
+    return loop_margins(loop.response, _loop_grid(params, design_speed_hz), nyquist=True)
+
+
 def _fmt(x: float, spec: str, none: str = "—") -> str:
     return none if x is None or not math.isfinite(x) else format(x, spec)
 
@@ -400,9 +412,7 @@ def tune(
     speeds = _check_speeds(speeds_hz)
     criteria = criteria or Criteria()
     ctrl = design_controller(params, bandwidth_hz, controller, design_speed_hz)
-    omega_e = 2 * math.pi * design_speed_hz
-    loop = DiscreteLoop(sampled_plant_matrices(params, omega_e), ctrl)
-    design_margins = loop_margins(loop.response, _loop_grid(params, design_speed_hz), nyquist=True)
+    margins_at_design = design_margins(params, ctrl, design_speed_hz)
     points = verify(params, ctrl, speeds, criteria)
     ratio, peak = asymmetry_peak_ratio(params)
     return TuningResult(
@@ -411,7 +421,7 @@ def tune(
         controller,
         float(bandwidth_hz),
         float(design_speed_hz),
-        design_margins,
+        margins_at_design,
         points,
         criteria,
         ratio,

@@ -130,6 +130,8 @@ class HeaderInputs:
     crossover_of
         Optional ``controller -> crossover_hz`` of the discrete loop, used to
         report the crossover after quantising the gains (Q formats).
+    verification
+        One line: the verdict over the speed grid and its worst point.
     """
 
     controller: SpeedController
@@ -144,6 +146,7 @@ class HeaderInputs:
     command: str
     discretisation: str = "plant ZOH at Ts with the computation delay; integrator backward Euler"
     crossover_of: Callable[[SpeedController], float] | None = None
+    verification: str = ""
 
     @classmethod
     def from_tuning(cls, result: Any, command: str) -> HeaderInputs:
@@ -153,19 +156,14 @@ class HeaderInputs:
         crossover after quantisation is found on the same loop and grid.
         """
         m = result.design_margins
-        params, omega_e = result.params, 2 * math.pi * result.design_speed_hz
+        params = result.params
 
         def crossover_of(controller: SpeedController) -> float:
-            from pad_design.margins import loop_margins
-            from pad_design.plant import DiscreteLoop, sampled_plant_matrices
-            from pad_design.verification import _loop_grid
+            from pad_design.tuning import design_margins
 
             # the same loop and grid as pad_design.tuning.tune's design margins
-            loop = DiscreteLoop(sampled_plant_matrices(params, omega_e), controller)
-            grid = _loop_grid(params, result.design_speed_hz)
-            return loop_margins(loop.response, grid, nyquist=True).crossover_w_rad_s / (
-                2 * math.pi
-            )
+            margins = design_margins(params, controller, result.design_speed_hz)
+            return margins.crossover_w_rad_s / (2 * math.pi)
 
         return cls(
             controller=result.controller,
@@ -182,7 +180,19 @@ class HeaderInputs:
             f"delay, at {result.design_speed_hz:g} Hz electric; integrator "
             f"{INTEGRATOR_FORM}",
             crossover_of=crossover_of,
+            verification=_verification_line(result),
         )
+
+
+def _verification_line(result: Any) -> str:
+    """'PASS over 0-500 Hz electric (6 points); worst 500 Hz: PM .., GM .. dB, Ms ..'."""
+    speeds = [p.f_e_hz for p in result.points]
+    w = result.worst
+    return (
+        f"{'PASS' if result.passed else 'FAIL'} over {min(speeds):g}-{max(speeds):g} Hz "
+        f"electric ({len(speeds)} points); worst {w.f_e_hz:g} Hz: PM {w.margins.pm_deg:.1f} deg, "
+        f"GM {w.margins.gm_db:.1f} dB, Ms {w.margins.ms:.2f}"
+    )
 
 
 def quantised_constants(controller: SpeedController, q_bits: int) -> dict[str, QValue]:
@@ -246,6 +256,7 @@ def _summary(inputs: HeaderInputs, q_bits: int | None) -> dict[str, Any]:
             "sensitivity_peak_ms": float(inputs.ms),
             "settling_time_s": float(inputs.settling_s),
             "discretisation": inputs.discretisation,
+            "verification": inputs.verification,
         },
         "loop": {
             "fs_hz": 1.0 / c.ts_s,
@@ -369,6 +380,8 @@ def render_header(
         f" *                 Ms {_g(t['sensitivity_peak_ms'])}, settling time "
         f"{_g(t['settling_time_s'])} s",
     )
+    if t["verification"]:
+        w.raw(f" * verified:       {t['verification']}")
     if stamp is not None:
         w.raw(f" * generated:      {stamp} (SOURCE_DATE_EPOCH)")
     w.raw(

@@ -11,6 +11,7 @@
  * discretisation: plant ZOH at Ts with 1 sample(s) delay, at 0 Hz electric; integrator backward Euler
  * achieved:       crossover 13 Hz, PM 79.9613476 deg, GM 29.7176767 dB at 186.081072 Hz,
  *                 Ms 1.13084169, settling time 0.04 s
+ * verified:       PASS over 0-500 Hz electric (6 points); worst 500 Hz: PM 71.1 deg, GM 17.4 dB, Ms 1.26
  *
  * Types for a TI C2000 (C28x): int is 16 bits there, so counts and Q values are
  * int32_t/uint32_t (L literals); double may be 64-bit, so every float constant has
@@ -29,7 +30,7 @@
 /** number format of the loop constants */
 #define PAD_GAINS_FORMAT "float"
 /** CRC-32 (zlib) of this file without this line; report it over telemetry */
-#define PAD_GAINS_CRC32 0x79331718UL
+#define PAD_GAINS_CRC32 0xD45CBC25UL
 
 /* ---- loop rate, and the firmware's own (build fails on a mismatch) ----- */
 
