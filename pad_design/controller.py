@@ -212,8 +212,8 @@ class SpeedController:
     def measure(self, state: ControllerState, counts: np.ndarray) -> np.ndarray:
         """Step 1: Ω_meas (rad/s, float32) from the counts since the last step."""
         counts = np.asarray(counts, np.int64)
-        delta = counts - state.last_counts
-        delta = ((delta + 2**31) % 2**32) - 2**31  # 32-bit counter wrap
+        # 32-bit counter wrap: the int64 → int32 cast keeps the low 32 bits (two's complement)
+        delta = (counts - state.last_counts).astype(np.int32)
         state.last_counts = counts.copy()
         return delta.astype(F32) * self.constants["speed_scale"]
 
