@@ -64,7 +64,7 @@ def test_writes_header_json_and_reference_sources(tmp_path, tuned):
         (["--header", "{d}/g.h", "--format", "q99"], "use float, q24 or qN"),
         (["--format", "q24"], "need --header"),
         (["--header-json", "{d}/g.json"], "need --header"),
-        (["--header", "{d}/g.h", "--reference-c", "{d}/nope"], "is not a directory"),
+        (["--header", "{d}/g.h", "--reference-c", "/dev/null"], "is not a directory"),
         (["--header", "{d}/g.h", "--format", "q4"], "rounds to zero in Q4"),
         (["--header", "{d}/no/such/g.h"], "does not exist"),
     ],
@@ -99,3 +99,10 @@ def test_pad_design_tune_writes_the_golden_default_header(tmp_path, monkeypatch,
     err = capsys.readouterr().err
     assert err.count("\n") == 1 and "rounds to zero in Q4" in err
     assert (tmp_path / "pad_gains.h").read_bytes() == before
+
+
+def test_reference_c_directory_is_created(tmp_path, tuned):
+    args = _parse(["--header", f"{tmp_path}/g.h", "--reference-c", f"{tmp_path}/src/fw"])
+    written = write_header_outputs(args, tuned, "cmd")
+    assert (tmp_path / "src" / "fw" / "pad_controller.c").is_file()
+    assert str(tmp_path / "g.h") in written

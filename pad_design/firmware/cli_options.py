@@ -55,7 +55,8 @@ def check_header_options(args: argparse.Namespace) -> int | None:
     ------
     InputError
         A bad ``--format``, ``--format``/``--header-json``/``--reference-c``
-        without ``--header``, or ``--reference-c`` that is not a directory.
+        without ``--header``, or ``--reference-c`` naming something that exists and
+        is not a directory (a missing directory is created when writing).
         (With ``--format qN``, ``--reference-c`` writes the fixed-point
         controller.)
     """
@@ -67,8 +68,9 @@ def check_header_options(args: argparse.Namespace) -> int | None:
         if args.header_json or args.reference_c or args.format != "float":
             raise InputError("--format, --header-json and --reference-c need --header FILE")
         return q_bits
-    if args.reference_c is not None and not Path(args.reference_c).is_dir():
-        raise InputError(f"--reference-c {args.reference_c!r} is not a directory")
+    ref = None if args.reference_c is None else Path(args.reference_c)
+    if ref is not None and ref.exists() and not ref.is_dir():
+        raise InputError(f"--reference-c {args.reference_c!r} exists and is not a directory")
     return q_bits
 
 
@@ -94,5 +96,11 @@ def write_header_outputs(args: argparse.Namespace, result: Any, command: str) ->
     write_header(args.header, inputs, q_bits, json_path=args.header_json)
     written = [args.header] + ([args.header_json] if args.header_json else [])
     if args.reference_c is not None:
+        try:
+            Path(args.reference_c).mkdir(parents=True, exist_ok=True)
+        except OSError as exc:
+            raise InputError(
+                f"--reference-c: cannot create {args.reference_c!r}: {exc.strerror}"
+            ) from None
         written += [str(p) for p in write_reference_sources(args.reference_c, q_bits)]
     return written
