@@ -84,6 +84,7 @@ def write_header_outputs(args: argparse.Namespace, result: Any, command: str) ->
         ``--header``, or gains that cannot be represented in the Q format.
         Nothing is written then.
     """
+    from pad_design.errors import InputError
     from pad_design.firmware.header import HeaderInputs, write_header
     from pad_design.firmware.reference import write_reference_sources
 
