@@ -1,6 +1,6 @@
 """The fixed-point step and its C reference: compiled, run, and compared.
 
-* The C fixed-point controller (``pad_controller_q.c``, tests/c/harness_q.c) and
+* The C fixed-point controller (``pad_controller_q.c``, tests/c/harness.c with -DPAD_HARNESS_Q) and
   :meth:`pad_design.controller.FixedPointController.step` are driven by the same
   100 000-step input sequences: outputs within 1 LSB (they are mirrored
   operation for operation, so they are in fact equal).
@@ -47,7 +47,7 @@ from pad_design.firmware.header import render_header
 from pad_design.firmware.reference import reference_sources
 from pad_design.params import preset
 
-HARNESS_Q_C = Path(__file__).parent / "c" / "harness_q.c"
+HARNESS_C = Path(__file__).parent / "c" / "harness.c"
 N_SEQ, N_STEPS = 50, 2000  # 100 000 steps in all
 U32 = 2.0**-24  # float32 unit roundoff: |fl(x) − x| ≤ U32·|x|
 
@@ -67,7 +67,7 @@ def _compile_q_harness(directory: Path, q_bits: int, extra: list[str]) -> Path:
     assert GCC is not None, "the firmware tests need gcc"
     exe = directory / ("harness_q" + "".join(f.strip("-=") for f in extra))
     cmd = [GCC, *C_FLAGS, *extra, RATE, f"-DPAD_FIRMWARE_Q_BITS={q_bits}", "-I.", "-o", str(exe)]
-    res = _run([*cmd, "pad_controller_q.c", str(HARNESS_Q_C)], directory)
+    res = _run([*cmd, "-DPAD_HARNESS_Q", "pad_controller_q.c", str(HARNESS_C)], directory)
     assert res.returncode == 0, res.stderr
     return exe
 

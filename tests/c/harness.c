@@ -1,16 +1,38 @@
 /*
- * Test harness for the reference controller: reads input sequences from a
- * binary file and writes the controller outputs, for tests/test_firmware_c.py.
+ * Test harness for the reference controllers: reads input sequences from a
+ * binary file and writes the controller outputs, for tests/test_firmware_c.py
+ * (float32) and, compiled with -DPAD_HARNESS_Q, tests/test_firmware_fixed.py
+ * (fixed point: every value below is then an int32 in the header's Q format).
  *
  * input  (little-endian): uint32 n_seq, uint32 n_steps;
- *        per sequence: uint32 counts0, float integrator0,
- *                      n_steps x uint32 counts, n_steps x float omega_ref_rad_s
- * output: per sequence, n_steps x (float v_x, float v_y, float v_q)
+ *        per sequence: uint32 counts0, value integrator0,
+ *                      n_steps x uint32 counts, n_steps x value omega_ref
+ * output: per sequence, n_steps x (value v_x, value v_y, value v_q)
  */
 #include <stdio.h>
 #include <stdlib.h>
 
+#ifdef PAD_HARNESS_Q
+#include "pad_controller_q.h"
+typedef int32_t value_t;
+typedef pad_ctrl_q_state_t state_t;
+typedef pad_ctrl_q_output_t output_t;
+#define CTRL_INIT pad_ctrl_q_init
+#define CTRL_STEP pad_ctrl_q_step
+#define OUT_X(o) ((o).v_x_q)
+#define OUT_Y(o) ((o).v_y_q)
+#define OUT_Q(o) ((o).v_q_q)
+#else
 #include "pad_controller.h"
+typedef float value_t;
+typedef pad_ctrl_state_t state_t;
+typedef pad_ctrl_output_t output_t;
+#define CTRL_INIT pad_ctrl_init
+#define CTRL_STEP pad_ctrl_step
+#define OUT_X(o) ((o).v_x_v)
+#define OUT_Y(o) ((o).v_y_v)
+#define OUT_Q(o) ((o).v_q_v)
+#endif
 
 static int read_exact(FILE *f, void *buf, size_t size, size_t n)
 {
@@ -21,11 +43,11 @@ int main(int argc, char **argv)
 {
     FILE *fin, *fout;
     uint32_t head[2], counts0, seq, i;
-    float integ0;
+    value_t integ0;
     uint32_t *counts;
-    float *omega_ref, *out;
-    pad_ctrl_state_t st;
-    pad_ctrl_output_t o;
+    value_t *omega_ref, *out;
+    state_t st;
+    output_t o;
 
     if (argc != 3) {
         fprintf(stderr, "usage: harness INPUT OUTPUT\n");
@@ -38,8 +60,8 @@ int main(int argc, char **argv)
         return 2;
     }
     counts = (uint32_t *)malloc(head[1] * sizeof *counts);
-    omega_ref = (float *)malloc(head[1] * sizeof *omega_ref);
-    out = (float *)malloc(3u * head[1] * sizeof *out);
+    omega_ref = (value_t *)malloc(head[1] * sizeof *omega_ref);
+    out = (value_t *)malloc(3u * head[1] * sizeof *out);
     if (!counts || !omega_ref || !out) {
         fprintf(stderr, "harness: out of memory\n");
         return 2;
@@ -52,12 +74,12 @@ int main(int argc, char **argv)
             fprintf(stderr, "harness: short input\n");
             return 2;
         }
-        pad_ctrl_init(&st, counts0, integ0);
+        CTRL_INIT(&st, counts0, integ0);
         for (i = 0; i < head[1]; ++i) {
-            pad_ctrl_step(&st, counts[i], omega_ref[i], &o);
-            out[3u * i] = o.v_x_v;
-            out[3u * i + 1u] = o.v_y_v;
-            out[3u * i + 2u] = o.v_q_v;
+            CTRL_STEP(&st, counts[i], omega_ref[i], &o);
+            out[3u * i] = OUT_X(o);
+            out[3u * i + 1u] = OUT_Y(o);
+            out[3u * i + 2u] = OUT_Q(o);
         }
         if (fwrite(out, sizeof *out, 3u * head[1], fout) != 3u * head[1]) {
             fprintf(stderr, "harness: cannot write output\n");
