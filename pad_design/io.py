@@ -12,7 +12,25 @@ from typing import IO
 
 from pad_design.errors import InputError
 
-__all__ = ["atomic_open", "atomic_write_bytes", "atomic_write_text"]
+__all__ = ["atomic_open", "atomic_write_bytes", "atomic_write_text", "check_writable"]
+
+
+def check_writable(path: str | os.PathLike[str], what: str = "output") -> None:
+    """Raise :class:`InputError` now if ``path`` could not be written later.
+
+    Commands call this for every output before doing any work, so that a bad
+    path never costs a run or leaves some outputs written and others not.
+    """
+    target = Path(path)
+    directory = target.parent if str(target.parent) else Path(".")
+    if not directory.is_dir():
+        raise InputError(
+            f"{what}: cannot write {str(target)!r}: directory {str(directory)!r} does not exist"
+        )
+    if target.is_dir():
+        raise InputError(f"{what}: cannot write {str(target)!r}: it is a directory")
+    if not os.access(directory, os.W_OK | os.X_OK):
+        raise InputError(f"{what}: cannot write {str(target)!r}: directory is not writable")
 
 
 @contextlib.contextmanager
@@ -20,16 +38,14 @@ def atomic_open(path: str | os.PathLike[str], mode: str = "w") -> Iterator[IO]:
     """Open a temporary file beside ``path``; rename it over ``path`` on success.
 
     If the body raises, the temporary file is removed and ``path`` is untouched.
+    An operating-system error becomes an :class:`InputError` naming the path.
     """
     target = Path(path)
-    directory = target.parent if str(target.parent) else Path(".")
-    if not directory.is_dir():
-        raise InputError(
-            f"cannot write {str(target)!r}: directory {str(directory)!r} does not exist"
-        )
-    if target.is_dir():
-        raise InputError(f"cannot write {str(target)!r}: it is a directory")
-    fd, tmp = tempfile.mkstemp(prefix=f".{target.name}.", suffix=".tmp", dir=directory)
+    check_writable(target)
+    try:
+        fd, tmp = tempfile.mkstemp(prefix=f".{target.name}.", suffix=".tmp", dir=target.parent)
+    except OSError as exc:
+        raise InputError(f"cannot write {str(target)!r}: {exc.strerror}") from None
     # mkstemp creates 0600; give the file the mode an ordinary open() would (or keep the old one)
     try:
         mode_bits = target.stat().st_mode & 0o777
@@ -46,6 +62,10 @@ def atomic_open(path: str | os.PathLike[str], mode: str = "w") -> Iterator[IO]:
             fh.flush()
             os.fsync(fh.fileno())
         os.replace(tmp, target)
+    except OSError as exc:
+        with contextlib.suppress(FileNotFoundError):
+            os.unlink(tmp)
+        raise InputError(f"cannot write {str(target)!r}: {exc.strerror}") from None
     except BaseException:
         with contextlib.suppress(FileNotFoundError):
             os.unlink(tmp)

@@ -258,7 +258,15 @@ class PadParams:
                 updates[key] = value
                 continue
             current = getattr(self, key)
-            updates[key] = value if not isinstance(value, dict) else replace(current, **value)
+            if isinstance(value, dict):
+                specs = field_specs(key)
+                for name, v in value.items():
+                    if name not in specs:
+                        raise ParameterError(f"{key}: unknown field {name!r}")
+                    if "dimension" in specs[name]:
+                        _checked(f"{key}.{name}", v, float(v), specs[name])
+                value = replace(current, **value)
+            updates[key] = value
         new = replace(self, **updates)
         _validate_cross(new)
         return new
@@ -325,9 +333,14 @@ def _parse_entry(section: str, name: str, raw: Any, spec: dict[str, Any]) -> Any
         value = parse_quantity(raw, spec["dimension"], name=where, allow_negative=True)
     except InputError as exc:
         raise ParameterError(str(exc)) from None
+    return _checked(where, raw, value, spec)
+
+
+def _checked(where: str, raw: Any, value: float, spec: dict[str, Any]) -> float | int:
+    """``value`` (SI) if it lies in the field's range (and is whole where it must be)."""
     lo, hi = spec["lo"], spec["hi"]
     ok_lo = value > lo if spec["lo_open"] else value >= lo
-    if not (ok_lo and value <= hi):
+    if not (math.isfinite(value) and ok_lo and value <= hi):
         bracket = "(" if spec["lo_open"] else "["
         raise ParameterError(
             f"{where} = {raw!r} is outside the allowed range {bracket}{lo:g}, {hi:g}] (SI)"

@@ -360,14 +360,27 @@ class TuningResult:
         }
 
 
-def _check_speeds(speeds_hz: Sequence[float]) -> tuple[float, ...]:
+def _check_speeds(params: PadParams, speeds_hz: Sequence[float]) -> tuple[float, ...]:
     speeds = tuple(float(s) for s in speeds_hz)
+    nyquist_hz = 0.5 * params.drive.sample_rate_hz
     if not speeds:
         raise InputError("the speed grid is empty; give at least one electric speed ≥ 0 Hz")
     for s in speeds:
-        if not (math.isfinite(s) and s >= 0):
-            raise InputError(f"speed {s:g} Hz in the grid must be finite and ≥ 0 Hz electric")
+        if not (math.isfinite(s) and 0 <= s <= nyquist_hz):
+            raise InputError(
+                f"speed {s:g} Hz in the grid must be ≥ 0 and at most f_s/2 = {nyquist_hz:g} Hz "
+                "electric (the sampled loop cannot follow a faster electric angle)"
+            )
     return speeds
+
+
+def _check_criteria(criteria: Criteria) -> None:
+    if not 0 < criteria.pm_min_deg < 180:
+        raise InputError(f"phase margin {criteria.pm_min_deg:g}° must be in (0°, 180°)")
+    if not (math.isfinite(criteria.gm_min_db) and criteria.gm_min_db >= 0):
+        raise InputError(f"gain margin {criteria.gm_min_db:g} dB must be finite and ≥ 0 dB")
+    if not (math.isfinite(criteria.ms_max) and criteria.ms_max > 1):
+        raise InputError(f"sensitivity peak {criteria.ms_max:g} must be finite and > 1")
 
 
 def tune(
@@ -409,8 +422,9 @@ def tune(
     InfeasibleError
         For a bandwidth above f_s/10 (the message gives the largest feasible one).
     """
-    speeds = _check_speeds(speeds_hz)
+    speeds = _check_speeds(params, speeds_hz)
     criteria = criteria or Criteria()
+    _check_criteria(criteria)
     ctrl = design_controller(params, bandwidth_hz, controller, design_speed_hz)
     margins_at_design = design_margins(params, ctrl, design_speed_hz)
     points = verify(params, ctrl, speeds, criteria)

@@ -48,6 +48,11 @@ def test_simulate_exit_code_1_when_it_pulls_out(capsys):
         (["simulate", "--csv", "/no/such/dir/out.csv", *SHORT], "does not exist"),
         (["pullout-map", "--modes", "sideways"], "--modes"),
         (["pullout-map", "--voltages", ""], "--voltages"),
+        (["simulate", "--duration", "1e9s"], "GiB"),
+        (["pullout-map", "--duration", "1e9s"], "GiB"),
+        (["simulate", "--mode", "open", "--voltage", "1e9V"], "exceeds the amplifier limit"),
+        (["simulate", "--speed", "-100rpm"], "negative"),
+        (["pullout-map", "--json", "/no/such/dir/map.json"], "does not exist"),
     ],
 )
 def test_bad_input_is_one_line_and_exit_2(capsys, argv, needle):

@@ -126,3 +126,34 @@ def test_entry_point_without_traceback_and_without_matplotlib():
         text=True,
     )
     assert bad.returncode == 2 and "Traceback" not in bad.stderr
+
+
+@pytest.mark.parametrize(
+    ("argv", "fragment"),
+    [
+        (["--bandwidth", "-13Hz"], "must be > 0"),  # read as a value, not as an option
+        (["--bandwidth", "13Hz", "--phase-margin", "200deg"], "must be in (0°, 180°)"),
+        (["--bandwidth", "13Hz", "--speeds", "1e9Hz"], "at most f_s/2"),
+        (["--bandwidth", "13Hz", "--fs", "1e12Hz"], "drive.sample_rate_hz"),
+        (["--bandwidth", "13Hz", "--max-sensitivity", "0.5"], "must be finite and > 1"),
+    ],
+)
+def test_out_of_range_requests_exit_2(capsys, argv, fragment):
+    code, _, err = run(capsys, *argv)
+    assert code == 2
+    assert fragment in err and len(err.strip().splitlines()) == 1
+
+
+def test_bad_output_path_is_refused_before_any_output_is_written(capsys, tmp_path):
+    json_path = tmp_path / "result.json"
+    code, _, err = run(
+        capsys,
+        "--bandwidth",
+        "13Hz",
+        "--json",
+        str(json_path),
+        "--header",
+        str(tmp_path / "missing" / "pad_gains.h"),
+    )
+    assert code == 2 and "does not exist" in err
+    assert not json_path.exists()

@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import argparse
 import importlib
+import re
 import sys
 
 from pad_design import __version__
@@ -20,7 +21,15 @@ COMMANDS = ("derive", "tune", "simulate", "pullout_map")
 
 
 class _Parser(argparse.ArgumentParser):
-    """An ArgumentParser whose errors are one line (exit code 2)."""
+    """An ArgumentParser whose errors are one line (exit code 2).
+
+    Values such as ``-13Hz`` are read as (negative) values, not as unknown
+    options, so that the quantity parser can say what is wrong with them.
+    """
+
+    def __init__(self, *args, **kwargs) -> None:
+        super().__init__(*args, **kwargs)
+        self._negative_number_matcher = re.compile(r"^-\.?\d")
 
     def error(self, message: str) -> None:  # type: ignore[override]
         self.exit(2, f"{self.prog}: error: {message} (see {self.prog} --help)\n")

@@ -52,10 +52,20 @@ def run(args: argparse.Namespace) -> int:
 
     from pad_design.cli.simulate import controller_for, parse_load, write_text
     from pad_design.errors import InputError
+    from pad_design.io import check_writable
     from pad_design.params import load_params
     from pad_design.simulation.sweep import pullout_map
     from pad_design.units import parse_quantity
 
+    outputs = [("--csv", args.csv), ("--json", args.json)]
+    if args.plot:
+        outputs += [
+            ("--plot", f"{args.plot}_delta_alpha.png"),
+            ("--plot", f"{args.plot}_stall_map.png"),
+        ]
+    for option, path in outputs:
+        if path:
+            check_writable(path, option)  # before the sweep, not after it
     params = load_params(args.params)
     modes = [m.strip() for m in args.modes.split(",") if m.strip()]
     bad = [m for m in modes if m not in ("open", "vector")]

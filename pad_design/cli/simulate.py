@@ -107,14 +107,12 @@ def write_text(path: str, text: str) -> None:
     """
     from pad_design.io import atomic_write_text
 
-    try:
-        atomic_write_text(path, text)
-    except OSError as exc:
-        raise InputError(f"cannot write {path!r}: {exc.strerror or exc}") from None
+    atomic_write_text(path, text)
 
 
 def run(args: argparse.Namespace) -> int:
     """Simulate, print the report, write CSV/plot; 1 when it pulls out."""
+    from pad_design.io import check_writable
     from pad_design.params import load_params
     from pad_design.simulation.drive import OpenLoopDrive, VectorDrive, frequency_ramp
     from pad_design.simulation.integrate import simulate
@@ -124,6 +122,9 @@ def run(args: argparse.Namespace) -> int:
 
     if args.plot and not str(args.plot).lower().endswith((".png", ".pdf", ".svg")):
         raise InputError(f"--plot {args.plot!r}: the file name must end in .png, .pdf or .svg")
+    for option, path in (("--csv", args.csv), ("--plot", args.plot)):
+        if path:
+            check_writable(path, option)  # before the run, not after it
     params = load_params(args.params)
     k = params.motor.gear_ratio
     label, load = parse_load(args.load, params.load)
@@ -147,6 +148,12 @@ def run(args: argparse.Namespace) -> int:
         drive = VectorDrive(ctrl, (lambda t: ref * min(t / ramp, 1.0)) if ramp > 0 else ref)
     else:
         amp = parse_quantity(args.voltage, "voltage", name="--voltage", allow_zero=False)
+        lim = params.drive.voltage_limit_v
+        if amp > lim:
+            raise InputError(
+                f"--voltage {args.voltage}: {amp:g} V peak exceeds the amplifier limit "
+                f"{lim:g} V peak ({2 * lim:g} Vpp)"
+            )
         drive = OpenLoopDrive(
             amp,
             frequency_ramp(f_e, 0.0, ramp) if ramp > 0 else f_e,

@@ -130,6 +130,10 @@ def run(args: argparse.Namespace) -> int:
     )
     command_line = shlex.join(["pad-design", *sys.argv[1:]])
     check_header_options(args)
+    if args.json:
+        from pad_design.io import check_writable
+
+        check_writable(args.json, "--json")  # before the work, so no output is left half done
 
     # ---- tune and verify
     result = tune(

@@ -68,6 +68,11 @@ def check_header_options(args: argparse.Namespace) -> int | None:
         if args.header_json or args.reference_c or args.format != "float":
             raise InputError("--format, --header-json and --reference-c need --header FILE")
         return q_bits
+    from pad_design.io import check_writable
+
+    check_writable(args.header, "--header")
+    if args.header_json:
+        check_writable(args.header_json, "--header-json")
     ref = None if args.reference_c is None else Path(args.reference_c)
     if ref is not None and ref.exists() and not ref.is_dir():
         raise InputError(f"--reference-c {args.reference_c!r} exists and is not a directory")

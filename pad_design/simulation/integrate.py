@@ -117,6 +117,10 @@ class SimulationResult:
         return self.channels[name]
 
 
+#: the recorded channels of one call may use at most this much memory
+MAX_RECORD_BYTES = 4 * 2**30
+
+
 def simulate(
     model,
     drive,
@@ -167,6 +171,13 @@ def simulate(
     da_min = np.full(batch, np.inf)
     da_max = np.full(batch, -np.inf)
     n_rec = -(-n_total // record_every) if record_every else 0
+    record_bytes = n_rec * batch * len(CHANNELS) * 8
+    if record_bytes > MAX_RECORD_BYTES:
+        raise InputError(
+            f"duration {duration_s:g} s × {batch} run(s) would record "
+            f"{record_bytes / 2**30:.3g} GiB (limit {MAX_RECORD_BYTES / 2**30:g} GiB); "
+            "shorten the run or record less often"
+        )
     ch = {name: np.empty((n_rec, batch)) for name in CHANNELS}
     vector = drive.mode == "vector"
     for n in range(n_total):
