@@ -129,21 +129,6 @@ class Motor:
         """The single damping coefficient d of the paper's Rayleigh function (5)."""
         return 0.5 * (self.damping_x_ns_per_m + self.damping_y_ns_per_m)
 
-    @property
-    def torque_constant_nm_per_v(self) -> float:
-        """k N ρ: shaft torque per volt of V_q (α = kθ convention)."""
-        return self.gear_ratio * self.force_factor_n_per_v * self.orbit_radius_m
-
-    @property
-    def reflected_ring_inertia_kgm2(self) -> float:
-        """M_T k² ρ²: the ring's mass seen at the shaft."""
-        return self.total_mass_kg * (self.gear_ratio * self.orbit_radius_m) ** 2
-
-    @property
-    def contact_voltage_v(self) -> float:
-        """K_s ρ / N: the V_d that balances the bender springs at standstill."""
-        return self.stiffness_mean_n_per_m * self.orbit_radius_m / self.force_factor_n_per_v
-
 
 @dataclass(frozen=True)
 class Drive:
@@ -186,13 +171,6 @@ class Drive:
     def counts_per_rev(self) -> int:
         """Encoder counts per shaft revolution after quadrature decoding."""
         return int(self.encoder_ppr * self.encoder_decoding)
-
-    @property
-    def vq_limit_v(self) -> float:
-        """The largest |V_q| the limiting strategy allows at the V_d set-point."""
-        if self.limit_strategy == "circle":
-            return math.sqrt(max(self.voltage_limit_v**2 - self.vd_setpoint_v**2, 0.0))
-        return self.voltage_limit_v
 
 
 @dataclass(frozen=True)
@@ -270,15 +248,6 @@ class PadParams:
         new = replace(self, **updates)
         _validate_cross(new)
         return new
-
-    @property
-    def shaft_inertia_total_kgm2(self) -> float:
-        """J_eq + load: J_r + M_T k² ρ² + added and lever inertia."""
-        return (
-            self.motor.shaft_inertia_kgm2
-            + self.motor.reflected_ring_inertia_kgm2
-            + self.load.total_inertia_kgm2
-        )
 
     def to_dict(self) -> dict[str, dict[str, Any]]:
         """The parameter values as plain SI numbers, keyed by section and field."""

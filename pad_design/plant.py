@@ -473,13 +473,11 @@ class DiscreteLoop:
 
 def asymmetry_response(params: PadParams, w_rad_s: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """Stationary-frame responses (ḡ(jω), Δg(jω)) of the mean and asymmetric sections."""
-    m = params.motor
-    s = 1j * np.asarray(w_rad_s, dtype=float)
-    g = [
-        wn**2 / (s**2 + 2 * zeta * wn * s + wn**2)
-        for wn, zeta in ((2 * np.pi * m.f_x_hz, m.zeta_x), (2 * np.pi * m.f_y_hz, m.zeta_y))
-    ]
-    return 0.5 * (g[0] + g[1]), 0.5 * (g[0] - g[1])
+    sec = bender_sections(params)  # the one definition of the sections
+    return (
+        ss_frequency_response(sec.a, sec.b, sec.c_mean, 0.0, w_rad_s),
+        ss_frequency_response(sec.a, sec.b, sec.c_delta, 0.0, w_rad_s),
+    )
 
 
 def rigid_theta_response(

@@ -69,10 +69,14 @@ def test_resonant_loop_finds_both_crossings_of_the_peak():
     c = wn**4 * (1 - k**2)
     x = np.sort(np.roots([1.0, b, c]).real)
     np.testing.assert_allclose([g.w_rad_s for g in m.gain_crossings], np.sqrt(x), rtol=1e-9)
-    # the sensitivity peak of the known peak |L|max = k/(2ζ√(1−ζ²)) at ω_n√(1 − 2ζ²)
+    # the grid is dense enough to see the known peak |L|max = k/(2ζ√(1−ζ²))
     peak = k / (2 * zeta * math.sqrt(1 - zeta**2))
     assert np.abs(loop(grid)).max() == pytest.approx(peak, rel=1e-4)
-    assert m.ms >= np.max(1 / np.abs(1 + loop(grid)))
+    # Ms against brute force on 400 000 points over the resonance and the |L| = 1 crossings
+    # (|1 + L| is smallest above ω_n, where the phase is near −180°)
+    fine = 2 * np.pi * np.linspace(600.0, 1200.0, 400_001)
+    ms_true = np.max(1 / np.abs(1 + loop(fine)))
+    assert m.ms == pytest.approx(ms_true, rel=1e-6)
 
 
 @pytest.mark.parametrize(

@@ -9,8 +9,13 @@ from nbclient import NotebookClient
 NOTEBOOKS = sorted((Path(__file__).resolve().parents[1] / "notebooks").glob("*.ipynb"))
 
 
-def test_there_are_notebooks():
-    assert len(NOTEBOOKS) >= 1
+def test_the_design_notebooks_are_all_there():
+    assert [p.stem for p in NOTEBOOKS] == [
+        "01_derivation",
+        "02_plant_and_tuning",
+        "03_pullout",
+        "04_firmware_header",
+    ]
 
 
 @pytest.mark.parametrize("path", NOTEBOOKS, ids=lambda p: p.stem)

@@ -1,7 +1,6 @@
 """Parameter model: loading, overriding, and at least 20 distinct bad inputs."""
 
 import dataclasses
-import math
 import textwrap
 
 import pytest
@@ -141,12 +140,6 @@ def test_missing_file_is_a_parameter_error(tmp_path):
 def test_replace_validates_cross_field_rules():
     with pytest.raises(ParameterError, match="vd_setpoint_v"):
         preset().replace(drive={"vd_setpoint_v": 80.0})
-
-
-def test_derived_properties_follow_their_definitions():
-    m = preset().motor
-    assert m.stiffness_x_n_per_m == pytest.approx(m.total_mass_kg * (2 * math.pi * 720) ** 2)
-    assert m.torque_constant_nm_per_v == pytest.approx(178 * m.force_factor_n_per_v * 25e-6)
 
 
 def test_atomic_write_keeps_old_file_on_failure(tmp_path):

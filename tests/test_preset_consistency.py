@@ -35,12 +35,6 @@ def test_gear_ratio_and_speeds_in_electric_hz():
     assert electric_hz(rpm_to_rad_s(168)) == pytest.approx(500, rel=0.01)  # sec. VI
 
 
-def test_free_resonances():
-    m = P.motor
-    assert math.sqrt(m.stiffness_x_n_per_m / m.total_mass_kg) / (2 * math.pi) == pytest.approx(720)
-    assert math.sqrt(m.stiffness_y_n_per_m / m.total_mass_kg) / (2 * math.pi) == pytest.approx(740)
-
-
 def steady_torque_needed(omega):
     """Rated load plus the shaft losses at speed omega (N·m)."""
     m = P.motor
@@ -104,7 +98,11 @@ def test_contact_holds_at_vd_10v():
     """Fig. 8 runs vector control at V_d = 10 V without losing contact."""
     theta = np.linspace(0, 2 * math.pi / P.motor.gear_ratio, 361)  # one electric period
     assert np.min(normal_force_dq(P, 0.0, theta, 10.0, 0.0)) > 0  # worst axis is the stiffer y
-    assert P.motor.contact_voltage_v < 10.0
+    # the V_d at which contact opens at standstill (worst angle) is well below 10 V
+    vd_open = max(
+        brentq(lambda vd, th=th: normal_force_dq(P, 0.0, th, vd, 0.0), -1e3, 1e3) for th in theta
+    )
+    assert 5.0 < vd_open < 9.0
 
 
 def test_speed_dynamics_fast_compared_with_13hz_loop():

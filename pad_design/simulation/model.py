@@ -41,7 +41,7 @@ from types import SimpleNamespace
 import numpy as np
 
 from pad_design.errors import InputError
-from pad_design.model import load_torque
+from pad_design.model import load_torque, normal_force_dq
 from pad_design.params import Load, PadParams
 
 __all__ = ["ContactModel", "LoadTorqueFn", "PadModel", "RigidModel", "wrap_angle"]
@@ -225,16 +225,13 @@ class PadModel:
     ) -> np.ndarray:
         """Ring in mesh at α = kθ₀ and in radial equilibrium under ``v_d0_v``; shaft at θ₀, Ω₀.
 
-        The penetration is the static one, ``δ₀ = max(N V_d0 − K_s ρ, 0) / k_c``
+        The penetration is the static one, ``δ₀ = max(F_N(V_d0), 0) / k_c`` with F_N of (13a)
         (the drive held V_d before t = 0); the rotor-removed ring starts at rest at 0.
         """
         x = np.zeros((self.n_state, self.batch))
         th = np.broadcast_to(np.asarray(theta0_rad, float), (self.batch,))
-        f_n0 = np.maximum(
-            self.n * np.asarray(v_d0_v, float)
-            - self.params.motor.stiffness_mean_n_per_m * self.rho,
-            0.0,
-        )
+        # static contact force under V_d0 at standstill, from the derived (13a)
+        f_n0 = np.maximum(normal_force_dq(self.params, 0.0, th, v_d0_v, 0.0), 0.0)
         r0 = self.rho + f_n0 / self.k_c if self.contact.enabled else 0.0
         x[0] = r0 * np.cos(self.k * th)
         x[1] = r0 * np.sin(self.k * th)
