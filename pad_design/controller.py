@@ -59,13 +59,80 @@ _C1, _C2, _C3 = F32(4.166664568298827e-2), F32(-1.388731625493765e-3), F32(2.443
 _HALF, _ONE = F32(0.5), F32(1.0)
 
 
+_PI = F32(math.pi)
+
+
+# ---- the float32 step as pure array functions --------------------------------------------
+# These functions are THE controller arithmetic. SpeedController's methods call them
+# with numpy; the simulator compiles these same functions with numba
+# (pad_design.simulation.kernel), and the firmware's C mirrors them operation for
+# operation. Arguments are float32/int64 arrays of shape (batch,) and float32 scalars.
+
+
+def measure_f32(last_counts: np.ndarray, counts: np.ndarray, speed_scale: np.float32):
+    """Step 1: Ω_meas = Δcounts · speed_scale; the int64 → int32 cast is the 32-bit wrap."""
+    delta = (counts - last_counts).astype(np.int32)
+    return delta.astype(F32) * speed_scale
+
+
+def speed_law_f32(integ, omega_meas, omega_ref, ki_ts, kp, vq_lim):
+    """Step 2: (V_q, new integrator, unlimited V_q) with clamping anti-windup."""
+    err = omega_ref - omega_meas
+    p = kp * err
+    integ_new = np.minimum(np.maximum(integ + ki_ts * err, -vq_lim - p), vq_lim - p)
+    v_q_unlimited = p + integ_new
+    return np.minimum(np.maximum(v_q_unlimited, -vq_lim), vq_lim), integ_new, v_q_unlimited
+
+
+def electric_angle_f32(counts, omega_meas, cpr, k, angle_scale, advance_s):
+    """Step 3: α = (k·counts mod CPR)·2π/CPR in integers, plus the clamped delay advance."""
+    e_counts = ((counts % cpr) * k) % cpr
+    adv = np.minimum(np.maximum(omega_meas * advance_s, -_PI), _PI)
+    return e_counts.astype(F32) * angle_scale + adv
+
+
+def step_f32(
+    integ,
+    last_counts,
+    counts,
+    omega_ref,
+    ki_ts,
+    kp,
+    vq_lim,
+    v_lim,
+    vd,
+    speed_scale,
+    angle_scale,
+    advance_s,
+    cpr,
+    k,
+):
+    """One period: returns (V_x, V_y, V_q, new integrator, unlimited V_q)."""
+    omega_meas = measure_f32(last_counts, counts, speed_scale)
+    v_q, integ_new, v_q_unlimited = speed_law_f32(integ, omega_meas, omega_ref, ki_ts, kp, vq_lim)
+    s, c = sincos_core_f32(electric_angle_f32(counts, omega_meas, cpr, k, angle_scale, advance_s))
+    v_x = c * vd - s * v_q
+    v_y = s * vd + c * v_q
+    return (
+        np.minimum(np.maximum(v_x, -v_lim), v_lim),
+        np.minimum(np.maximum(v_y, -v_lim), v_lim),
+        v_q,
+        integ_new,
+        v_q_unlimited,
+    )
+
+
 def sincos_f32(angle: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """Sine and cosine in float32, reproducible bit for bit by the generated C.
 
     Quadrant reduction with a two-term π/2 and Cephes polynomials; accurate
     to about 2 ulp for |angle| < 100 rad.
     """
-    x = np.asarray(angle, dtype=F32)
+    return sincos_core_f32(np.asarray(angle, dtype=F32))
+
+
+def sincos_core_f32(x: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """:func:`sincos_f32` on a float32 array (the form the compiled simulator calls)."""
     n = np.floor(x * _TWO_OVER_PI + _HALF)  # float32 in, float32 out
     r = (x - n * _PIO2_HI) - n * _PIO2_LO
     z = r * r
@@ -199,36 +266,59 @@ class SpeedController:
         can realise).
         """
         c = self.constants
-        err = np.asarray(omega_ref, F32) - np.asarray(omega_meas, F32)
-        p = c["kp"] * err
-        lim = c["vq_limit"]
-        integ = state.integrator_v + c["ki_ts"] * err
-        integ = np.minimum(np.maximum(integ, -lim - p), lim - p)
-        state.integrator_v = integ  # every operand is float32, so is the result
-        v_q = p + integ
-        state.v_q_unlimited_v = v_q
-        return np.minimum(np.maximum(v_q, -lim), lim)
+        v_q, state.integrator_v, state.v_q_unlimited_v = speed_law_f32(
+            state.integrator_v,
+            np.asarray(omega_meas, F32),
+            np.asarray(omega_ref, F32),
+            c["ki_ts"],
+            c["kp"],
+            c["vq_limit"],
+        )
+        return v_q
 
     def measure(self, state: ControllerState, counts: np.ndarray) -> np.ndarray:
         """Step 1: Ω_meas (rad/s, float32) from the counts since the last step."""
         counts = np.asarray(counts, np.int64)
-        # 32-bit counter wrap: the int64 → int32 cast keeps the low 32 bits (two's complement)
-        delta = (counts - state.last_counts).astype(np.int32)
+        omega_meas = measure_f32(state.last_counts, counts, self.constants["speed_scale"])
         state.last_counts = counts.copy()
-        return delta.astype(F32) * self.constants["speed_scale"]
+        return omega_meas
 
     def electric_angle(self, counts: np.ndarray, omega_meas: np.ndarray) -> np.ndarray:
         """Step 3: the output angle α (float32, rad) from counts, advanced for the delay."""
         c = self.constants
-        m = np.mod(np.asarray(counts, np.int64), self.counts_per_rev)
-        e_counts = (m * self.gear_ratio) % self.counts_per_rev
-        angle = e_counts.astype(F32) * c["angle_scale"]
-        adv = np.asarray(omega_meas, F32) * c["advance_s"]
-        adv = np.minimum(np.maximum(adv, F32(-math.pi)), F32(math.pi))
-        return angle + adv
+        return electric_angle_f32(
+            np.asarray(counts, np.int64),
+            np.asarray(omega_meas, F32),
+            self.counts_per_rev,
+            self.gear_ratio,
+            c["angle_scale"],
+            c["advance_s"],
+        )
+
+    @cached_property
+    def step_constants(self) -> tuple:
+        """The constant arguments of :func:`step_f32`, in its order."""
+        c = self.constants
+        return (
+            c["ki_ts"],
+            c["kp"],
+            c["vq_limit"],
+            c["v_limit"],
+            c["vd"],
+            c["speed_scale"],
+            c["angle_scale"],
+            c["advance_s"],
+            self.counts_per_rev,
+            self.gear_ratio,
+        )
 
     def step(
-        self, state: ControllerState, counts: np.ndarray, omega_ref: np.ndarray
+        self,
+        state: ControllerState,
+        counts: np.ndarray,
+        omega_ref: np.ndarray,
+        *,
+        impl=step_f32,
     ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """One control period: counts and Ω_ref in; (V_x, V_y, V_q) out (float32 arrays).
 
@@ -240,17 +330,17 @@ class SpeedController:
             Encoder position (counts since power-up, any integer) per batch member.
         omega_ref
             Shaft speed reference, rad/s.
+        impl
+            The step function: :func:`step_f32` (numpy), or the same function
+            compiled by :mod:`pad_design.simulation.kernel`.
         """
-        c = self.constants
-        omega_meas = self.measure(state, counts)
-        v_q = self.speed_law(state, omega_meas, omega_ref)
-        angle = self.electric_angle(counts, omega_meas)
-        s, co = sincos_f32(angle)
-        v_d = c["vd"]
-        v_x = co * v_d - s * v_q
-        v_y = s * v_d + co * v_q
-        lim = c["v_limit"]
-        return np.minimum(np.maximum(v_x, -lim), lim), np.minimum(np.maximum(v_y, -lim), lim), v_q
+        counts = np.asarray(counts, np.int64)
+        omega_ref = np.asarray(omega_ref, F32)
+        v_x, v_y, v_q, state.integrator_v, state.v_q_unlimited_v = impl(
+            state.integrator_v, state.last_counts, counts, omega_ref, *self.step_constants
+        )
+        state.last_counts = counts.copy()
+        return v_x, v_y, v_q
 
     def error_to_vq(self) -> tuple[np.ndarray, np.ndarray]:
         """Linear speed law C(z) = Kp + Ki·T_s·z/(z − 1), as (num, den) in z (descending).

@@ -3,6 +3,7 @@
 import math
 
 import numpy as np
+import pytest
 from scipy.integrate import solve_ivp
 
 from pad_design.controller import SpeedController
@@ -94,3 +95,39 @@ def test_energy_balance_within_one_percent():
     imbalance = w_el + w_load - w_diss - d_stored
     assert abs(imbalance) < 0.01 * w_el
     assert w_load < 0 and w_diss > 0.1 * w_el  # both terms matter, the test has teeth
+
+
+@pytest.mark.parametrize("case", ["default", "fig7_pi_channel"])
+def test_compiled_controller_step_is_bit_identical_to_the_numpy_step(case):
+    """The simulator runs SpeedController's step_f32 compiled by numba; it must give
+    the same float32 bits as the numpy step (which the C reference is proven against)."""
+    from pad_design.simulation.kernel import controller_step
+
+    p = preset()
+    ctl = (
+        SpeedController.from_params(p, 36.7)
+        if case == "default"
+        else SpeedController.from_params(
+            p.replace(drive={"limit_strategy": "channel"}), 60.0, 0.4, vd_v=50.0
+        )
+    )
+    rng = np.random.default_rng(3)
+    batch = 64
+    start = rng.integers(-(2**31), 2**31, batch)
+    numpy_state, compiled_state = ctl.init_state(batch, start), ctl.init_state(batch, start)
+    counts = start.copy()
+    saturated = 0
+    for _ in range(2000):
+        glitch = (rng.random(batch) < 0.002) * rng.integers(-(2**31), 2**31, batch)
+        counts = counts + rng.integers(-40, 60, batch) + glitch  # wraps past ±2^31 too
+        ref = rng.normal(0.0, 30.0, batch).astype(np.float32)
+        a = ctl.step(numpy_state, counts, ref)
+        b = ctl.step(compiled_state, counts, ref, impl=controller_step)
+        for x, y in zip(a, b, strict=True):
+            assert x.dtype == y.dtype == np.float32
+            assert np.array_equal(x.view(np.uint32), y.view(np.uint32))
+        saturated += int(np.sum(np.abs(a[2]) == ctl.constants["vq_limit"]))
+    assert saturated > 1000  # the sequence exercises the limit and the anti-windup
+    assert np.array_equal(
+        numpy_state.integrator_v.view(np.uint32), compiled_state.integrator_v.view(np.uint32)
+    )

@@ -108,6 +108,9 @@ class VectorDrive:
         along the measured electric angle (the drive was holding the contact
         before t = 0).
         """
+        from pad_design.simulation.kernel import controller_step  # numba: simulation only
+
+        self._step_impl = controller_step  # the controller's own step_f32, compiled
         batch = theta0_rad.shape[0]
         self.batch = batch
         c0 = self.counts(theta0_rad)
@@ -126,7 +129,9 @@ class VectorDrive:
     def sample(self, n: int, t_s: float, theta_rad: np.ndarray) -> DriveSample:
         """Run the controller at sample n and return the output applied now (after the delay)."""
         ref = _evaluate(self.speed_ref, t_s, self.batch)
-        v_x, v_y, v_q = self.controller.step(self.state, self.counts(theta_rad), ref)
+        v_x, v_y, v_q = self.controller.step(
+            self.state, self.counts(theta_rad), ref, impl=self._step_impl
+        )
         lim_q = np.float32(self.controller.vq_limit_v)
         lim = np.float32(self.controller.v_limit_v)
         in_limit = (np.abs(v_q) >= lim_q) | (np.abs(v_x) >= lim) | (np.abs(v_y) >= lim)

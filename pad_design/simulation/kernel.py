@@ -31,10 +31,11 @@ import numba
 import numpy as np
 
 from pad_design import _equations as eq
+from pad_design import controller as ctrl_module
 from pad_design import model as rigid
 from pad_design.simulation import model as sim_model
 
-__all__ = ["advance_period", "contact_batch", "derivatives", "warm_up"]
+__all__ = ["advance_period", "contact_batch", "controller_step", "derivatives", "warm_up"]
 
 # ---- indices into p (constants) ----
 P_K, P_RHO, P_M_T, P_K_X, P_K_Y, P_D_X, P_D_Y, P_N = 0, 1, 2, 3, 4, 5, 6, 7
@@ -57,7 +58,13 @@ def _cache_dir() -> str:
     from pathlib import Path
 
     digest = hashlib.sha256(numba.__version__.encode())
-    for module_file in (eq.__file__, rigid.__file__, sim_model.__file__, __file__):
+    for module_file in (
+        eq.__file__,
+        rigid.__file__,
+        sim_model.__file__,
+        ctrl_module.__file__,
+        __file__,
+    ):
         digest.update(Path(module_file).read_bytes())
     base = os.environ.get("NUMBA_CACHE_DIR") or os.path.join(
         os.environ.get("XDG_CACHE_HOME") or os.path.join(os.path.expanduser("~"), ".cache"),
@@ -307,6 +314,32 @@ def contact_batch(p, x):
     return out
 
 
+def _compile_family(module, names: tuple[str, ...]):
+    """Compile functions of ``module`` that call one another, from their own source.
+
+    Each function is re-created over a copy of the module's globals in which
+    the functions named here are their compiled versions, so that numba
+    resolves the calls between them; the source stays the one in ``module``.
+    Returns the compiled functions by name (callees first in ``names``).
+    """
+    import types
+
+    namespace = dict(vars(module))
+    for name in names:
+        fn = getattr(module, name)
+        namespace[name] = _jit(types.FunctionType(fn.__code__, namespace, name))
+    return {name: namespace[name] for name in names}
+
+
+#: SpeedController's float32 step (pad_design.controller.step_f32), compiled; pass it
+#: as ``impl`` to :meth:`~pad_design.controller.SpeedController.step`. Bit-identical to
+#: the numpy step (tests/test_simulation_numerics.py), hence to the firmware's C.
+controller_step = _compile_family(
+    ctrl_module,
+    ("measure_f32", "speed_law_f32", "electric_angle_f32", "sincos_core_f32", "step_f32"),
+)["step_f32"]
+
+
 def warm_up() -> float:
     """Compile (or load from the cache) every kernel; return the seconds it took."""
     import time
@@ -335,4 +368,22 @@ def warm_up() -> float:
                 )
             derivatives(kind, p, pm, x, v, v, np.empty_like(x))
         contact_batch(p, x)
+    f32 = np.ones(2, np.float32)
+    one = np.float32(1.0)
+    controller_step(
+        f32,
+        np.zeros(2, np.int64),
+        np.ones(2, np.int64),
+        f32,
+        one,
+        one,
+        one,
+        one,
+        one,
+        one,
+        one,
+        one,
+        40_000,
+        178,
+    )
     return time.perf_counter() - t0
