@@ -1,7 +1,11 @@
 """The discrete vector-control step: the one implementation of the controller.
 
 Used by the time-domain verification, the nonlinear simulator, and as the
-reference that the generated C controller is proven against bit for bit. It
+reference that the generated C controller is proven against bit for bit. The
+arithmetic lives in the pure array functions ``measure_f32``,
+``speed_law_f32``, ``electric_angle_f32``, ``sincos_core_f32`` and
+``step_f32``; :class:`SpeedController` calls them with numpy, and the
+simulator compiles the same functions with numba. It
 computes in float32 exactly as the firmware does (a C2000's FPU is single
 precision), with its own sine/cosine so that Python and C agree to the bit.
 
