@@ -18,16 +18,19 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-from test_firmware_c import (
+from firmware_support import (
     C_FLAGS,
     CXX_FLAGS,
     GCC,
     GXX,
+    HARNESS_C,
     RATE,
-    _controllers,
-    _inputs,
-    _run,
-    _sequences,
+    c_outputs,
+    controllers,
+    header_inputs,
+    python_outputs,
+    run,
+    sequences,
 )
 
 from pad_design.controller import (
@@ -47,7 +50,6 @@ from pad_design.firmware.header import render_header
 from pad_design.firmware.reference import reference_sources
 from pad_design.params import preset
 
-HARNESS_C = Path(__file__).parent / "c" / "harness.c"
 N_SEQ, N_STEPS = 50, 2000  # 100 000 steps in all
 U32 = 2.0**-24  # float32 unit roundoff: |fl(x) − x| ≤ U32·|x|
 
@@ -58,7 +60,9 @@ def preset_params():
 
 
 def _write_q_sources(directory: Path, controller: SpeedController, params, q_bits: int) -> None:
-    (directory / "pad_gains.h").write_text(render_header(_inputs(controller, params), q_bits))
+    (directory / "pad_gains.h").write_text(
+        render_header(header_inputs(controller, params), q_bits)
+    )
     for name, text in reference_sources(q_bits).items():
         (directory / name).write_text(text)
 
@@ -67,7 +71,7 @@ def _compile_q_harness(directory: Path, q_bits: int, extra: list[str]) -> Path:
     assert GCC is not None, "the firmware tests need gcc"
     exe = directory / ("harness_q" + "".join(f.strip("-=") for f in extra))
     cmd = [GCC, *C_FLAGS, *extra, RATE, f"-DPAD_FIRMWARE_Q_BITS={q_bits}", "-I.", "-o", str(exe)]
-    res = _run([*cmd, "-DPAD_HARNESS_Q", "pad_controller_q.c", str(HARNESS_C)], directory)
+    res = run([*cmd, "-DPAD_HARNESS_Q", "pad_controller_q.c", str(HARNESS_C)], directory)
     assert res.returncode == 0, res.stderr
     return exe
 
@@ -83,7 +87,7 @@ def build_q(request, tmp_path_factory, preset_params):
     behaviour the C2000 compiler could exploit).
     """
     name, q_bits = CASES[request.param]
-    fpc = _controllers(preset_params)[name].fixed_point(q_bits)
+    fpc = controllers(preset_params)[name].fixed_point(q_bits)
     d = tmp_path_factory.mktemp(f"fwq_{request.param}")
     _write_q_sources(d, fpc.controller, preset_params, q_bits)
     variants = (("-O2",), ("-O0",), ("-O1", "-fsanitize=undefined", "-fno-sanitize-recover=all"))
@@ -91,41 +95,26 @@ def build_q(request, tmp_path_factory, preset_params):
     return fpc, d, exes
 
 
-def _q_sequences(fpc: FixedPointController, rng: np.random.Generator, n_seq: int, n_steps: int):
+def _qsequences(fpc: FixedPointController, rng: np.random.Generator, n_seq: int, n_steps: int):
     """test_firmware_c's sequences with the reference and the integrator in Q format."""
-    starts, integ0, counts, omega_ref = _sequences(rng, n_seq, n_steps)
+    starts, integ0, counts, omega_ref = sequences(rng, n_seq, n_steps)
     return starts, fpc.to_q(integ0), counts, fpc.to_q(omega_ref)
 
 
 def _python_q_outputs(fpc: FixedPointController, starts, integ0_q, counts, omega_ref_q):
     state = fpc.init_state(batch=len(starts), counts=starts, integrator_q=integ0_q)
-    out = np.empty((len(starts), counts.shape[1], 3), np.int64)
-    for n in range(counts.shape[1]):
-        v_x, v_y, v_q = fpc.step(state, counts[:, n], omega_ref_q[:, n])
-        out[:, n, 0], out[:, n, 1], out[:, n, 2] = v_x, v_y, v_q
-    return out
+    return python_outputs(fpc, state, counts, omega_ref_q, np.int64)
 
 
 def _c_q_outputs(exe: Path, directory: Path, starts, integ0_q, counts, omega_ref_q):
-    n_seq, n_steps = counts.shape
-    parts = [np.array([n_seq, n_steps], "<u4").tobytes()]
-    for i in range(n_seq):
-        parts += [
-            np.array([starts[i] % 2**32], "<u4").tobytes(),
-            np.array([integ0_q[i]], "<i4").tobytes(),
-            (counts[i] % 2**32).astype("<u4").tobytes(),  # the 32-bit counter register
-            omega_ref_q[i].astype("<i4").tobytes(),
-        ]
-    (directory / "in.bin").write_bytes(b"".join(parts))
-    res = _run([str(exe), "in.bin", "out.bin"], directory)
-    assert res.returncode == 0, res.stderr
-    return np.fromfile(directory / "out.bin", "<i4").reshape(n_seq, n_steps, 3).astype(np.int64)
+    out = c_outputs(exe, directory, starts, integ0_q, counts, omega_ref_q, "<i4")
+    return out.astype(np.int64)
 
 
 def test_c_fixed_point_controller_matches_python_step(build_q):
     fpc, d, exes = build_q
     rng = np.random.default_rng(20240611)
-    seqs = _q_sequences(fpc, rng, N_SEQ, N_STEPS)
+    seqs = _qsequences(fpc, rng, N_SEQ, N_STEPS)
     py = _python_q_outputs(fpc, *seqs)
 
     # the sequences exercise what they claim to
@@ -151,7 +140,7 @@ def test_harness_detects_a_one_lsb_change_of_a_gain(build_q):
     fpc, d, exes = build_q
     nudged = replace(fpc, ints={**fpc.ints, "ki_ts": fpc.ints["ki_ts"] + 1})
     rng = np.random.default_rng(7)
-    seqs = _q_sequences(fpc, rng, 8, 500)
+    seqs = _qsequences(fpc, rng, 8, 500)
     c_out = _c_q_outputs(exes[("-O2",)], d, *seqs)
     assert np.array_equal(c_out, _python_q_outputs(fpc, *seqs))
     assert np.abs(c_out - _python_q_outputs(nudged, *seqs)).max() > 1
@@ -159,16 +148,16 @@ def test_harness_detects_a_one_lsb_change_of_a_gain(build_q):
 
 @pytest.mark.parametrize("lang", ["c99", "c++11"])
 def test_fixed_point_controller_compiles_strictly(tmp_path, preset_params, lang):
-    ctl = _controllers(preset_params)["default"]
+    ctl = controllers(preset_params)["default"]
     _write_q_sources(tmp_path, ctl, preset_params, 24)
     compiler, flags = (GCC, C_FLAGS) if lang == "c99" else (GXX, CXX_FLAGS)
     lang_flags = ["-x", "c++"] if lang == "c++11" else []
     base = [compiler, *flags, RATE, "-I.", *lang_flags, "-c", "pad_controller_q.c"]
-    res = _run([*base, "-DPAD_FIRMWARE_Q_BITS=24", "-o", "q.o"], tmp_path)
+    res = run([*base, "-DPAD_FIRMWARE_Q_BITS=24", "-o", "q.o"], tmp_path)
     assert res.returncode == 0, res.stderr
     # with a float header it refuses to build, naming the fix
-    (tmp_path / "pad_gains.h").write_text(render_header(_inputs(ctl, preset_params)))
-    res = _run([*base, "-o", "q.o"], tmp_path)
+    (tmp_path / "pad_gains.h").write_text(render_header(header_inputs(ctl, preset_params)))
+    res = run([*base, "-o", "q.o"], tmp_path)
     assert res.returncode != 0 and "needs a fixed-point pad_gains.h" in res.stderr
 
 
@@ -243,7 +232,7 @@ def _float_vs_fixed_bound(ctl, fpc, integ_v, delta, omega_ref, alpha_f, alpha_ex
 
 @pytest.mark.parametrize("name", ["default", "fig7"])
 def test_fixed_step_agrees_with_float_step_within_the_quantisation_bound(preset_params, name):
-    ctl = _controllers(preset_params)[name]
+    ctl = controllers(preset_params)[name]
     q_bits = 24
     fpc = ctl.fixed_point(q_bits)
     rng = np.random.default_rng(5)
@@ -350,7 +339,7 @@ def test_closed_loop_speed_responses_agree(preset_params):
 
 
 def test_fixed_point_refuses_unrepresentable_setups(preset_params):
-    ctl = _controllers(preset_params)["default"]
+    ctl = controllers(preset_params)["default"]
     with pytest.raises(InputError, match="rounds to zero in Q6"):
         ctl.fixed_point(6)
     with pytest.raises(InputError, match="overflows 32 bits in Q26"):
