@@ -132,9 +132,12 @@ class VectorDrive:
         v_x, v_y, v_q = self.controller.step(
             self.state, self.counts(theta_rad), ref, impl=self._step_impl
         )
-        lim_q = np.float32(self.controller.vq_limit_v)
-        lim = np.float32(self.controller.v_limit_v)
-        in_limit = (np.abs(v_q) >= lim_q) | (np.abs(v_x) >= lim) | (np.abs(v_y) >= lim)
+        c = self.controller.constants
+        in_limit = (
+            (np.abs(v_q) >= c["vq_limit"])
+            | (np.abs(v_x) >= c["v_limit"])
+            | (np.abs(v_y) >= c["v_limit"])
+        )
         v_x = v_x.astype(float)
         v_y = v_y.astype(float)
         out = DriveSample(v_x, v_y, np.arctan2(v_y, v_x), in_limit, v_q.astype(float))
