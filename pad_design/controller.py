@@ -80,12 +80,15 @@ def measure_f32(last_counts: np.ndarray, counts: np.ndarray, speed_scale: np.flo
 
 
 def speed_law_f32(integ, omega_meas, omega_ref, ki_ts, kp, vq_lim):
-    """Step 2: (V_q, new integrator, unlimited V_q) with clamping anti-windup."""
+    """Step 2: (V_q, new integrator) with clamping anti-windup.
+
+    The clamp keeps ``p + I`` within ±V_q,limit up to rounding; the final clamp
+    removes that rounding (the C does the same).
+    """
     err = omega_ref - omega_meas
     p = kp * err
     integ_new = np.minimum(np.maximum(integ + ki_ts * err, -vq_lim - p), vq_lim - p)
-    v_q_unlimited = p + integ_new
-    return np.minimum(np.maximum(v_q_unlimited, -vq_lim), vq_lim), integ_new, v_q_unlimited
+    return np.minimum(np.maximum(p + integ_new, -vq_lim), vq_lim), integ_new
 
 
 def electric_angle_f32(counts, omega_meas, cpr, k, angle_scale, advance_s):
@@ -111,9 +114,9 @@ def step_f32(
     cpr,
     k,
 ):
-    """One period: returns (V_x, V_y, V_q, new integrator, unlimited V_q)."""
+    """One period: returns (V_x, V_y, V_q, new integrator)."""
     omega_meas = measure_f32(last_counts, counts, speed_scale)
-    v_q, integ_new, v_q_unlimited = speed_law_f32(integ, omega_meas, omega_ref, ki_ts, kp, vq_lim)
+    v_q, integ_new = speed_law_f32(integ, omega_meas, omega_ref, ki_ts, kp, vq_lim)
     s, c = sincos_core_f32(electric_angle_f32(counts, omega_meas, cpr, k, angle_scale, advance_s))
     v_x = c * vd - s * v_q
     v_y = s * vd + c * v_q
@@ -122,7 +125,6 @@ def step_f32(
         np.minimum(np.maximum(v_y, -v_lim), v_lim),
         v_q,
         integ_new,
-        v_q_unlimited,
     )
 
 
@@ -156,7 +158,6 @@ class ControllerState:
 
     integrator_v: np.ndarray
     last_counts: np.ndarray
-    v_q_unlimited_v: np.ndarray = field(repr=False)
 
 
 @dataclass(frozen=True)
@@ -257,7 +258,6 @@ class SpeedController:
         return ControllerState(
             integrator_v=np.broadcast_to(np.asarray(integrator_v, F32), (batch,)).copy(),
             last_counts=np.broadcast_to(np.asarray(counts, np.int64), (batch,)).copy(),
-            v_q_unlimited_v=np.zeros(batch, F32),
         )
 
     def speed_law(
@@ -270,7 +270,7 @@ class SpeedController:
         can realise).
         """
         c = self.constants
-        v_q, state.integrator_v, state.v_q_unlimited_v = speed_law_f32(
+        v_q, state.integrator_v = speed_law_f32(
             state.integrator_v,
             np.asarray(omega_meas, F32),
             np.asarray(omega_ref, F32),
@@ -279,13 +279,6 @@ class SpeedController:
             c["vq_limit"],
         )
         return v_q
-
-    def measure(self, state: ControllerState, counts: np.ndarray) -> np.ndarray:
-        """Step 1: Ω_meas (rad/s, float32) from the counts since the last step."""
-        counts = np.asarray(counts, np.int64)
-        omega_meas = measure_f32(state.last_counts, counts, self.constants["speed_scale"])
-        state.last_counts = counts.copy()
-        return omega_meas
 
     def electric_angle(self, counts: np.ndarray, omega_meas: np.ndarray) -> np.ndarray:
         """Step 3: the output angle α (float32, rad) from counts, advanced for the delay."""
@@ -340,7 +333,7 @@ class SpeedController:
         """
         counts = np.asarray(counts, np.int64)
         omega_ref = np.asarray(omega_ref, F32)
-        v_x, v_y, v_q, state.integrator_v, state.v_q_unlimited_v = impl(
+        v_x, v_y, v_q, state.integrator_v = impl(
             state.integrator_v, state.last_counts, counts, omega_ref, *self.step_constants
         )
         state.last_counts = counts.copy()
