@@ -13,6 +13,7 @@ __all__ = [
     "dq_to_xy",
     "normal_force",
     "normal_force_dq",
+    "normal_force_hold",
     "normal_force_sensitivities",
     "rigid_coefficients",
     "ring_acceleration",
@@ -35,6 +36,11 @@ def shaft_acceleration(omega, theta, v_x, v_y, torque, k, rho, m_t, j_r, k_x, k_
 def normal_force_dq(omega, theta, v_d, v_q, k, rho, m_t, k_x, k_y, n):
     """F_N (N) in the rotating frame, eq. (13a) derived; the K_x ≠ K_y term varies at 2α."""
     return k**2*m_t*omega**2*rho + k_x*rho*numpy.sin(k*theta)**2 - k_x*rho - k_y*rho*numpy.sin(k*theta)**2 + n*v_d
+
+
+def normal_force_hold(omega, theta, v_d, v_q, psi, k, rho, m_t, k_x, k_y, n):
+    """F_N (N) while the held voltage vector (V_d, V_q) sits ψ ahead of the rotor's d axis: the sampled form of (13a); its minimum over a hold is at an end of the ψ interval."""
+    return k**2*m_t*omega**2*rho + k_x*rho*numpy.sin(k*theta)**2 - k_x*rho - k_y*rho*numpy.sin(k*theta)**2 + n*(v_d*numpy.cos(psi) - v_q*numpy.sin(psi))
 
 
 def shaft_acceleration_dq(omega, theta, v_d, v_q, torque, k, rho, m_t, j_r, k_x, k_y, n, d):

@@ -17,8 +17,10 @@ One step, at sample n (period T_s):
    ``V_q = Kp·e + I`` (Kp = 0 for the paper's integral controller), with the
    integrator clamped so that V_q stays within its limit (anti-windup);
 3. electric angle ``α = k θ mod 2π`` from counts, in integer arithmetic
-   (CPR/k is not an integer: 224.7 counts per electric revolution), advanced
-   by ``Ω_meas · k · (delay + ½) · T_s`` when angle compensation is on, so that
+   (CPR/k is not an integer: 224.7 counts per electric revolution), plus half
+   a count (floor() quantisation reads θ half a count low on average, which
+   with V_d would cost ``G V_d sin(kπ/CPR)`` of torque), advanced by
+   ``Ω_meas · k · (delay + ½) · T_s`` when angle compensation is on, so that
    the dq voltage is applied at the rotor angle it was computed for;
 4. the inverse transform (12) (corrected) to (V_x, V_y), and the limit.
 
@@ -91,11 +93,13 @@ def speed_law_f32(integ, omega_meas, omega_ref, ki_ts, kp, vq_lim):
     return np.minimum(np.maximum(p + integ_new, -vq_lim), vq_lim), integ_new
 
 
-def electric_angle_f32(counts, omega_meas, cpr, k, angle_scale, advance_s):
-    """Step 3: α = (k·counts mod CPR)·2π/CPR in integers, plus the clamped delay advance."""
+def electric_angle_f32(counts, omega_meas, cpr, k, angle_scale, advance_s, angle_offset):
+    """Step 3: α = (k·counts mod CPR)·2π/CPR in integers, the clamped delay advance, and
+    half a count: floor() quantisation leaves θ in [counts, counts + 1), so the
+    unbiased estimate is the middle of the count (k·π/CPR electric)."""
     e_counts = ((counts % cpr) * k) % cpr
     adv = np.minimum(np.maximum(omega_meas * advance_s, -_PI), _PI)
-    return e_counts.astype(F32) * angle_scale + adv
+    return (e_counts.astype(F32) * angle_scale + adv) + angle_offset
 
 
 def step_f32(
@@ -111,13 +115,15 @@ def step_f32(
     speed_scale,
     angle_scale,
     advance_s,
+    angle_offset,
     cpr,
     k,
 ):
     """One period: returns (V_x, V_y, V_q, new integrator)."""
     omega_meas = measure_f32(last_counts, counts, speed_scale)
     v_q, integ_new = speed_law_f32(integ, omega_meas, omega_ref, ki_ts, kp, vq_lim)
-    s, c = sincos_core_f32(electric_angle_f32(counts, omega_meas, cpr, k, angle_scale, advance_s))
+    alpha = electric_angle_f32(counts, omega_meas, cpr, k, angle_scale, advance_s, angle_offset)
+    s, c = sincos_core_f32(alpha)
     v_x = c * vd - s * v_q
     v_y = s * vd + c * v_q
     return (
@@ -244,6 +250,7 @@ class SpeedController:
             "speed_scale": F32(2.0 * math.pi / (self.counts_per_rev * self.ts_s)),
             "angle_scale": F32(2.0 * math.pi / self.counts_per_rev),
             "advance_s": F32(adv),
+            "angle_offset": F32(math.pi * self.gear_ratio / self.counts_per_rev),
         }
 
     @property
@@ -290,6 +297,7 @@ class SpeedController:
             self.gear_ratio,
             c["angle_scale"],
             c["advance_s"],
+            c["angle_offset"],
         )
 
     @cached_property
@@ -305,6 +313,7 @@ class SpeedController:
             c["speed_scale"],
             c["angle_scale"],
             c["advance_s"],
+            c["angle_offset"],
             self.counts_per_rev,
             self.gear_ratio,
         )
@@ -316,6 +325,7 @@ class SpeedController:
         omega_ref: np.ndarray,
         *,
         impl=step_f32,
+        vd_v: np.ndarray | None = None,
     ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """One control period: counts and Ω_ref in; (V_x, V_y, V_q) out (float32 arrays).
 
@@ -330,11 +340,18 @@ class SpeedController:
         impl
             The step function: :func:`step_f32` (numpy), or the same function
             compiled by :mod:`pad_design.simulation.kernel`.
+        vd_v
+            V_d for this step, per member (default the set-point ``vd_v``); the
+            V_q limit stays the set-point's.
         """
         counts = np.asarray(counts, np.int64)
         omega_ref = np.asarray(omega_ref, F32)
+        constants = self.step_constants
+        if vd_v is not None:  # a V_d per member and sample instead of the set-point
+            vd = np.ascontiguousarray(np.broadcast_to(np.asarray(vd_v, F32), counts.shape))
+            constants = (*constants[:4], vd, *constants[5:])
         v_x, v_y, v_q, state.integrator_v = impl(
-            state.integrator_v, state.last_counts, counts, omega_ref, *self.step_constants
+            state.integrator_v, state.last_counts, counts, omega_ref, *constants
         )
         state.last_counts = counts.copy()
         return v_x, v_y, v_q
@@ -490,9 +507,9 @@ class FixedPointController:
        with ``lo = max(−V_q,lim − p, INT32_MIN)``, ``hi = min(V_q,lim − p, INT32_MAX)``
        (clamping anti-windup), ``V_q = clamp(p + I, ±V_q,lim)``;
     3. the electric angle exactly, in half counts of 2π/(2·CPR):
-       ``a = 2·((θ mod CPR)·k mod CPR) + clamp(delta·k·(2d + 1), ±CPR)``, which is
-       α = kθ plus the advance Ω_meas·k·(d + ½)·T_s clamped to ±π (the advance
-       term is 0 without angle compensation); then the binary angle
+       ``a = 2·((θ mod CPR)·k mod CPR) + k + clamp(delta·k·(2d + 1), ±CPR)``, which is
+       α = kθ at the middle of the count plus the advance Ω_meas·k·(d + ½)·T_s
+       clamped to ±π (the advance term is 0 without angle compensation); then the binary angle
        ``round((a mod 2CPR)·2^32 / 2CPR)``;
     4. :func:`sincos_q30`, ``V_x = rs(cos·V_d − sin·V_q, 30)``,
        ``V_y = rs(sin·V_d + cos·V_q, 30)``, each clamped to ±V_lim.
@@ -556,7 +573,7 @@ class FixedPointController:
         c = self.controller
         cpr, k = c.counts_per_rev, c.gear_ratio
         m = np.mod(np.asarray(counts, np.int64), cpr)
-        half_counts = 2 * ((m * k) % cpr)
+        half_counts = 2 * ((m * k) % cpr) + k  # + half a count: the middle of the count
         if c.angle_compensation:
             adv = np.asarray(delta, np.int64) * (k * (2 * c.delay_samples + 1))
             half_counts = half_counts + np.minimum(np.maximum(adv, -cpr), cpr)

@@ -1,29 +1,44 @@
-"""The linear dq-frame plant of the PAD and the sampled speed loop, in python-control.
+"""The linear dq-frame plant of the engaged PAD, and the sampled speed loop.
 
-Continuous plant at an electric speed ω_e (states, inputs and outputs named):
+**Continuous engaged plant** (:func:`dq_plant`). While the ring is in contact it
+is held at r = ρ and its orbit angle is locked to kθ, so its mass is already in
+J_eq = J_r + M_T k²ρ² and the free-ring 720/740 Hz mode is *not* in the torque
+path (notes §6). The engaged plant is the linearisation of the derived model
+(13) at the shaft speed Ω0 = ω_e/k: ``J Ω̇ + B Ω = G v_q + T_load``, ``θ̇ = Ω``,
+``F_N = N v_d + (∂F_N/∂Ω) Ω`` with J, B, G from
+:func:`pad_design.model.rigid_coefficients` and the sensitivities from the
+generated :func:`pad_design._equations.normal_force_sensitivities` (the
+centrifugal term of (13a)). The resonances enter through K_s = M_T ω_r² in F_N
+and the x/y asymmetry (a 2ω_e stiffness k²ρ²(K_x − K_y)cos 2α, bounded by a
+small-gain index in :mod:`pad_design.verification`); the rotor-removed ring is
+its own plant, :func:`free_ring_plant`.
 
-* rigid shaft (eq. (13b), derived): ``J Ω̇ + B Ω = G·u_q + T_load``, ``θ̇ = Ω``, with
-  J, B, G from :func:`pad_design.model.rigid_coefficients` (load inertia included,
-  B = reflected bender damping k²dρ² + viscous loss; Coulomb friction is a
-  nonlinearity and is left out);
-* bender sections: each axis filters the applied voltage with
-  ``g_i(s) = ω_i² / (s² + 2ζ_i ω_i s + ω_i²)`` before the force N·V reaches the
-  ring. The mean section ``ḡ = (g_x + g_y)/2`` is exact in the rotating frame:
-  the complex-vector shift s → s + jω_e gives the real system
-  ``ẋ_d = A x_d + ω_e x_q + B u_d``, ``ẋ_q = A x_q − ω_e x_d + B u_q``, whose
-  resonances sit at f_res ± f_e. The asymmetric part ``Δg = (g_x − g_y)/2`` drives
-  the conjugate vector (a 2ω_e time-varying term) and is only bounded
-  (:func:`asymmetry_response`);
-* d axis (eq. (13a), derived): ``F_N = N·u_d + (∂F_N/∂Ω)·Ω`` linearised at Ω0 = ω_e/k
-  (the centrifugal sensitivity 2k²M_Tρ Ω0), sensitivities from
-  :func:`pad_design._equations.normal_force_sensitivities`.
+**Sampled plant** (:func:`sampled_plant_matrices`). The amplifiers hold the
+stationary-frame voltage ``R(α̂_n)(V_d, V_q)`` for a whole period while the
+rotor turns ω_e T_s: in the rotor frame the applied vector rotates backwards by
+``ψ(t) = α̂_n − kθ(t)`` over the hold, which (i) scales the mean torque by about
+sinc(ω_e T_s/2), (ii) adds a speed-dependent damping ``∝ G V_q k``, and (iii)
+couples V_d into the torque through any error of the predicted angle (a
+synchronous stiffness ``G V_d k``). None of this is a time-invariant
+continuous system, but the period map is time-invariant in the rotating
+frame. It is computed *numerically from the generated equations*
+(:func:`pad_design._equations.dq_to_xy`, ``xy_to_dq``, ``shaft_acceleration_dq``,
+``normal_force_dq``, the functions the simulator's rigid model compiles): one
+period of the nonlinear sampled-data system — encoder angle θ_n, the
+controller's predicted angle ``α̂_n = kθ_n + k(d + ½)(θ_n − θ_{n−1})``, the
+delay of d periods, the hold, RK4 over the period — linearised by complex-step
+differentiation (exact to rounding: every generated function is analytic)
+about its periodic orbit at ω_e, the load and the set V_d.
 
-Inputs ``v_d, v_q`` (V), ``t_load`` (N·m); outputs ``f_n`` (N), ``omega`` (rad/s),
-``theta`` (rad). The sampled plant is ``c2d(·, T_s, 'zoh')`` followed by the
-computation delay z^(−d) on v_d and v_q.
+Coulomb friction enters the operating point (the steady V_q) but not the slope:
+its smoothed tanh has no physical small-signal value.
+
+Inputs ``v_d, v_q`` (V, the controller's commands), ``t_load`` (N·m); outputs
+``f_n`` (N, the mean over the period that follows the sample, as the simulator
+records it), ``omega`` (rad/s) and ``theta`` (rad) at the samples.
 
 The speed loop seen by the controller (:class:`DiscreteLoop`) is
-``L(z) = C(z) · (1 − z⁻¹)/T_s · z^(−d) · P_θ(z)``: the controller C(z) of
+``L(z) = C(z) · (1 − z⁻¹)/T_s · P_θ(z)``: the controller C(z) of
 :meth:`pad_design.controller.SpeedController.error_to_vq` acting on the
 backward-difference speed of θ. For the integral controller
 ``C(z)(1 − z⁻¹)/T_s = Ki`` exactly: a proportional position loop.
@@ -31,6 +46,7 @@ backward-difference speed of θ. For the integral controller
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 from functools import cached_property
 from typing import TYPE_CHECKING
@@ -40,6 +56,7 @@ import scipy.linalg
 
 from pad_design import _equations as eq
 from pad_design.controller import SpeedController
+from pad_design.errors import InfeasibleError
 from pad_design.model import rigid_coefficients
 from pad_design.params import PadParams
 
@@ -48,13 +65,15 @@ if TYPE_CHECKING:  # python-control imports matplotlib: only when a system is as
 
 __all__ = [
     "DiscreteLoop",
+    "OperatingPoint",
     "SampledPlant",
-    "asymmetry_response",
-    "bender_sections",
+    "asymmetry_stiffness_nm_per_rad",
     "dq_plant",
     "dq_plant_matrices",
+    "free_ring_plant",
+    "free_ring_plant_matrices",
     "loop_factor",
-    "rigid_theta_response",
+    "operating_point",
     "sampled_plant",
     "sampled_plant_matrices",
     "ss_frequency_response",
@@ -63,21 +82,10 @@ __all__ = [
 
 INPUTS = ("v_d", "v_q", "t_load")
 OUTPUTS = ("f_n", "omega", "theta")
-
-
-@dataclass(frozen=True)
-class BenderSections:
-    """State-space form of the mean and asymmetric bender sections (one axis).
-
-    ``A`` (4×4), ``B`` (4×1) stack the x and y sections ``g_x, g_y``;
-    ``C_mean`` gives ḡ = (g_x + g_y)/2 and ``C_delta`` gives Δg = (g_x − g_y)/2.
-    """
-
-    a: np.ndarray
-    b: np.ndarray
-    c_mean: np.ndarray
-    c_delta: np.ndarray
-    f_res_hz: tuple[float, float]
+STATES = ("omega", "theta")
+#: RK4 steps per period in the period map (the fastest engaged dynamics, the
+#: synchronous stiffness √(G V_d k / J) ≈ 1.5e3 rad/s, is resolved with h·λ < 0.05)
+HOLD_SUBSTEPS = 16
 
 
 def _name(prefix: str, omega_e_rad_s: float) -> str:
@@ -85,67 +93,35 @@ def _name(prefix: str, omega_e_rad_s: float) -> str:
     return f"{prefix}_fe{f_e_hz:.6g}Hz".replace(".", "p")
 
 
-def bender_sections(params: PadParams) -> BenderSections:
-    """The x and y bender sections g_i = ω_i²/(s² + 2ζ_i ω_i s + ω_i²), stacked."""
-    m = params.motor
-    blocks = []
-    for f_hz, zeta in ((m.f_x_hz, m.zeta_x), (m.f_y_hz, m.zeta_y)):
-        w = 2 * np.pi * f_hz
-        blocks.append((np.array([[0.0, 1.0], [-(w**2), -2 * zeta * w]]), np.array([0.0, w**2])))
-    a = np.zeros((4, 4))
-    a[:2, :2], a[2:, 2:] = blocks[0][0], blocks[1][0]
-    b = np.concatenate([blocks[0][1], blocks[1][1]])[:, None]
-    return BenderSections(
-        a=a,
-        b=b,
-        c_mean=np.array([[0.5, 0.0, 0.5, 0.0]]),
-        c_delta=np.array([[0.5, 0.0, -0.5, 0.0]]),
-        f_res_hz=(m.f_x_hz, m.f_y_hz),
-    )
-
-
+# ---------------------------------------------------------------------------- continuous
 def dq_plant_matrices(
     params: PadParams, omega_e_rad_s: float = 0.0
-) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """(A, B, C) of :func:`dq_plant` as numpy arrays (D = 0)."""
-    sec = bender_sections(params)
+) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """(A, B, C, D) of :func:`dq_plant` as numpy arrays; states (Ω, θ)."""
     rc = rigid_coefficients(params)
     m = params.motor
-    omega0_rad_s = omega_e_rad_s / m.gear_ratio
     dfn_dvd, dfn_domega = eq.normal_force_sensitivities(
-        omega0_rad_s, m.gear_ratio, m.orbit_radius_m, m.total_mass_kg, m.force_factor_n_per_v
+        omega_e_rad_s / m.gear_ratio,
+        m.gear_ratio,
+        m.orbit_radius_m,
+        m.total_mass_kg,
+        m.force_factor_n_per_v,
     )
-    n = 10
-    a = np.zeros((n, n))
-    a[0:4, 0:4] = sec.a
-    a[4:8, 4:8] = sec.a
-    a[0:4, 4:8] = omega_e_rad_s * np.eye(4)  # frame rotation: s → s + jω_e
-    a[4:8, 0:4] = -omega_e_rad_s * np.eye(4)
-    j, bdamp, g = rc.inertia_kgm2, rc.damping_nms, rc.torque_constant_nm_per_v
-    a[8, 4:8] = g * sec.c_mean[0] / j  # torque from the filtered q voltage (13b)
-    a[8, 8] = -bdamp / j
-    a[9, 8] = 1.0
-    b = np.zeros((n, 3))
-    b[0:4, 0:1] = sec.b
-    b[4:8, 1:2] = sec.b
-    b[8, 2] = 1.0 / j
-    c = np.zeros((3, n))
-    c[0, 0:4] = float(dfn_dvd) * sec.c_mean[0]  # (13a) linearised
-    c[0, 8] = float(dfn_domega)
-    c[1, 8] = 1.0
-    c[2, 9] = 1.0
-    return a, b, c
-
-
-STATES = (
-    *(f"{ax}_{s}" for ax in ("d", "q") for s in ("x", "xdot", "y", "ydot")),
-    "omega",
-    "theta",
-)
+    j, b, g = rc.inertia_kgm2, rc.damping_nms, rc.torque_constant_nm_per_v
+    a_mat = np.array([[-b / j, 0.0], [1.0, 0.0]])
+    b_mat = np.array([[0.0, g / j, 1.0 / j], [0.0, 0.0, 0.0]])
+    c_mat = np.array([[float(dfn_domega), 0.0], [1.0, 0.0], [0.0, 1.0]])
+    d_mat = np.zeros((3, 3))
+    d_mat[0, 0] = float(dfn_dvd)
+    return a_mat, b_mat, c_mat, d_mat
 
 
 def dq_plant(params: PadParams, omega_e_rad_s: float = 0.0) -> control.StateSpace:
-    """The continuous linear plant in the dq frame at electric speed ``omega_e_rad_s``.
+    """The continuous engaged plant in the dq frame at electric speed ``omega_e_rad_s``.
+
+    The linearisation of the derived rigid model (13) with an ideal modulator
+    (the applied dq voltage is the commanded one); the sample hold is in
+    :func:`sampled_plant`.
 
     Parameters
     ----------
@@ -157,17 +133,26 @@ def dq_plant(params: PadParams, omega_e_rad_s: float = 0.0) -> control.StateSpac
     Returns
     -------
     control.StateSpace
-        10 states (x and y sections for d and q, Ω, θ); inputs ``v_d, v_q, t_load``;
-        outputs ``f_n, omega, theta`` (small-signal deviations from the operating point).
+        States ``omega, theta``; inputs ``v_d, v_q, t_load``; outputs
+        ``f_n, omega, theta`` (small-signal deviations). ``f_n`` has the
+        feedthrough N from ``v_d`` and the centrifugal sensitivity 2k²M_TρΩ0.
+
+    Examples
+    --------
+    >>> import math
+    >>> from pad_design.params import preset
+    >>> sys = dq_plant(preset(), 2 * math.pi * 100.0)
+    >>> sys.input_labels, sys.output_labels
+    (['v_d', 'v_q', 't_load'], ['f_n', 'omega', 'theta'])
     """
     import control
 
-    a, b, c = dq_plant_matrices(params, omega_e_rad_s)
+    a, b, c, d = dq_plant_matrices(params, omega_e_rad_s)
     return control.ss(
         a,
         b,
         c,
-        np.zeros((3, 3)),
+        d,
         inputs=list(INPUTS),
         outputs=list(OUTPUTS),
         states=list(STATES),
@@ -175,37 +160,330 @@ def dq_plant(params: PadParams, omega_e_rad_s: float = 0.0) -> control.StateSpac
     )
 
 
+def free_ring_plant_matrices(params: PadParams) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """(A, B, C) of :func:`free_ring_plant`: states (u_x, u_y, u̇_x, u̇_y).
+
+    Columns are read off the generated ``ring_acceleration`` (linear in its
+    arguments) at unit vectors, so no equation is retyped.
+    """
+    m = params.motor
+    args = (
+        m.total_mass_kg,
+        m.stiffness_x_n_per_m,
+        m.stiffness_y_n_per_m,
+        m.force_factor_n_per_v,
+        m.damping_x_ns_per_m,
+        m.damping_y_ns_per_m,
+    )
+    basis = np.eye(6)  # u_x, u_y, u̇_x, u̇_y, v_x, v_y
+    acc = np.array(
+        [
+            eq.ring_acceleration(*col[:4], col[4], col[5], 0.0, 0.0, *args)
+            for col in basis.T
+        ]
+    ).T  # (2, 6): ∂(a_x, a_y)/∂(state, input)
+    a = np.zeros((4, 4))
+    a[0:2, 2:4] = np.eye(2)
+    a[2:4, :] = acc[:, :4]
+    b = np.zeros((4, 2))
+    b[2:4, :] = acc[:, 4:]
+    c = np.zeros((2, 4))
+    c[:, 0:2] = np.eye(2)
+    return a, b, c
+
+
+def free_ring_plant(params: PadParams) -> control.StateSpace:
+    """The ring on its benders with the rotor removed (stationary x/y frame).
+
+    The test of sec. IV-B: its x and y responses peak at f_x = 720 Hz and
+    f_y = 740 Hz with the modal damping ζ_x, ζ_y. Inputs ``v_x, v_y`` (V),
+    outputs ``u_x, u_y`` (m).
+    """
+    import control
+
+    a, b, c = free_ring_plant_matrices(params)
+    return control.ss(
+        a,
+        b,
+        c,
+        np.zeros((2, 2)),
+        inputs=["v_x", "v_y"],
+        outputs=["u_x", "u_y"],
+        states=["u_x", "u_y", "udot_x", "udot_y"],
+        name="pad_free_ring",
+    )
+
+
+def asymmetry_stiffness_nm_per_rad(params: PadParams) -> float:
+    """|∂T/∂θ| amplitude of the x/y asymmetry torque: k²ρ²|K_x − K_y| (N·m/rad).
+
+    The generated (13b) carries ``kρ²(K_x − K_y) sin(2kθ)/2``; its θ-derivative
+    is a stiffness modulated at 2α, read here from the generated function.
+    """
+    m = params.motor
+    k, rho = m.gear_ratio, m.orbit_radius_m
+    j = 1.0  # dΩ/dt with J = 1 is the torque
+
+    def torque(theta: float) -> float:
+        # J_r chosen so that J_eq = 1: the generated function returns the torque itself
+        return float(
+            eq.shaft_acceleration_dq(
+                0.0,
+                theta,
+                0.0,
+                0.0,
+                0.0,
+                k,
+                rho,
+                m.total_mass_kg,
+                j - k**2 * m.total_mass_kg * rho**2,
+                m.stiffness_x_n_per_m,
+                m.stiffness_y_n_per_m,
+                0.0,
+                0.0,
+            )
+        )
+
+    h = 1e-4 / k
+    return abs(torque(h) - torque(-h)) / (2 * h)
+
+
+# ---------------------------------------------------------------------------- sampled
+@dataclass(frozen=True)
+class OperatingPoint:
+    """The periodic orbit the sampled plant is linearised about.
+
+    Attributes
+    ----------
+    omega_e_rad_s
+        Mean electric speed ω_e (rad/s).
+    vd_v
+        Commanded V_d (V).
+    vq_v
+        Commanded V_q that holds the mean speed against the load and the
+        losses (V), the hold's sinc and damping included.
+    load_torque_nm
+        Constant load torque on the shaft (N·m, positive drives it forward).
+    omega_sample_rad_s
+        Shaft speed at the sample instants (differs from the mean by the
+        ripple within a period).
+    """
+
+    omega_e_rad_s: float
+    vd_v: float
+    vq_v: float
+    load_torque_nm: float
+    omega_sample_rad_s: float
+
+
+class _PeriodMap:
+    """One control period of the engaged sampled-data system, vectorised over columns.
+
+    The state at sample n is ``(θ_n, Ω_n, θ_{n−1}, (V_d, V_q, α̂) of the d queued
+    commands)``; the inputs are the new command ``(V_d, V_q)`` and the load torque.
+    """
+
+    def __init__(self, params: PadParams, ts_s: float, delay_samples: int) -> None:
+        m, d = params.motor, params.drive
+        self.k = float(m.gear_ratio)
+        self.rho = m.orbit_radius_m
+        self.m_t = m.total_mass_kg
+        self.j_r = m.shaft_inertia_kgm2 + params.load.total_inertia_kgm2
+        self.k_s = m.stiffness_mean_n_per_m  # the asymmetry is bounded separately
+        self.n = m.force_factor_n_per_v
+        self.d_ring = m.damping_mean_ns_per_m
+        self.b_visc = m.viscous_nms
+        self.coulomb = m.coulomb_nm
+        self.ts = float(ts_s)
+        self.delay = int(delay_samples)
+        self.advance = (self.delay + 0.5) if d.angle_compensation else 0.0
+
+    def n_state(self) -> int:
+        return 3 + 3 * self.delay
+
+    def accel(self, theta, omega, v_x, v_y, t_ext):
+        v_d, v_q = eq.xy_to_dq(v_x, v_y, self.k * theta)
+        return eq.shaft_acceleration_dq(
+            omega,
+            theta,
+            v_d,
+            v_q,
+            t_ext - self.b_visc * omega,
+            self.k,
+            self.rho,
+            self.m_t,
+            self.j_r,
+            self.k_s,
+            self.k_s,
+            self.n,
+            self.d_ring,
+        )
+
+    def normal_force(self, theta, omega, v_x, v_y):
+        v_d, v_q = eq.xy_to_dq(v_x, v_y, self.k * theta)
+        return eq.normal_force_dq(
+            omega, theta, v_d, v_q, self.k, self.rho, self.m_t, self.k_s, self.k_s, self.n
+        )
+
+    def __call__(self, z: np.ndarray, u: np.ndarray, coulomb_nm: float):
+        """Absolute state ``z`` (n_state, cols) and inputs ``u`` (3, cols) → (z⁺, y)."""
+        theta, omega, theta_prev = z[0], z[1], z[2]
+        alpha_cmd = self.k * theta + self.advance * self.k * (theta - theta_prev)
+        queue = [(u[0], u[1], alpha_cmd)]
+        queue += [(z[3 + 3 * i], z[4 + 3 * i], z[5 + 3 * i]) for i in range(self.delay)]
+        vd_app, vq_app, alpha_app = queue[self.delay]
+        v_x, v_y = eq.dq_to_xy(vd_app, vq_app, alpha_app)
+        t_ext = u[2] - coulomb_nm
+        h = self.ts / HOLD_SUBSTEPS
+        th, om = theta.copy(), omega.copy()
+        f_n_sum = 0.5 * self.normal_force(th, om, v_x, v_y)  # trapezoid over the substeps
+        for i in range(HOLD_SUBSTEPS):
+            a1 = self.accel(th, om, v_x, v_y, t_ext)
+            a2 = self.accel(th + 0.5 * h * om, om + 0.5 * h * a1, v_x, v_y, t_ext)
+            o2 = om + 0.5 * h * a1
+            a3 = self.accel(th + 0.5 * h * o2, om + 0.5 * h * a2, v_x, v_y, t_ext)
+            o3 = om + 0.5 * h * a2
+            a4 = self.accel(th + h * o3, om + h * a3, v_x, v_y, t_ext)
+            o4 = om + h * a3
+            th = th + (h / 6.0) * (om + 2 * o2 + 2 * o3 + o4)
+            om = om + (h / 6.0) * (a1 + 2 * a2 + 2 * a3 + a4)
+            f_n = self.normal_force(th, om, v_x, v_y)
+            f_n_sum = f_n_sum + (0.5 * f_n if i == HOLD_SUBSTEPS - 1 else f_n)
+        y = np.stack([f_n_sum / HOLD_SUBSTEPS, omega, theta])
+        rows = [th, om, theta]
+        for vd_q, vq_q, al_q in queue[: self.delay]:
+            rows += [vd_q, vq_q, al_q]
+        return np.stack(rows), y
+
+    def nominal(self, op: OperatingPoint, n: int) -> np.ndarray:
+        """The absolute state of the periodic orbit at sample n (θ_0 = 0)."""
+        omega0 = op.omega_e_rad_s / self.k
+        step = omega0 * self.ts
+        rows = [n * step, op.omega_sample_rad_s, (n - 1) * step]
+        for i in range(self.delay):
+            m = n - 1 - i  # the sample the queued command was computed at
+            rows += [op.vd_v, op.vq_v, self.k * (m * step + self.advance * step)]
+        return np.array(rows)
+
+
+def _coulomb_torque(params: PadParams, omega_e_rad_s: float) -> float:
+    return params.motor.coulomb_nm * float(np.sign(omega_e_rad_s))
+
+
+def operating_point(
+    params: PadParams,
+    omega_e_rad_s: float,
+    vd_v: float | None = None,
+    load_torque_nm: float | None = None,
+    ts_s: float | None = None,
+    delay_samples: int | None = None,
+) -> OperatingPoint:
+    """The periodic orbit of the engaged sampled drive at mean electric speed ω_e.
+
+    Solves for the commanded V_q and the sample-instant speed such that one
+    period advances θ by exactly Ω0 T_s and returns the same speed (Newton on
+    the period map of :mod:`pad_design.plant`).
+
+    Parameters
+    ----------
+    params
+        Parameter set.
+    omega_e_rad_s
+        Mean electric speed (rad/s).
+    vd_v
+        Commanded V_d (default ``params.drive.vd_setpoint_v``).
+    load_torque_nm
+        Constant load torque (default ``params.load.torque_nm``).
+    ts_s, delay_samples
+        Override the sample time and the delay.
+    """
+    ts = params.drive.sample_time_s if ts_s is None else float(ts_s)
+    delay = params.drive.delay_samples if delay_samples is None else int(delay_samples)
+    vd = params.drive.vd_setpoint_v if vd_v is None else float(vd_v)
+    t_load = params.load.torque_nm if load_torque_nm is None else float(load_torque_nm)
+    pm = _PeriodMap(params, ts, delay)
+    rc = rigid_coefficients(params)
+    coulomb = _coulomb_torque(params, omega_e_rad_s)
+    omega0 = omega_e_rad_s / pm.k
+    guess_vq = (rc.damping_nms * omega0 + coulomb - t_load) / rc.torque_constant_nm_per_v
+    x = np.array([guess_vq, omega0])  # unknowns (V_q, Ω_sample)
+
+    def residual(cols: np.ndarray) -> np.ndarray:
+        ops = [OperatingPoint(omega_e_rad_s, vd, c[0], t_load, c[1]) for c in cols.T]
+        z = np.stack([pm.nominal(op, 0) for op in ops], axis=1)
+        u = np.array([[vd] * len(ops), cols[0], [t_load] * len(ops)])
+        z1, _ = pm(z, u, coulomb)
+        target = np.stack([pm.nominal(op, 1) for op in ops], axis=1)
+        return np.stack([z1[0] - target[0], z1[1] - target[1]])
+
+    scale = np.array([1e-3, 1e-4])
+    for _ in range(6):
+        cols = np.column_stack([x, x + np.array([scale[0], 0]), x + np.array([0, scale[1]])])
+        r = residual(cols)
+        jac = (r[:, 1:] - r[:, :1]) / scale
+        dx = np.linalg.solve(jac, -r[:, 0])
+        x = x + dx
+        if abs(dx[0]) < 1e-10 * max(1.0, abs(x[0])) and abs(dx[1]) < 1e-12 * max(1.0, abs(x[1])):
+            break
+    if not np.all(np.isfinite(x)):
+        raise InfeasibleError(
+            f"no steady orbit at {omega_e_rad_s / (2 * math.pi):g} Hz electric "
+            f"with V_d = {vd:g} V and load {t_load:g} N·m"
+        )
+    return OperatingPoint(float(omega_e_rad_s), vd, float(x[0]), t_load, float(x[1]))
+
+
 @dataclass(frozen=True)
 class SampledPlant:
-    """The sampled plant as numpy arrays: ``x⁺ = A x + B u``, ``y = C x``.
+    """The sampled engaged plant as numpy arrays: ``x⁺ = A x + B u``, ``y = C x + D u``.
 
-    Inputs ``v_d, v_q, t_load``; outputs ``f_n, omega, theta``; the last 2d
-    states are the delay registers of v_d and v_q.
+    Inputs ``v_d, v_q, t_load``; outputs ``f_n, omega, theta``; states
+    ``theta, omega, theta_prev`` and, per queued command, ``v_d, v_q, alpha``
+    (deviations from the periodic orbit :attr:`operating`).
     """
 
     a: np.ndarray
     b: np.ndarray
     c: np.ndarray
+    d: np.ndarray
     ts_s: float
     delay_samples: int
-    omega_e_rad_s: float
+    operating: OperatingPoint
+
+    @property
+    def omega_e_rad_s(self) -> float:
+        """Mean electric speed of the operating point."""
+        return self.operating.omega_e_rad_s
+
+    @property
+    def state_names(self) -> list[str]:
+        """Names of the states, in order."""
+        names = ["theta", "omega", "theta_prev"]
+        for i in range(self.delay_samples):
+            names += [f"{v}_delay{i + 1}" for v in ("v_d", "v_q", "alpha")]
+        return names
 
     def to_control(self) -> control.StateSpace:
         """The same system as a python-control StateSpace with named signals."""
         import control
 
-        d = self.delay_samples
-        delay_states = [f"{v}_delay{i + 1}" for v in ("v_d", "v_q") for i in range(d)]
         return control.ss(
             self.a,
             self.b,
             self.c,
-            np.zeros((3, 3)),
+            self.d,
             self.ts_s,
             inputs=list(INPUTS),
             outputs=list(OUTPUTS),
-            states=[*STATES, *delay_states],
+            states=self.state_names,
             name=_name("pad_dq_sampled", self.omega_e_rad_s),
+        )
+
+    def response(self, output: str, input: str, w_rad_s: np.ndarray) -> np.ndarray:
+        """Frequency response of one channel at z = exp(jωT_s)."""
+        i, o = INPUTS.index(input), OUTPUTS.index(output)
+        return ss_frequency_response(
+            self.a, self.b[:, i], self.c[o], self.d[o, i], w_rad_s, self.ts_s
         )
 
 
@@ -218,34 +496,59 @@ def zoh(a: np.ndarray, b: np.ndarray, ts_s: float) -> tuple[np.ndarray, np.ndarr
     return e[:n, :n], e[:n, n:]
 
 
+#: complex-step size: derivatives exact to rounding (no subtraction), any small h works
+_COMPLEX_STEP = 1e-30
+
+
 def sampled_plant_matrices(
     params: PadParams,
     omega_e_rad_s: float = 0.0,
     ts_s: float | None = None,
     delay_samples: int | None = None,
+    *,
+    vd_v: float | None = None,
+    load_torque_nm: float | None = None,
 ) -> SampledPlant:
-    """ZOH-discretised dq plant with the computation delay z^(−d) on v_d and v_q (numpy)."""
-    ts_s = params.drive.sample_time_s if ts_s is None else float(ts_s)
-    d = params.drive.delay_samples if delay_samples is None else int(delay_samples)
-    ac, bc, cd = dq_plant_matrices(params, omega_e_rad_s)
-    ad, bd = zoh(ac, bc, ts_s)
-    n = ad.shape[0]
-    a = np.zeros((n + 2 * d, n + 2 * d))
-    b = np.zeros((n + 2 * d, 3))
-    a[:n, :n] = ad
-    b[:n, 2] = bd[:, 2]  # the load torque is not delayed
-    for k, col in enumerate((0, 1)):  # a shift register of d samples per voltage
-        if d == 0:
-            b[:n, col] = bd[:, col]
-            continue
-        idx = [n + k * d + i for i in range(d)]
-        b[idx[0], col] = 1.0
-        for i in range(1, d):
-            a[idx[i], idx[i - 1]] = 1.0
-        a[:n, idx[-1]] = bd[:, col]
-    c = np.zeros((3, n + 2 * d))
-    c[:, :n] = cd
-    return SampledPlant(a, b, c, ts_s, d, float(omega_e_rad_s))
+    """The engaged plant sampled as the drive samples it, linearised at ω_e (numpy).
+
+    Parameters
+    ----------
+    params
+        Parameter set (``drive.sample_time_s``, ``delay_samples``,
+        ``angle_compensation``, ``vd_setpoint_v`` and ``load.torque_nm`` by default).
+    omega_e_rad_s
+        Mean electric speed of the operating point (rad/s).
+    ts_s, delay_samples
+        Override the sample time and the delay.
+    vd_v, load_torque_nm
+        Override the V_d set-point and the constant load of the operating point.
+
+    Returns
+    -------
+    SampledPlant
+        The period map's Jacobian (see the module docstring).
+    """
+    ts = params.drive.sample_time_s if ts_s is None else float(ts_s)
+    delay = params.drive.delay_samples if delay_samples is None else int(delay_samples)
+    op = operating_point(params, omega_e_rad_s, vd_v, load_torque_nm, ts, delay)
+    pm = _PeriodMap(params, ts, delay)
+    coulomb = _coulomb_torque(params, omega_e_rad_s)
+    z0 = pm.nominal(op, 0)
+    u0 = np.array([op.vd_v, op.vq_v, op.load_torque_nm])
+    nz = z0.size
+    # complex-step Jacobian of the period map: one column per state and input
+    pert = 1j * _COMPLEX_STEP * np.eye(nz + 3)
+    zp, y = pm(z0[:, None] + pert[:nz], u0[:, None] + pert[nz:], coulomb)
+    jz, jy = zp.imag / _COMPLEX_STEP, y.imag / _COMPLEX_STEP
+    return SampledPlant(
+        a=jz[:, :nz],
+        b=jz[:, nz:],
+        c=jy[:, :nz],
+        d=jy[:, nz:],
+        ts_s=ts,
+        delay_samples=delay,
+        operating=op,
+    )
 
 
 def sampled_plant(
@@ -254,23 +557,23 @@ def sampled_plant(
     ts_s: float | None = None,
     delay_samples: int | None = None,
 ) -> control.StateSpace:
-    """ZOH-discretised dq plant with the computation delay z^(−d) on v_d and v_q.
+    """The sampled engaged plant as a python-control system (dt = T_s).
 
     Parameters
     ----------
     params
-        Parameter set (``drive.sample_time_s`` and ``drive.delay_samples`` by default).
+        Parameter set.
     omega_e_rad_s
-        Electric speed of the operating point (rad/s).
+        Mean electric speed of the operating point (rad/s).
     ts_s, delay_samples
         Override the sample time and the delay.
 
     Returns
     -------
     control.StateSpace
-        Discrete (dt = T_s) with the same named inputs and outputs as :func:`dq_plant`;
-        the last 2d states hold the delayed voltages. Equal to
-        ``c2d(dq_plant(...), T_s, 'zoh')`` with the delay appended.
+        Discrete, with the named inputs and outputs of :func:`dq_plant` and the
+        states of :attr:`SampledPlant.state_names`. At standstill with V_d = 0
+        its v_q → θ path is ``c2d(dq_plant, T_s, 'zoh')`` times z^(−d).
     """
     return sampled_plant_matrices(params, omega_e_rad_s, ts_s, delay_samples).to_control()
 
@@ -343,7 +646,7 @@ class DiscreteLoop:
     """The sampled speed loop at one operating speed.
 
     ``L(z) = K(z) · P_θ(z)`` with ``K = C(z)(1 − z⁻¹)/T_s`` (:func:`loop_factor`) and
-    ``P_θ`` the sampled plant from v_q to θ, delay included. Negative feedback:
+    ``P_θ`` the sampled plant from the v_q command to θ (hold and delay included). Negative feedback:
     ``V_q = C(z)·(Ω_ref − Ω_meas)``.
 
     Attributes
@@ -377,34 +680,12 @@ class DiscreteLoop:
         return p.a, p.b[:, 1], p.c[2, :]
 
     @cached_property
-    def _modal(self) -> tuple[np.ndarray, np.ndarray]:
-        """Poles λ_i and residues r_i of the undelayed v_q → θ path: Σ r_i / (z − λ_i)."""
-        a, b, c = self._theta_path()
-        d = self.delay_samples
-        n = a.shape[0] - 2 * d
-        a0, c0 = a[:n, :n], c[:n]
-        b0 = a[:n, n + 2 * d - 1] if d else b[:n]  # the last delay state feeds the plant
-        lam, vec = np.linalg.eig(a0)
-        if np.linalg.cond(vec) > 1e8:  # (nearly) defective: no modal form
-            return np.empty(0), np.empty(0)
-        residues = (c0 @ vec) * np.linalg.solve(vec, b0)
-        return lam, residues
-
-    @cached_property
     def _factor(self) -> tuple[np.ndarray, np.ndarray]:
         return loop_factor(self.controller)
 
     def plant_response(self, w_rad_s: np.ndarray) -> np.ndarray:
-        """P_θ(e^{jωT_s}): v_q → θ (rad/V), delay included."""
-        w = np.asarray(w_rad_s, dtype=float)
-        lam, res = self._modal
-        if lam.size == 0:
-            a, b, c = self._theta_path()
-            return ss_frequency_response(a, b, c, 0.0, w, self.ts_s)
-        z = np.exp(1j * w * self.ts_s)
-        return (res[None, :] / (z[:, None] - lam[None, :])).sum(axis=1) * z ** (
-            -self.delay_samples
-        )
+        """P_θ(e^{jωT_s}): v_q command → θ (rad/V), hold and delay included."""
+        return self.plant.response("theta", "v_q", w_rad_s)
 
     def factor_response(self, w_rad_s: np.ndarray) -> np.ndarray:
         """K(e^{jωT_s}) of :func:`loop_factor`."""
@@ -469,29 +750,3 @@ class DiscreteLoop:
         a[n_p:, :n_p] = -np.outer(bk[:, 0], cp)
         a[n_p:, n_p:] = ak
         return np.linalg.eigvals(a)
-
-
-def asymmetry_response(params: PadParams, w_rad_s: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """Stationary-frame responses (ḡ(jω), Δg(jω)) of the mean and asymmetric sections."""
-    sec = bender_sections(params)  # the one definition of the sections
-    return (
-        ss_frequency_response(sec.a, sec.b, sec.c_mean, 0.0, w_rad_s),
-        ss_frequency_response(sec.a, sec.b, sec.c_delta, 0.0, w_rad_s),
-    )
-
-
-def rigid_theta_response(
-    params: PadParams, w_rad_s: np.ndarray, ts_s: float | None = None
-) -> np.ndarray:
-    """Sampled rigid path v_q → θ without the bender sections, delay included.
-
-    ``c2d(G / (s (J s + B)), T_s, 'zoh') · z^(−d)``; used to bound the effect
-    of the bender asymmetry on the loop (the sections' input is where Δg acts).
-    """
-    rc = rigid_coefficients(params)
-    ts_s = params.drive.sample_time_s if ts_s is None else float(ts_s)
-    a = np.array([[-rc.damping_nms / rc.inertia_kgm2, 0.0], [1.0, 0.0]])
-    b = np.array([[rc.torque_constant_nm_per_v / rc.inertia_kgm2], [0.0]])
-    ad, bd = zoh(a, b, ts_s)
-    z_delay = np.exp(-1j * np.asarray(w_rad_s) * ts_s * params.drive.delay_samples)
-    return ss_frequency_response(ad, bd, np.array([0.0, 1.0]), 0.0, w_rad_s, ts_s) * z_delay

@@ -29,15 +29,14 @@ from pad_design.errors import InfeasibleError, InputError
 from pad_design.margins import LoopMargins, loop_margins
 from pad_design.model import RigidCoefficients, rigid_coefficients
 from pad_design.params import PadParams
-from pad_design.plant import DiscreteLoop, sampled_plant_matrices
+from pad_design.plant import DiscreteLoop, asymmetry_stiffness_nm_per_rad, sampled_plant_matrices
 from pad_design.verification import (
     DEFAULT_SPEEDS_HZ,
     SETTLING_BAND,
     Criteria,
     SpeedPoint,
-    _loop_grid,
-    asymmetry_peak_ratio,
     horizon_s,
+    loop_grid,
     simulate_steps,
     verify,
 )
@@ -104,7 +103,7 @@ def design_controller(
     ratio_s = rc.inertia_kgm2 / rc.damping_nms if controller == "pi" else 0.0
     unit = SpeedController.from_params(params, 1.0, ratio_s)
     omega_e = 2 * math.pi * design_speed_hz
-    loop = DiscreteLoop(sampled_plant_matrices(params, omega_e), unit)
+    loop = DiscreteLoop(sampled_plant_matrices(params, omega_e, vd_v=unit.vd_v), unit)
     gain_at_unit = abs(loop.response(np.array([2 * math.pi * bandwidth_hz]))[0])
     ki = 1.0 / gain_at_unit  # |L| is linear in Ki for a fixed Kp/Ki
     return SpeedController.from_params(params, ki, ki * ratio_s)
@@ -118,8 +117,9 @@ def design_margins(
     Used by :func:`tune` and by the firmware header, e.g. to recompute the
     crossover after the gains are quantised.
     """
-    loop = DiscreteLoop(sampled_plant_matrices(params, 2 * math.pi * design_speed_hz), controller)
-    return loop_margins(loop.response, _loop_grid(params, design_speed_hz), nyquist=True)
+    plant = sampled_plant_matrices(params, 2 * math.pi * design_speed_hz, vd_v=controller.vd_v)
+    loop = DiscreteLoop(plant, controller)
+    return loop_margins(loop.response, loop_grid(params, design_speed_hz), nyquist=True)
 
 
 def _fmt(x: float, spec: str, none: str = "—") -> str:
@@ -158,8 +158,8 @@ class TuningResult:
         Verification at each grid speed.
     criteria
         Pass criteria used.
-    asymmetry_ratio, asymmetry_peak
-        Peak |Δg| relative to peak |ḡ|, and peak |Δg| (ḡ(0) = 1).
+    asymmetry_stiffness_nm_per_rad
+        Amplitude k²ρ²|K_x − K_y| of the 2α stiffness of the x/y asymmetry.
     command_line
         The command line that produced this result (None from the API).
     """
@@ -172,8 +172,7 @@ class TuningResult:
     design_margins: LoopMargins
     points: list[SpeedPoint]
     criteria: Criteria
-    asymmetry_ratio: float
-    asymmetry_peak: float
+    asymmetry_stiffness_nm_per_rad: float
     command_line: str | None = None
     rigid: RigidCoefficients = field(init=False)
 
@@ -234,8 +233,8 @@ class TuningResult:
             f"(requested {self.bandwidth_hz:g} Hz, "
             f"discrete loop at {self.design_speed_hz:g} Hz electric)",
             f"  plant     J {self.rigid.inertia_kgm2:.4g} kg·m², B {self.rigid.damping_nms:.4g} "
-            f"N·m·s, mechanical pole {_hz(self.rigid.mechanical_pole_rad_s):.4g} Hz; bender "
-            f"asymmetry peak |Δg|/|ḡ| = {self.asymmetry_ratio:.2f}",
+            f"N·m·s, mechanical pole {_hz(self.rigid.mechanical_pole_rad_s):.4g} Hz; x/y "
+            f"asymmetry stiffness {self.asymmetry_stiffness_nm_per_rad:.3g} N·m/rad at 2α",
             "",
             " f_e(Hz)  fc(Hz)  PM(deg)  GM(dB) at(Hz)    Ms   BW(Hz)  DM(ms)  settle(ms)  "
             "OS(%)  Vq_pk(V)  dip(rad/s)  γ_asym  ok",
@@ -345,8 +344,7 @@ class TuningResult:
                 "bender_f_y_hz": m.f_y_hz,
                 "bender_zeta_x": m.zeta_x,
                 "bender_zeta_y": m.zeta_y,
-                "asymmetry_peak_ratio": self.asymmetry_ratio,
-                "asymmetry_peak_gain": self.asymmetry_peak,
+                "asymmetry_stiffness_nm_per_rad": self.asymmetry_stiffness_nm_per_rad,
             },
             "criteria": {
                 "phase_margin_min_deg": self.criteria.pm_min_deg,
@@ -428,7 +426,6 @@ def tune(
     ctrl = design_controller(params, bandwidth_hz, controller, design_speed_hz)
     margins_at_design = design_margins(params, ctrl, design_speed_hz)
     points = verify(params, ctrl, speeds, criteria)
-    ratio, peak = asymmetry_peak_ratio(params)
     return TuningResult(
         params,
         ctrl,
@@ -438,8 +435,7 @@ def tune(
         margins_at_design,
         points,
         criteria,
-        ratio,
-        peak,
+        asymmetry_stiffness_nm_per_rad(params),
         command_line,
     )
 
@@ -453,10 +449,10 @@ def settling_time_s(
     :func:`pad_design.verification.horizon_s` of the crossover).
     """
     ctrl = design_controller(params, bandwidth_hz, controller)
-    loop = DiscreteLoop(sampled_plant_matrices(params, 0.0), ctrl)
+    loop = DiscreteLoop(sampled_plant_matrices(params, 0.0, vd_v=ctrl.vd_v), ctrl)
     duration_s = horizon_s(2 * math.pi * bandwidth_hz) if duration_s is None else duration_s
     sim = simulate_steps([loop], ctrl, duration_s, omega_step_rad_s=1.0)
-    outside = np.flatnonzero(np.abs(sim["omega_rad_s"][0] - 1.0) > SETTLING_BAND)
+    outside = np.flatnonzero(np.abs(sim["speed_rad_s"][0] - 1.0) > SETTLING_BAND)
     if outside.size and outside[-1] == sim["t_s"].size - 1:
         return math.nan
     return float(sim["t_s"][outside[-1] + 1]) if outside.size else 0.0

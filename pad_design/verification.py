@@ -9,12 +9,18 @@ sampled plant's matrices together with the one controller implementation
 :meth:`pad_design.controller.SpeedController.speed_law` (ideal, unquantised
 speed measurement from θ differences).
 
-The x/y bender asymmetry Δg = (g_x − g_y)/2 is not part of the LTI loop (it acts
-at 2ω_e); each point reports its small-gain index
-``γ = max_ν |M(e^{jνT_s})| · max(|Δg(j(ν + ω_e))|, |Δg(j(ν − ω_e))|)`` with
-``M = K·P_θ,rigid / (1 + L)`` the loop seen from the sections' output. γ < 1
-means the asymmetry cannot destabilise the loop (small-gain theorem; the
-modulation and conjugation that Δg comes with do not increase the L2 gain).
+The x/y bender asymmetry K_x ≠ K_y is not part of the LTI loop: in the engaged
+model (13b) it is a torque ``kρ²(K_x − K_y) sin(2α)/2``, i.e. a stiffness
+``k²ρ²(K_x − K_y) cos(2α)`` modulated at 2ω_e. Each point reports its
+small-gain index ``γ = max_ν |M(e^{jνT_s})| · k²ρ²|K_x − K_y|`` with
+``M = P_θT / (1 + L)`` the closed loop from a shaft torque to θ. γ < 1 means
+the asymmetry cannot destabilise the loop (small-gain theorem; the modulation
+by cos 2α does not increase the L2 gain).
+
+The operating point of each grid speed is the one the drive holds there: the
+controller's V_d and the parameter set's constant load (see
+:func:`pad_design.plant.operating_point`); a point whose steady V_q exceeds the
+controller's V_q limit fails.
 """
 
 from __future__ import annotations
@@ -30,8 +36,7 @@ from pad_design.margins import LoopMargins, frequency_grid, loop_margins
 from pad_design.params import PadParams
 from pad_design.plant import (
     DiscreteLoop,
-    asymmetry_response,
-    rigid_theta_response,
+    asymmetry_stiffness_nm_per_rad,
     sampled_plant_matrices,
 )
 
@@ -41,8 +46,8 @@ __all__ = [
     "LoadStepMetrics",
     "SpeedPoint",
     "StepMetrics",
-    "asymmetry_peak_ratio",
     "horizon_s",
+    "loop_grid",
     "simulate_steps",
     "verify",
 ]
@@ -99,9 +104,19 @@ class SpeedPoint:
     stable: bool
     pole_radius_max: float
     asymmetry_index: float
+    steady_vq_v: float = math.nan
+    """V_q the drive needs to hold this speed against the load and losses."""
     step: StepMetrics | None = None
     load_step: LoadStepMetrics | None = None
     failures: list[str] = field(default_factory=list)
+
+    vq_limit_v: float = math.inf
+    """The controller's V_q limit."""
+
+    @property
+    def steady_ok(self) -> bool:
+        """The steady V_q is within the limit (the operating point exists)."""
+        return bool(abs(self.steady_vq_v) <= self.vq_limit_v)
 
     @property
     def passed(self) -> bool:
@@ -109,24 +124,27 @@ class SpeedPoint:
         return not self.failures
 
 
-def _loop_grid(params: PadParams, f_e_hz: float) -> np.ndarray:
-    """Dense log grid to Nyquist, denser around f_res ± f_e."""
-    m, ts = params.motor, params.drive.sample_time_s
-    res = [f + s * f_e_hz for f in (m.f_x_hz, m.f_y_hz) for s in (-1, 1)]
-    res = [abs(f) for f in res]
-    widths = [
-        max(12 * z * f, 2.0)
-        for f, z in zip((m.f_x_hz, m.f_y_hz) * 2, (m.zeta_x, m.zeta_y) * 2, strict=True)
-    ]
-    return frequency_grid(
-        2 * np.pi * 0.01, np.pi / ts, 3000, dense_hz=res, dense_width_hz=widths, n_dense=300
-    )
+def loop_grid(params: PadParams, f_e_hz: float = 0.0) -> np.ndarray:
+    """Dense log frequency grid (rad/s) from 0.01 Hz to the Nyquist frequency.
+
+    The engaged loop has no lightly damped resonance (the free-ring mode is not
+    in the torque path), so a plain dense grid brackets every crossing;
+    ``f_e_hz`` is accepted for the callers' symmetry and not used.
+    """
+    del f_e_hz
+    ts = params.drive.sample_time_s
+    return frequency_grid(2 * np.pi * 0.01, np.pi / ts, 4000)
 
 
 def _failures(point: SpeedPoint, criteria: Criteria) -> list[str]:
     m = point.margins
     where = f"at {point.f_e_hz:g} Hz electric"
     out = []
+    if not point.steady_ok:
+        out.append(
+            f"V_q {point.steady_vq_v:.3g} V needed to hold the speed {where} exceeds the "
+            f"V_q limit {point.vq_limit_v:.3g} V"
+        )
     if not point.stable:
         out.append(f"unstable {where} (closed-loop pole radius {point.pole_radius_max:.6f})")
     if not m.pm_deg >= criteria.pm_min_deg:
@@ -180,8 +198,10 @@ def simulate_steps(
     Returns
     -------
     dict
-        ``t_s`` (N,), and (batch, N) arrays ``omega_rad_s`` (plant speed at the
-        samples) and ``v_q_v`` (controller output).
+        ``t_s`` (N,), and (batch, N) arrays ``speed_rad_s`` (the mean speed over
+        the last period, Ω_meas: what the loop regulates), ``omega_rad_s`` (the
+        shaft speed at the sample instants, which the ripple within the hold
+        keeps slightly apart from the mean) and ``v_q_v`` (controller output).
     """
     ts = controller.ts_s
     n_steps = math.ceil(duration_s / ts)
@@ -197,15 +217,17 @@ def simulate_steps(
     state = controller.init_state(batch)
     theta_last = np.zeros(batch)
     omega = np.empty((batch, n_steps))
+    speed = np.empty((batch, n_steps))
     v_q = np.empty((batch, n_steps))
     for k in range(n_steps):
         theta = np.einsum("bi,bi->b", c_theta, x)
         omega[:, k] = np.einsum("bi,bi->b", c_omega, x)
         omega_meas = (theta - theta_last) / ts
+        speed[:, k] = omega_meas
         theta_last = theta
         v_q[:, k] = controller.speed_law(state, omega_meas, omega_ref)
         x = np.einsum("bij,bj->bi", a, x) + bq * v_q[:, k : k + 1] + bt
-    return {"t_s": np.arange(n_steps) * ts, "omega_rad_s": omega, "v_q_v": v_q}
+    return {"t_s": np.arange(n_steps) * ts, "speed_rad_s": speed, "omega_rad_s": omega, "v_q_v": v_q}
 
 
 def horizon_s(crossover_w_rad_s: float) -> float:
@@ -240,26 +262,24 @@ def verify(
     """
     criteria = criteria or Criteria()
     k = params.motor.gear_ratio
-    ts = params.drive.sample_time_s
-    grids = [_loop_grid(params, f_e) for f_e in speeds_hz]
-    # the rigid path does not depend on speed: one evaluation on every grid at once
-    rigid_all = rigid_theta_response(params, np.concatenate(grids), ts)
-    rigid_parts = np.split(rigid_all, np.cumsum([g.size for g in grids])[:-1])
+    asym = asymmetry_stiffness_nm_per_rad(params)
     points: list[SpeedPoint] = []
     loops: list[DiscreteLoop] = []
-    for f_e, grid, rigid in zip(speeds_hz, grids, rigid_parts, strict=True):
-        omega_e = 2 * np.pi * f_e
-        loop = DiscreteLoop(sampled_plant_matrices(params, omega_e), controller)
+    for f_e in speeds_hz:
+        grid = loop_grid(params, f_e)
+        plant = sampled_plant_matrices(params, 2 * np.pi * f_e, vd_v=controller.vd_v)
+        loop = DiscreteLoop(plant, controller)
         lw = loop.response(grid)
         margins = loop_margins(loop.response, grid, nyquist=True)
         poles = loop.closed_loop_poles()
         radius = float(np.abs(poles).max())
         # asymmetry small-gain index (module docstring)
-        m_resp = loop.factor_response(grid) * rigid / (1 + lw)
-        _, dg_plus = asymmetry_response(params, grid + omega_e)
-        _, dg_minus = asymmetry_response(params, np.abs(grid - omega_e))
-        gamma = float(np.max(np.abs(m_resp) * np.maximum(np.abs(dg_plus), np.abs(dg_minus))))
-        points.append(SpeedPoint(float(f_e), margins, radius < 1.0, radius, gamma))
+        m_resp = plant.response("theta", "t_load", grid) / (1 + lw)
+        gamma = float(np.max(np.abs(m_resp)) * asym)
+        point = SpeedPoint(float(f_e), margins, radius < 1.0, radius, gamma)
+        point.steady_vq_v = plant.operating.vq_v
+        point.vq_limit_v = controller.vq_limit_v
+        points.append(point)
         loops.append(loop)
 
     stable = [i for i, p in enumerate(points) if p.stable]
@@ -279,14 +299,14 @@ def verify(
         t = sim["t_s"]
         lim = controller.vq_limit_v
         for j, i in enumerate(stable):
-            y = sim["omega_rad_s"][j]
+            y = sim["speed_rad_s"][j]
             vq = sim["v_q_v"][j]
             rise, settle, over = _metrics(t, y, step)
             peak = float(np.max(np.abs(vq)))
             points[i].step = StepMetrics(
                 step, rise, settle, over, peak, bool(peak >= lim * (1 - 1e-6))
             )
-            dip = sim["omega_rad_s"][nst + j]
+            dip = sim["speed_rad_s"][nst + j]
             peak_dip = float(np.max(np.abs(dip)))
             outside = np.flatnonzero(np.abs(dip) > SETTLING_BAND * peak_dip)
             rec = (
@@ -298,19 +318,3 @@ def verify(
     for p in points:
         p.failures = _failures(p, criteria)
     return points
-
-
-def asymmetry_peak_ratio(params: PadParams) -> tuple[float, float]:
-    """Peak |Δg(jω)| relative to peak |ḡ(jω)|, and peak |Δg| itself (ḡ(0) = 1)."""
-    m = params.motor
-    w = frequency_grid(
-        2 * np.pi * 1.0,
-        2 * np.pi * 10 * max(m.f_x_hz, m.f_y_hz),
-        2000,
-        dense_hz=(m.f_x_hz, m.f_y_hz),
-        dense_width_hz=100.0,
-        n_dense=2000,
-    )
-    g_mean, g_delta = asymmetry_response(params, w)
-    peak_delta = float(np.abs(g_delta).max())
-    return peak_delta / float(np.abs(g_mean).max()), peak_delta

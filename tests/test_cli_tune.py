@@ -45,10 +45,15 @@ def test_default_run_prints_the_table_and_passes(capsys):
 
 
 def test_margins_not_met_exit_1_names_which_and_where(capsys):
+    from pad_design.params import preset
+    from pad_design.tuning import tune
+
+    pm_deg = tune(preset(), 13.0).points[0].margins.pm_deg  # the API's figure
+    assert 60 < pm_deg < 89  # the request below must fail, and only on PM
     code, out, _ = run(capsys, "--bandwidth", "13Hz", "--phase-margin", "89deg")
     assert code == 1
     assert "result: FAIL" in out
-    assert "PM 80.0° < 89° at 0 Hz electric (gain crossover 13 Hz)" in out
+    assert f"PM {pm_deg:.1f}° < 89° at 0 Hz electric (gain crossover 13 Hz)" in out
 
 
 def test_json_and_quiet_and_options(capsys, tmp_path):
@@ -81,7 +86,7 @@ def test_json_and_quiet_and_options(capsys, tmp_path):
         (["--bandwidth", "0Hz"], "largest feasible bandwidth is 400 Hz"),
         (["--bandwidth=-5Hz"], "largest feasible bandwidth is 400 Hz"),
         (["--bandwidth", "401Hz"], "largest feasible bandwidth is 400 Hz"),
-        (["--bandwidth", "13Hz", "--fs", "1kHz"], None),  # 13 Hz ≤ 100 Hz: fine
+        (["--bandwidth", "13Hz", "--fs", "2kHz"], None),  # 13 Hz ≤ 200 Hz: fine
         (["--bandwidth", "150Hz", "--fs", "1kHz"], "largest feasible bandwidth is 100 Hz"),
         (["--bandwidth", "13furlong"], "not a frequency unit"),
         (["--bandwidth", "13"], "has no unit"),

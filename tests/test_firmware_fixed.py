@@ -258,7 +258,7 @@ def test_fixed_step_agrees_with_float_step_within_the_quantisation_bound(preset_
     omega_meas = delta.astype(F32) * ctl.constants["speed_scale"]
     alpha_f = ctl.electric_angle(counts, omega_meas).astype(np.float64)
     k, cpr = ctl.gear_ratio, ctl.counts_per_rev
-    half = 2 * ((np.mod(counts, cpr) * k) % cpr)
+    half = 2 * ((np.mod(counts, cpr) * k) % cpr) + k  # the middle of the count
     if ctl.angle_compensation:
         half = half + np.clip(delta * k * (2 * ctl.delay_samples + 1), -cpr, cpr)
     alpha_exact = math.pi * half / cpr
@@ -298,7 +298,7 @@ def test_closed_loop_speed_responses_agree(preset_params):
     def run(fixed: bool):
         x = np.zeros(plant.a.shape[0])
         st = fpc.init_state(1) if fixed else ctl.init_state(1)
-        omega, counts_seen, v_q_seen = (np.empty(n_steps) for _ in range(3))
+        omega, counts_seen, v_q_seen, theta = (np.empty(n_steps) for _ in range(4))
         for n in range(n_steps):
             counts = np.array([math.floor(plant.c[2] @ x * cpr / (2 * math.pi))])
             ref = omega_step if n >= 20 else 0.0
@@ -306,17 +306,19 @@ def test_closed_loop_speed_responses_agree(preset_params):
                 v_q = fpc.step(st, counts, fpc.to_q([ref]))[2][0] * fpc.lsb
             else:
                 v_q = float(ctl.step(st, counts, np.array([ref], F32))[2][0])
-            x = plant.a @ x + plant.b @ np.array([ctl.vd_v, v_q, 0.0])
+            x = plant.a @ x + plant.b @ np.array([0.0, v_q, 0.0])  # V_d at its set-point
             omega[n], counts_seen[n], v_q_seen[n] = plant.c[1] @ x, counts[0], v_q
-        return omega, counts_seen, v_q_seen
+            theta[n] = plant.c[2] @ x
+        return omega, counts_seen, v_q_seen, theta
 
-    om_f, cnt_f, vq_f = run(fixed=False)
-    om_q, cnt_q, vq_q = run(fixed=True)
+    om_f, cnt_f, vq_f, th_f = run(fixed=False)
+    om_q, cnt_q, vq_q, th_q = run(fixed=True)
 
     # the loop works: the mean speed over the last 500 steps is the reference (a position
     # loop on counts follows the integrated reference to within a count)
-    for om in (om_f, om_q):
-        assert np.mean(om[-500:]) == pytest.approx(omega_step, rel=0.01)
+    ts = ctl.ts_s
+    for th in (th_f, th_q):
+        assert (th[-1] - th[-501]) / (500 * ts) == pytest.approx(omega_step, rel=0.01)
     assert np.abs(vq_f).max() < ctl.vq_limit_v  # linear: V_q never saturates
 
     x, h = plant.b[:, 1].copy(), []

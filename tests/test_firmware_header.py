@@ -139,7 +139,9 @@ def test_header_carries_the_loop_constants_of_the_step():
         "speed_scale": "PAD_SPEED_SCALE_RAD_S_PER_COUNT",
         "angle_scale": "PAD_ANGLE_SCALE_RAD_PER_COUNT",
         "advance_s": "PAD_ANGLE_ADVANCE_S",
+        "angle_offset": "PAD_ANGLE_OFFSET_RAD",
     }
+    assert set(names) == set(consts)  # every constant of the step is in the header
     for key, name in names.items():
         assert _c_float(d[name]).view(np.uint32) == consts[key].view(np.uint32), name
     # independent closed forms of the preset: 4 kHz, k = 178, 40 000 counts/rev, circle limit
@@ -152,6 +154,7 @@ def test_header_carries_the_loop_constants_of_the_step():
         _c_float(d["PAD_SPEED_SCALE_RAD_S_PER_COUNT"]), 2 * np.pi / (40000 * 2.5e-4), rtol=1e-7
     )
     assert np.isclose(_c_float(d["PAD_ANGLE_ADVANCE_S"]), 178 * 1.5 * 2.5e-4, rtol=1e-7)
+    assert np.isclose(_c_float(d["PAD_ANGLE_OFFSET_RAD"]), 0.5 * 178 * 2 * np.pi / 40000, rtol=1e-7)
     assert d["PAD_INTEGRATOR_FORM_BACKWARD_EULER"] == "1"
     assert d["PAD_GAINS_TOOL_VERSION"] == f'"{__version__}"'
 
@@ -218,22 +221,32 @@ def test_q24_header_integers_and_quantisation_error():
 
 
 def test_crossover_after_quantisation_on_the_tuned_loop(tuned):
-    """Q12 moves Ki*Ts by +1.1 %; the crossover moves by 1/n of that, n the loop's slope.
+    """A coarse Q format moves Ki*Ts; the crossover moves by 1/n of that, n the loop's slope.
 
-    Locally |L| ~ Ki / (w sqrt(1 + (w/w_p)^2)) (integrator and mechanical pole w_p), so
-    n = 1 + x^2/(1 + x^2) with x = w_c/w_p.
+    Locally |L| ∝ Ki · ω^(−n) with n = −d ln|L| / d ln ω at the crossover, read off the
+    tuned loop's own frequency response (for a plain integrator and mechanical pole
+    n = 1 + x²/(1 + x²), x = ω_c/ω_p; the sample hold and delay bend it a little).
     """
-    from pad_design.model import rigid_coefficients
+    from pad_design.plant import DiscreteLoop, sampled_plant_matrices
 
     inputs = HeaderInputs.from_tuning(tuned, COMMAND)
-    fx = header_json(inputs, 12)["fixed_point"]
+    # the format among Q12..Q16 that moves Ki*Ts by the most: a visible shift
+    q_bits = max(
+        range(12, 17),
+        key=lambda q: abs(header_json(inputs, q)["fixed_point"]["constants"]["ki_ts"]["rel_error"]),
+    )
+    fx = header_json(inputs, q_bits)["fixed_point"]
     rel_ki = fx["constants"]["ki_ts"]["rel_error"]
     rel_fc = fx["crossover_after_quantisation_hz"] / inputs.crossover_hz - 1
-    x = 2 * np.pi * inputs.crossover_hz / rigid_coefficients(preset()).mechanical_pole_rad_s
-    n = 1 + x**2 / (1 + x**2)
-    assert abs(rel_ki) > 5e-3
-    assert rel_fc / rel_ki == pytest.approx(1 / n, abs=0.01)
-    text = render_header(inputs, 12)
+    ctl = tuned.controller
+    loop = DiscreteLoop(sampled_plant_matrices(tuned.params, 0.0, vd_v=ctl.vd_v), ctl)
+    w_c, eps = 2 * np.pi * inputs.crossover_hz, 1e-4
+    mag = np.abs(loop.response(np.array([w_c * (1 - eps), w_c * (1 + eps)])))
+    n = -(np.log(mag[1]) - np.log(mag[0])) / (np.log1p(eps) - np.log1p(-eps))
+    assert 1.0 < n < 2.0
+    assert abs(rel_ki) > 2e-3
+    assert rel_fc / rel_ki == pytest.approx(1 / n, rel=2e-3)
+    text = render_header(inputs, q_bits)
     assert _c_float(_defines(text)["PAD_CROSSOVER_QUANTISED_HZ"]) == np.float32(
         fx["crossover_after_quantisation_hz"]
     )

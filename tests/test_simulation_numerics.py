@@ -74,7 +74,7 @@ def test_step_halving_converges_at_fourth_order():
     assert e1 < 1e-3 * REF
 
 
-def test_energy_balance_within_one_percent():
+def _energy_imbalance(f_hz: float, amplitude_v: float, substeps: int):
     lever = Load(
         torque_nm=0.0,
         inertia_kgm2=0.0,
@@ -83,18 +83,33 @@ def test_energy_balance_within_one_percent():
         lever_zero_angle_rad=math.pi / 2,
     )
     model = PadModel(P, 1, loads=lever, track_energy=True)
-    drive = OpenLoopDrive(40.0, frequency_ramp(100.0, 0.0, 0.05), TS, K, 50.0)
-    res = simulate(model, drive, 0.15)
-    assert res.teeth_slipped_abs[0] == 0 and res.min_normal_force_n[0] > 0
-    assert res.mesh_saturated_s[0] == 0
-    x0 = model.initial_state(0.0, 0.0, 40.0)
+    drive = OpenLoopDrive(amplitude_v, frequency_ramp(f_hz, 0.0, 0.05), TS, K, 50.0)
+    res = simulate(model, drive, 0.15, substeps=substeps)
+    x0 = model.initial_state(0.0, 0.0, amplitude_v)
     x1 = res.final_state
     w_el, w_load, w_diss = x1[6, 0], x1[7, 0], x1[8, 0]
     d_stored = model.stored_energy(x1)[0] - model.stored_energy(x0)[0]
-    # electrical input (N V·u̇) + work of the load = dissipation + change of stored energy
-    imbalance = w_el + w_load - w_diss - d_stored
-    assert abs(imbalance) < 0.01 * w_el
     assert w_load < 0 and w_diss > 0.1 * w_el  # both terms matter, the test has teeth
+    # electrical input (N V·u̇) + work of the load = dissipation (impacts included) + Δ stored
+    return (w_el + w_load - w_diss - d_stored) / w_el, res
+
+
+def test_energy_balance_is_exact_while_engaged():
+    for f_hz in (20.0, 100.0):
+        rel, res = _energy_imbalance(f_hz, 40.0, 10)
+        assert res.contact_losses[0] == 0 and res.teeth_slipped_abs[0] == 0
+        assert abs(rel) < 1e-9
+
+
+def test_energy_balance_through_separations_and_impacts_converges_within_0p1_percent():
+    """500 Hz open loop at 40 V: the ring leaves the gear hundreds of times and slips teeth."""
+    errors = []
+    for substeps in (10, 20, 40):
+        rel, res = _energy_imbalance(500.0, 40.0, substeps)
+        assert res.contact_losses[0] > 100 and res.teeth_slipped_abs[0] > 0
+        errors.append(abs(rel))
+    assert errors[0] < 2e-3 and errors[-1] < 1e-3
+    assert errors[-1] < errors[0]  # the event location converges with the step
 
 
 @pytest.mark.parametrize("case", ["default", "fig7_pi_channel"])

@@ -84,6 +84,11 @@ _LOOP_CONSTANTS: dict[str, tuple[str, str, str]] = {
         "s",
         "k*(delay + 1/2)*Ts: electric angle advance = Omega_meas * this (0: off)",
     ),
+    "angle_offset": (
+        "PAD_ANGLE_OFFSET_RAD",
+        "rad",
+        "k*pi/CPR: half a count, added last (the floor-quantised count reads theta low)",
+    ),
 }
 
 
@@ -586,6 +591,12 @@ def render_header(
         "PAD_ANGLE_ADVANCE_LIMIT_RAD",
         format_f32(np.float32(math.pi)),
         "the angle advance is clamped to +-this (float32 pi) [rad]",
+    )
+    w.define(
+        "PAD_ANGLE_OFFSET_RAD",
+        format_f32(c.constants["angle_offset"]),
+        "k*pi/CPR: half a count of electric angle, added after the advance: the count "
+        "floor(theta*CPR/2pi) reads theta half a count low on average [rad]",
     )
 
     fx = s.get("fixed_point")

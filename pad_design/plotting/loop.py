@@ -13,7 +13,7 @@ import numpy as np
 
 from pad_design.io import atomic_open
 from pad_design.plant import DiscreteLoop, sampled_plant_matrices
-from pad_design.verification import STEP_ELECTRIC_HZ, _loop_grid, horizon_s, simulate_steps
+from pad_design.verification import STEP_ELECTRIC_HZ, loop_grid, horizon_s, simulate_steps
 
 if TYPE_CHECKING:
     from pad_design.tuning import TuningResult
@@ -51,7 +51,7 @@ def write_plots(result: TuningResult, directory: Path) -> list[Path]:
     fig, (ax_m, ax_p) = plt.subplots(2, 1, sharex=True, figsize=(8, 6))
     fig_n, ax_n = plt.subplots(figsize=(6, 6))
     for point, loop in zip(result.points, loops, strict=True):
-        w = _loop_grid(params, point.f_e_hz)
+        w = loop_grid(params, point.f_e_hz)
         lw = loop.response(w)
         label = f"{point.f_e_hz:g} Hz el."
         ax_m.semilogx(w / (2 * np.pi), 20 * np.log10(np.abs(lw)), label=label)
@@ -91,7 +91,7 @@ def write_plots(result: TuningResult, directory: Path) -> list[Path]:
             omega_step_rad_s=step,
         )
         for j, (p, _) in enumerate(stable):
-            ax_w.plot(sim["t_s"] * 1e3, sim["omega_rad_s"][j], label=f"{p.f_e_hz:g} Hz el.")
+            ax_w.plot(sim["t_s"] * 1e3, sim["speed_rad_s"][j], label=f"{p.f_e_hz:g} Hz el.")
             ax_v.plot(sim["t_s"] * 1e3, sim["v_q_v"][j])
         ax_w.legend(fontsize="small")
     ax_w.set_ylabel("Ω deviation (rad/s)")

@@ -125,12 +125,13 @@ class VectorDrive:
             np.zeros(batch),
         )
         self.queue: deque[DriveSample] = deque([hold] * self.controller.delay_samples)
+        self._vd_now: np.ndarray | None = None
 
     def sample(self, n: int, t_s: float, theta_rad: np.ndarray) -> DriveSample:
         """Run the controller at sample n and return the output applied now (after the delay)."""
         ref = _evaluate(self.speed_ref, t_s, self.batch)
         v_x, v_y, v_q = self.controller.step(
-            self.state, self.counts(theta_rad), ref, impl=self._step_impl
+            self.state, self.counts(theta_rad), ref, impl=self._step_impl, vd_v=self._vd_now
         )
         c = self.controller.constants
         in_limit = (
@@ -160,17 +161,23 @@ class VqDrive(VectorDrive):
         Supplies V_d, limits, scalings and delay (its gains are not used).
     vq_v
         Commanded V_q: constant, per-member array or ``fn(t_s)``.
+    vd_v
+        Commanded V_d (default the controller's set-point): constant, array or ``fn(t_s)``.
     """
 
-    def __init__(self, controller: SpeedController, vq_v: Schedule) -> None:
+    def __init__(
+        self, controller: SpeedController, vq_v: Schedule, vd_v: Schedule | None = None
+    ) -> None:
         from dataclasses import replace
 
         super().__init__(replace(controller, ki_v_per_rad=0.0, kp_v_s_per_rad=0.0), 0.0)
         self.vq_v = vq_v
+        self.vd_v = vd_v
 
     def sample(self, n: int, t_s: float, theta_rad: np.ndarray) -> DriveSample:
-        """Impose the commanded V_q for sample n and return the output applied now."""
+        """Impose the commanded V_d, V_q for sample n and return the output applied now."""
         self.state.integrator_v = _evaluate(self.vq_v, t_s, self.batch).astype(np.float32)
+        self._vd_now = None if self.vd_v is None else _evaluate(self.vd_v, t_s, self.batch)
         return super().sample(n, t_s, theta_rad)
 
 

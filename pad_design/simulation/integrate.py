@@ -6,9 +6,10 @@ samples the shaft angle and returns the voltage held over the period
 (zero-order hold); then one call of the compiled kernel
 (:func:`pad_design.simulation.kernel.advance_period`) runs all ``substeps`` RK4
 steps of size ``h = T_s / substeps`` for every batch member (arrays
-``(state, batch)``, prange over the batch). The contact quantities of each
-substep's first stage give the run's minimum F_N, mesh saturation and
-tooth-slip count without storing substeps; channels are recorded every
+``(state, batch)``, prange over the batch), switching between the engaged and
+the free ring at located events. The kernel keeps the run's minimum F_N,
+contact losses, time out of contact and tooth slips without storing substeps,
+and per period the F_N minimum and mean; channels are recorded every
 ``record_every`` periods into preallocated arrays.
 """
 
@@ -25,14 +26,27 @@ from pad_design.simulation import kernel as _kernel
 
 __all__ = ["PeriodStepper", "SimulationResult", "simulate"]
 
-CHANNELS = ("theta", "omega", "f_n", "delta_alpha", "v_x", "v_y", "v_q", "mesh_error", "r")
+#: recorded channels: ``f_n`` is the minimum over each period and ``f_n_mean`` its mean (N);
+#: ``rel_angle`` the free ring's angle relative to kθ at the period's start (0 engaged)
+CHANNELS = (
+    "theta",
+    "omega",
+    "f_n",
+    "f_n_mean",
+    "delta_alpha",
+    "v_x",
+    "v_y",
+    "v_q",
+    "rel_angle",
+    "r",
+)
 
 
 class PeriodStepper:
     """Advance a model's batch state over whole control periods with the compiled RK4.
 
-    Holds the kernel's scratch and the running summaries (min F_N, tooth
-    skips, mesh saturation) of one run.
+    Holds the kernel's scratch, the mode of each member and the running
+    summaries (min F_N, contact losses, tooth slips, time out of contact) of one run.
 
     Parameters
     ----------
@@ -48,15 +62,18 @@ class PeriodStepper:
         self.model = model
         self.substeps = substeps
         batch, n_state = model.batch, model.n_state
-        self.work = np.zeros((batch, 5, n_state))
-        #: rows: min F_N, previous mesh error, shaft angle at the first skip
-        self.summary = np.empty((3, batch))
-        self.summary[0] = np.inf
-        self.summary[1:] = np.nan
-        #: rows: net teeth slipped, all skips, substeps at the wedge limit
-        self.counts = np.zeros((3, batch), np.int64)
-        #: (F_N, mesh error, r) at the start of the last period
-        self.at_sample = np.zeros((3, batch))
+        kn = _kernel
+        self.work = np.zeros((batch, kn._W_ROWS, n_state))
+        #: 1 engaged, 0 free, per member
+        self.mode = model.initial_mode()
+        #: rows kernel.S_*: min F_N, relative angle in flight, last angle, θ at the first slip
+        self.summary = np.zeros((kn.S_COUNT, batch))
+        self.summary[kn.S_MIN_FN] = np.inf
+        self.summary[kn.S_THETA_SLIP] = np.nan
+        #: rows kernel.C_*: net teeth slipped, all slips, free substeps, contact losses
+        self.counts = np.zeros((kn.C_COUNT, batch), np.int64)
+        #: rows kernel.R_*: F_N min and mean over the last period, relative angle and r at its start
+        self.period = np.zeros((kn.R_COUNT, batch))
 
     def step(self, x: np.ndarray, v_x: np.ndarray, v_y: np.ndarray, ts_s: float) -> None:
         """Advance ``x`` (C-contiguous ``(n_state, batch)``) in place by one period ``ts_s``."""
@@ -69,10 +86,11 @@ class PeriodStepper:
             self.substeps,
             self.model.p,
             self.model.pm,
+            self.mode,
             self.work,
             self.summary,
             self.counts,
-            self.at_sample,
+            self.period,
         )
 
 
@@ -97,7 +115,10 @@ class SimulationResult:
     """Net teeth slipped (signed: positive when the ring runs ahead of the shaft)."""
     teeth_slipped_abs: np.ndarray
     """Every tooth skip counted once, either direction."""
-    mesh_saturated_s: np.ndarray
+    time_free_s: np.ndarray
+    """Time out of contact (the ring free), s."""
+    contact_losses: np.ndarray
+    """How many times the ring left the gear."""
     time_in_limit_s: np.ndarray
     theta_first_slip_rad: np.ndarray
     """Shaft angle at the first tooth skip (NaN: none): the stall angle of Fig. 8."""
@@ -201,8 +222,10 @@ def simulate(
             ch["v_y"][j] = out.v_y
             ch["v_q"][j] = out.v_q_cmd
         stepper.step(x, out.v_x, out.v_y, ts)
-        if keep:  # contact quantities at the sample instant
-            ch["f_n"][j], ch["mesh_error"][j], ch["r"][j] = stepper.at_sample
+        if keep:  # the period's contact quantities
+            per = stepper.period
+            ch["f_n"][j], ch["f_n_mean"][j] = per[_kernel.R_FN_MIN], per[_kernel.R_FN_MEAN]
+            ch["rel_angle"][j], ch["r"][j] = per[_kernel.R_REL_ANGLE], per[_kernel.R_RADIUS]
         if on_sample is not None and n % 100 == 0:
             on_sample(n, n_total)
     ref = getattr(drive, "speed_ref", None)
@@ -220,12 +243,13 @@ def simulate(
         duration_s=n_total * ts,
         t_s=np.arange(n_rec) * (record_every * ts) if n_rec else np.empty(0),
         channels=ch,
-        min_normal_force_n=summary[0].copy(),
-        teeth_slipped=counts[0].copy(),
-        teeth_slipped_abs=counts[1].copy(),
-        mesh_saturated_s=counts[2] * (ts / substeps),
+        min_normal_force_n=summary[_kernel.S_MIN_FN].copy(),
+        teeth_slipped=counts[_kernel.C_NET_TEETH].copy(),
+        teeth_slipped_abs=counts[_kernel.C_ALL_TEETH].copy(),
+        time_free_s=counts[_kernel.C_FREE_SUBSTEPS] * (ts / substeps),
+        contact_losses=counts[_kernel.C_LOSSES].copy(),
         time_in_limit_s=limit_steps * ts,
-        theta_first_slip_rad=summary[2].copy(),
+        theta_first_slip_rad=summary[_kernel.S_THETA_SLIP].copy(),
         delta_alpha_min_rad=da_min,
         delta_alpha_max_rad=da_max,
         final_state=x.copy(),

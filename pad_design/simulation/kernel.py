@@ -1,11 +1,14 @@
 """Compiled (numba) physics and RK4 kernel of the simulator: the one implementation.
 
-Nothing here is retyped: the ring accelerations, the rigid model (13) and the
-transform (12) are the generated functions of :mod:`pad_design._equations`
-compiled with ``numba.njit``; the load is :func:`pad_design.model.load_torque`
-compiled the same way. What is written here is the contact and mesh penalty
-(documented in :mod:`pad_design.simulation.model`), the shaft losses, and
-the classical RK4 over one control period.
+Nothing here is retyped: the engaged rigid model (13) with its normal force
+(13a) and tooth force, the free ring and the transform (12) are the generated
+functions of :mod:`pad_design._equations` compiled with ``numba.njit``; the load
+is :func:`pad_design.model.load_torque` compiled the same way. What is written
+here is the switching between the two modes (documented in
+:mod:`pad_design.simulation.model`: separation when F_N < |F_t| tan β, located
+within the RK4 step; re-engagement at r = ρ on the nearest tooth, with the
+momentum along the constraint conserved), the shaft losses, and the classical
+RK4 over one control period.
 
 Parameters reach the kernel as two float64 arrays: ``p`` (motor and contact
 constants, indexed by the ``P_*`` names) and ``pm`` (per-member values,
@@ -39,14 +42,24 @@ __all__ = ["advance_period", "contact_batch", "controller_step", "derivatives", 
 
 # ---- indices into p (constants) ----
 P_K, P_RHO, P_M_T, P_K_X, P_K_Y, P_D_X, P_D_Y, P_N = 0, 1, 2, 3, 4, 5, 6, 7
-P_B_VISC, P_T_COUL, P_OMEGA_S = 8, 9, 10
-P_K_C, P_C_C, P_K_M, P_C_M, P_MU, P_R_MIN, P_ENABLED, P_D_MEAN = 11, 12, 13, 14, 15, 16, 17, 18
-P_COUNT = 19
+P_B_VISC, P_T_COUL, P_OMEGA_S, P_TAN_BETA, P_ENABLED, P_D_MEAN = 8, 9, 10, 11, 12, 13
+P_COUNT = 14
 # ---- indices into pm (per member) ----
 M_J_SHAFT, M_TORQUE, M_LEVER_MASS, M_LEVER_LENGTH, M_LEVER_ZERO, M_USER = 0, 1, 2, 3, 4, 5
 M_COUNT = 6
-#: model kinds
+#: model kinds: the switching PAD model, and the engaged model that never separates
 KIND_FLEX, KIND_RIGID = 0, 1
+#: rows of ``summary`` (float, per member, whole run)
+S_MIN_FN, S_REL_ANGLE, S_LAST_E, S_THETA_SLIP = 0, 1, 2, 3
+S_COUNT = 4
+#: rows of ``counts`` (int, per member, whole run)
+C_NET_TEETH, C_ALL_TEETH, C_FREE_SUBSTEPS, C_LOSSES = 0, 1, 2, 3
+C_COUNT = 4
+#: rows of ``rec`` (float, per member, the last period)
+R_FN_MIN, R_FN_MEAN, R_REL_ANGLE, R_RADIUS = 0, 1, 2, 3
+R_COUNT = 4
+#: rows of the per-member scratch ``work[b]``
+_W_ROWS = 8
 
 _JIT_OPTIONS = {"cache": True, "error_model": "numpy"}
 
@@ -89,6 +102,7 @@ _CACHE_DIR = _cache_dir()
 _ring_acceleration = _jit(eq.ring_acceleration)
 _shaft_acceleration_dq = _jit(eq.shaft_acceleration_dq)
 _normal_force_dq = _jit(eq.normal_force_dq)
+_tooth_torque = _jit(eq.tooth_torque)
 _xy_to_dq = _jit(eq.xy_to_dq)
 _load_torque = _jit(rigid.load_torque)
 
@@ -113,65 +127,55 @@ def _shaft_torques(p, pm, b, theta, omega):
 
 
 @_jit
-def _contact(p, x):
-    """Contact and mesh of one member's state ``x`` (1-D).
+def _engaged(p, pm, b, x, v_x, v_y, out):
+    """dx/dt of an engaged member (rigid model (13)); returns (F_N, F_t) of the state.
 
-    Returns (r, f_n, e, e_dot, tau, saturated, f_x, f_y, delta, delta_dot).
+    The ring rows of ``out`` are its locked motion u = ρ(cos kθ, sin kθ)
+    differentiated; the caller re-projects them after each step.
     """
-    u_x, u_y, ud_x, ud_y, theta, omega = x[0], x[1], x[2], x[3], x[4], x[5]
-    r = max(math.hypot(u_x, u_y), p[P_R_MIN])
-    delta = r - p[P_RHO]
-    if p[P_ENABLED] == 0.0:
-        return r, 0.0, 0.0, 0.0, 0.0, False, 0.0, 0.0, delta, 0.0
-    k = p[P_K]
-    rho = p[P_RHO]
-    r2 = r * r
-    delta_dot = (u_x * ud_x + u_y * ud_y) / r
-    f_n = max(p[P_K_C] * delta + p[P_C_C] * delta_dot, 0.0) if delta > 0.0 else 0.0
-    e = _wrap(math.atan2(u_y, u_x) - k * theta)
-    e_dot = (u_x * ud_y - u_y * ud_x) / r2 - k * omega
-    tau_raw = -(rho * rho) * (p[P_K_M] * e + p[P_C_M] * e_dot)
-    cap = p[P_MU] * rho * f_n  # the two-flank wedge |F_t| ≤ F_N cot β
-    tau = min(max(tau_raw, -cap), cap)
-    f_over_r = f_n / r
-    f_x = -f_over_r * u_x - tau * u_y / r2
-    f_y = -f_over_r * u_y + tau * u_x / r2
-    return r, f_n, e, e_dot, tau, abs(tau_raw) > cap, f_x, f_y, delta, delta_dot
+    k, rho, m_t = p[P_K], p[P_RHO], p[P_M_T]
+    theta, omega = x[4], x[5]
+    t_load, t_loss = _shaft_torques(p, pm, b, theta, omega)
+    v_d, v_q = _xy_to_dq(v_x, v_y, k * theta)
+    omega_dot = _shaft_acceleration_dq(
+        omega,
+        theta,
+        v_d,
+        v_q,
+        t_load + t_loss,
+        k,
+        rho,
+        m_t,
+        pm[M_J_SHAFT, b],
+        p[P_K_X],
+        p[P_K_Y],
+        p[P_N],
+        p[P_D_MEAN],
+    )
+    f_n = _normal_force_dq(omega, theta, v_d, v_q, k, rho, m_t, p[P_K_X], p[P_K_Y], p[P_N])
+    lam = _tooth_torque(
+        omega, theta, v_x, v_y, omega_dot, k, rho, m_t, p[P_K_X], p[P_K_Y], p[P_N], p[P_D_MEAN]
+    )
+    c, s = math.cos(k * theta), math.sin(k * theta)
+    w, wd = k * omega, k * omega_dot
+    out[0] = -rho * w * s
+    out[1] = rho * w * c
+    out[2] = rho * (-w * w * c - wd * s)
+    out[3] = rho * (-w * w * s + wd * c)
+    out[4] = omega
+    out[5] = omega_dot
+    if x.shape[0] > 6:  # work integrals for the energy balance
+        out[6] = p[P_N] * (v_x * out[0] + v_y * out[1])  # electromechanical power N V·u̇
+        out[7] = t_load * omega
+        out[8] = p[P_D_MEAN] * (rho * w) ** 2 - t_loss * omega
+    return f_n, lam / rho
 
 
 @_jit
-def _deriv(kind, p, pm, b, x, v_x, v_y, out):
-    """dx/dt of member b into ``out``; returns (f_n, e, r, saturated) of the state."""
+def _free(p, pm, b, x, v_x, v_y, out):
+    """dx/dt of a member out of contact: the free ring (3) and the shaft with its load."""
     omega = x[5]
     t_load, t_loss = _shaft_torques(p, pm, b, x[4], omega)
-    if kind == KIND_RIGID:
-        k = p[P_K]
-        v_d, v_q = _xy_to_dq(v_x, v_y, k * x[4])
-        out[0] = 0.0
-        out[1] = 0.0
-        out[2] = 0.0
-        out[3] = 0.0
-        out[4] = omega
-        out[5] = _shaft_acceleration_dq(
-            omega,
-            x[4],
-            v_d,
-            v_q,
-            t_load + t_loss,
-            k,
-            p[P_RHO],
-            p[P_M_T],
-            pm[M_J_SHAFT, b],
-            p[P_K_X],
-            p[P_K_Y],
-            p[P_N],
-            p[P_D_MEAN],
-        )
-        f_n = _normal_force_dq(
-            omega, x[4], v_d, v_q, k, p[P_RHO], p[P_M_T], p[P_K_X], p[P_K_Y], p[P_N]
-        )
-        return f_n, 0.0, p[P_RHO], False
-    r, f_n, e, e_dot, tau, sat, f_x, f_y, _delta, delta_dot = _contact(p, x)
     a_x, a_y = _ring_acceleration(
         x[0],
         x[1],
@@ -179,8 +183,8 @@ def _deriv(kind, p, pm, b, x, v_x, v_y, out):
         x[3],
         v_x,
         v_y,
-        f_x,
-        f_y,
+        0.0,
+        0.0,
         p[P_M_T],
         p[P_K_X],
         p[P_K_Y],
@@ -193,69 +197,181 @@ def _deriv(kind, p, pm, b, x, v_x, v_y, out):
     out[2] = a_x
     out[3] = a_y
     out[4] = omega
-    out[5] = (-p[P_K] * tau + t_load + t_loss) / pm[M_J_SHAFT, b]  # shaft feels −k τ
-    if x.shape[0] > 6:  # work integrals for the energy balance
-        out[6] = p[P_N] * (v_x * x[2] + v_y * x[3])  # electromechanical power N V·u̇
+    out[5] = (t_load + t_loss) / pm[M_J_SHAFT, b]
+    if x.shape[0] > 6:
+        out[6] = p[P_N] * (v_x * x[2] + v_y * x[3])
         out[7] = t_load * omega
-        p_diss = p[P_D_X] * x[2] ** 2 + p[P_D_Y] * x[3] ** 2 - t_loss * omega
-        if p[P_ENABLED] != 0.0:
-            if f_n > 0.0:
-                p_diss += p[P_C_C] * delta_dot**2
-            p_diss += p[P_C_M] * p[P_RHO] ** 2 * e_dot**2
-        out[8] = p_diss
-    return f_n, e, r, sat
+        out[8] = p[P_D_X] * x[2] ** 2 + p[P_D_Y] * x[3] ** 2 - t_loss * omega
 
 
-def _advance_period(kind, x, v_x, v_y, h, substeps, p, pm, work, summary, counts, rec):
+@_jit
+def _deriv(engaged, p, pm, b, x, v_x, v_y, out):
+    """dx/dt of member b in its mode; returns (F_N, F_t) (zero out of contact)."""
+    if engaged:
+        return _engaged(p, pm, b, x, v_x, v_y, out)
+    _free(p, pm, b, x, v_x, v_y, out)
+    return 0.0, 0.0
+
+
+@_jit
+def _project(p, x):
+    """Put the ring of an engaged state on its orbit: u = ρ(cos kθ, sin kθ), u̇ = ρkΩ(−sin, cos)."""
+    k, rho = p[P_K], p[P_RHO]
+    c, s = math.cos(k * x[4]), math.sin(k * x[4])
+    w = k * x[5]
+    x[0], x[1] = rho * c, rho * s
+    x[2], x[3] = -rho * w * s, rho * w * c
+
+
+@_jit
+def _rk4(engaged, p, pm, b, x, v_x, v_y, h, w, xn):
+    """One RK4 step of size h from ``x`` into ``xn`` in one mode; returns (F_N, F_t) at x."""
+    n = x.shape[0]
+    k1, k2, k3, tmp = w[1], w[2], w[3], w[4]
+    f_n, f_t = _deriv(engaged, p, pm, b, x, v_x, v_y, k1)
+    for i in range(n):
+        tmp[i] = x[i] + 0.5 * h * k1[i]
+    _deriv(engaged, p, pm, b, tmp, v_x, v_y, k2)
+    for i in range(n):
+        tmp[i] = x[i] + 0.5 * h * k2[i]
+    _deriv(engaged, p, pm, b, tmp, v_x, v_y, k3)
+    for i in range(n):
+        tmp[i] = x[i] + h * k3[i]
+        k2[i] = k1[i] + 2.0 * (k2[i] + k3[i])  # k2 is free once k3 is known
+    _deriv(engaged, p, pm, b, tmp, v_x, v_y, k3)  # k3 now holds the last stage
+    for i in range(n):
+        xn[i] = x[i] + (h / 6.0) * (k2[i] + k3[i])
+    if engaged:
+        _project(p, xn)
+    return f_n, f_t
+
+
+@_jit
+def _margin(p, f_n, f_t):
+    """Engagement margin F_N − |F_t| tan β (N): the flanks hold the ring while it is ≥ 0."""
+    return f_n - abs(f_t) * p[P_TAN_BETA]
+
+
+@_jit
+def _track(p, x, summary, b):
+    """Accumulate the unwrapped angle of the free ring relative to kθ (electric rad)."""
+    e = _wrap(math.atan2(x[1], x[0]) - p[P_K] * x[4])
+    summary[S_REL_ANGLE, b] += _wrap(e - summary[S_LAST_E, b])
+    summary[S_LAST_E, b] = e
+
+
+@_jit
+def _engage(p, pm, b, x, summary, counts):
+    """Re-engage member b at r = ρ on the nearest tooth (plastic impact).
+
+    The teeth slipped are the nearest whole number of 2π in the relative angle
+    gathered in flight. The momentum along the constraint (the θ coordinate
+    with φ = kθ) is conserved: ``(J + M_T k²ρ²) Ω⁺ = J Ω⁻ + k M_T (u_x u̇_y − u_y u̇_x)``.
+    Returns the kinetic energy the impact dissipates (J).
+    """
+    k, rho, m_t = p[P_K], p[P_RHO], p[P_M_T]
+    j = pm[M_J_SHAFT, b]
+    teeth = round(summary[S_REL_ANGLE, b] / (2.0 * math.pi))
+    if teeth != 0:
+        counts[C_NET_TEETH, b] += teeth
+        counts[C_ALL_TEETH, b] += abs(teeth)
+        if math.isnan(summary[S_THETA_SLIP, b]):
+            summary[S_THETA_SLIP, b] = x[4]
+    ke0 = 0.5 * m_t * (x[2] ** 2 + x[3] ** 2) + 0.5 * j * x[5] ** 2
+    l_ring = m_t * (x[0] * x[3] - x[1] * x[2])
+    x[5] = (j * x[5] + k * l_ring) / (j + m_t * (k * rho) ** 2)
+    _project(p, x)
+    ke1 = 0.5 * m_t * (x[2] ** 2 + x[3] ** 2) + 0.5 * j * x[5] ** 2
+    return ke0 - ke1
+
+
+@_jit
+def _separate(summary, counts, b):
+    """Member b leaves contact now (on its orbit): the relative angle is tracked from zero."""
+    counts[C_LOSSES, b] += 1
+    summary[S_REL_ANGLE, b] = 0.0
+    summary[S_LAST_E, b] = 0.0
+
+
+@_jit
+def _substep(switching, p, pm, b, engaged, xb, vx, vy, h, w, summary, counts):
+    """Advance member b by h into ``w[5]``, switching modes at located events.
+
+    Returns (engaged after the step, F_N at the step's start).
+    """
+    xn, xs = w[5], w[6]
+    rho = p[P_RHO]
+    if engaged:
+        f_n0, f_t0 = _rk4(True, p, pm, b, xb, vx, vy, h, w, xn)
+        if not switching:
+            return True, f_n0
+        m0 = _margin(p, f_n0, f_t0)
+        if m0 >= 0.0:
+            f_n1, f_t1 = _deriv(True, p, pm, b, xn, vx, vy, w[7])
+            m1 = _margin(p, f_n1, f_t1)
+            if m1 >= 0.0:
+                return True, f_n0
+            frac = m0 / (m0 - m1)  # separation inside the step, located linearly
+            _rk4(True, p, pm, b, xb, vx, vy, frac * h, w, xs)
+            _separate(summary, counts, b)
+            _rk4(False, p, pm, b, xs, vx, vy, (1.0 - frac) * h, w, xn)
+            _track(p, xn, summary, b)
+            counts[C_FREE_SUBSTEPS, b] += 1
+            return False, f_n0
+        _separate(summary, counts, b)  # out of contact from the start of the step
+    _rk4(False, p, pm, b, xb, vx, vy, h, w, xn)
+    if switching:
+        counts[C_FREE_SUBSTEPS, b] += 1
+        r0, r1 = math.hypot(xb[0], xb[1]), math.hypot(xn[0], xn[1])
+        if r1 >= rho:  # back in contact inside the step: locate r = ρ, engage, go on engaged
+            frac = min(max((rho - r0) / (r1 - r0), 0.0), 1.0) if r1 > r0 else 0.0
+            _rk4(False, p, pm, b, xb, vx, vy, frac * h, w, xs)
+            _track(p, xs, summary, b)
+            loss = _engage(p, pm, b, xs, summary, counts)
+            if xs.shape[0] > 6:
+                xs[8] += loss  # the impact's loss joins the dissipated work
+            _rk4(True, p, pm, b, xs, vx, vy, (1.0 - frac) * h, w, xn)
+            return True, 0.0
+        _track(p, xn, summary, b)
+    return False, 0.0
+
+
+def _advance_period(kind, x, v_x, v_y, h, substeps, p, pm, mode, work, summary, counts, rec):
     """RK4 over one control period for every member (``substeps`` steps of ``h``).
 
-    ``work`` (batch, 5, n_state) is scratch. Running summaries are updated in
-    place: ``summary`` rows 0 min F_N, 1 previous mesh error (NaN: none yet),
-    2 shaft angle at the first tooth skip (NaN: none); ``counts`` rows 0 net
-    teeth slipped, 1 all skips, 2 substeps with the mesh at its wedge limit.
-    ``rec`` receives (F_N, mesh error, r) at the period's first instant.
+    ``mode`` (int64, per member) is 1 while engaged, 0 while free; it, the
+    running ``summary`` (rows ``S_*``) and ``counts`` (rows ``C_*``) are updated
+    in place. ``rec`` (rows ``R_*``) receives the period's F_N minimum and
+    trapezoidal mean (0 while free), and the relative angle and ring radius at
+    its start. ``work`` (batch, 8, n_state) is scratch.
     """
     n_state, batch = x.shape
-    rho = p[P_RHO]
+    switching = kind == KIND_FLEX and p[P_ENABLED] != 0.0
     for b in numba.prange(batch):
         w = work[b]
-        xb, k1, k2, k3, k4 = w[0], w[1], w[2], w[3], w[4]
+        xb, xn = w[0], w[5]
         for i in range(n_state):
             xb[i] = x[i, b]
         vx, vy = v_x[b], v_y[b]
+        engaged = mode[b] == 1
+        rec[R_REL_ANGLE, b] = 0.0 if engaged else summary[S_REL_ANGLE, b]
+        rec[R_RADIUS, b] = math.hypot(xb[0], xb[1])
+        fn_min = math.inf
+        fn_sum = 0.0
         for s in range(substeps):
-            f_n, e, r, sat = _deriv(kind, p, pm, b, xb, vx, vy, k1)
-            if s == 0:
-                rec[0, b] = f_n
-                rec[1, b] = e
-                rec[2, b] = r
-            if f_n < summary[0, b]:
-                summary[0, b] = f_n
-            if sat:
-                counts[2, b] += 1
-            e_prev = summary[1, b]
-            if not math.isnan(e_prev):
-                jump = e - e_prev
-                if abs(jump) > math.pi and r > 0.5 * rho:
-                    # e fell from +π to −π: the ring moved one tooth ahead of the shaft
-                    step = -1 if jump > 0 else 1
-                    counts[0, b] += step
-                    counts[1, b] += 1
-                    if math.isnan(summary[2, b]):
-                        summary[2, b] = xb[4]
-            summary[1, b] = e
+            engaged, f_n0 = _substep(
+                switching, p, pm, b, engaged, xb, vx, vy, h, w, summary, counts
+            )
+            fn_sum += 0.5 * f_n0 if s == 0 else f_n0
+            fn_min = min(fn_min, f_n0)
             for i in range(n_state):
-                k4[i] = xb[i] + 0.5 * h * k1[i]
-            _deriv(kind, p, pm, b, k4, vx, vy, k2)
-            for i in range(n_state):
-                k4[i] = xb[i] + 0.5 * h * k2[i]
-            _deriv(kind, p, pm, b, k4, vx, vy, k3)
-            for i in range(n_state):
-                k4[i] = xb[i] + h * k3[i]
-                k2[i] = k1[i] + 2.0 * (k2[i] + k3[i])  # k2 is free once k3 is known
-            _deriv(kind, p, pm, b, k4, vx, vy, k3)  # k3 now holds the last stage
-            for i in range(n_state):
-                xb[i] += (h / 6.0) * (k2[i] + k3[i])
+                xb[i] = xn[i]
+        f_end = _deriv(True, p, pm, b, xb, vx, vy, w[7])[0] if engaged else 0.0
+        fn_min = min(fn_min, f_end)
+        rec[R_FN_MIN, b] = fn_min
+        rec[R_FN_MEAN, b] = (fn_sum + 0.5 * f_end) / substeps
+        summary[S_MIN_FN, b] = min(summary[S_MIN_FN, b], fn_min)
+        mode[b] = 1 if engaged else 0
         for i in range(n_state):
             x[i, b] = xb[i]
 
@@ -278,39 +394,41 @@ advance_parallel = _jit(_renamed(_advance_period, "_advance_period_parallel"), p
 PARALLEL_MIN_BATCH = 16
 
 
-def advance_period(kind, x, v_x, v_y, h, substeps, p, pm, work, summary, counts, rec):
+def advance_period(kind, x, v_x, v_y, h, substeps, p, pm, mode, work, summary, counts, rec):
     """Advance ``x`` in place by one control period; see :func:`_advance_period`."""
     fn = advance_parallel if x.shape[1] >= PARALLEL_MIN_BATCH else advance_serial
-    fn(kind, x, v_x, v_y, h, substeps, p, pm, work, summary, counts, rec)
+    fn(kind, x, v_x, v_y, h, substeps, p, pm, mode, work, summary, counts, rec)
 
 
 @_jit
-def derivatives(kind, p, pm, x, v_x, v_y, out):
-    """dx/dt of every member (``x``, ``out``: (n_state, batch)); for reference integrators."""
+def derivatives(p, pm, x, v_x, v_y, mode, out):
+    """dx/dt of every member in its mode (``x``, ``out``: (n_state, batch)); for reference
+    integrators within one mode."""
     n_state, batch = x.shape
     xb = np.empty(n_state)
     ob = np.empty(n_state)
     for b in range(batch):
         for i in range(n_state):
             xb[i] = x[i, b]
-        _deriv(kind, p, pm, b, xb, v_x[b], v_y[b], ob)
+        _deriv(mode[b] == 1, p, pm, b, xb, v_x[b], v_y[b], ob)
         for i in range(n_state):
             out[i, b] = ob[i]
 
 
 @_jit
-def contact_batch(p, x):
-    """Contact quantities of every member: array (10, batch), rows as :func:`_contact`."""
+def contact_batch(p, pm, x, v_x, v_y, mode):
+    """Contact quantities of every member: array (4, batch) of r (m), F_N (N), F_t (N),
+    and the engagement margin F_N − |F_t| tan β (N); F_N = F_t = 0 out of contact."""
     n_state, batch = x.shape
-    out = np.empty((10, batch))
+    out = np.empty((4, batch))
     xb = np.empty(n_state)
+    ob = np.empty(n_state)
     for b in range(batch):
         for i in range(n_state):
             xb[i] = x[i, b]
-        r, f_n, e, e_dot, tau, sat, f_x, f_y, delta, delta_dot = _contact(p, xb)
-        out[0, b], out[1, b], out[2, b], out[3, b], out[4, b] = r, f_n, e, e_dot, tau
-        out[5, b] = 1.0 if sat else 0.0
-        out[6, b], out[7, b], out[8, b], out[9, b] = f_x, f_y, delta, delta_dot
+        f_n, f_t = _deriv(mode[b] == 1, p, pm, b, xb, v_x[b], v_y[b], ob)
+        out[0, b] = math.hypot(xb[0], xb[1])
+        out[1, b], out[2, b], out[3, b] = f_n, f_t, _margin(p, f_n, f_t)
     return out
 
 
@@ -347,6 +465,7 @@ def warm_up() -> float:
     t0 = time.perf_counter()
     p = np.ones(P_COUNT)
     pm = np.ones((M_COUNT, 2))
+    mode = np.ones(2, np.int64)
     for n_state in (6, 9):
         x = np.full((n_state, 2), 1e-5)
         v = np.zeros(2)
@@ -361,13 +480,14 @@ def warm_up() -> float:
                     1,
                     p,
                     pm,
-                    np.zeros((2, 5, n_state)),
-                    np.zeros((3, 2)),
-                    np.zeros((3, 2), np.int64),
-                    np.zeros((3, 2)),
+                    mode.copy(),
+                    np.zeros((2, _W_ROWS, n_state)),
+                    np.zeros((S_COUNT, 2)),
+                    np.zeros((C_COUNT, 2), np.int64),
+                    np.zeros((R_COUNT, 2)),
                 )
-            derivatives(kind, p, pm, x, v, v, np.empty_like(x))
-        contact_batch(p, x)
+        derivatives(p, pm, x, v, v, mode, np.empty_like(x))
+        contact_batch(p, pm, x, v, v, mode)
     f32 = np.ones(2, np.float32)
     one = np.float32(1.0)
     controller_step(
@@ -375,6 +495,7 @@ def warm_up() -> float:
         np.zeros(2, np.int64),
         np.ones(2, np.int64),
         f32,
+        one,
         one,
         one,
         one,

@@ -42,8 +42,8 @@ class PulloutReport:
     reasons
         Why it failed (empty when it passed).
     warnings
-        Margins used up without pull-out (e.g. the contact opened for an
-        instant within a ZOH period but the mesh held).
+        Margins used up without pull-out (e.g. the ring left the gear within a
+        ZOH period and dropped back into the same tooth gap).
     """
 
     mode: str
@@ -126,9 +126,13 @@ def pullout_report(
     reasons = []
     if slipped:
         reasons.append(f"{slipped} teeth slipped")
+    losses = int(result.contact_losses[index])
     warnings = (
-        ("contact opened at least once (F_N reached 0) without a tooth skip",)
-        if (min_fn <= 0 and not slipped)
+        (
+            f"the ring left the gear {losses} time(s), {result.time_free_s[index] * 1e3:.3g} ms "
+            "in all, and re-engaged on the same tooth",
+        )
+        if (losses and not slipped)
         else ()
     )
     if stalled:

@@ -20,6 +20,7 @@ from pad_design.symbolic.derivation import (
     dq_equations,
     dq_rotation,
     free_ring_equations,
+    hold_normal_force,
     symmetric,
 )
 
@@ -31,6 +32,7 @@ ARG_NAMES = {
     "Omegadot": "omega_dot",
     "theta": "theta",
     "alpha": "alpha",
+    "psi": "psi",
     "T": "torque",
     "V_x": "v_x",
     "V_y": "v_y",
@@ -106,6 +108,14 @@ def generated_functions() -> tuple[GeneratedFunction, ...]:
             ("Omega", "theta", "V_d", "V_q", "k", "rho", "M_T", "K_x", "K_y", "N"),
             (dq["normal_force"],),
             "F_N (N) in the rotating frame, eq. (13a) derived; the K_x ≠ K_y term varies at 2α.",
+        ),
+        GeneratedFunction(
+            "normal_force_hold",
+            ("Omega", "theta", "V_d", "V_q", "psi", "k", "rho", "M_T", "K_x", "K_y", "N"),
+            (hold_normal_force()["normal_force"],),
+            "F_N (N) while the held voltage vector (V_d, V_q) sits ψ ahead of the rotor's "
+            "d axis: the sampled form of (13a); its minimum over a hold is at an end of the "
+            "ψ interval.",
         ),
         GeneratedFunction(
             "shaft_acceleration_dq",

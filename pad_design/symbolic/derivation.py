@@ -37,6 +37,7 @@ __all__ = [
     "free_ring_equations",
     "symmetric",
     "to_dq",
+    "hold_normal_force",
     "torque_from_phase",
 ]
 
@@ -66,6 +67,7 @@ class _Symbols:
         self.th, self.al = sp.symbols("theta alpha", real=True)
         self.Vx, self.Vy, self.Vd, self.Vq = sp.symbols("V_x V_y V_d V_q", real=True)
         self.V, self.phi = sp.symbols("V phi", real=True)
+        self.psi = sp.Symbol("psi", real=True)  # applied angle minus rotor angle in a hold
         # Cartesian ring coordinates for the free (unconstrained) ring
         self.u_x = sp.Function("u_x", real=True)(self.t)
         self.u_y = sp.Function("u_y", real=True)(self.t)
@@ -305,6 +307,28 @@ def dq_equations() -> dict[str, sp.Expr]:
             )
         ),
     }
+
+
+@cache
+def hold_normal_force() -> dict[str, sp.Expr]:
+    """F_N under the sample hold: the sampled form of (13a).
+
+    The amplifiers hold ``V_xy = R(α̂)(V_d, V_q)`` over a period while the rotor
+    turns, so the rotor-frame voltage is ``R(ψ)(V_d, V_q)`` with ψ = α̂ − kθ(t)
+    sweeping an interval over the hold (its width ω_e T_s, its centre the
+    angle error of the prediction). Returns ``normal_force`` F_N(ψ) and
+    ``stationary_psi``, the ψ of its only extremum in (−π/2, π/2) when
+    V_d > 0: ``−atan(V_q/V_d)``, a maximum. So over any ψ interval shorter
+    than π the minimum of F_N lies at one of its ends.
+    """
+    fn = dq_equations()["normal_force"]
+    rotated = dq_rotation(S.psi) * sp.Matrix([S.Vd, S.Vq])
+    f_hold = sp.simplify(fn.subs({S.Vd: rotated[0], S.Vq: rotated[1]}, simultaneous=True))
+    dpsi = sp.simplify(sp.diff(f_hold, S.psi))
+    stationary = -sp.atan(S.Vq / S.Vd)
+    if sp.simplify(dpsi.subs(S.psi, stationary)) != 0:  # pragma: no cover - a derivation check
+        raise ArithmeticError("the hold's F_N extremum is not at −atan(V_q/V_d)")
+    return {"normal_force": f_hold, "dF_dpsi": dpsi, "stationary_psi": stationary}
 
 
 @cache

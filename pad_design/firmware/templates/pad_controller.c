@@ -107,6 +107,7 @@ void pad_ctrl_step(pad_ctrl_state_t *state, uint32_t counts, float omega_ref_rad
     adv = omega_meas * PAD_ANGLE_ADVANCE_S;
     adv = pad_clampf(adv, -PAD_ANGLE_ADVANCE_LIMIT_RAD, PAD_ANGLE_ADVANCE_LIMIT_RAD);
     angle = angle + adv;
+    angle = angle + PAD_ANGLE_OFFSET_RAD; /* the middle of the count */
 
     /* 4. inverse transform (12) (corrected) and the per-channel limit */
     pad_sincosf(angle, &s, &co);

@@ -127,8 +127,8 @@ void pad_ctrl_q_step(pad_ctrl_q_state_t *state, uint32_t counts, int32_t omega_r
     state->integrator_q = (int32_t)integ;
     v_q = pad_q_clamp((int64_t)p + integ, -lim, lim);
 
-    /* 3. electric angle exactly, in half counts of 2*pi/(2*CPR):
-       a = 2*((theta mod CPR)*k mod CPR) + clamp(delta*k*(2d + 1), +-CPR) */
+    /* 3. electric angle exactly, in half counts of 2*pi/(2*CPR), at the middle of the count:
+       a = 2*((theta mod CPR)*k mod CPR) + k + clamp(delta*k*(2d + 1), +-CPR) */
     m = pad_q_mod_cpr(delta);
     m = state->shaft_counts_mod + m; /* both in [0, CPR): no overflow */
     if (m >= PAD_ENCODER_COUNTS_PER_REV) {
@@ -136,7 +136,7 @@ void pad_ctrl_q_step(pad_ctrl_q_state_t *state, uint32_t counts, int32_t omega_r
     }
     state->shaft_counts_mod = m;
     e_counts = ((uint32_t)m * (uint32_t)PAD_GEAR_RATIO) % (uint32_t)PAD_ENCODER_COUNTS_PER_REV;
-    a = 2 * (int64_t)e_counts;
+    a = 2 * (int64_t)e_counts + PAD_GEAR_RATIO;
 #if PAD_ANGLE_COMPENSATION
     a += pad_q_clamp((int64_t)delta * ((int64_t)PAD_GEAR_RATIO * (2 * PAD_DELAY_SAMPLES + 1)), -cpr, cpr);
 #endif
