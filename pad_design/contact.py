@@ -53,8 +53,10 @@ __all__ = [
     "smallest_vd",
 ]
 
-#: default F_N,min margin (N): about 8 % of the preset's K_s ρ
-DEFAULT_CONTACT_MARGIN_N = 0.05
+#: default engagement margin (N), about 3 % of the preset's spring preload K_s ρ: the worst
+#: case (the encoder band's ends, the stiffer axis) is already in the minimum; this
+#: covers what the margin leaves out (the speed change over the delay, parameter error)
+DEFAULT_CONTACT_MARGIN_N = 0.02
 
 
 def psi_interval(
@@ -207,12 +209,15 @@ class ContactPoint:
         """One line naming speed and load when the set V_d is below the smallest V_d."""
         if self.passed:
             return None
-        need = "no V_d within the limit" if math.isinf(self.vd_min_v) else (
-            f"V_d ≥ {self.vd_min_v:.3g} V"
+        need = (
+            "no V_d within the limit"
+            if math.isinf(self.vd_min_v)
+            else (f"V_d ≥ {self.vd_min_v:.3g} V")
         )
         return (
             f"contact: V_d {self.vd_v:g} V leaves an engagement margin of "
-            f"{self.margin_load_n:.3g} N < {self.margin_n:g} N at {self.f_e_hz:g} Hz electric under a load of "
+            f"{self.margin_load_n:.3g} N < {self.margin_n:g} N at {self.f_e_hz:g} Hz electric "
+            "under a load of "
             f"{self.load_torque_nm * 1e3:.3g} mN·m (V_q {self.vq_load_v:.3g} V); needs {need}"
         )
 

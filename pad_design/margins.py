@@ -1,12 +1,13 @@
 """Loop margins that do not miss a crossing: dense scan plus root refinement.
 
-python-control 0.10.2's discrete-time ``stability_margins`` falls back to a
-coarse grid and misses the lightly damped resonance crossings, and its
-discrete ``bandwidth()`` evaluates at z = jω (see the notes). This module
-evaluates the loop on a dense logarithmic grid up to the Nyquist frequency
-(denser around given resonances), brackets every gain crossing (|L| = 1) and
-every phase crossing (Im L = 0 with Re L < 0), and refines each with
-:func:`scipy.optimize.brentq`.
+Why not python-control's: 0.10.2's discrete-time ``bandwidth()`` evaluates at
+z = jω (wrong for a discrete system), and its ``stability_margins`` takes its
+crossings from a frequency grid; on the engaged loops here it agreed with this
+routine within 0.05 (measured in review), but a grid decides whether a narrow
+crossing is seen. This module evaluates the loop on a dense logarithmic grid up
+to the Nyquist frequency (denser around given frequencies), brackets every gain
+crossing (|L| = 1) and every phase crossing (Im L = 0 with Re L < 0), and
+refines each with :func:`scipy.optimize.brentq`.
 
 The loop is passed as a callable ``L(w_rad_s) -> complex array`` so the same
 routine serves discrete loops (evaluated at z = exp(jωT_s)) and continuous ones.

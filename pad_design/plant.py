@@ -177,10 +177,7 @@ def free_ring_plant_matrices(params: PadParams) -> tuple[np.ndarray, np.ndarray,
     )
     basis = np.eye(6)  # u_x, u_y, u̇_x, u̇_y, v_x, v_y
     acc = np.array(
-        [
-            eq.ring_acceleration(*col[:4], col[4], col[5], 0.0, 0.0, *args)
-            for col in basis.T
-        ]
+        [eq.ring_acceleration(*col[:4], col[4], col[5], 0.0, 0.0, *args) for col in basis.T]
     ).T  # (2, 6): ∂(a_x, a_y)/∂(state, input)
     a = np.zeros((4, 4))
     a[0:2, 2:4] = np.eye(2)
@@ -646,7 +643,8 @@ class DiscreteLoop:
     """The sampled speed loop at one operating speed.
 
     ``L(z) = K(z) · P_θ(z)`` with ``K = C(z)(1 − z⁻¹)/T_s`` (:func:`loop_factor`) and
-    ``P_θ`` the sampled plant from the v_q command to θ (hold and delay included). Negative feedback:
+    ``P_θ`` the sampled plant from the v_q command to θ (hold and delay included).
+    Negative feedback:
     ``V_q = C(z)·(Ω_ref − Ω_meas)``.
 
     Attributes

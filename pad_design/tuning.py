@@ -24,6 +24,12 @@ from typing import Any
 import numpy as np
 
 from pad_design import __version__
+from pad_design.contact import (
+    DEFAULT_CONTACT_MARGIN_N,
+    ContactPoint,
+    contact_margins,
+    design_load_torque_nm,
+)
 from pad_design.controller import SpeedController
 from pad_design.errors import InfeasibleError, InputError
 from pad_design.margins import LoopMargins, loop_margins
@@ -160,6 +166,11 @@ class TuningResult:
         Pass criteria used.
     asymmetry_stiffness_nm_per_rad
         Amplitude k²ρ²|K_x − K_y| of the 2α stiffness of the x/y asymmetry.
+    contact
+        The sampled contact margin at each grid speed under the design load
+        (:func:`pad_design.contact.contact_margins`); a point below the margin fails.
+    contact_rated
+        The same at the motor's rated torque (braking), for information.
     command_line
         The command line that produced this result (None from the API).
     """
@@ -173,6 +184,8 @@ class TuningResult:
     points: list[SpeedPoint]
     criteria: Criteria
     asymmetry_stiffness_nm_per_rad: float
+    contact: list[ContactPoint] = field(default_factory=list)
+    contact_rated: list[ContactPoint] = field(default_factory=list)
     command_line: str | None = None
     rigid: RigidCoefficients = field(init=False)
 
@@ -186,13 +199,21 @@ class TuningResult:
 
     @property
     def passed(self) -> bool:
-        """True when every grid point is stable and meets every criterion."""
-        return all(p.passed for p in self.points)
+        """True when every grid point is stable, meets every criterion and keeps contact."""
+        return all(p.passed for p in self.points) and all(c.passed for c in self.contact)
 
     @property
     def failures(self) -> list[str]:
-        """Every failed criterion, naming the speed and frequency."""
-        return [f for p in self.points for f in p.failures]
+        """Every failed criterion, naming the speed and frequency (or the load)."""
+        out = [f for p in self.points for f in p.failures]
+        return out + [c.failure() for c in self.contact if not c.passed]
+
+    @property
+    def count_ripple_v(self) -> float:
+        """V_q step that one encoder count of Ω_meas causes: (Kp + Ki·T_s)·2π/(CPR·T_s) (V)."""
+        c = self.controller
+        one_count_rad_s = 2 * math.pi / (c.counts_per_rev * c.ts_s)
+        return (c.kp_v_s_per_rad + c.ki_v_per_rad * c.ts_s) * one_count_rad_s
 
     def _slack(self, p: SpeedPoint) -> float:
         if not p.stable:
@@ -253,6 +274,12 @@ class TuningResult:
                 f"{_fmt(ld.peak_dip_rad_s if ld else math.nan, '10.3g'):>10}  "
                 f"{p.asymmetry_index:6.3g}  {'yes' if p.passed else 'NO'}"
             )
+        lines += self._contact_table()
+        c1 = 2 * math.pi / (c.counts_per_rev * c.ts_s)
+        lines.append(
+            f"encoder: one count per sample is {c1:.4g} rad/s of speed; it steps V_q by "
+            f"{self.count_ripple_v:.3g} V"
+        )
         w = self.worst
         lines.append("")
         lines.append(
@@ -261,12 +288,40 @@ class TuningResult:
         )
         cr = self.criteria
         crit = f"PM ≥ {cr.pm_min_deg:g}°, GM ≥ {cr.gm_min_db:g} dB, Ms ≤ {cr.ms_max:g}"
+        if self.contact:
+            crit += f", contact margin ≥ {self.contact[0].margin_n:g} N"
         if self.passed:
             lines.append(f"result: PASS ({crit} at every speed)")
         else:
             lines.append(f"result: FAIL ({crit}):")
             lines += [f"  - {f}" for f in self.failures]
         return "\n".join(lines) + "\n"
+
+    def _contact_table(self) -> list[str]:
+        if not self.contact:
+            return []
+        c0 = self.contact[0]
+        rated = self.contact_rated
+        lines = [
+            "",
+            f"contact over one sample hold (sampled (13a), margin F_N − |F_t| tan β ≥ "
+            f"{c0.margin_n:g} N), V_d {c0.vd_v:g} V, design load "
+            f"{c0.load_torque_nm * 1e3:.3g} mN·m"
+            + (f", rated {rated[0].load_torque_nm * 1e3:.3g} mN·m" if rated else ""),
+            " f_e(Hz)  Vq_load(V)  FNmin(N)  margin(N)  margin@Vq_lim(N)  Vd_min(V)"
+            + ("  Vd_min_rated(V)" if rated else "")
+            + "  ok",
+        ]
+        for i, cp in enumerate(self.contact):
+            row = (
+                f" {cp.f_e_hz:7.4g}  {cp.vq_load_v:10.3g}  {cp.fn_min_load_n:8.3g}  "
+                f"{cp.margin_load_n:9.3g}  {cp.margin_limit_n:16.3g}  "
+                f"{_fmt(cp.vd_min_v, '9.3g', 'none'):>9}"
+            )
+            if rated:
+                row += f"  {_fmt(rated[i].vd_min_v, '15.3g', 'none'):>15}"
+            lines.append(row + f"  {'yes' if cp.passed else 'NO'}")
+        return lines
 
     def to_json(self) -> dict[str, Any]:
         """The table plus plant, gains and per-speed margins; SI, the unit named in each key."""
@@ -353,9 +408,29 @@ class TuningResult:
             },
             "passed": self.passed,
             "worst_speed_electric_hz": self.worst.f_e_hz,
+            "encoder_count_speed_rad_s": 2 * math.pi / (c.counts_per_rev * c.ts_s),
+            "encoder_count_vq_step_v": self.count_ripple_v,
+            "contact": [_contact_json(cp) for cp in self.contact],
+            "contact_rated_load": [_contact_json(cp) for cp in self.contact_rated],
             "points": [point(p) for p in self.points],
             "params": self.params.to_dict(),
         }
+
+
+def _contact_json(cp: ContactPoint) -> dict[str, Any]:
+    return {
+        "speed_electric_hz": cp.f_e_hz,
+        "load_torque_nm": cp.load_torque_nm,
+        "vq_load_v": cp.vq_load_v,
+        "normal_force_min_n": cp.fn_min_load_n,
+        "engagement_margin_min_n": cp.margin_load_n,
+        "vq_limit_v": cp.vq_limit_v,
+        "engagement_margin_at_vq_limit_n": cp.margin_limit_n,
+        "vd_v": cp.vd_v,
+        "vd_min_v": _num(cp.vd_min_v),
+        "required_margin_n": cp.margin_n,
+        "passed": cp.passed,
+    }
 
 
 def _check_speeds(params: PadParams, speeds_hz: Sequence[float]) -> tuple[float, ...]:
@@ -389,6 +464,7 @@ def tune(
     criteria: Criteria | None = None,
     design_speed_hz: float = 0.0,
     command_line: str | None = None,
+    contact_margin_n: float = DEFAULT_CONTACT_MARGIN_N,
 ) -> TuningResult:
     """Tune the speed controller for a crossover and verify it over a speed grid.
 
@@ -408,6 +484,10 @@ def tune(
         Electric speed at which the gain is solved (default standstill).
     command_line
         Recorded in the result (for reports and headers).
+    contact_margin_n
+        Engagement margin F_N − |F_t| tan β (N) the set V_d must keep over every
+        sample hold at every grid speed under the design load
+        (:func:`pad_design.contact.design_load_torque_nm`).
 
     Returns
     -------
@@ -423,9 +503,18 @@ def tune(
     speeds = _check_speeds(params, speeds_hz)
     criteria = criteria or Criteria()
     _check_criteria(criteria)
+    if not (math.isfinite(contact_margin_n) and contact_margin_n >= 0):
+        raise InputError(f"contact margin {contact_margin_n:g} N must be finite and ≥ 0 N")
     ctrl = design_controller(params, bandwidth_hz, controller, design_speed_hz)
     margins_at_design = design_margins(params, ctrl, design_speed_hz)
     points = verify(params, ctrl, speeds, criteria)
+    contact = contact_margins(params, ctrl, speeds, contact_margin_n)
+    rated_nm = -params.motor.rated_torque_nm
+    contact_rated = (
+        contact_margins(params, ctrl, speeds, contact_margin_n, rated_nm)
+        if rated_nm != design_load_torque_nm(params)
+        else []
+    )
     return TuningResult(
         params,
         ctrl,
@@ -436,6 +525,8 @@ def tune(
         points,
         criteria,
         asymmetry_stiffness_nm_per_rad(params),
+        contact,
+        contact_rated,
         command_line,
     )
 

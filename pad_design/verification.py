@@ -227,7 +227,12 @@ def simulate_steps(
         theta_last = theta
         v_q[:, k] = controller.speed_law(state, omega_meas, omega_ref)
         x = np.einsum("bij,bj->bi", a, x) + bq * v_q[:, k : k + 1] + bt
-    return {"t_s": np.arange(n_steps) * ts, "speed_rad_s": speed, "omega_rad_s": omega, "v_q_v": v_q}
+    return {
+        "t_s": np.arange(n_steps) * ts,
+        "speed_rad_s": speed,
+        "omega_rad_s": omega,
+        "v_q_v": v_q,
+    }
 
 
 def horizon_s(crossover_w_rad_s: float) -> float:

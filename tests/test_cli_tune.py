@@ -29,6 +29,9 @@ def test_default_run_prints_the_table_and_passes(capsys):
         "BW(Hz)",
         "settle(ms)",
         "worst point",
+        "contact over one sample hold",
+        "Vd_min(V)",
+        "one count per sample",
         "result: PASS",
     ):
         assert text in out
@@ -40,7 +43,7 @@ def test_default_run_prints_the_table_and_passes(capsys):
                 if ln.strip().split(" ")[0] in {"0", "100", "200", "300", "400", "500"}
             ]
         )
-        == 6
+        == 12  # the loop table and the contact table
     )
 
 
@@ -54,6 +57,16 @@ def test_margins_not_met_exit_1_names_which_and_where(capsys):
     assert code == 1
     assert "result: FAIL" in out
     assert f"PM {pm_deg:.1f}° < 89° at 0 Hz electric (gain crossover 13 Hz)" in out
+
+
+def test_slower_sampling_fails_on_contact_naming_speed_and_vd(capsys):
+    """At 2 kHz the hold is twice as long: the same V_d no longer keeps contact above 100 Hz."""
+    code, out, _ = run(capsys, "--bandwidth", "13Hz", "--fs", "2kHz")
+    assert code == 1
+    lines = [ln for ln in out.splitlines() if ln.strip().startswith("- contact:")]
+    assert lines and all("needs V_d ≥" in ln for ln in lines)
+    assert any("at 500 Hz electric" in ln for ln in lines)
+    assert not any("at 0 Hz electric" in ln or "at 100 Hz electric" in ln for ln in lines)
 
 
 def test_json_and_quiet_and_options(capsys, tmp_path):
@@ -86,12 +99,14 @@ def test_json_and_quiet_and_options(capsys, tmp_path):
         (["--bandwidth", "0Hz"], "largest feasible bandwidth is 400 Hz"),
         (["--bandwidth=-5Hz"], "largest feasible bandwidth is 400 Hz"),
         (["--bandwidth", "401Hz"], "largest feasible bandwidth is 400 Hz"),
-        (["--bandwidth", "13Hz", "--fs", "2kHz"], None),  # 13 Hz ≤ 200 Hz: fine
+        (["--bandwidth", "13Hz", "--fs", "8kHz"], None),  # 13 Hz ≤ 800 Hz: fine
         (["--bandwidth", "150Hz", "--fs", "1kHz"], "largest feasible bandwidth is 100 Hz"),
         (["--bandwidth", "13furlong"], "not a frequency unit"),
         (["--bandwidth", "13"], "has no unit"),
         (["--bandwidth", "13Hz", "--speeds", "0,x"], "--speeds"),
         (["--bandwidth", "13Hz", "--gain-margin", "abc"], "--gain-margin"),
+        (["--bandwidth", "13Hz", "--contact-margin", "1V"], "--contact-margin"),
+        (["--bandwidth", "13Hz", "--contact-margin", "-1mN"], "--contact-margin"),
         (["--bandwidth", "13Hz", "--params", "/nonexistent/p.toml"], "does not exist"),
     ],
 )

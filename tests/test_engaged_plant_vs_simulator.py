@@ -8,6 +8,7 @@ inside every hold up to 700 Hz electric (checked in each run: a run that lost co
 would compare something else).
 """
 
+import itertools
 import math
 
 import numpy as np
@@ -63,7 +64,9 @@ def open_loop_run(request):
     amp_d = 1.0
 
     def wave(t):
-        return np.sin(2 * math.pi * OPEN_F_HZ * (t - OPEN_T_ON)) if t >= OPEN_T_ON else 0 * OPEN_F_HZ
+        return (
+            np.sin(2 * math.pi * OPEN_F_HZ * (t - OPEN_T_ON)) if t >= OPEN_T_ON else 0 * OPEN_F_HZ
+        )
 
     def vq(t):
         return op.vq_v + np.concatenate([amp_q * wave(t), 0 * OPEN_F_HZ])
@@ -79,7 +82,7 @@ def open_loop_run(request):
 
 
 def test_open_loop_vq_to_speed_and_vd_to_normal_force_match_the_linear_plant(open_loop_run):
-    f_e, p, op, res, amp_q, amp_d = open_loop_run
+    f_e, p, _op, res, amp_q, amp_d = open_loop_run
     t = res.t_s
     n = OPEN_F_HZ.size
     # the scenario: engaged throughout the measurement, no tooth slipped, at the speed
@@ -125,7 +128,7 @@ def test_the_gain_falls_with_speed_as_the_hold_predicts():
         closed = g * math.sin(a) / a / (b + g * plant.operating.vq_v * K * s)
         assert abs(dc) == pytest.approx(closed, rel=0.01)
         gains.append(abs(dc))
-    assert all(x > y for x, y in zip(gains, gains[1:], strict=False))
+    assert all(x > y for x, y in itertools.pairwise(gains))
     assert gains[-1] < 0.9 * g / b
 
 
@@ -239,15 +242,17 @@ def test_predicted_smallest_vd_is_where_the_simulator_loses_contact(f_e):
 
     A braking load of 10 mN·m is ramped in; the run at V_d,min + 0.5 V keeps contact,
     at V_d,min − 0.5 V it loses it (and has reached the load: V_q at its steady value).
+    Losing contact inside a hold is not yet a slip: 3 V below, the ring still drops back
+    into the same tooth gap every time.
     """
     load = -10e-3
     w_e = 2 * math.pi * f_e
     vq = operating_point(P0, w_e, 10.0, load).vq_v
     vd_min = smallest_vd(P0, w_e, vq, 0.0, load)
     assert 10.0 < vd_min < 25.0
-    vds = np.array([vd_min - 0.5, vd_min + 0.5])
+    vds = np.array([vd_min - 0.5, vd_min + 0.5, vd_min - 3.0])
     for substeps in (10, 20):
-        losses = []
+        losses, slips = [], []
         for vd in vds:
             ctl = SpeedController.from_params(P0, 36.9, 0.0, float(vd))
             model = PadModel(
@@ -258,13 +263,15 @@ def test_predicted_smallest_vd_is_where_the_simulator_loses_contact(f_e):
             )
             assert res["v_q"][-1, 0] == pytest.approx(vq, rel=0.05)
             losses.append(int(res.contact_losses[0]))
+            slips.append(int(res.teeth_slipped_abs[0]))
         assert losses[0] > 0 and losses[1] == 0, (substeps, losses)
+        assert losses[2] > losses[0] and slips == [0, 0, 0]
     # and the margin the prediction sees at V_d,min is zero by construction
     assert hold_margins(P0, w_e, vd_min, vq, load)[1] == pytest.approx(0.0, abs=1e-6)
 
 
 def test_slow_sampling_makes_the_angle_prediction_unstable_in_both_models():
-    """At 1 kHz the V_d stiffness and the predicted angle form an unstable loop (plant and simulator)."""
+    """At 1 kHz the V_d stiffness and the predicted angle form an unstable loop, in both models."""
     for fs_hz, unstable in ((4000.0, False), (1000.0, True)):
         p = P0.replace(drive={"sample_rate_hz": fs_hz})
         radius = float(np.abs(np.linalg.eigvals(sampled_plant_matrices(p, 0.0).a)).max())

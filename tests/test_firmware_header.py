@@ -154,7 +154,9 @@ def test_header_carries_the_loop_constants_of_the_step():
         _c_float(d["PAD_SPEED_SCALE_RAD_S_PER_COUNT"]), 2 * np.pi / (40000 * 2.5e-4), rtol=1e-7
     )
     assert np.isclose(_c_float(d["PAD_ANGLE_ADVANCE_S"]), 178 * 1.5 * 2.5e-4, rtol=1e-7)
-    assert np.isclose(_c_float(d["PAD_ANGLE_OFFSET_RAD"]), 0.5 * 178 * 2 * np.pi / 40000, rtol=1e-7)
+    assert np.isclose(
+        _c_float(d["PAD_ANGLE_OFFSET_RAD"]), 0.5 * 178 * 2 * np.pi / 40000, rtol=1e-7
+    )
     assert d["PAD_INTEGRATOR_FORM_BACKWARD_EULER"] == "1"
     assert d["PAD_GAINS_TOOL_VERSION"] == f'"{__version__}"'
 
@@ -233,7 +235,9 @@ def test_crossover_after_quantisation_on_the_tuned_loop(tuned):
     # the format among Q12..Q16 that moves Ki*Ts by the most: a visible shift
     q_bits = max(
         range(12, 17),
-        key=lambda q: abs(header_json(inputs, q)["fixed_point"]["constants"]["ki_ts"]["rel_error"]),
+        key=lambda q: abs(
+            header_json(inputs, q)["fixed_point"]["constants"]["ki_ts"]["rel_error"]
+        ),
     )
     fx = header_json(inputs, q_bits)["fixed_point"]
     rel_ki = fx["constants"]["ki_ts"]["rel_error"]

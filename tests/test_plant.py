@@ -1,101 +1,178 @@
-"""The dq-frame plant: discretisation, frame shift, gains and the loop identity."""
+"""The engaged dq plant: closed forms, an independent linearisation, the free ring, the loop."""
+
+import math
 
 import control
 import numpy as np
 import pytest
+from scipy.integrate import solve_ivp
 
+from pad_design import _equations as eq
 from pad_design.controller import SpeedController
-from pad_design.model import rigid_coefficients
+from pad_design.model import normal_force_dq, rigid_coefficients
 from pad_design.params import preset
 from pad_design.plant import (
     DiscreteLoop,
-    asymmetry_response,
+    asymmetry_stiffness_nm_per_rad,
     dq_plant,
-    dq_plant_matrices,
+    free_ring_plant,
     loop_factor,
+    operating_point,
     sampled_plant,
     sampled_plant_matrices,
 )
 
 P = preset()
 TS = P.drive.sample_time_s
+K = P.motor.gear_ratio
 
 
-def test_sampled_plant_equals_python_control_c2d_with_delay():
-    omega_e = 2 * np.pi * 300
-    ours = sampled_plant(P, omega_e)
-    ref = control.c2d(dq_plant(P, omega_e), TS, "zoh")
-    n = ref.nstates
-    assert ours.input_labels == ["v_d", "v_q", "t_load"]
-    assert ours.output_labels == ["f_n", "omega", "theta"]
-    np.testing.assert_allclose(ours.A[:n, :n], ref.A, rtol=1e-10, atol=1e-14)
-    # one-sample delay: v_q enters a register that feeds the plant the next sample
-    np.testing.assert_allclose(ours.A[:n, n + 1], ref.B[:, 1], rtol=1e-10, atol=1e-14)
-    np.testing.assert_allclose(ours.B[:n, 2], ref.B[:, 2], rtol=1e-10, atol=1e-14)
-    assert ours.B[:n, 1].any() == False  # noqa: E712  (nothing reaches the plant at once)
-    # frequency responses agree with a z^-1 factor
-    w = np.array([2 * np.pi * 5, 2 * np.pi * 230, 2 * np.pi * 1100])
+def test_standstill_without_vd_is_the_rigid_plant_sampled_with_zoh_and_delay():
+    """With V_d = 0 and ω_e = 0 nothing rotates in the hold: c2d(dq_plant)·z^−d exactly."""
+    p = P.replace(drive={"vd_setpoint_v": 0.0})
+    ours = sampled_plant(p, 0.0)
+    ref = control.c2d(dq_plant(p, 0.0), TS, "zoh")
+    w = 2 * np.pi * np.geomspace(0.1, 1999, 60)
     z = np.exp(1j * w * TS)
-    h_ours = ours[2, 1].frequency_response(w).complex.ravel()
-    h_ref = ref[2, 1].frequency_response(w).complex.ravel()
-    np.testing.assert_allclose(h_ours, h_ref / z, rtol=1e-8)
+    for out in ("omega", "theta"):
+        a = ours[out, "v_q"].frequency_response(w).complex.ravel()
+        b = ref[out, "v_q"].frequency_response(w).complex.ravel() / z**P.drive.delay_samples
+        np.testing.assert_allclose(a, b, rtol=1e-7)  # RK4 in the period map: 3e-8 at Nyquist
 
 
-def test_mean_section_is_exact_frame_shift():
-    """G_dd + j G_qd = ḡ(s + jω_e): the complex-vector shift of the mean section."""
-    omega_e = 2 * np.pi * 500
-    a, b, _ = dq_plant_matrices(P, omega_e)
-    a8, b_d = a[:8, :8], b[:8, 0]
-    c_mean = np.array([0.5, 0, 0.5, 0])
-    c_d, c_q = np.r_[c_mean, np.zeros(4)], np.r_[np.zeros(4), c_mean]
-    w = 2 * np.pi * np.array([3.0, 150.0, 231.0, 700.0, 1230.0])
-    for wk in w:
-        x = np.linalg.solve(1j * wk * np.eye(8) - a8, b_d)
-        g_mean, _ = asymmetry_response(P, np.array([wk + omega_e]))
-        np.testing.assert_allclose(c_d @ x + 1j * (c_q @ x), g_mean[0], rtol=1e-9)
-
-
-def test_resonances_appear_at_f_res_plus_minus_f_e():
-    f_e = 500.0
-    a, _, _ = dq_plant_matrices(P, 2 * np.pi * f_e)
-    f_poles = np.sort(np.abs(np.linalg.eigvals(a[:8, :8]).imag) / (2 * np.pi))
-    m = P.motor
-    expected = []
-    for f, z in ((m.f_x_hz, m.zeta_x), (m.f_y_hz, m.zeta_y)):
-        fd = f * np.sqrt(1 - z**2)
-        expected += [fd - f_e, fd - f_e, fd + f_e, fd + f_e]
-    np.testing.assert_allclose(f_poles, np.sort(expected), rtol=1e-9)
-    assert 215 < f_poles[0] < 245 and 1200 < f_poles[-1] < 1250
-
-
-def test_dc_gains_match_rigid_coefficients():
+def test_continuous_plant_is_the_derived_rigid_model():
     rc = rigid_coefficients(P)
     sys = dq_plant(P, 0.0)
-    w = np.array([1e-6])
-    h_vq = sys[1, 1].frequency_response(w).complex.ravel()[0]
-    h_t = sys[1, 2].frequency_response(w).complex.ravel()[0]
-    assert h_vq.real == pytest.approx(rc.torque_constant_nm_per_v / rc.damping_nms, rel=1e-6)
-    assert h_t.real == pytest.approx(1 / rc.damping_nms, rel=1e-6)
-    # d axis: N per volt at standstill, no torque from v_d
-    h_fn = sys[0, 0].frequency_response(w).complex.ravel()[0]
-    assert h_fn.real == pytest.approx(P.motor.force_factor_n_per_v, rel=1e-6)
-    assert abs(sys[1, 0].frequency_response(w).complex.ravel()[0]) < 1e-9
+    assert sys.input_labels == ["v_d", "v_q", "t_load"]
+    assert sys.output_labels == ["f_n", "omega", "theta"]
+    # v_q → Ω is G/(J s + B); v_d → F_N is N; t_load → Ω is 1/(J s + B) (θ integrates)
+    g = sys(1e-9j)
+    assert g[1, 1].real == pytest.approx(rc.torque_constant_nm_per_v / rc.damping_nms, rel=1e-9)
+    assert g[0, 0].real == pytest.approx(P.motor.force_factor_n_per_v, rel=1e-9)
+    assert g[1, 2].real == pytest.approx(1 / rc.damping_nms, rel=1e-9)
+    assert np.sort(sys.poles().real)[0] == pytest.approx(-rc.mechanical_pole_rad_s, rel=1e-12)
 
 
 def test_centrifugal_sensitivity_enters_normal_force_output():
-    omega_e = 2 * np.pi * 200
-    _, _, c = dq_plant_matrices(P, omega_e)
+    omega_e = 2 * np.pi * 300
+    c = dq_plant(P, omega_e).C
     m = P.motor
-    omega0 = omega_e / m.gear_ratio
-    # ∂/∂Ω of M_T ρ k² Ω² (eq. (13a)) by finite difference of the model function
-    from pad_design.model import normal_force_dq
-
-    h = 1e-4
+    omega0 = omega_e / K
+    assert c[0, 0] == pytest.approx(2 * K**2 * m.total_mass_kg * m.orbit_radius_m * omega0)
+    h = 1e-3
     fd = (
         normal_force_dq(P, omega0 + h, 0.0, 10.0, 0.0)
         - normal_force_dq(P, omega0 - h, 0.0, 10.0, 0.0)
     ) / (2 * h)
-    assert c[0, 8] == pytest.approx(fd, rel=1e-6)
+    assert c[0, 0] == pytest.approx(fd, rel=1e-6)
+
+
+def _period_map_solve_ivp(p, op, z, u):
+    """One period of the sampled drive, written again here and integrated by DOP853."""
+    m, d = p.motor, p.drive
+    k, delay = m.gear_ratio, d.delay_samples
+    adv = delay + 0.5
+    theta, omega, theta_prev = z[:3]
+    regs = [z[3 + 3 * i : 6 + 3 * i] for i in range(delay)]
+    alpha_cmd = k * theta + adv * k * (theta - theta_prev)
+    queue = [(u[0], u[1], alpha_cmd), *[tuple(r) for r in regs]]
+    v_x, v_y = eq.dq_to_xy(*queue[delay])
+    ks = m.stiffness_mean_n_per_m
+    j_r = m.shaft_inertia_kgm2 + p.load.total_inertia_kgm2
+    t_ext = u[2] - m.coulomb_nm * np.sign(op.omega_e_rad_s)
+
+    def rhs(_t, x):
+        v_d, v_q = eq.xy_to_dq(v_x, v_y, k * x[0])
+        torque = t_ext - m.viscous_nms * x[1]
+        acc = eq.shaft_acceleration_dq(
+            x[1],
+            x[0],
+            v_d,
+            v_q,
+            torque,
+            k,
+            m.orbit_radius_m,
+            m.total_mass_kg,
+            j_r,
+            ks,
+            ks,
+            m.force_factor_n_per_v,
+            m.damping_mean_ns_per_m,
+        )
+        return [x[1], acc]
+
+    sol = solve_ivp(
+        rhs, (0, d.sample_time_s), [theta, omega], method="DOP853", rtol=1e-13, atol=1e-15
+    )
+    out = [sol.y[0, -1], sol.y[1, -1], theta]
+    for r in queue[:delay]:
+        out += list(r)
+    return np.array(out)
+
+
+def test_sampled_plant_is_the_jacobian_of_the_period_map_by_solve_ivp():
+    """Central differences of a solve_ivp period map (independent code) give A and B."""
+    omega_e = 2 * np.pi * 300
+    sp = sampled_plant_matrices(P, omega_e)
+    op = sp.operating
+    step = omega_e / K * TS
+    z0 = np.array([0.0, op.omega_sample_rad_s, -step, op.vd_v, op.vq_v, K * (-step + 1.5 * step)])
+    u0 = np.array([op.vd_v, op.vq_v, op.load_torque_nm])
+    # the orbit is periodic: one period shifts θ by Ω0 T_s and the registers by ω_e T_s
+    z1 = _period_map_solve_ivp(P, op, z0, u0)
+    shift = np.array([step, 0, step, 0, 0, K * step])
+    np.testing.assert_allclose(z1 - z0, shift, atol=1e-7)  # RK4 vs DOP853: 2e-8 rad/s
+    h = np.array([1e-6, 1e-3, 1e-6, 1e-3, 1e-3, 1e-5, 1e-3, 1e-3, 1e-7])
+    jac = np.empty((6, 9))
+    for i in range(9):
+        e = np.zeros(9)
+        e[i] = h[i]
+        zp = _period_map_solve_ivp(P, op, z0 + e[:6], u0 + e[6:])
+        zm = _period_map_solve_ivp(P, op, z0 - e[:6], u0 - e[6:])
+        jac[:, i] = (zp - zm) / (2 * h[i])
+    np.testing.assert_allclose(sp.a, jac[:, :6], rtol=1e-5, atol=1e-7)
+    np.testing.assert_allclose(sp.b, jac[:, 6:], rtol=1e-5, atol=1e-7)
+
+
+def test_operating_point_holds_the_speed_against_load_and_losses():
+    rc = rigid_coefficients(P)
+    for f_e, load in ((100.0, 0.0), (300.0, -5e-3), (500.0, -10e-3)):
+        op = operating_point(P, 2 * np.pi * f_e, 10.0, load)
+        omega0 = 2 * np.pi * f_e / K
+        # to first order the mean torque G·V_q·sinc(ω_e T_s/2) balances B Ω + Coulomb − load
+        a = np.pi * f_e * TS
+        need = rc.damping_nms * omega0 + P.motor.coulomb_nm - load
+        assert rc.torque_constant_nm_per_v * op.vq_v * np.sin(a) / a == pytest.approx(
+            need, rel=0.05
+        )
+        assert op.vq_v > need / rc.torque_constant_nm_per_v  # the hold costs torque
+
+
+def test_free_ring_peaks_at_720_and_740_hz_with_the_modal_width():
+    sys = free_ring_plant(P)
+    m = P.motor
+    for out, inp, f_res, zeta in (
+        ("u_x", "v_x", m.f_x_hz, m.zeta_x),
+        ("u_y", "v_y", m.f_y_hz, m.zeta_y),
+    ):
+        f = np.linspace(f_res - 60, f_res + 60, 24001)
+        mag = np.abs(sys[out, inp].frequency_response(2 * np.pi * f).complex.ravel())
+        peak = f[np.argmax(mag)]
+        assert peak == pytest.approx(f_res * math.sqrt(1 - 2 * zeta**2), abs=0.01)
+        half = f[mag >= mag.max() / math.sqrt(2)]
+        assert half[-1] - half[0] == pytest.approx(2 * zeta * f_res, rel=0.01)  # −3 dB width
+        static = m.force_factor_n_per_v / (m.total_mass_kg * (2 * np.pi * f_res) ** 2)
+        assert abs(control.dcgain(sys[out, inp])) == pytest.approx(static, rel=1e-9)
+    # no cross-coupling: the axes are independent with the rotor removed
+    assert abs(control.dcgain(sys["u_x", "v_y"])) == 0.0
+
+
+def test_asymmetry_stiffness_closed_form_and_zero_for_equal_axes():
+    m = P.motor
+    closed = K**2 * m.orbit_radius_m**2 * abs(m.stiffness_x_n_per_m - m.stiffness_y_n_per_m)
+    assert asymmetry_stiffness_nm_per_rad(P) == pytest.approx(closed, rel=1e-6)
+    sym = P.replace(motor={"f_y_hz": m.f_x_hz})
+    assert asymmetry_stiffness_nm_per_rad(sym) == pytest.approx(0.0, abs=1e-12)
 
 
 def test_integral_loop_is_a_proportional_position_loop():
@@ -104,7 +181,7 @@ def test_integral_loop_is_a_proportional_position_loop():
     num, den = loop_factor(ctrl)
     np.testing.assert_allclose(num, [ki], rtol=1e-12)
     np.testing.assert_allclose(den, [1.0])
-    # L(z) = Ki z^-d P_θ(z), against C(z)·(1 − z⁻¹)/T_s·z^-d·P_θ built with python-control
+    # L(z) = Ki P_θ(z), against C(z)·(1 − z⁻¹)/T_s·P_θ with python-control's evaluation
     omega_e = 2 * np.pi * 100
     loop = DiscreteLoop(sampled_plant_matrices(P, omega_e), ctrl)
     w = 2 * np.pi * np.geomspace(0.1, 1999, 50)
@@ -112,8 +189,8 @@ def test_integral_loop_is_a_proportional_position_loop():
     c_num, c_den = ctrl.error_to_vq()
     c_meas = np.polyval(c_num, z) / np.polyval(c_den, z) * (1 - 1 / z) / TS
     np.testing.assert_allclose(c_meas, ki, rtol=1e-9)
-    p_theta = control.c2d(dq_plant(P, omega_e), TS, "zoh")[2, 1]
-    ref = c_meas / z * p_theta.frequency_response(w).complex.ravel()
+    p_theta = sampled_plant(P, omega_e)["theta", "v_q"]
+    ref = c_meas * p_theta.frequency_response(w).complex.ravel()
     np.testing.assert_allclose(loop.response(w), ref, rtol=1e-8)
 
 
@@ -123,14 +200,3 @@ def test_pi_loop_factor():
     z = np.exp(1j * 0.3)
     expected = (0.01 * (z - 1) + 30.0 * TS * z) / (TS * z)
     assert np.polyval(num, z) / np.polyval(den, z) == pytest.approx(expected, rel=1e-12)
-
-
-def test_asymmetry_is_zero_for_equal_axes_and_large_at_the_split():
-    sym = P.replace(motor={"f_y_hz": P.motor.f_x_hz, "zeta_y": P.motor.zeta_x})
-    w = 2 * np.pi * np.linspace(1, 2000, 500)
-    assert np.abs(asymmetry_response(sym, w)[1]).max() == 0.0
-    # at 720 Hz: g_x = 1/(2jζ), g_y = ω_y²/(ω_y² − ω_x² + 2jζ ω_y ω_x)
-    wx, wy, z = 2 * np.pi * 720, 2 * np.pi * 740, 0.02
-    gx, gy = 1 / (2j * z), wy**2 / (wy**2 - wx**2 + 2j * z * wy * wx)
-    _, d720 = asymmetry_response(P, np.array([wx]))
-    assert d720[0] == pytest.approx((gx - gy) / 2, rel=1e-12)

@@ -10,7 +10,7 @@ from scipy.optimize import brentq
 
 from pad_design.model import rigid_coefficients
 from pad_design.params import preset
-from pad_design.plant import DiscreteLoop, dq_plant, sampled_plant_matrices
+from pad_design.plant import DiscreteLoop, sampled_plant, sampled_plant_matrices
 from pad_design.tuning import bandwidth_for_settling, settling_time_s, tune
 from pad_design.verification import simulate_steps
 
@@ -25,18 +25,15 @@ def result():
 
 
 def _independent_loop(params, ki, kp, f_e_hz, w):
-    """L on a grid from python-control's c2d and tf algebra (not pad_design.plant's numpy)."""
+    """L on a grid from python-control's evaluation of the sampled plant and tf algebra
+    (not pad_design.plant's modal numpy); the plant itself is checked against
+    solve_ivp in tests/test_plant.py and against the simulator in
+    tests/test_engaged_plant_vs_simulator.py."""
     ts = params.drive.sample_time_s
-    p_theta = control.c2d(dq_plant(params, 2 * np.pi * f_e_hz), ts, "zoh")[2, 1]
+    p_theta = sampled_plant(params, 2 * np.pi * f_e_hz)[2, 1]
     z = np.exp(1j * w * ts)
     c = kp + ki * ts * z / (z - 1)
-    return (
-        c
-        * (1 - 1 / z)
-        / ts
-        * z ** (-params.drive.delay_samples)
-        * (p_theta.frequency_response(w).complex.ravel())
-    )
+    return c * (1 - 1 / z) / ts * p_theta.frequency_response(w).complex.ravel()
 
 
 def test_13hz_request_gives_13hz_crossover_on_the_discrete_loop(result):
@@ -62,9 +59,14 @@ def test_reported_margins_agree_with_a_fine_grid_numpy_check(result):
 
 
 def test_bandwidth_reproducing_fig6_settling_matches_closed_form():
-    """Fig. 6 settles in ≈ 75 ms. Closed form: J s² + B s + K G = 0 (rigid loop), 2 % settling."""
+    """Fig. 6 settles in ≈ 75 ms. Closed form: J s² + B s + K G = 0 (rigid loop), 2 % settling.
+
+    With V_d = 0 the sampled plant is the rigid one (no synchronous stiffness in the
+    hold), so the closed form applies up to sampling and delay; with the preset's
+    V_d = 10 V the hold adds dynamics and the bandwidth for 75 ms moves (reported).
+    """
     settling_s = 0.075
-    f_bw = bandwidth_for_settling(P, settling_s)
+    no_vd = P.replace(drive={"vd_setpoint_v": 0.0})
     rc = rigid_coefficients(P)
     j, b = rc.inertia_kgm2, rc.damping_nms
 
@@ -79,12 +81,16 @@ def test_bandwidth_reproducing_fig6_settling_matches_closed_form():
         return brentq(lambda t: y(t) - 0.98, 1e-6, 10.0)
 
     f_closed = brentq(lambda f: settling_of(f) - settling_s, 2.0, 18.0)
+    f_bw = bandwidth_for_settling(no_vd, settling_s)
     assert f_bw == pytest.approx(f_closed, rel=0.05)  # sampling and delay make the rest
     # and roughly the first-order estimate ω_c ≈ ln(50)/t_s of the paper's "first order"
     assert f_bw == pytest.approx(math.log(50) / settling_s / (2 * math.pi), rel=0.15)
     # the 13 Hz default settles faster than ln(50)/ω_c: the 90 Hz mechanical pole
-    assert settling_time_s(P, 13.0) == pytest.approx(settling_of(13.0), rel=0.05)
-    assert settling_time_s(P, 13.0) < math.log(50) / (2 * math.pi * 13.0)
+    assert settling_time_s(no_vd, 13.0) == pytest.approx(settling_of(13.0), rel=0.05)
+    assert settling_time_s(no_vd, 13.0) < math.log(50) / (2 * math.pi * 13.0)
+    # the preset's V_d = 10 V: still a first-order-like loop within 15 % of the estimate
+    f_preset = bandwidth_for_settling(P, settling_s)
+    assert f_preset == pytest.approx(math.log(50) / settling_s / (2 * math.pi), rel=0.15)
 
 
 def test_lever_load_integral_design_solves_and_shows_the_lost_margin():
@@ -106,10 +112,11 @@ def test_lever_load_integral_design_solves_and_shows_the_lost_margin():
     assert pi.controller.kp_v_s_per_rad / pi.controller.ki_v_per_rad == pytest.approx(
         rc.inertia_kgm2 / rc.damping_nms
     )
-    # the PI's proportional gain lifts the frame-shifted resonance f_res − f_e (220–240 Hz)
+    # the engaged plant has no frame-shifted bender resonance: at 500 Hz electric the PI's
+    # gain margin is set by the sampling (its phase crossover lies near Nyquist), and passes
     m500 = pi.points[1].margins
-    assert m500.gm_db < 6.0 and 200 < m500.gm_w_rad_s / (2 * np.pi) < 245
-    assert any("GM" in f and "500 Hz electric" in f for f in pi.failures)
+    assert m500.gm_db > 20.0 and m500.gm_w_rad_s / (2 * np.pi) > 400.0
+    assert not any("GM" in f for f in pi.failures)
 
 
 def test_time_domain_matches_python_control_closed_loop():
@@ -120,20 +127,19 @@ def test_time_domain_matches_python_control_closed_loop():
     loop = DiscreteLoop(sampled_plant_matrices(P, omega_e), c)
     step = 0.5  # rad/s: far from the V_q limit
     sim = simulate_steps([loop], c, 0.1, omega_step_rad_s=step)
-    plant = control.c2d(dq_plant(P, omega_e), TS, "zoh")
+    plant = sampled_plant(P, omega_e)  # hold and delay inside
     p_vq = plant[[1, 2], 1]  # v_q → (Ω, θ)
-    # state space throughout: a 10-state resonant tf would be ill-conditioned
-    delay = control.ss(control.tf([1], [1, 0], TS))
     c_num, c_den = c.error_to_vq()
     ctrl = control.ss(control.tf(c_num, c_den, TS))
     meas = control.ss(control.tf([1, -1], [TS, 0], TS))
-    p_theta = p_vq[1, 0]
-    # u = C (Ω_ref − meas·θ), θ = delay·P_θ·u, Ω = delay·P_Ω·u
-    u_over_ref = control.feedback(ctrl, meas * delay * p_theta)
-    omega_over_ref = u_over_ref * delay * p_vq[0, 0]
+    # u = C (Ω_ref − meas·θ), θ = P_θ·u, Ω = P_Ω·u
+    u_over_ref = control.feedback(ctrl, meas * p_vq[1, 0])
+    omega_over_ref = u_over_ref * p_vq[0, 0]
+    speed_over_ref = u_over_ref * meas * p_vq[1, 0]
     n = sim["t_s"].size
-    resp = control.forced_response(omega_over_ref, T=sim["t_s"], U=np.full(n, step))
-    np.testing.assert_allclose(sim["omega_rad_s"][0], resp.outputs, atol=2e-5 * step)
+    for sys, key in ((omega_over_ref, "omega_rad_s"), (speed_over_ref, "speed_rad_s")):
+        resp = control.forced_response(sys, T=sim["t_s"], U=np.full(n, step))
+        np.testing.assert_allclose(sim[key][0], resp.outputs, atol=2e-5 * step)
     assert r.points[0].step.settling_s > 0
 
 
@@ -146,4 +152,7 @@ def test_json_is_si_with_units_in_keys(result):
     assert len(data["points"]) == 6
     assert data["points"][0]["phase_margin_deg"] == pytest.approx(result.points[0].margins.pm_deg)
     assert data["worst_speed_electric_hz"] == result.worst.f_e_hz
-    assert 0 < data["plant"]["asymmetry_peak_ratio"] < 2
+    m = P.motor
+    k, rho = m.gear_ratio, m.orbit_radius_m
+    stiffness = k**2 * rho**2 * abs(m.stiffness_x_n_per_m - m.stiffness_y_n_per_m)
+    assert data["plant"]["asymmetry_stiffness_nm_per_rad"] == pytest.approx(stiffness, rel=1e-6)

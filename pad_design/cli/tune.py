@@ -29,7 +29,8 @@ def register(sub: argparse._SubParsersAction) -> None:
         description="Solve the speed-controller gain for a gain crossover of the sampled open "
         "loop (ZOH + computation delay) and verify it at every speed of a grid: every crossing, "
         "PM, GM, delay margin, Ms, closed-loop bandwidth and stability, then speed and "
-        "load steps. Exit 0 verified, 1 criteria not met, 2 bad input.",
+        "load steps, and the contact margin over each sample hold with the smallest V_d. "
+        "Exit 0 verified, 1 criteria not met, 2 bad input.",
     )
     p.add_argument(
         "--bandwidth",
@@ -72,6 +73,13 @@ def register(sub: argparse._SubParsersAction) -> None:
         metavar="MS",
         default="2",
         help="maximum sensitivity peak Ms (default 2)",
+    )
+    p.add_argument(
+        "--contact-margin",
+        metavar="F",
+        default="20mN",
+        help="engagement margin F_N − |F_t| tan β the set V_d must keep over every sample "
+        "hold at every grid speed under the parameters' load (default 20mN)",
     )
     p.add_argument("--json", metavar="FILE", help="write the full result as JSON (SI units)")
     p.add_argument(
@@ -128,6 +136,7 @@ def run(args: argparse.Namespace) -> int:
             args.max_sensitivity, "dimensionless", name="--max-sensitivity", allow_zero=False
         ),
     )
+    contact_margin_n = parse_quantity(args.contact_margin, "force", name="--contact-margin")
     command_line = shlex.join(["pad-design", *sys.argv[1:]])
     check_header_options(args)
     if args.json:
@@ -137,7 +146,13 @@ def run(args: argparse.Namespace) -> int:
 
     # ---- tune and verify
     result = tune(
-        params, bandwidth_hz, args.controller, speeds_hz, criteria, command_line=command_line
+        params,
+        bandwidth_hz,
+        args.controller,
+        speeds_hz,
+        criteria,
+        command_line=command_line,
+        contact_margin_n=contact_margin_n,
     )
 
     # ---- print

@@ -13,7 +13,7 @@ import numpy as np
 
 from pad_design.io import atomic_open
 from pad_design.plant import DiscreteLoop, sampled_plant_matrices
-from pad_design.verification import STEP_ELECTRIC_HZ, loop_grid, horizon_s, simulate_steps
+from pad_design.verification import STEP_ELECTRIC_HZ, horizon_s, loop_grid, simulate_steps
 
 if TYPE_CHECKING:
     from pad_design.tuning import TuningResult

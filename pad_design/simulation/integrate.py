@@ -72,7 +72,8 @@ class PeriodStepper:
         self.summary[kn.S_THETA_SLIP] = np.nan
         #: rows kernel.C_*: net teeth slipped, all slips, free substeps, contact losses
         self.counts = np.zeros((kn.C_COUNT, batch), np.int64)
-        #: rows kernel.R_*: F_N min and mean over the last period, relative angle and r at its start
+        #: rows kernel.R_*: F_N min and mean over the last period, relative angle and r at
+        #: its start
         self.period = np.zeros((kn.R_COUNT, batch))
 
     def step(self, x: np.ndarray, v_x: np.ndarray, v_y: np.ndarray, ts_s: float) -> None:

@@ -224,11 +224,19 @@ def _project(p, x):
 
 
 @_jit
-def _rk4(engaged, p, pm, b, x, v_x, v_y, h, w, xn):
-    """One RK4 step of size h from ``x`` into ``xn`` in one mode; returns (F_N, F_t) at x."""
+def _rk4(engaged, p, pm, b, x, v_x, v_y, h, w, xn, reuse=False, f_n=0.0, f_t=0.0):
+    """One RK4 step of size h from ``x`` into ``xn`` in one mode; returns (F_N, F_t) at x.
+
+    ``reuse``: the first stage at ``x`` is already in ``w[7]`` with its (F_N, F_t)
+    (the previous step's end state under the same held voltage).
+    """
     n = x.shape[0]
     k1, k2, k3, tmp = w[1], w[2], w[3], w[4]
-    f_n, f_t = _deriv(engaged, p, pm, b, x, v_x, v_y, k1)
+    if reuse:
+        for i in range(n):
+            k1[i] = w[7][i]
+    else:
+        f_n, f_t = _deriv(engaged, p, pm, b, x, v_x, v_y, k1)
     for i in range(n):
         tmp[i] = x[i] + 0.5 * h * k1[i]
     _deriv(engaged, p, pm, b, tmp, v_x, v_y, k2)
@@ -294,30 +302,30 @@ def _separate(summary, counts, b):
 
 
 @_jit
-def _substep(switching, p, pm, b, engaged, xb, vx, vy, h, w, summary, counts):
+def _substep(switching, p, pm, b, engaged, xb, vx, vy, h, w, summary, counts, reuse, f_r, t_r):
     """Advance member b by h into ``w[5]``, switching modes at located events.
 
-    Returns (engaged after the step, F_N at the step's start).
+    ``reuse``, ``f_r``, ``t_r``: the engaged derivative at ``xb`` is in ``w[7]`` with its
+    (F_N, F_t). Returns (engaged after the step, F_N at the step's start, whether
+    ``w[7]`` holds the engaged derivative at the end state, and its F_N and F_t).
     """
     xn, xs = w[5], w[6]
     rho = p[P_RHO]
     if engaged:
-        f_n0, f_t0 = _rk4(True, p, pm, b, xb, vx, vy, h, w, xn)
-        if not switching:
-            return True, f_n0
+        f_n0, f_t0 = _rk4(True, p, pm, b, xb, vx, vy, h, w, xn, reuse, f_r, t_r)
         m0 = _margin(p, f_n0, f_t0)
-        if m0 >= 0.0:
-            f_n1, f_t1 = _deriv(True, p, pm, b, xn, vx, vy, w[7])
+        if not switching or m0 >= 0.0:
+            f_n1, f_t1 = _deriv(True, p, pm, b, xn, vx, vy, w[7])  # the next step's stage 1
+            if not switching or _margin(p, f_n1, f_t1) >= 0.0:
+                return True, f_n0, True, f_n1, f_t1
             m1 = _margin(p, f_n1, f_t1)
-            if m1 >= 0.0:
-                return True, f_n0
             frac = m0 / (m0 - m1)  # separation inside the step, located linearly
             _rk4(True, p, pm, b, xb, vx, vy, frac * h, w, xs)
             _separate(summary, counts, b)
             _rk4(False, p, pm, b, xs, vx, vy, (1.0 - frac) * h, w, xn)
             _track(p, xn, summary, b)
             counts[C_FREE_SUBSTEPS, b] += 1
-            return False, f_n0
+            return False, f_n0, False, 0.0, 0.0
         _separate(summary, counts, b)  # out of contact from the start of the step
     _rk4(False, p, pm, b, xb, vx, vy, h, w, xn)
     if switching:
@@ -331,9 +339,9 @@ def _substep(switching, p, pm, b, engaged, xb, vx, vy, h, w, summary, counts):
             if xs.shape[0] > 6:
                 xs[8] += loss  # the impact's loss joins the dissipated work
             _rk4(True, p, pm, b, xs, vx, vy, (1.0 - frac) * h, w, xn)
-            return True, 0.0
+            return True, 0.0, False, 0.0, 0.0
         _track(p, xn, summary, b)
-    return False, 0.0
+    return False, 0.0, False, 0.0, 0.0
 
 
 def _advance_period(kind, x, v_x, v_y, h, substeps, p, pm, mode, work, summary, counts, rec):
@@ -358,15 +366,18 @@ def _advance_period(kind, x, v_x, v_y, h, substeps, p, pm, mode, work, summary, 
         rec[R_RADIUS, b] = math.hypot(xb[0], xb[1])
         fn_min = math.inf
         fn_sum = 0.0
+        reuse, f_r, t_r = False, 0.0, 0.0
         for s in range(substeps):
-            engaged, f_n0 = _substep(
-                switching, p, pm, b, engaged, xb, vx, vy, h, w, summary, counts
+            engaged, f_n0, reuse, f_r, t_r = _substep(
+                switching, p, pm, b, engaged, xb, vx, vy, h, w, summary, counts, reuse, f_r, t_r
             )
             fn_sum += 0.5 * f_n0 if s == 0 else f_n0
             fn_min = min(fn_min, f_n0)
             for i in range(n_state):
                 xb[i] = xn[i]
-        f_end = _deriv(True, p, pm, b, xb, vx, vy, w[7])[0] if engaged else 0.0
+        if engaged and not reuse:
+            f_r = _deriv(True, p, pm, b, xb, vx, vy, w[7])[0]
+        f_end = f_r if engaged else 0.0
         fn_min = min(fn_min, f_end)
         rec[R_FN_MIN, b] = fn_min
         rec[R_FN_MEAN, b] = (fn_sum + 0.5 * f_end) / substeps

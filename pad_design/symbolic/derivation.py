@@ -35,9 +35,9 @@ __all__ = [
     "dq_equations",
     "dq_rotation",
     "free_ring_equations",
+    "hold_normal_force",
     "symmetric",
     "to_dq",
-    "hold_normal_force",
     "torque_from_phase",
 ]
 

@@ -6,12 +6,12 @@
  * Written by pad-design 0.1.0; regenerate it with the command below.
  *
  * command:        pad-design tune --bandwidth 13Hz --header pad_gains.h
- * parameter set:  pad7344, SHA-256 dc51e4d793aee0dafb67f8bd2fa1615d0eaceb927bc7cc33809442187db0dfe4
+ * parameter set:  pad7344, SHA-256 93964d9e8c4feb1cbb03720f8f0574f38a06b5663b1ccbc32071461e9d5f76d2
  * target:         bandwidth 13 Hz, fs 4000 Hz, Ts 0.00025 s
  * discretisation: plant ZOH at Ts with 1 sample(s) delay, at 0 Hz electric; integrator backward Euler
- * achieved:       crossover 13 Hz, PM 79.9613476 deg, GM 29.7176767 dB at 186.081072 Hz,
- *                 Ms 1.13084169, settling time 0.04 s
- * verified:       PASS over 0-500 Hz electric (6 points); worst 500 Hz: PM 71.1 deg, GM 17.4 dB, Ms 1.26
+ * achieved:       crossover 13 Hz, PM 77.9229777 deg, GM 32.0658735 dB at 186.46465 Hz,
+ *                 Ms 1.14949712, settling time 0.0375 s
+ * verified:       PASS over 0-500 Hz electric (6 points); worst 0 Hz: PM 77.9 deg, GM 32.1 dB, Ms 1.15
  *
  * Types for a TI C2000 (C28x): int is 16 bits there, so counts and Q values are
  * int32_t/uint32_t (L literals); double may be 64-bit, so every float constant has
@@ -26,11 +26,11 @@
 /** pad-design version that wrote this */
 #define PAD_GAINS_TOOL_VERSION "0.1.0"
 /** SHA-256 of the canonical parameter set (PadParams.sha256()) */
-#define PAD_GAINS_PARAMS_SHA256 "dc51e4d793aee0dafb67f8bd2fa1615d0eaceb927bc7cc33809442187db0dfe4"
+#define PAD_GAINS_PARAMS_SHA256 "93964d9e8c4feb1cbb03720f8f0574f38a06b5663b1ccbc32071461e9d5f76d2"
 /** number format of the loop constants */
 #define PAD_GAINS_FORMAT "float"
 /** CRC-32 (zlib) of this file without this line; report it over telemetry */
-#define PAD_GAINS_CRC32 0xD45CBC25UL
+#define PAD_GAINS_CRC32 0x52983CB6UL
 
 /* ---- loop rate, and the firmware's own (build fails on a mismatch) ----- */
 
@@ -56,24 +56,24 @@
 /** achieved gain crossover of the discrete loop [Hz] */
 #define PAD_CROSSOVER_HZ 13.0f
 /** phase margin [deg] */
-#define PAD_PHASE_MARGIN_DEG 79.9613495f
+#define PAD_PHASE_MARGIN_DEG 77.9229813f
 /** gain margin [dB] */
-#define PAD_GAIN_MARGIN_DB 29.7176762f
+#define PAD_GAIN_MARGIN_DB 32.0658722f
 /** frequency of the gain margin (phase crossover) [Hz] */
-#define PAD_GAIN_MARGIN_FREQ_HZ 186.08107f
+#define PAD_GAIN_MARGIN_FREQ_HZ 186.464645f
 /** peak sensitivity Ms = max |1/(1+L)| [1] */
-#define PAD_SENSITIVITY_PEAK 1.13084173f
+#define PAD_SENSITIVITY_PEAK 1.14949715f
 /** settling time of the speed step response [s] */
-#define PAD_SETTLING_TIME_S 0.0399999991f
+#define PAD_SETTLING_TIME_S 0.0375000015f
 
 /* ---- speed controller (paper sec. IV-B): V_q = Kp*e + I, e = Omega_ref - Omega_meas --- */
 
 /** continuous integral gain Ki: V_q = Ki * integral(e dt) [V/rad] */
-#define PAD_KI_V_PER_RAD 36.6929359f
+#define PAD_KI_V_PER_RAD 36.9624519f
 /** proportional gain Kp (0: integral-only controller) [V*s/rad] */
 #define PAD_KP_V_S_PER_RAD 0.0f
 /** per-sample integral gain Ki*Ts, what the loop uses [V*s/rad] */
-#define PAD_KI_TS_V_S_PER_RAD 0.00917323399f
+#define PAD_KI_TS_V_S_PER_RAD 0.00924061332f
 /** integrator form: backward Euler, I[n] = I[n-1] + Ki*Ts*e[n], C(z) = Kp + Ki*Ts*z/(z-1) */
 #define PAD_INTEGRATOR_FORM_BACKWARD_EULER 1
 /** anti-windup: I clamped to [-VQ_LIMIT - Kp*e, VQ_LIMIT - Kp*e] every sample */
@@ -110,5 +110,7 @@
 #define PAD_ANGLE_ADVANCE_S 0.0667499974f
 /** the angle advance is clamped to +-this (float32 pi) [rad] */
 #define PAD_ANGLE_ADVANCE_LIMIT_RAD 3.14159274f
+/** k*pi/CPR: half a count of electric angle, added after the advance: the count floor(theta*CPR/2pi) reads theta half a count low on average [rad] */
+#define PAD_ANGLE_OFFSET_RAD 0.0139800869f
 
 #endif /* PAD_GAINS_H */
