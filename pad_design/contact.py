@@ -11,7 +11,9 @@ The interval (:func:`psi_interval`), for a command computed at sample n and
 applied from n + d:
 
 * the hold: ψ = ω_e((a − d)T_s − τ) for τ in [0, T_s], with a = d + ½ when the
-  angle compensation advances the angle by Ω_meas k (d + ½) T_s, else a = 0;
+  angle compensation advances the angle by Ω_meas k (d + ½) T_s, else a = 0; with
+  ``drive.output_updates`` = m > 1 updates per period, each centred on its T_s/m,
+  ψ spans ±ω_e T_s/(2m) and the largest advance is a = d + (m − ½)/m;
 * the encoder: counts are floor(θ·CPR/2π) and the controller takes the middle
   of the count, so the angle read is off by (½ − f_n) of one count
   δ_c = 2πk/CPR (electric), f_n ∈ [0, 1); the advance uses Ω_meas from two such
@@ -67,9 +69,14 @@ def psi_interval(
     See the module docstring; ``encoder_error=False`` gives the hold alone.
     """
     d = params.drive
-    ts, delay = d.sample_time_s, d.delay_samples
-    adv = (delay + 0.5) if d.angle_compensation else 0.0
-    ends = (omega_e_rad_s * (adv - delay) * ts, omega_e_rad_s * (adv - delay - 1) * ts)
+    ts, delay, m = d.sample_time_s, d.delay_samples, d.output_updates
+    if d.angle_compensation:  # each of the m updates is centred on its share of the hold
+        half = 0.5 * omega_e_rad_s * ts / m
+        ends = (half, -half)
+        adv = delay + (m - 0.5) / m  # the largest advance, the last update's
+    else:  # the vector stays at the angle read: the whole period behind it
+        ends = (-omega_e_rad_s * delay * ts, -omega_e_rad_s * (delay + 1) * ts)
+        adv = 0.0
     lo, hi = min(ends), max(ends)
     if encoder_error:
         count = 2 * math.pi * params.motor.gear_ratio / d.counts_per_rev

@@ -191,6 +191,12 @@ class SpeedController:
         Computation delay, used by the angle compensation.
     angle_compensation
         Advance the output angle by Ω_meas · k · (delay + ½) · T_s.
+    output_updates
+        dq → xy output transforms per period (``drive.output_updates``); the step
+        returns the vector for the middle of the period, and a drive with faster
+        output turns it by the measured angle increment between updates
+        (:class:`pad_design.simulation.drive.VectorDrive`). The generated C writes
+        once per period.
     """
 
     ki_v_per_rad: float
@@ -203,6 +209,7 @@ class SpeedController:
     gear_ratio: int
     delay_samples: int
     angle_compensation: bool
+    output_updates: int = 1
 
     @classmethod
     def from_params(
@@ -225,6 +232,7 @@ class SpeedController:
             gear_ratio=int(params.motor.gear_ratio),
             delay_samples=d.delay_samples,
             angle_compensation=d.angle_compensation,
+            output_updates=d.output_updates,
         )
 
     # ---- the float32 constants the step uses (also printed into the C header) ----

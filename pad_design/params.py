@@ -169,11 +169,25 @@ class Drive:
     angle_compensation: bool = _flag(
         "advance the output angle by the measured speed × (delay + ½) samples"
     )
+    output_updates: int = _q(
+        "counts",
+        1,
+        64,
+        "dq → xy output transforms per control period (V_q is computed once per period; "
+        "each update turns the vector by the measured speed): output rate = this × f_s",
+        lo_open=False,
+        integer=True,
+    )
 
     @property
     def sample_time_s(self) -> float:
         """T_s = 1 / f_s."""
         return 1.0 / self.sample_rate_hz
+
+    @property
+    def output_rate_hz(self) -> float:
+        """Rate of the dq → xy output transform: ``output_updates`` × f_s."""
+        return self.output_updates * self.sample_rate_hz
 
     @property
     def counts_per_rev(self) -> int:

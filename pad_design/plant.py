@@ -26,7 +26,8 @@ frame. It is computed *numerically from the generated equations*
 ``normal_force_dq``, the functions the simulator's rigid model compiles): one
 period of the nonlinear sampled-data system — encoder angle θ_n, the
 controller's predicted angle ``α̂_n = kθ_n + k(d + ½)(θ_n − θ_{n−1})``, the
-delay of d periods, the hold, RK4 over the period — linearised by complex-step
+delay of d periods, the hold (or ``drive.output_updates`` shorter holds, each
+turned on by the measured angle increment), RK4 over the period — linearised by complex-step
 differentiation (exact to rounding: every generated function is analytic)
 about its periodic orbit at ω_e, the load and the set V_d.
 
@@ -294,9 +295,14 @@ class _PeriodMap:
         self.ts = float(ts_s)
         self.delay = int(delay_samples)
         self.advance = (self.delay + 0.5) if d.angle_compensation else 0.0
+        self.compensation = bool(d.angle_compensation)
+        #: output updates per period; with more than one, each register also keeps the
+        #: measured angle increment k(θ_n − θ_{n−1}) that turns the vector between updates
+        self.updates = int(d.output_updates)
+        self.width = 3 if self.updates == 1 else 4
 
     def n_state(self) -> int:
-        return 3 + 3 * self.delay
+        return 3 + self.width * self.delay
 
     def accel(self, theta, omega, v_x, v_y, t_ext):
         v_d, v_q = eq.xy_to_dq(v_x, v_y, self.k * theta)
@@ -325,16 +331,37 @@ class _PeriodMap:
     def __call__(self, z: np.ndarray, u: np.ndarray, coulomb_nm: float):
         """Absolute state ``z`` (n_state, cols) and inputs ``u`` (3, cols) → (z⁺, y)."""
         theta, omega, theta_prev = z[0], z[1], z[2]
+        step = self.k * (theta - theta_prev) if self.compensation else 0.0 * theta
         alpha_cmd = self.k * theta + self.advance * self.k * (theta - theta_prev)
-        queue = [(u[0], u[1], alpha_cmd)]
-        queue += [(z[3 + 3 * i], z[4 + 3 * i], z[5 + 3 * i]) for i in range(self.delay)]
-        vd_app, vq_app, alpha_app = queue[self.delay]
-        v_x, v_y = eq.dq_to_xy(vd_app, vq_app, alpha_app)
+        w = self.width
+        queue = [(u[0], u[1], alpha_cmd, step)]
+        queue += [
+            (z[3 + w * i], z[4 + w * i], z[5 + w * i], z[6 + w * i] if w == 4 else step)
+            for i in range(self.delay)
+        ]
+        vd_app, vq_app, alpha_app, step_app = queue[self.delay]
         t_ext = u[2] - coulomb_nm
-        h = self.ts / HOLD_SUBSTEPS
+        m = self.updates
+        n_sub = max(2, HOLD_SUBSTEPS // m)
+        h = self.ts / (m * n_sub)
         th, om = theta.copy(), omega.copy()
-        f_n_sum = 0.5 * self.normal_force(th, om, v_x, v_y)  # trapezoid over the substeps
-        for i in range(HOLD_SUBSTEPS):
+        f_n_sum = 0.0
+        for j in range(m):
+            # update j sits at the middle of its share of the hold
+            alpha_j = alpha_app + step_app * ((j + 0.5) / m - 0.5)
+            v_x, v_y = eq.dq_to_xy(vd_app, vq_app, alpha_j)
+            th, om, f_n_j = self._hold(th, om, v_x, v_y, t_ext, h, n_sub)
+            f_n_sum = f_n_sum + f_n_j
+        y = np.stack([f_n_sum / (m * n_sub), omega, theta])
+        rows = [th, om, theta]
+        for vd_q, vq_q, al_q, st_q in queue[: self.delay]:
+            rows += [vd_q, vq_q, al_q] + ([st_q] if w == 4 else [])
+        return np.stack(rows), y
+
+    def _hold(self, th, om, v_x, v_y, t_ext, h, n_sub):
+        """RK4 over one held voltage; returns (θ, Ω, trapezoid sum of F_N over the steps)."""
+        f_n_sum = 0.5 * self.normal_force(th, om, v_x, v_y)
+        for i in range(n_sub):
             a1 = self.accel(th, om, v_x, v_y, t_ext)
             a2 = self.accel(th + 0.5 * h * om, om + 0.5 * h * a1, v_x, v_y, t_ext)
             o2 = om + 0.5 * h * a1
@@ -345,12 +372,8 @@ class _PeriodMap:
             th = th + (h / 6.0) * (om + 2 * o2 + 2 * o3 + o4)
             om = om + (h / 6.0) * (a1 + 2 * a2 + 2 * a3 + a4)
             f_n = self.normal_force(th, om, v_x, v_y)
-            f_n_sum = f_n_sum + (0.5 * f_n if i == HOLD_SUBSTEPS - 1 else f_n)
-        y = np.stack([f_n_sum / HOLD_SUBSTEPS, omega, theta])
-        rows = [th, om, theta]
-        for vd_q, vq_q, al_q in queue[: self.delay]:
-            rows += [vd_q, vq_q, al_q]
-        return np.stack(rows), y
+            f_n_sum = f_n_sum + (0.5 * f_n if i == n_sub - 1 else f_n)
+        return th, om, f_n_sum
 
     def nominal(self, op: OperatingPoint, n: int) -> np.ndarray:
         """The absolute state of the periodic orbit at sample n (θ_0 = 0)."""
@@ -360,6 +383,8 @@ class _PeriodMap:
         for i in range(self.delay):
             m = n - 1 - i  # the sample the queued command was computed at
             rows += [op.vd_v, op.vq_v, self.k * (m * step + self.advance * step)]
+            if self.width == 4:
+                rows.append(self.k * step if self.compensation else 0.0)
         return np.array(rows)
 
 
@@ -456,8 +481,10 @@ class SampledPlant:
     def state_names(self) -> list[str]:
         """Names of the states, in order."""
         names = ["theta", "omega", "theta_prev"]
+        width = (self.a.shape[0] - 3) // self.delay_samples if self.delay_samples else 3
+        kinds = ("v_d", "v_q", "alpha", "alpha_step")[:width]
         for i in range(self.delay_samples):
-            names += [f"{v}_delay{i + 1}" for v in ("v_d", "v_q", "alpha")]
+            names += [f"{v}_delay{i + 1}" for v in kinds]
         return names
 
     def to_control(self) -> control.StateSpace:

@@ -107,6 +107,40 @@ def test_open_loop_vq_to_speed_and_vd_to_normal_force_match_the_linear_plant(ope
             assert abs(np.degrees(np.angle(ratio))) < 3.0, where
 
 
+def test_faster_output_is_the_same_model_in_plant_and_simulator():
+    """With 4 output updates per period at 500 Hz electric: V_q → Ω within 0.5 dB and 3°."""
+    f_e, m = 500.0, 4
+    p = params_at(f_e).replace(drive={"output_updates": m})
+    op = operating_point(p, 2 * math.pi * f_e, VD)
+    f_hz = np.array([10.0, 30.0, 150.0])
+
+    def vq(t):
+        return op.vq_v + (np.sin(2 * math.pi * f_hz * (t - OPEN_T_ON)) if t >= OPEN_T_ON else 0)
+
+    drive = VqDrive(SpeedController.from_params(p, 0.0, vd_v=VD), vq)
+    res = simulate(
+        PadModel(p, f_hz.size),
+        drive,
+        OPEN_T_ON + OPEN_WIN + TS,
+        omega0_rad_s=op.omega_sample_rad_s,
+    )
+    t = res.t_s
+    assert np.all(res["f_n"][t >= OPEN_T_ON] > 0)
+    lin = sampled_plant_matrices(p, 2 * math.pi * f_e, vd_v=VD).response(
+        "omega", "v_q", 2 * math.pi * f_hz
+    )
+    one = sampled_plant_matrices(params_at(f_e), 2 * math.pi * f_e, vd_v=VD)
+    lin_one = one.response("omega", "v_q", 2 * math.pi * f_hz)
+    for i, f in enumerate(f_hz):
+        u = np.where(t >= OPEN_T_ON, np.sin(2 * math.pi * f * (t - OPEN_T_ON)), 0.0)
+        h = phasor(t, res["omega"][:, i], f, OPEN_T_ON, OPEN_WIN) / phasor(
+            t, u, f, OPEN_T_ON, OPEN_WIN
+        )
+        ratio = h / lin[i]
+        assert abs(20 * np.log10(abs(ratio))) < 0.5 and abs(np.degrees(np.angle(ratio))) < 3.0
+    assert abs(lin[0]) > 1.05 * abs(lin_one[0])  # the shorter hold gives back the sinc
+
+
 def test_the_gain_falls_with_speed_as_the_hold_predicts():
     """The V_q → mean-speed DC gain falls with speed (sinc and the hold's damping), not rises.
 
@@ -236,27 +270,35 @@ def test_quantised_angle_prediction_locks_the_speed_at_whole_counts_per_sample()
 
 
 # ------------------------------------------------------------------ the contact margin
-@pytest.mark.parametrize("f_e", (100.0, 250.0, 400.0), ids=lambda f: f"{f:g}Hz")
-def test_predicted_smallest_vd_is_where_the_simulator_loses_contact(f_e):
+@pytest.mark.parametrize(
+    "f_e,updates",
+    ((100.0, 1), (250.0, 1), (400.0, 1), (400.0, 2), (250.0, 4)),
+    ids=lambda v: f"{v:g}",
+)
+def test_predicted_smallest_vd_is_where_the_simulator_loses_contact(f_e, updates):
     """The sampled (13a) with the flank wedge: the ring leaves the gear below V_d,min, not above.
 
     A braking load of 10 mN·m is ramped in; the run at V_d,min + 0.5 V keeps contact,
-    at V_d,min − 0.5 V it loses it (and has reached the load: V_q at its steady value).
-    Losing contact inside a hold is not yet a slip: 3 V below, the ring still drops back
-    into the same tooth gap every time.
+    at V_d,min − 0.5 V it loses it (and has reached the load: V_q at its steady value),
+    with one output update per period and with a faster output (2 and 4 updates, which
+    shrink the hold and lower V_d,min). Losing contact inside a hold is not yet a slip:
+    3 V below, the ring still drops back into the same tooth gap every time.
     """
     load = -10e-3
+    p = P0.replace(drive={"output_updates": updates})
     w_e = 2 * math.pi * f_e
-    vq = operating_point(P0, w_e, 10.0, load).vq_v
-    vd_min = smallest_vd(P0, w_e, vq, 0.0, load)
+    vq = operating_point(p, w_e, 10.0, load).vq_v
+    vd_min = smallest_vd(p, w_e, vq, 0.0, load)
     assert 10.0 < vd_min < 25.0
+    if updates > 1:  # the faster output needs less V_d than one update per period
+        assert vd_min < smallest_vd(P0, w_e, vq, 0.0, load) - 2.0
     vds = np.array([vd_min - 0.5, vd_min + 0.5, vd_min - 3.0])
     for substeps in (10, 20):
         losses, slips = [], []
         for vd in vds:
-            ctl = SpeedController.from_params(P0, 36.9, 0.0, float(vd))
+            ctl = SpeedController.from_params(p, 36.9, 0.0, float(vd))
             model = PadModel(
-                P0, 1, torque_fn=lambda t, th, om: np.full(th.shape, load * min(t / 0.1, 1.0))
+                p, 1, torque_fn=lambda t, th, om: np.full(th.shape, load * min(t / 0.1, 1.0))
             )
             res = simulate(
                 model, VectorDrive(ctl, w_e / K), 0.3, omega0_rad_s=w_e / K, substeps=substeps
@@ -267,7 +309,7 @@ def test_predicted_smallest_vd_is_where_the_simulator_loses_contact(f_e):
         assert losses[0] > 0 and losses[1] == 0, (substeps, losses)
         assert losses[2] > losses[0] and slips == [0, 0, 0]
     # and the margin the prediction sees at V_d,min is zero by construction
-    assert hold_margins(P0, w_e, vd_min, vq, load)[1] == pytest.approx(0.0, abs=1e-6)
+    assert hold_margins(p, w_e, vd_min, vq, load)[1] == pytest.approx(0.0, abs=1e-6)
 
 
 def test_slow_sampling_makes_the_angle_prediction_unstable_in_both_models():

@@ -7,6 +7,7 @@ import json
 
 import pytest
 
+from pad_design.cli.main import main
 from pad_design.errors import InputError
 from pad_design.firmware.cli_options import (
     add_header_options,
@@ -106,3 +107,40 @@ def test_reference_c_directory_is_created(tmp_path, tuned):
     written = write_header_outputs(args, tuned, "cmd")
     assert (tmp_path / "src" / "fw" / "pad_controller.c").is_file()
     assert str(tmp_path / "g.h") in written
+
+
+def test_reference_c_is_refused_for_a_faster_output_stage(tmp_path, capsys):
+    """The reference C writes once per period: a drive with 4 updates gets the header only."""
+    params = tmp_path / "fast.toml"
+    params.write_text('[drive]\noutput_updates = { value = 4, unit = "" }\n')
+    header = tmp_path / "g.h"
+    code = main(
+        [
+            "tune",
+            "--bandwidth",
+            "13Hz",
+            "--params",
+            str(params),
+            "--quiet",
+            "--header",
+            str(header),
+            "--reference-c",
+            str(tmp_path / "src"),
+        ]
+    )
+    err = capsys.readouterr().err
+    assert code == 2 and "output_updates = 4" in err and len(err.strip().splitlines()) == 1
+    assert not header.exists() and not (tmp_path / "src").exists()  # nothing written
+    code = main(
+        [
+            "tune",
+            "--bandwidth",
+            "13Hz",
+            "--params",
+            str(params),
+            "--quiet",
+            "--header",
+            str(header),
+        ]
+    )
+    assert code in (0, 1) and "#define PAD_OUTPUT_UPDATES 4L" in header.read_text()

@@ -15,6 +15,7 @@ from pathlib import Path
 from pad_design.firmware.cli_options import (
     add_header_options,
     check_header_options,
+    check_reference_output,
     write_header_outputs,
 )
 
@@ -139,6 +140,7 @@ def run(args: argparse.Namespace) -> int:
     contact_margin_n = parse_quantity(args.contact_margin, "force", name="--contact-margin")
     command_line = shlex.join(["pad-design", *sys.argv[1:]])
     check_header_options(args)
+    check_reference_output(args, params.drive.output_updates)
     if args.json:
         from pad_design.io import check_writable
 

@@ -79,6 +79,22 @@ def check_header_options(args: argparse.Namespace) -> int | None:
     return q_bits
 
 
+def check_reference_output(args: argparse.Namespace, output_updates: int) -> None:
+    """Refuse ``--reference-c`` for a drive with more than one output update per period.
+
+    The reference controller writes V_x, V_y once per period; gains verified with a
+    faster output stage need that stage in the firmware, which it does not have.
+    """
+    from pad_design.errors import InputError
+
+    if args.reference_c is not None and output_updates != 1:
+        raise InputError(
+            f"--reference-c: drive.output_updates = {output_updates}, but the reference "
+            "controller writes V_x, V_y once per period; allowed: output_updates = 1 "
+            "(the header alone may be written)"
+        )
+
+
 def write_header_outputs(args: argparse.Namespace, result: Any, command: str) -> list[str]:
     """Write what the header options ask for from a tuning result; returns the paths written.
 
@@ -97,6 +113,7 @@ def write_header_outputs(args: argparse.Namespace, result: Any, command: str) ->
     if args.header is None:
         return []
     inputs = HeaderInputs.from_tuning(result, command)
+    check_reference_output(args, inputs.controller.output_updates)
     if args.reference_c is not None and q_bits is not None:
         inputs.controller.fixed_point(q_bits)  # refuse before writing anything
     write_header(args.header, inputs, q_bits, json_path=args.header_json)

@@ -573,6 +573,12 @@ def render_header(
         "(CPR/k is not an integer) [rad per count]",
     )
     w.define(
+        "PAD_OUTPUT_UPDATES",
+        f"{c.output_updates}L",
+        "dq -> xy output updates per period the gains were verified with (the reference "
+        "controller writes once per period: 1)",
+    )
+    w.define(
         "PAD_DELAY_SAMPLES",
         f"{c.delay_samples}L",
         "computation delay between encoder read and output, samples",

@@ -117,6 +117,9 @@ class VectorDrive:
         self.state = self.controller.init_state(batch, counts=c0)
         alpha0 = self.controller.electric_angle(c0, np.zeros(batch, np.float32))
         v_x, v_y = eq.dq_to_xy(self.controller.vd_v, 0.0, alpha0.astype(float))
+        m = self.controller.output_updates
+        if m > 1:
+            v_x, v_y = np.tile(v_x, (m, 1)), np.tile(v_y, (m, 1))
         hold = DriveSample(
             np.asarray(v_x, float),
             np.asarray(v_y, float),
@@ -128,10 +131,18 @@ class VectorDrive:
         self._vd_now: np.ndarray | None = None
 
     def sample(self, n: int, t_s: float, theta_rad: np.ndarray) -> DriveSample:
-        """Run the controller at sample n and return the output applied now (after the delay)."""
+        """Run the controller at sample n and return the output applied now (after the delay).
+
+        With ``output_updates`` = m > 1 the output is m vectors, ``v_x``, ``v_y`` of
+        shape (m, batch): the step's vector (for the middle of the period) turned by
+        the measured angle increment k·Δcounts·2π/CPR times ((j + ½)/m − ½), each
+        clipped at the amplifier limit, held for T_s/m in turn.
+        """
         ref = _evaluate(self.speed_ref, t_s, self.batch)
+        counts = self.counts(theta_rad)
+        last = self.state.last_counts
         v_x, v_y, v_q = self.controller.step(
-            self.state, self.counts(theta_rad), ref, impl=self._step_impl, vd_v=self._vd_now
+            self.state, counts, ref, impl=self._step_impl, vd_v=self._vd_now
         )
         c = self.controller.constants
         in_limit = (
@@ -141,7 +152,20 @@ class VectorDrive:
         )
         v_x = v_x.astype(float)
         v_y = v_y.astype(float)
-        out = DriveSample(v_x, v_y, np.arctan2(v_y, v_x), in_limit, v_q.astype(float))
+        angle = np.arctan2(v_y, v_x)
+        m = self.controller.output_updates
+        if m > 1:
+            ctl = self.controller
+            step = (
+                (counts - last).astype(np.int32) * (2 * math.pi * self.k / self.cpr)
+                if ctl.angle_compensation
+                else np.zeros(self.batch)
+            )
+            turn = step[None, :] * ((np.arange(m)[:, None] + 0.5) / m - 0.5)
+            lim = ctl.v_limit_v
+            v_x, v_y = (np.clip(v, -lim, lim) for v in eq.dq_to_xy(v_x, v_y, turn))
+            angle = np.arctan2(v_y[0], v_x[0])
+        out = DriveSample(v_x, v_y, angle, in_limit, v_q.astype(float))
         self.queue.append(out)
         return self.queue.popleft()
 

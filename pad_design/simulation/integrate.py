@@ -202,6 +202,7 @@ def simulate(
         )
     ch = {name: np.empty((n_rec, batch)) for name in CHANNELS}
     vector = drive.mode == "vector"
+    updates = 1
     for n in range(n_total):
         t = n * ts
         model.sample_user_torque(t, x)
@@ -219,14 +220,26 @@ def simulate(
             ch["theta"][j] = theta
             ch["omega"][j] = x[5]
             ch["delta_alpha"][j] = da
-            ch["v_x"][j] = out.v_x
-            ch["v_y"][j] = out.v_y
+            ch["v_x"][j] = out.v_x if np.ndim(out.v_x) == 1 else out.v_x[0]
+            ch["v_y"][j] = out.v_y if np.ndim(out.v_y) == 1 else out.v_y[0]
             ch["v_q"][j] = out.v_q_cmd
-        stepper.step(x, out.v_x, out.v_y, ts)
+        if np.ndim(out.v_x) == 1:
+            updates = 1
+            stepper.step(x, out.v_x, out.v_y, ts)
+            fn_min, fn_mean = stepper.period[_kernel.R_FN_MIN], stepper.period[_kernel.R_FN_MEAN]
+            start = stepper.period[[_kernel.R_REL_ANGLE, _kernel.R_RADIUS]].copy()
+        else:  # faster output: the m updates of the period in turn, each held T_s/m
+            m = updates = out.v_x.shape[0]
+            fn_min, fn_mean = np.full(batch, np.inf), np.zeros(batch)
+            for i in range(m):
+                stepper.step(x, out.v_x[i], out.v_y[i], ts / m)
+                if i == 0:
+                    start = stepper.period[[_kernel.R_REL_ANGLE, _kernel.R_RADIUS]].copy()
+                fn_min = np.minimum(fn_min, stepper.period[_kernel.R_FN_MIN])
+                fn_mean = fn_mean + stepper.period[_kernel.R_FN_MEAN] / m
         if keep:  # the period's contact quantities
-            per = stepper.period
-            ch["f_n"][j], ch["f_n_mean"][j] = per[_kernel.R_FN_MIN], per[_kernel.R_FN_MEAN]
-            ch["rel_angle"][j], ch["r"][j] = per[_kernel.R_REL_ANGLE], per[_kernel.R_RADIUS]
+            ch["f_n"][j], ch["f_n_mean"][j] = fn_min, fn_mean
+            ch["rel_angle"][j], ch["r"][j] = start
         if on_sample is not None and n % 100 == 0:
             on_sample(n, n_total)
     ref = getattr(drive, "speed_ref", None)
@@ -247,7 +260,7 @@ def simulate(
         min_normal_force_n=summary[_kernel.S_MIN_FN].copy(),
         teeth_slipped=counts[_kernel.C_NET_TEETH].copy(),
         teeth_slipped_abs=counts[_kernel.C_ALL_TEETH].copy(),
-        time_free_s=counts[_kernel.C_FREE_SUBSTEPS] * (ts / substeps),
+        time_free_s=counts[_kernel.C_FREE_SUBSTEPS] * (ts / substeps / updates),
         contact_losses=counts[_kernel.C_LOSSES].copy(),
         time_in_limit_s=limit_steps * ts,
         theta_first_slip_rad=summary[_kernel.S_THETA_SLIP].copy(),

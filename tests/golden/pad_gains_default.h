@@ -6,7 +6,7 @@
  * Written by pad-design 0.1.0; regenerate it with the command below.
  *
  * command:        pad-design tune --bandwidth 13Hz --header pad_gains.h
- * parameter set:  pad7344, SHA-256 93964d9e8c4feb1cbb03720f8f0574f38a06b5663b1ccbc32071461e9d5f76d2
+ * parameter set:  pad7344, SHA-256 40be4291c0f8eab0d3fbca3301bc49528146b11595e36f2dcfb5772a9cdbbf94
  * target:         bandwidth 13 Hz, fs 4000 Hz, Ts 0.00025 s
  * discretisation: plant ZOH at Ts with 1 sample(s) delay, at 0 Hz electric; integrator backward Euler
  * achieved:       crossover 13 Hz, PM 77.9229777 deg, GM 32.0658735 dB at 186.46465 Hz,
@@ -26,11 +26,11 @@
 /** pad-design version that wrote this */
 #define PAD_GAINS_TOOL_VERSION "0.1.0"
 /** SHA-256 of the canonical parameter set (PadParams.sha256()) */
-#define PAD_GAINS_PARAMS_SHA256 "93964d9e8c4feb1cbb03720f8f0574f38a06b5663b1ccbc32071461e9d5f76d2"
+#define PAD_GAINS_PARAMS_SHA256 "40be4291c0f8eab0d3fbca3301bc49528146b11595e36f2dcfb5772a9cdbbf94"
 /** number format of the loop constants */
 #define PAD_GAINS_FORMAT "float"
 /** CRC-32 (zlib) of this file without this line; report it over telemetry */
-#define PAD_GAINS_CRC32 0x52983CB6UL
+#define PAD_GAINS_CRC32 0x5E970CF8UL
 
 /* ---- loop rate, and the firmware's own (build fails on a mismatch) ----- */
 
@@ -102,6 +102,8 @@
 #define PAD_SPEED_SCALE_RAD_S_PER_COUNT 0.628318548f
 /** 2*pi/CPR: alpha = (((counts mod CPR)*k) mod CPR) * this, integer first (CPR/k is not an integer) [rad per count] */
 #define PAD_ANGLE_SCALE_RAD_PER_COUNT 0.00015707963f
+/** dq -> xy output updates per period the gains were verified with (the reference controller writes once per period: 1) */
+#define PAD_OUTPUT_UPDATES 1L
 /** computation delay between encoder read and output, samples */
 #define PAD_DELAY_SAMPLES 1L
 /** 1: output angle advanced by Omega_meas*k*(delay + 1/2)*Ts */
