@@ -321,6 +321,14 @@ class TuningResult:
             if rated:
                 row += f"  {_fmt(rated[i].vd_min_v, '15.3g', 'none'):>15}"
             lines.append(row + f"  {'yes' if cp.passed else 'NO'}")
+        lost = [cp.f_e_hz for cp in self.contact if cp.margin_load_n < 0]
+        if lost:
+            lines.append(
+                "linear plant: the engaged model (13); at "
+                + ", ".join(f"{f:g}" for f in lost)
+                + " Hz electric the ring leaves the gear inside the hold under the design "
+                "load, where it does not describe the drive"
+            )
         return lines
 
     def to_json(self) -> dict[str, Any]:
