@@ -21,11 +21,11 @@ applied from n + d:
   [−(a + ½)δ_c, (a + ½)δ_c];
 * the stiffness: the worst of K_x, K_y (the (13a) term at α = 0 and α = π/2).
 
-The micro-teeth hold the ring while ``F_N ≥ |F_t| tan β`` (the flank wedge; the
-simulator separates the ring exactly there): the *engagement margin*
-``F_N − |F_t| tan β`` is what :func:`hold_margins` minimises, with the tooth
-force F_t = λ_g/ρ of the generated ``tooth_torque`` and the acceleration of the
-generated (13b) under the load.
+The radial constraint is unilateral: the ring leaves the gear where F_N would
+turn negative (the simulator separates exactly there), so the *engagement
+margin* is F_N itself. The tangential tooth force F_t = λ_g/ρ (generated
+``tooth_torque`` under the load) is reported beside it; a flank wedge that
+would ask F_N ≥ |F_t| tan β needs a flank-sliding contact the model does not have.
 
 The speed that the computation delay lets change during d + 1 periods is not
 included (second order in the acceleration).
@@ -96,6 +96,9 @@ def hold_margins(
 ) -> tuple[float, float]:
     """(F_N,min, engagement margin min) in N over one hold at the worst angle.
 
+    The margin is F_N (the unilateral constraint); both are returned so that a
+    criterion with the tooth force can join where the contact model has one.
+
     Parameters
     ----------
     params
@@ -105,31 +108,31 @@ def hold_margins(
     vd_v, vq_v
         Commanded V_d, V_q (V).
     load_torque_nm
-        Load on the shaft (N·m, negative brakes), for the tooth force.
+        Load on the shaft (N·m); not used by the rigid-teeth criterion.
     encoder_error
         Include the encoder's one-count error band (default) or the hold alone.
     """
+    del load_torque_nm  # the rigid-teeth criterion is F_N alone (module docstring)
     m = params.motor
-    k, rho, m_t = m.gear_ratio, m.orbit_radius_m, m.total_mass_kg
-    k_x, k_y, n = m.stiffness_x_n_per_m, m.stiffness_y_n_per_m, m.force_factor_n_per_v
+    k = m.gear_ratio
     lo, hi = psi_interval(params, omega_e_rad_s, encoder_error=encoder_error)
     psi = np.array([lo, hi, lo, hi])
     theta = np.array([0.0, 0.0, 0.5 * math.pi, 0.5 * math.pi]) / k  # the K_x and K_y angles
-    omega = omega_e_rad_s / k
-    f_n = eq.normal_force_hold(omega, theta, vd_v, vq_v, psi, k, rho, m_t, k_x, k_y, n)
-    # the rotor-frame voltage of the hold, and the tooth force it needs (generated (13b))
-    v_d = vd_v * np.cos(psi) - vq_v * np.sin(psi)
-    v_q = vd_v * np.sin(psi) + vq_v * np.cos(psi)
-    v_x, v_y = eq.dq_to_xy(v_d, v_q, k * theta)
-    t_ext = load_torque_nm - m.viscous_nms * omega - m.coulomb_nm * np.sign(omega)
-    j_r = m.shaft_inertia_kgm2 + params.load.total_inertia_kgm2
-    d = m.damping_mean_ns_per_m
-    omega_dot = eq.shaft_acceleration_dq(
-        omega, theta, v_d, v_q, t_ext, k, rho, m_t, j_r, k_x, k_y, n, d
+    f_n = eq.normal_force_hold(
+        omega_e_rad_s / k,
+        theta,
+        vd_v,
+        vq_v,
+        psi,
+        k,
+        m.orbit_radius_m,
+        m.total_mass_kg,
+        m.stiffness_x_n_per_m,
+        m.stiffness_y_n_per_m,
+        m.force_factor_n_per_v,
     )
-    f_t = eq.tooth_torque(omega, theta, v_x, v_y, omega_dot, k, rho, m_t, k_x, k_y, n, d) / rho
-    margin = f_n - np.abs(f_t) * math.tan(m.flank_angle_rad)
-    return float(np.min(f_n)), float(np.min(margin))
+    fn_min = float(np.min(f_n))
+    return fn_min, fn_min
 
 
 def smallest_vd(
@@ -183,7 +186,7 @@ class ContactPoint:
     fn_min_load_n
         F_N,min over a hold at ``vq_load_v`` and the set V_d (N).
     margin_load_n
-        The engagement margin min (F_N − |F_t| tan β) there (N).
+        The engagement margin min (= F_N,min for rigid teeth) there (N).
     vq_limit_v
         The controller's V_q limit (V).
     margin_limit_n

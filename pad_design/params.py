@@ -93,13 +93,6 @@ class Motor:
     coulomb_nm: float = _q(
         "torque", 0.0, 1.0, "shaft-referred Coulomb friction torque", lo_open=False
     )
-    flank_angle_rad: float = _q(
-        "angle",
-        0.0,
-        1.5,
-        "flank angle β of the micro-teeth: they hold the ring while F_N ≥ |F_t| tan β",
-        lo_open=False,
-    )
     rated_torque_nm: float = _q("torque", 0.0, 1.0, "rated torque of the motor")
 
     @property

@@ -304,7 +304,7 @@ class TuningResult:
         rated = self.contact_rated
         lines = [
             "",
-            f"contact over one sample hold (sampled (13a), margin F_N − |F_t| tan β ≥ "
+            f"contact over one sample hold (sampled (13a), margin F_N,min ≥ "
             f"{c0.margin_n:g} N), V_d {c0.vd_v:g} V, design load "
             f"{c0.load_torque_nm * 1e3:.3g} mN·m"
             + (f", rated {rated[0].load_torque_nm * 1e3:.3g} mN·m" if rated else ""),
@@ -493,7 +493,7 @@ def tune(
     command_line
         Recorded in the result (for reports and headers).
     contact_margin_n
-        Engagement margin F_N − |F_t| tan β (N) the set V_d must keep over every
+        Contact margin F_N,min (N) the set V_d must keep over every
         sample hold at every grid speed under the design load
         (:func:`pad_design.contact.design_load_torque_nm`).
 

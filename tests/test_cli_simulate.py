@@ -7,7 +7,7 @@ import pytest
 import pad_design.io
 from pad_design.cli.main import main
 
-SHORT = ["--duration", "0.1s"]
+SHORT = ["--duration", "0.3s"]  # the 0.1 s speed ramp and the loop's settling: it tracks
 #: open loop at 40 V pk-pk under the paper's lever: stalls (Fig. 8), exit code 1
 PULLS_OUT = [
     "simulate",
@@ -33,7 +33,40 @@ def test_simulate_runs_with_no_input_and_passes(capsys):
 def test_simulate_exit_code_1_when_it_pulls_out(capsys):
     assert main(PULLS_OUT) == 1
     out = capsys.readouterr().out
-    assert "PULL-OUT" in out and "teeth slipped" in out
+    assert "pull-out             yes" in out and "FAIL: pull-out" in out
+
+
+def test_pull_out_and_tracking_are_separate_verdicts(capsys):
+    """A run too short to reach the reference does not track, yet keeps synchronism."""
+    assert main(["simulate", "--duration", "0.08s"]) == 1  # the 0.1 s ramp is not over
+    out = capsys.readouterr().out
+    assert "pull-out             no" in out and "tracking             no" in out
+
+
+def test_a_short_lever_run_warns_and_the_default_passes_the_worst_angle(capsys):
+    lever = ["simulate", "--load", "lever:mass=30g,length=5cm"]
+    main([*lever, "--duration", "0.3s"])
+    assert "never reached its worst angle" in capsys.readouterr().out
+    main(lever)  # the default duration is long enough to pass it
+    out = capsys.readouterr().out
+    assert "never reached its worst angle" not in out
+    assert float(out.splitlines()[0].rsplit(",", 1)[1].strip().rstrip("s")) > 0.5
+
+
+def test_load_ramp_spares_a_shaft_still_at_rest(capsys):
+    """A 5 mN·m brake at once pushes the soft integral loop's shaft backwards; ramped it does not."""
+    base = ["simulate", "--load", "5mNm", "--duration", "0.4s", "--csv"]
+    import csv
+
+    speeds = {}
+    for ramp in ("0s", "0.3s"):
+        path = f"/tmp/pad_ramp_{ramp}.csv"
+        main([*base, path, "--load-ramp", ramp])
+        capsys.readouterr()
+        with open(path) as fh:
+            speeds[ramp] = [float(r["omega"]) for r in csv.DictReader(fh)]
+    # at once the brake throws the shaft back at > 10 rad/s; over 0.3 s it hardly moves back
+    assert min(speeds["0s"]) < -10.0 and min(speeds["0.3s"]) > -0.5
 
 
 @pytest.mark.parametrize(
@@ -70,8 +103,8 @@ def test_simulate_csv_is_written(tmp_path, capsys):
     assert main(["simulate", *SHORT, "--csv", str(path)]) == 0
     lines = path.read_text().splitlines()
     assert lines[0].split(",")[:3] == ["t_s", "theta", "omega"]
-    assert len(lines) == 1 + 400  # one row per control sample of 0.1 s at 4 kHz
-    assert float(lines[-1].split(",")[0]) == pytest.approx(0.1 - 0.00025)
+    assert len(lines) == 1 + 1200  # one row per control sample of 0.3 s at 4 kHz
+    assert float(lines[-1].split(",")[0]) == pytest.approx(0.3 - 0.00025)
 
 
 def test_failing_write_leaves_the_existing_file_untouched(tmp_path, capsys, monkeypatch):

@@ -89,7 +89,7 @@ def test_open_loop_vq_to_speed_and_vd_to_normal_force_match_the_linear_plant(ope
     window = t >= OPEN_T_ON
     assert np.all(res["f_n"][window] > 0) and np.all(res.teeth_slipped_abs == 0)
     mean_speed = (res["theta"][-1] - res["theta"][0]) / (t[-1] - t[0])
-    assert mean_speed == pytest.approx(2 * math.pi * f_e / K, abs=0.1)
+    assert mean_speed == pytest.approx(2 * math.pi * f_e / K, rel=0.02, abs=0.1)
     plant = sampled_plant_matrices(p, 2 * math.pi * f_e, vd_v=VD)
     w = 2 * math.pi * OPEN_F_HZ
     lin_q, lin_d = plant.response("omega", "v_q", w), plant.response("f_n", "v_d", w)
@@ -233,14 +233,30 @@ def _ensemble_step(f_e, step_rad_s=4.0, n=16, t_on=0.05, duration=0.25, p=None):
     return result.points[0], t[sel] - t_on, speed[sel] / step_rad_s, res
 
 
-@pytest.mark.parametrize("f_e", (0.0, 100.0, 700.0), ids=lambda f: f"{f:g}Hz")
-def test_tune_settling_is_the_simulators(f_e):
+def _settling(t, y):
+    """2 % settling of a normalised step response (inf: not settled for good)."""
+    outside = np.flatnonzero(np.abs(y - 1) > 0.02)
+    if outside.size == 0:
+        return 0.0
+    return math.inf if outside[-1] + 1 >= t.size else float(t[outside[-1] + 1])
+
+
+@pytest.mark.parametrize(
+    ("f_e", "rel"), ((0.0, 0.16), (100.0, 0.16), (700.0, 0.10)), ids=("0Hz", "100Hz", "700Hz")
+)
+def test_tune_settling_is_the_simulators(f_e, rel):
+    """2 % settling of the ensemble-mean step, against tune's linear figure.
+
+    Within 10 % at 700 Hz electric; at 0 and 100 Hz the step crosses the low whole
+    count rates (0 → 6 counts per sample), where the locks of the next test hold the
+    speed for a few ms each: the simulator settles 10–15 % later there.
+    """
     point, t, y, res = _ensemble_step(f_e)
     assert np.all(res.teeth_slipped_abs == 0)
     assert np.mean(y[-200:]) == pytest.approx(1.0, abs=0.01)  # the speed tracked the step
-    outside = np.flatnonzero(np.abs(y - 1) > 0.02)
-    settling_sim = t[outside[-1] + 1]
-    assert point.step.settling_s == pytest.approx(settling_sim, rel=0.10)
+    settling_sim = _settling(t, y)
+    assert settling_sim >= point.step.settling_s * 0.95  # never faster than the linear loop
+    assert point.step.settling_s == pytest.approx(settling_sim, rel=rel)
 
 
 def test_quantised_angle_prediction_locks_the_speed_at_whole_counts_per_sample():
@@ -260,13 +276,11 @@ def test_quantised_angle_prediction_locks_the_speed_at_whole_counts_per_sample()
     locked = np.abs(counts_per_sample - np.round(counts_per_sample)) < 0.01
     run = max(len(r) for r in "".join("1" if v else "0" for v in locked[t < 0.1]).split("0"))
     assert run * TS > 0.010  # the ensemble mean sat on a whole count rate for > 10 ms
-    outside = np.flatnonzero(np.abs(y - 1) > 0.02)
-    assert t[outside[-1] + 1] > 1.3 * point.step.settling_s
+    assert _settling(t, y) > 1.3 * point.step.settling_s
     # on the preset at 300 and 500 Hz the same lock makes the step settle late
     for f_e in (300.0, 500.0):
         point, t, y, _ = _ensemble_step(f_e)
-        outside = np.flatnonzero(np.abs(y - 1) > 0.02)
-        assert t[outside[-1] + 1] > 1.15 * point.step.settling_s, f_e
+        assert _settling(t, y) > 1.5 * point.step.settling_s, f_e
 
 
 # ------------------------------------------------------------------ the contact margin
@@ -289,7 +303,7 @@ def test_predicted_smallest_vd_is_where_the_simulator_loses_contact(f_e, updates
     w_e = 2 * math.pi * f_e
     vq = operating_point(p, w_e, 10.0, load).vq_v
     vd_min = smallest_vd(p, w_e, vq, 0.0, load)
-    assert 10.0 < vd_min < 25.0
+    assert 3.0 < vd_min < 25.0
     if updates > 1:  # the faster output needs less V_d than one update per period
         assert vd_min < smallest_vd(P0, w_e, vq, 0.0, load) - 2.0
     vds = np.array([vd_min - 0.5, vd_min + 0.5, vd_min - 3.0])

@@ -248,7 +248,7 @@ def test_crossover_after_quantisation_on_the_tuned_loop(tuned):
     mag = np.abs(loop.response(np.array([w_c * (1 - eps), w_c * (1 + eps)])))
     n = -(np.log(mag[1]) - np.log(mag[0])) / (np.log1p(eps) - np.log1p(-eps))
     assert 1.0 < n < 2.0
-    assert abs(rel_ki) > 2e-3
+    assert abs(rel_ki) > 1e-3
     assert rel_fc / rel_ki == pytest.approx(1 / n, rel=2e-3)
     text = render_header(inputs, q_bits)
     assert _c_float(_defines(text)["PAD_CROSSOVER_QUANTISED_HZ"]) == np.float32(

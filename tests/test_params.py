@@ -15,9 +15,14 @@ def write(tmp_path, text, name="p.toml"):
 
 
 def test_preset_is_frozen_si_and_complete():
+    import tomllib
+    from importlib.resources import files
+
     p = preset()
+    raw = tomllib.loads(files("pad_design").joinpath("data/pad7344.toml").read_text())
+    assert raw["motor"]["orbit_radius_m"]["unit"] == "um"  # the file in µm, the model in m
     assert p.motor.gear_ratio == 178
-    assert p.motor.orbit_radius_m == pytest.approx(25e-6)
+    assert p.motor.orbit_radius_m == pytest.approx(raw["motor"]["orbit_radius_m"]["value"] * 1e-6)
     assert p.drive.voltage_limit_v == pytest.approx(50.0)  # 100 Vpp
     assert p.drive.counts_per_rev == 40_000
     with pytest.raises(dataclasses.FrozenInstanceError):

@@ -5,6 +5,8 @@ from __future__ import annotations
 import argparse
 import math
 
+import numpy as np
+
 from pad_design.errors import InputError
 
 LOAD_HELP = (
@@ -16,7 +18,11 @@ LOAD_HELP = (
 def add_common(p: argparse.ArgumentParser) -> None:
     """Options shared by ``simulate`` and ``pullout-map``."""
     p.add_argument("--params", metavar="FILE", help="parameter TOML (default: embedded preset)")
-    p.add_argument("--duration", default="0.5s", help="run length (default 0.5s)")
+    p.add_argument(
+        "--duration",
+        default=None,
+        help="run length (default 0.5s; with a lever long enough to pass its worst angle)",
+    )
     p.add_argument(
         "--bandwidth",
         default="13Hz",
@@ -31,7 +37,8 @@ def register(sub: argparse._SubParsersAction) -> None:
         help="simulate the nonlinear PAD with the sampled drive and report the pull-out margins",
         description="Simulate the ring, contact, mesh and shaft with the sampled "
         "vector control or the open-loop generator; print the PulloutReport. "
-        "Exit 1 when the run pulls out (teeth slip or stall).",
+        "Pull-out (teeth slipped) and tracking (final speed against the target) are "
+        "separate verdicts. Exit 1 when the run pulls out or does not track.",
     )
     p.add_argument("--mode", choices=("vector", "open"), default="vector")
     g = p.add_mutually_exclusive_group()
@@ -41,6 +48,12 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--vd", help="vector-mode V_d (default: the parameter set's)")
     p.add_argument("--load", default="none", help=LOAD_HELP)
     p.add_argument("--ramp", default="0.1s", help="ramp time of the frequency/speed (0: step)")
+    p.add_argument(
+        "--load-ramp",
+        default="0s",
+        help="ramp time of a constant load torque from 0 (default 0s: applied at once), so a "
+        "brake does not hit a shaft that is still at V_q = 0",
+    )
     add_common(p)
     p.add_argument("--csv", metavar="FILE", help="write the recorded channels as CSV")
     p.add_argument("--plot", metavar="FILE", help="plot speed and Δα (PNG/PDF/SVG)")
@@ -77,6 +90,16 @@ def parse_load(text: str, base):
         )
     torque = parse_quantity(text, "torque", name="--load", allow_negative=True)
     return text, replace(base, torque_nm=-torque)
+
+
+def default_duration_s(load, ref_rad_s: float, ramp_s: float, minimum_s: float = 0.5) -> float:
+    """0.5 s, or with a lever long enough to pass its worst angle by a quarter turn."""
+    from pad_design.simulation.report import lever_peak_angle_rad
+
+    if load.lever_mass_kg <= 0 or ref_rad_s <= 0:
+        return minimum_s
+    beyond = lever_peak_angle_rad(load, 0.0) + 0.5 * math.pi  # from θ = 0 at the start
+    return max(minimum_s, ramp_s + 1.2 * beyond / ref_rad_s)
 
 
 def electric_hz(args, k: int) -> float:
@@ -129,10 +152,15 @@ def run(args: argparse.Namespace) -> int:
     k = params.motor.gear_ratio
     label, load = parse_load(args.load, params.load)
     params = params.replace(load=load)
-    duration = parse_quantity(args.duration, "time", name="--duration", allow_zero=False)
     ramp = parse_quantity(args.ramp, "time", name="--ramp")
+    load_ramp = parse_quantity(args.load_ramp, "time", name="--load-ramp")
     f_e = electric_hz(args, k)
     ref = 2 * math.pi * f_e / k
+    duration = (
+        parse_quantity(args.duration, "time", name="--duration", allow_zero=False)
+        if args.duration is not None
+        else default_duration_s(load, ref, ramp)
+    )
     if args.mode == "vector":
         vd = (
             parse_quantity(args.vd, "voltage", name="--vd")
@@ -161,8 +189,16 @@ def run(args: argparse.Namespace) -> int:
             k,
             params.drive.voltage_limit_v,
         )
-    res = simulate(PadModel(params), drive, duration)
-    rep = pullout_report(res, 0, target_speed_rad_s=ref)
+    torque_fn = None
+    if load_ramp > 0 and load.torque_nm != 0:  # the constant part ramped in, the lever as is
+        torque_nm = load.torque_nm
+        params = params.replace(load={"torque_nm": 0.0})
+
+        def torque_fn(t_s, theta, omega):
+            return np.full(theta.shape, torque_nm * min(t_s / load_ramp, 1.0))
+
+    res = simulate(PadModel(params, torque_fn=torque_fn), drive, duration)
+    rep = pullout_report(res, 0, target_speed_rad_s=ref, load=load)
     print(
         f"{args.mode} drive, {f_e:g} Hz electric ({ref:.4g} rad/s), load {label}, "
         f"{res.duration_s:g} s"

@@ -79,7 +79,7 @@ def register(sub: argparse._SubParsersAction) -> None:
         "--contact-margin",
         metavar="F",
         default="20mN",
-        help="engagement margin F_N − |F_t| tan β the set V_d must keep over every sample "
+        help="contact margin F_N,min the set V_d must keep over every sample "
         "hold at every grid speed under the parameters' load (default 20mN)",
     )
     p.add_argument("--json", metavar="FILE", help="write the full result as JSON (SI units)")

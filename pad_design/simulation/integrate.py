@@ -66,11 +66,12 @@ class PeriodStepper:
         self.work = np.zeros((batch, kn._W_ROWS, n_state))
         #: 1 engaged, 0 free, per member
         self.mode = model.initial_mode()
-        #: rows kernel.S_*: min F_N, relative angle in flight, last angle, θ at the first slip
+        #: rows kernel.S_*: min F_N, relative angle in flight, last angle, θ at the first
+        #: slip, time out of contact
         self.summary = np.zeros((kn.S_COUNT, batch))
         self.summary[kn.S_MIN_FN] = np.inf
         self.summary[kn.S_THETA_SLIP] = np.nan
-        #: rows kernel.C_*: net teeth slipped, all slips, free substeps, contact losses
+        #: rows kernel.C_*: net teeth slipped, all slips, contact losses
         self.counts = np.zeros((kn.C_COUNT, batch), np.int64)
         #: rows kernel.R_*: F_N min and mean over the last period, relative angle and r at
         #: its start
@@ -202,7 +203,6 @@ def simulate(
         )
     ch = {name: np.empty((n_rec, batch)) for name in CHANNELS}
     vector = drive.mode == "vector"
-    updates = 1
     for n in range(n_total):
         t = n * ts
         model.sample_user_torque(t, x)
@@ -224,12 +224,11 @@ def simulate(
             ch["v_y"][j] = out.v_y if np.ndim(out.v_y) == 1 else out.v_y[0]
             ch["v_q"][j] = out.v_q_cmd
         if np.ndim(out.v_x) == 1:
-            updates = 1
             stepper.step(x, out.v_x, out.v_y, ts)
             fn_min, fn_mean = stepper.period[_kernel.R_FN_MIN], stepper.period[_kernel.R_FN_MEAN]
             start = stepper.period[[_kernel.R_REL_ANGLE, _kernel.R_RADIUS]].copy()
         else:  # faster output: the m updates of the period in turn, each held T_s/m
-            m = updates = out.v_x.shape[0]
+            m = out.v_x.shape[0]
             fn_min, fn_mean = np.full(batch, np.inf), np.zeros(batch)
             for i in range(m):
                 stepper.step(x, out.v_x[i], out.v_y[i], ts / m)
@@ -260,7 +259,7 @@ def simulate(
         min_normal_force_n=summary[_kernel.S_MIN_FN].copy(),
         teeth_slipped=counts[_kernel.C_NET_TEETH].copy(),
         teeth_slipped_abs=counts[_kernel.C_ALL_TEETH].copy(),
-        time_free_s=counts[_kernel.C_FREE_SUBSTEPS] * (ts / substeps / updates),
+        time_free_s=summary[_kernel.S_FREE_TIME].copy(),
         contact_losses=counts[_kernel.C_LOSSES].copy(),
         time_in_limit_s=limit_steps * ts,
         theta_first_slip_rad=summary[_kernel.S_THETA_SLIP].copy(),

@@ -5,7 +5,7 @@ Nothing here is retyped: the engaged rigid model (13) with its normal force
 functions of :mod:`pad_design._equations` compiled with ``numba.njit``; the load
 is :func:`pad_design.model.load_torque` compiled the same way. What is written
 here is the switching between the two modes (documented in
-:mod:`pad_design.simulation.model`: separation when F_N < |F_t| tan β, located
+:mod:`pad_design.simulation.model`: separation when F_N would turn negative, located
 within the RK4 step; re-engagement at r = ρ on the nearest tooth, with the
 momentum along the constraint conserved), the shaft losses, and the classical
 RK4 over one control period.
@@ -42,19 +42,19 @@ __all__ = ["advance_period", "contact_batch", "controller_step", "derivatives", 
 
 # ---- indices into p (constants) ----
 P_K, P_RHO, P_M_T, P_K_X, P_K_Y, P_D_X, P_D_Y, P_N = 0, 1, 2, 3, 4, 5, 6, 7
-P_B_VISC, P_T_COUL, P_OMEGA_S, P_TAN_BETA, P_ENABLED, P_D_MEAN = 8, 9, 10, 11, 12, 13
-P_COUNT = 14
+P_B_VISC, P_T_COUL, P_OMEGA_S, P_ENABLED, P_D_MEAN = 8, 9, 10, 11, 12
+P_COUNT = 13
 # ---- indices into pm (per member) ----
 M_J_SHAFT, M_TORQUE, M_LEVER_MASS, M_LEVER_LENGTH, M_LEVER_ZERO, M_USER = 0, 1, 2, 3, 4, 5
 M_COUNT = 6
 #: model kinds: the switching PAD model, and the engaged model that never separates
 KIND_FLEX, KIND_RIGID = 0, 1
 #: rows of ``summary`` (float, per member, whole run)
-S_MIN_FN, S_REL_ANGLE, S_LAST_E, S_THETA_SLIP = 0, 1, 2, 3
-S_COUNT = 4
+S_MIN_FN, S_REL_ANGLE, S_LAST_E, S_THETA_SLIP, S_FREE_TIME = 0, 1, 2, 3, 4
+S_COUNT = 5
 #: rows of ``counts`` (int, per member, whole run)
-C_NET_TEETH, C_ALL_TEETH, C_FREE_SUBSTEPS, C_LOSSES = 0, 1, 2, 3
-C_COUNT = 4
+C_NET_TEETH, C_ALL_TEETH, C_LOSSES = 0, 1, 2
+C_COUNT = 3
 #: rows of ``rec`` (float, per member, the last period)
 R_FN_MIN, R_FN_MEAN, R_REL_ANGLE, R_RADIUS = 0, 1, 2, 3
 R_COUNT = 4
@@ -256,8 +256,13 @@ def _rk4(engaged, p, pm, b, x, v_x, v_y, h, w, xn, reuse=False, f_n=0.0, f_t=0.0
 
 @_jit
 def _margin(p, f_n, f_t):
-    """Engagement margin F_N − |F_t| tan β (N): the flanks hold the ring while it is ≥ 0."""
-    return f_n - abs(f_t) * p[P_TAN_BETA]
+    """Engagement margin (N): the unilateral radial constraint holds while F_N ≥ 0.
+
+    (A flank wedge, F_N ≥ |F_t| tan β, would need a flank-sliding contact: out of
+    contact the free ring has no flank force, so a separation at 0 < F_N < |F_t| tan β
+    would send the ring outwards into the gear. The tooth force stays reported.)
+    """
+    return f_n
 
 
 @_jit
@@ -285,12 +290,22 @@ def _engage(p, pm, b, x, summary, counts):
         counts[C_ALL_TEETH, b] += abs(teeth)
         if math.isnan(summary[S_THETA_SLIP, b]):
             summary[S_THETA_SLIP, b] = x[4]
-    ke0 = 0.5 * m_t * (x[2] ** 2 + x[3] ** 2) + 0.5 * j * x[5] ** 2
+    # the drop into the gap moves the ring on its orbit (θ kept: J_r ≫ M_T k²ρ² here), which
+    # changes the benders' energy when K_x ≠ K_y: booked with the impact's loss
+    e0 = (
+        0.5 * m_t * (x[2] ** 2 + x[3] ** 2)
+        + 0.5 * j * x[5] ** 2
+        + 0.5 * (p[P_K_X] * x[0] ** 2 + p[P_K_Y] * x[1] ** 2)
+    )
     l_ring = m_t * (x[0] * x[3] - x[1] * x[2])
     x[5] = (j * x[5] + k * l_ring) / (j + m_t * (k * rho) ** 2)
     _project(p, x)
-    ke1 = 0.5 * m_t * (x[2] ** 2 + x[3] ** 2) + 0.5 * j * x[5] ** 2
-    return ke0 - ke1
+    e1 = (
+        0.5 * m_t * (x[2] ** 2 + x[3] ** 2)
+        + 0.5 * j * x[5] ** 2
+        + 0.5 * (p[P_K_X] * x[0] ** 2 + p[P_K_Y] * x[1] ** 2)
+    )
+    return e0 - e1
 
 
 @_jit
@@ -324,15 +339,15 @@ def _substep(switching, p, pm, b, engaged, xb, vx, vy, h, w, summary, counts, re
             _separate(summary, counts, b)
             _rk4(False, p, pm, b, xs, vx, vy, (1.0 - frac) * h, w, xn)
             _track(p, xn, summary, b)
-            counts[C_FREE_SUBSTEPS, b] += 1
+            summary[S_FREE_TIME, b] += (1.0 - frac) * h
             return False, f_n0, False, 0.0, 0.0
         _separate(summary, counts, b)  # out of contact from the start of the step
     _rk4(False, p, pm, b, xb, vx, vy, h, w, xn)
     if switching:
-        counts[C_FREE_SUBSTEPS, b] += 1
         r0, r1 = math.hypot(xb[0], xb[1]), math.hypot(xn[0], xn[1])
         if r1 >= rho:  # back in contact inside the step: locate r = ρ, engage, go on engaged
             frac = min(max((rho - r0) / (r1 - r0), 0.0), 1.0) if r1 > r0 else 0.0
+            summary[S_FREE_TIME, b] += frac * h
             _rk4(False, p, pm, b, xb, vx, vy, frac * h, w, xs)
             _track(p, xs, summary, b)
             loss = _engage(p, pm, b, xs, summary, counts)
@@ -340,6 +355,7 @@ def _substep(switching, p, pm, b, engaged, xb, vx, vy, h, w, summary, counts, re
                 xs[8] += loss  # the impact's loss joins the dissipated work
             _rk4(True, p, pm, b, xs, vx, vy, (1.0 - frac) * h, w, xn)
             return True, 0.0, False, 0.0, 0.0
+        summary[S_FREE_TIME, b] += h
         _track(p, xn, summary, b)
     return False, 0.0, False, 0.0, 0.0
 
@@ -377,7 +393,8 @@ def _advance_period(kind, x, v_x, v_y, h, substeps, p, pm, mode, work, summary, 
                 xb[i] = xn[i]
         if engaged and not reuse:
             f_r = _deriv(True, p, pm, b, xb, vx, vy, w[7])[0]
-        f_end = f_r if engaged else 0.0
+        # switching, a negative multiplier means the ring leaves at once: no contact force
+        f_end = (max(f_r, 0.0) if switching else f_r) if engaged else 0.0
         fn_min = min(fn_min, f_end)
         rec[R_FN_MIN, b] = fn_min
         rec[R_FN_MEAN, b] = (fn_sum + 0.5 * f_end) / substeps
@@ -429,7 +446,7 @@ def derivatives(p, pm, x, v_x, v_y, mode, out):
 @_jit
 def contact_batch(p, pm, x, v_x, v_y, mode):
     """Contact quantities of every member: array (4, batch) of r (m), F_N (N), F_t (N),
-    and the engagement margin F_N − |F_t| tan β (N); F_N = F_t = 0 out of contact."""
+    and the engagement margin (N, = F_N); F_N = F_t = 0 out of contact."""
     n_state, batch = x.shape
     out = np.empty((4, batch))
     xb = np.empty(n_state)

@@ -1,5 +1,5 @@
-"""The nonlinear PAD model: the engaged rigid model (13) while the flanks hold the
-ring, the free ring on its benders while they do not, and the events between.
+"""The nonlinear PAD model: the engaged rigid model (13) while the ring presses on the
+gear (F_N ≥ 0), the free ring on its benders while it does not, and the events between.
 
 State rows (arrays laid out ``(state, batch)``)::
 
@@ -19,11 +19,11 @@ here is which one applies:
   multiplier ``normal_force_dq`` (13a) and the tangential tooth force is
   ``tooth_torque``/ρ. This is exactly the model that
   :mod:`pad_design.plant` linearises.
-* **separation**: the micro-teeth hold the ring only while the normal force
-  also carries the wedge of the flanks, ``F_N ≥ |F_t| tan β`` (β the flank
-  angle, :attr:`~pad_design.params.Motor.flank_angle_rad`); when the margin
-  crosses zero inside an RK4 step, the crossing is located (linear in the
-  margin) and the step continues free.
+* **separation**: the radial constraint is unilateral: the ring leaves the gear
+  when the multiplier F_N of (13a) would turn negative; the crossing is located
+  inside the RK4 step (linear in F_N) and the step continues free. (A flank
+  wedge, F_N ≥ |F_t| tan β, is not modelled: it needs a flank-sliding contact;
+  without one a "separation" at 0 < F_N would send the ring into the gear.)
 * **free**: the ring follows ``ring_acceleration`` (Lagrangian (3) without
   constraint) and the shaft only its load and losses; the ring's angle
   relative to kθ is tracked, unwrapped.
@@ -168,7 +168,6 @@ class PadModel:
         )
         #: shaft inertia J_r + load (the ring's inertia is in the ring's own DOF)
         self.j_shaft = m.shaft_inertia_kgm2 + np.array([ld.total_inertia_kgm2 for ld in members])
-        self.tan_beta = math.tan(m.flank_angle_rad)
         #: the kernel's constants and per-member arrays
         self.p = self._constants()
         self.pm = self._member_array()
@@ -212,7 +211,6 @@ class PadModel:
         p[kn.P_K_X], p[kn.P_K_Y], p[kn.P_D_X], p[kn.P_D_Y] = self.k_x, self.k_y, self.d_x, self.d_y
         p[kn.P_B_VISC], p[kn.P_T_COUL] = self.b_visc, self.t_coulomb
         p[kn.P_OMEGA_S] = self.contact.coulomb_smoothing_rad_s
-        p[kn.P_TAN_BETA] = self.tan_beta
         p[kn.P_ENABLED] = 1.0 if self.contact.enabled else 0.0
         p[kn.P_D_MEAN] = m.damping_mean_ns_per_m
         return p
@@ -255,7 +253,8 @@ class PadModel:
         """Contact quantities at state ``x`` under the voltage (V_x, V_y), per member.
 
         Returns a dict with ``r`` (m), ``f_n`` (N), ``f_t`` (tangential tooth force,
-        N) and ``margin`` (F_N − |F_t| tan β, N); F_N and F_t are 0 out of contact.
+        N) and ``margin`` (the engagement margin, = F_N, N); F_N and F_t are 0 out of
+        contact.
         """
         c = _kernel().contact_batch(
             self.p, self.pm, np.ascontiguousarray(x, float), *self._voltages(v_x, v_y), mode

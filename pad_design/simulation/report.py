@@ -7,12 +7,27 @@ from dataclasses import asdict, dataclass
 
 import numpy as np
 
+from pad_design.params import Load
 from pad_design.simulation.integrate import SimulationResult
 
-__all__ = ["PulloutReport", "pullout_report"]
+__all__ = ["PulloutReport", "lever_peak_angle_rad", "pullout_report"]
 
 #: a run has stalled when its mean speed over the last tenth is below this share of the target
 STALL_SPEED_FRACTION = 0.5
+#: a run tracks when its mean speed over the last tenth is within this share of the target
+TRACKING_TOLERANCE = 0.05
+
+
+def lever_peak_angle_rad(load: Load, theta_start_rad: float) -> float:
+    """The first shaft angle ≥ the start at which the lever brakes hardest (horizontal).
+
+    The lever's torque is ``−m g L cos(θ − θ0)``: its largest braking torque is at
+    θ = θ0 + 2πn. NaN when the load has no lever.
+    """
+    if load.lever_mass_kg <= 0:
+        return math.nan
+    th0 = load.lever_zero_angle_rad
+    return th0 + 2 * math.pi * math.ceil((theta_start_rad - th0) / (2 * math.pi))
 
 
 @dataclass(frozen=True)
@@ -29,8 +44,16 @@ class PulloutReport:
         The same envelope in mechanical rad (÷ k).
     teeth_slipped
         Tooth skips, every direction counted (one tooth = 2π electric = 1/k rev).
+    pulled_out
+        The pull-out verdict: a tooth slipped (synchronism lost).
+    tracking
+        The tracking verdict: the final speed within ``TRACKING_TOLERANCE`` of the target.
     stalled
         Mean speed over the last tenth of the run below half the target speed.
+    contact_losses
+        How often the ring left the gear (and dropped back, or slipped).
+    lever_peak_reached
+        The shaft passed the lever's angle of largest braking torque (None: no lever).
     time_in_limit_s
         Time the applied voltage spent at the amplifier/V_q limit.
     final_speed_rad_s, target_speed_rad_s
@@ -38,7 +61,7 @@ class PulloutReport:
     first_slip_angle_rad
         Shaft angle at the first tooth skip (NaN: none), the stall angle of Fig. 8.
     passed
-        No tooth slipped and no stall (pull-out is loss of synchronism).
+        No pull-out and the speed tracked.
     reasons
         Why it failed (empty when it passed).
     warnings
@@ -53,12 +76,16 @@ class PulloutReport:
     delta_alpha_min_mech_rad: float
     delta_alpha_max_mech_rad: float
     teeth_slipped: int
+    pulled_out: bool
+    tracking: bool
     stalled: bool
     time_in_limit_s: float
     duration_s: float
     final_speed_rad_s: float
     target_speed_rad_s: float
     first_slip_angle_rad: float
+    contact_losses: int
+    lever_peak_reached: bool | None
     passed: bool
     reasons: tuple[str, ...]
     warnings: tuple[str, ...] = ()
@@ -72,7 +99,24 @@ class PulloutReport:
 
     def format(self) -> str:
         """Human-readable summary, one quantity per line."""
-        verdict = "PASS" if self.passed else "PULL-OUT: " + "; ".join(self.reasons)
+        verdict = "PASS" if self.passed else "FAIL: " + "; ".join(self.reasons)
+        ratio = (
+            self.final_speed_rad_s / self.target_speed_rad_s
+            if self.target_speed_rad_s
+            else math.nan
+        )
+        pull = (
+            f"yes: {self.teeth_slipped} teeth slipped (first at θ = "
+            f"{self.first_slip_angle_rad:.3f} rad)"
+            if self.pulled_out
+            else "no (synchronism kept"
+            + (
+                f"; the ring left the gear {self.contact_losses} time(s))"
+                if self.contact_losses
+                else ")"
+            )
+        )
+        track = f"{'yes' if self.tracking else 'no'} (final speed {ratio:.1%} of the target)"
         return "\n".join(
             [
                 f"mode                 {self.mode}",
@@ -82,6 +126,8 @@ class PulloutReport:
                 f"([{self.delta_alpha_min_mech_rad * 1e3:+.3f}, "
                 f"{self.delta_alpha_max_mech_rad * 1e3:+.3f}] mrad mechanical)",
                 f"teeth slipped        {self.teeth_slipped}",
+                f"pull-out             {pull}",
+                f"tracking             {track}",
                 f"final speed          {self.final_speed_rad_s:.4g} rad/s "
                 f"(target {self.target_speed_rad_s:.4g} rad/s)",
                 f"stalled              {'yes' if self.stalled else 'no'}",
@@ -94,14 +140,19 @@ class PulloutReport:
 
 
 def pullout_report(
-    result: SimulationResult, index: int = 0, target_speed_rad_s: float | None = None
+    result: SimulationResult,
+    index: int = 0,
+    target_speed_rad_s: float | None = None,
+    load: Load | None = None,
 ) -> PulloutReport:
     """The :class:`PulloutReport` of member ``index`` of ``result``.
 
     ``target_speed_rad_s`` defaults to the drive's speed reference at the end
     (vector mode); pass the synchronous speed 2π f / k for the open loop. The
     final speed is the mean over the last tenth of the run, from the recorded
-    shaft angle (needs ``record_every`` ≥ 1), else from the final state.
+    shaft angle (needs ``record_every`` ≥ 1), else from the final state. With a
+    lever ``load``, the report says whether the shaft passed the lever's angle of
+    largest braking torque, and warns when it did not (the run proves nothing then).
     """
     k = result.gear_ratio
     if target_speed_rad_s is None:
@@ -123,9 +174,17 @@ def pullout_report(
     )
     min_fn = float(result.min_normal_force_n[index])
     slipped = int(result.teeth_slipped_abs[index])
+    tracking = bool(
+        math.isfinite(target_speed_rad_s)
+        and abs(final - target_speed_rad_s) <= TRACKING_TOLERANCE * abs(target_speed_rad_s)
+    )
     reasons = []
     if slipped:
-        reasons.append(f"{slipped} teeth slipped")
+        reasons.append(f"pull-out: {slipped} teeth slipped")
+    if not tracking:
+        reasons.append(
+            f"does not track: speed {final:.3g} rad/s against {target_speed_rad_s:.3g} rad/s"
+        )
     losses = int(result.contact_losses[index])
     warnings = (
         (
@@ -135,11 +194,20 @@ def pullout_report(
         if (losses and not slipped)
         else ()
     )
+    peak_reached = None
+    if load is not None and load.lever_mass_kg > 0 and result.t_s.size:
+        theta = result["theta"][:, index]
+        peak = lever_peak_angle_rad(load, float(theta[0]))
+        peak_reached = bool(np.max(theta) >= peak)
+        if not peak_reached:
+            warnings = (
+                *warnings,
+                f"the lever never reached its worst angle (θ = {peak:.3g} rad; the shaft got "
+                f"to {np.max(theta):.3g} rad): the run is too short to show a pull-out under "
+                "the peak torque; run longer",
+            )
     if stalled:
-        reasons.append(
-            f"stalled (speed {final:.3g} rad/s < {STALL_SPEED_FRACTION:.0%} of "
-            f"{target_speed_rad_s:.3g} rad/s)"
-        )
+        reasons.append(f"stalled (below {STALL_SPEED_FRACTION:.0%} of the target)")
     da_lo = float(result.delta_alpha_min_rad[index])
     da_hi = float(result.delta_alpha_max_rad[index])
     return PulloutReport(
@@ -150,13 +218,17 @@ def pullout_report(
         delta_alpha_min_mech_rad=da_lo / k,
         delta_alpha_max_mech_rad=da_hi / k,
         teeth_slipped=slipped,
+        pulled_out=bool(slipped),
+        tracking=tracking,
         stalled=stalled,
         time_in_limit_s=float(result.time_in_limit_s[index]),
         duration_s=result.duration_s,
         final_speed_rad_s=final,
         target_speed_rad_s=float(target_speed_rad_s),
         first_slip_angle_rad=float(result.theta_first_slip_rad[index]),
-        passed=not reasons,
+        contact_losses=losses,
+        lever_peak_reached=peak_reached,
+        passed=not slipped and tracking,
         reasons=tuple(reasons),
         warnings=warnings,
     )
