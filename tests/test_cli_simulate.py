@@ -53,15 +53,15 @@ def test_a_short_lever_run_warns_and_the_default_passes_the_worst_angle(capsys):
     assert float(out.splitlines()[0].rsplit(",", 1)[1].strip().rstrip("s")) > 0.5
 
 
-def test_load_ramp_spares_a_shaft_still_at_rest(capsys):
-    """A 5 mN·m brake at once pushes the soft integral loop's shaft backwards; ramped it does not."""
+def test_load_ramp_spares_a_shaft_still_at_rest(capsys, tmp_path):
+    """A 5 mN·m brake at once throws the soft integral loop's shaft back; ramped, it does not."""
     base = ["simulate", "--load", "5mNm", "--duration", "0.4s", "--csv"]
     import csv
 
     speeds = {}
     for ramp in ("0s", "0.3s"):
-        path = f"/tmp/pad_ramp_{ramp}.csv"
-        main([*base, path, "--load-ramp", ramp])
+        path = tmp_path / f"ramp_{ramp}.csv"
+        main([*base, str(path), "--load-ramp", ramp])
         capsys.readouterr()
         with open(path) as fh:
             speeds[ramp] = [float(r["omega"]) for r in csv.DictReader(fh)]
