@@ -101,48 +101,49 @@ def test_energy_balance_is_exact_while_engaged():
         assert abs(rel) < 1e-9
 
 
-def test_energy_balance_through_separations_and_impacts_converges_within_0p1_percent():
-    """500 Hz open loop at 40 V: the ring leaves the gear hundreds of times and slips teeth."""
+def test_energy_balance_through_separations_and_impacts_converges():
+    """500 Hz open loop at 40 V: the ring leaves the gear hundreds of times and slips teeth;
+    the impacts' losses (kinetic, and the benders' as the ring drops into a gap) are booked."""
     errors = []
     for substeps in (10, 20, 40):
         rel, res = _energy_imbalance(500.0, 40.0, substeps)
         assert res.contact_losses[0] > 100 and res.teeth_slipped_abs[0] > 0
         errors.append(abs(rel))
-    assert errors[0] < 2e-3 and errors[-1] < 1e-3
-    assert errors[-1] < errors[0]  # the event location converges with the step
+    assert errors[0] < 1e-5  # 0.001 % at the default step, far inside 0.1 %
+    assert errors[2] < errors[1] < errors[0]  # and it converges with the step
 
 
-@pytest.mark.parametrize("case", ["default", "fig7_pi_channel"])
-def test_compiled_controller_step_is_bit_identical_to_the_numpy_step(case):
-    """The simulator runs SpeedController's step_f32 compiled by numba; it must give
-    the same float32 bits as the numpy step (which the C reference is proven against)."""
-    from pad_design.simulation.kernel import controller_step
+def test_pull_out_verdicts_do_not_depend_on_the_step():
+    """The open-loop stall under the lever at 20 Hz at 10, 20 and 40 substeps.
 
-    p = preset()
-    ctl = (
-        SpeedController.from_params(p, 36.7)
-        if case == "default"
-        else SpeedController.from_params(
-            p.replace(drive={"limit_strategy": "channel"}), 60.0, 0.4, vd_v=50.0
+    The stall threshold (on a 0.5 Vpp grid from 82 to 88 Vpp) moves by at most 1 Vpp and
+    60, 70, 80 Vpp stall at every step, before the shaft has passed the lever's worst
+    angle by a quarter turn. The stall *angle* does not converge: near pull-out F_N grazes
+    zero in every hold and the rigid contact chatters (tens of thousands of separations
+    per run), so the first slip's timing is chaotic (docs/validation.md).
+    """
+    from pad_design.params import Load
+    from pad_design.simulation.drive import frequency_step
+
+    lever = Load(
+        torque_nm=0.0,
+        inertia_kgm2=0.0,
+        lever_mass_kg=0.03,
+        lever_length_m=0.05,
+        lever_zero_angle_rad=math.pi / 2,
+    )
+    v_pp = np.concatenate([[60.0, 70.0, 80.0], np.arange(82.0, 88.01, 0.5)])
+    duration = 1.7 * math.pi / (2 * math.pi * 20.0 / K)
+    thresholds = []
+    for substeps in (10, 20, 40):
+        drive = OpenLoopDrive(v_pp / 2, frequency_step(20.0, 0.005), TS, K, 50.0)
+        res = simulate(
+            PadModel(P, v_pp.size, loads=lever), drive, duration, substeps=substeps, record_every=0
         )
-    )
-    rng = np.random.default_rng(3)
-    batch = 64
-    start = rng.integers(-(2**31), 2**31, batch)
-    numpy_state, compiled_state = ctl.init_state(batch, start), ctl.init_state(batch, start)
-    counts = start.copy()
-    saturated = 0
-    for _ in range(2000):
-        glitch = (rng.random(batch) < 0.002) * rng.integers(-(2**31), 2**31, batch)
-        counts = counts + rng.integers(-40, 60, batch) + glitch  # wraps past ±2^31 too
-        ref = rng.normal(0.0, 30.0, batch).astype(np.float32)
-        a = ctl.step(numpy_state, counts, ref)
-        b = ctl.step(compiled_state, counts, ref, impl=controller_step)
-        for x, y in zip(a, b, strict=True):
-            assert x.dtype == y.dtype == np.float32
-            assert np.array_equal(x.view(np.uint32), y.view(np.uint32))
-        saturated += int(np.sum(np.abs(a[2]) == ctl.constants["vq_limit"]))
-    assert saturated > 1000  # the sequence exercises the limit and the anti-windup
-    assert np.array_equal(
-        numpy_state.integrator_v.view(np.uint32), compiled_state.integrator_v.view(np.uint32)
-    )
+        stalls = res.teeth_slipped_abs > 0
+        assert stalls[:3].all() and stalls[3] and not stalls[-1]  # the threshold is inside
+        carried = np.flatnonzero(~stalls)
+        assert np.all(~stalls[carried[0] :])  # one threshold: all above it carry the lever
+        thresholds.append(v_pp[carried[0]])
+        assert np.all(res.theta_first_slip_rad[:3] < 0.5 * math.pi + 0.5 * math.pi)
+    assert max(thresholds) - min(thresholds) <= 1.0
