@@ -3,6 +3,8 @@
 from __future__ import annotations
 
 import argparse
+import math
+import sys
 
 from pad_design.cli.simulate import LOAD_HELP, add_common
 
@@ -50,7 +52,12 @@ def run(args: argparse.Namespace) -> int:
 
     import numpy as np
 
-    from pad_design.cli.simulate import controller_for, parse_load, write_text
+    from pad_design.cli.simulate import (
+        controller_for,
+        default_duration_s,
+        parse_load,
+        write_text,
+    )
     from pad_design.errors import InputError
     from pad_design.io import check_writable
     from pad_design.params import load_params
@@ -74,7 +81,11 @@ def run(args: argparse.Namespace) -> int:
     volts = _list(args.voltages, "voltage", "--voltages")
     freqs = _list(args.frequencies, "frequency", "--frequencies")
     loads = [parse_load(s, params.load) for s in args.loads.split(";") if s.strip()]
-    duration = parse_quantity(args.duration, "time", name="--duration", allow_zero=False)
+    if args.duration is not None:
+        duration = parse_quantity(args.duration, "time", name="--duration", allow_zero=False)
+    else:  # long enough for the slowest point to pass each lever's worst angle
+        slowest = 2 * math.pi * min(freqs) / params.motor.gear_ratio
+        duration = max(default_duration_s(ld, slowest, 0.1) for _, ld in loads)
     bw = parse_quantity(args.bandwidth, "frequency", name="--bandwidth", allow_zero=False)
     if max(volts) > params.drive.voltage_limit_v and "vector" in modes:
         raise InputError(f"--voltages: V_d above the {params.drive.voltage_limit_v:g} V limit")
@@ -100,14 +111,19 @@ def run(args: argparse.Namespace) -> int:
     k = params.motor.gear_ratio
     print(
         f"{'mode':6} {'V (pk)':>7} {'f_e Hz':>7} {'load':28} {'min F_N mN':>10} "
-        f"{'slips':>5} {'stall θ rad':>11}  verdict"
+        f"{'slips':>5} {'stall θ rad':>11} {'pull-out':>8} {'tracks':>6} {'peak':>4}  verdict"
     )
     records = []
+    short = 0
     for pt, rep, _theta, _da in rows:
+        peak = {None: "—", True: "yes", False: "NO"}[rep.lever_peak_reached]
+        short += rep.lever_peak_reached is False and not rep.pulled_out
         print(
             f"{pt.mode:6} {pt.voltage_v:7.1f} {pt.frequency_hz:7.1f} {pt.load_label[:28]:28} "
             f"{rep.min_normal_force_n * 1e3:10.2f} {rep.teeth_slipped:5d} "
-            f"{rep.first_slip_angle_rad:11.3f}  {'PASS' if rep.passed else 'PULL-OUT'}"
+            f"{rep.first_slip_angle_rad:11.3f} {'yes' if rep.pulled_out else 'no':>8} "
+            f"{'yes' if rep.tracking else 'no':>6} {peak:>4}  "
+            f"{'PASS' if rep.passed else 'FAIL'}"
         )
         records.append(
             {
@@ -117,6 +133,12 @@ def run(args: argparse.Namespace) -> int:
                 "load": pt.load_label,
                 **rep.to_dict(),
             }
+        )
+    if short:
+        print(
+            f"warning: {short} point(s) never brought the lever to its worst angle: "
+            "the run is too short to show a pull-out under the peak torque; run longer",
+            file=sys.stderr,
         )
     if args.csv:
         keys = list(records[0])

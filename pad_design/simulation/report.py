@@ -199,7 +199,7 @@ def pullout_report(
         theta = result["theta"][:, index]
         peak = lever_peak_angle_rad(load, float(theta[0]))
         peak_reached = bool(np.max(theta) >= peak)
-        if not peak_reached:
+        if not peak_reached and not slipped:  # a stall before the peak is the stall itself
             warnings = (
                 *warnings,
                 f"the lever never reached its worst angle (θ = {peak:.3g} rad; the shaft got "

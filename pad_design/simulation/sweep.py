@@ -87,7 +87,9 @@ def pullout_map(
 
         res = simulate(model, drive, duration_s, record_every=record_every, on_sample=tick)
         for j, i in enumerate(idx):
-            rep = pullout_report(res, j, target_speed_rad_s=2 * math.pi * f[j] / k)
+            rep = pullout_report(
+                res, j, target_speed_rad_s=2 * math.pi * f[j] / k, load=points[i].load
+            )
             out[i] = (points[i], rep, res["theta"][:, j].copy(), res["delta_alpha"][:, j].copy())
         done += len(members)
     if progress:
