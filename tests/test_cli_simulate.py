@@ -170,11 +170,11 @@ def test_fast_path_does_not_import_numba():
 
 def test_pullout_map_reports_pull_out_tracking_and_the_lever_peak_separately(capsys):
     """One stall and one carry at 20 Hz; the default duration passes the lever's worst angle,
-    a short one is flagged for the point that kept synchronism."""
+    in 1 s neither stalls yet and both are flagged."""
     argv = ["pullout-map", "--modes", "open", "--voltages", "40V,45V", "--frequencies", "20Hz"]
     assert main(argv) == 0
     rows = [ln.split() for ln in capsys.readouterr().out.splitlines() if ln.startswith("open")]
     assert [r[-4:] for r in rows] == [["yes", "no", "NO", "FAIL"], ["no", "yes", "yes", "PASS"]]
     assert main([*argv, "--duration", "1s"]) == 0
     captured = capsys.readouterr()
-    assert "1 point(s) never brought the lever to its worst angle" in captured.err
+    assert "2 point(s) never brought the lever to its worst angle" in captured.err  # both, in 1 s
