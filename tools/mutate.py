@@ -1,0 +1,731 @@
+"""Mutation testing of pad-design: plant plausible bugs one at a time, see which tests catch them.
+
+Run: ``python tools/mutate.py`` (about 15–25 minutes on 2 cores; not part of CI), or
+``python tools/mutate.py --only plant`` for one module's mutants, ``--list`` to print them.
+
+Why a small runner of its own rather than mutmut or cosmic-ray: the bugs worth planting
+here are domain bugs (Hz read as rad/s, d against d + ½ samples, floor against round,
+peak against peak-to-peak, a CRC span, a Q rounding, a sign in an equation) that generic
+operators do not produce, and a kill must be told apart by *what* caught it. Each mutant
+is one exact text replacement (it must match exactly once); it is applied to a scratch
+copy of the repository, and that module's behavioural tests run there with the golden
+and pinned-string tests deselected (``GOLDEN``): a mutant killed only by a stored file
+or a pinned string counts as a survivor (they stay as extra guards). The scratch copy is
+imported first (``PYTHONPATH``); the runner checks that it is.
+
+Prints the score per module and every survivor with its reason line.
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+import shutil
+import subprocess
+import sys
+import tempfile
+import time
+from dataclasses import dataclass
+from pathlib import Path
+
+REPO = Path(__file__).resolve().parents[1]
+#: tests that compare with a stored file or a pinned figure: extra guards, not a kill
+GOLDEN = (
+    "test_golden_default_header",
+    "test_pad_design_tune_writes_the_golden_default_header",
+    "test_generated",
+)
+
+
+@dataclass(frozen=True)
+class Mutant:
+    """One planted bug: replace ``old`` by ``new`` in ``path``; ``tests`` catch it."""
+
+    module: str
+    path: str
+    old: str
+    new: str
+    tests: tuple[str, ...]
+    what: str
+
+
+T_PLANT = (
+    "tests/test_plant.py",
+    "tests/test_engaged_plant_vs_simulator.py",
+    "tests/test_tuning.py",
+)
+T_CONTACT = (
+    "tests/test_engaged_plant_vs_simulator.py",
+    "tests/test_preset_consistency.py",
+    "tests/test_cli_tune.py",
+)
+T_TUNE = (
+    "tests/test_tuning.py",
+    "tests/test_cli_tune.py",
+    "tests/test_margins.py",
+    "tests/test_engaged_plant_vs_simulator.py",
+)
+T_CTRL = (
+    "tests/test_firmware_c.py",
+    "tests/test_firmware_fixed.py",
+    "tests/test_simulation_numerics.py",
+    "tests/test_simulation_validation.py",
+    "tests/test_engaged_plant_vs_simulator.py",
+)
+T_SIM = (
+    "tests/test_simulation_numerics.py",
+    "tests/test_simulation_validation.py",
+    "tests/test_engaged_plant_vs_simulator.py",
+    "tests/test_cli_simulate.py",
+)
+T_FW = (
+    "tests/test_firmware_header.py",
+    "tests/test_firmware_c.py",
+    "tests/test_firmware_cli.py",
+    "tests/test_firmware_fixed.py",
+)
+T_UNITS = (
+    "tests/test_units.py",
+    "tests/test_params.py",
+    "tests/test_cli_tune.py",
+    "tests/test_cli_simulate.py",
+)
+T_PARAMS = (
+    "tests/test_params.py",
+    "tests/test_preset_consistency.py",
+    "tests/test_plant.py",
+    "tests/test_simulation_validation.py",
+)
+T_DERIV = ("tests/test_derivation.py", "tests/test_plant.py")
+
+P = "pad_design/"
+MUTANTS: tuple[Mutant, ...] = (
+    # ---- plant: the sampled engaged plant
+    Mutant(
+        "plant",
+        P + "plant.py",
+        "self.advance = (self.delay + 0.5) if d.angle_compensation",
+        "self.advance = (self.delay + 1.0) if d.angle_compensation",
+        T_PLANT,
+        "angle advance d + 1 instead of d + ½ samples",
+    ),
+    Mutant(
+        "plant",
+        P + "plant.py",
+        "self.j_r = m.shaft_inertia_kgm2 + params.load.total_inertia_kgm2",
+        "self.j_r = m.shaft_inertia_kgm2",
+        T_PLANT,
+        "load inertia left out of the period map",
+    ),
+    Mutant(
+        "plant",
+        P + "plant.py",
+        "alpha_j = alpha_app + step_app * ((j + 0.5) / m - 0.5)",
+        "alpha_j = alpha_app + step_app * (j / m - 0.5)",
+        T_PLANT,
+        "output update j at the start of its share instead of its middle",
+    ),
+    Mutant(
+        "plant",
+        P + "plant.py",
+        "step = self.k * (theta - theta_prev) if self.compensation",
+        "step = (theta - theta_prev) if self.compensation",
+        T_PLANT,
+        "update turn in shaft instead of electric rad (k missing)",
+    ),
+    Mutant(
+        "plant",
+        P + "plant.py",
+        "return params.motor.coulomb_nm * float(np.sign(omega_e_rad_s))",
+        "return -params.motor.coulomb_nm * float(np.sign(omega_e_rad_s))",
+        T_PLANT,
+        "Coulomb torque sign in the operating point",
+    ),
+    Mutant(
+        "plant",
+        P + "plant.py",
+        "c_mat = np.array([[float(dfn_domega), 0.0], [1.0, 0.0], [0.0, 1.0]])",
+        "c_mat = np.array([[2 * float(dfn_domega), 0.0], [1.0, 0.0], [0.0, 1.0]])",
+        T_PLANT,
+        "centrifugal sensitivity doubled",
+    ),
+    Mutant(
+        "plant",
+        P + "plant.py",
+        "    return abs(torque(h) - torque(-h)) / (2 * h)",
+        "    return abs(torque(h) - torque(-h)) / h",
+        (*T_PLANT, "tests/test_tuning.py"),
+        "asymmetry stiffness: central difference over h, not 2h",
+    ),
+    Mutant(
+        "plant",
+        P + "plant.py",
+        "f_n_sum = f_n_sum + (0.5 * f_n if i == n_sub - 1 else f_n)",
+        "f_n_sum = f_n_sum + f_n",
+        T_PLANT,
+        "F_N mean: trapezoid end weight 1 instead of ½",
+    ),
+    Mutant(
+        "plant",
+        P + "plant.py",
+        "    b[2:4, :] = acc[:, 4:]",
+        "    b[2:4, :] = acc[::-1, 4:]",
+        T_PLANT,
+        "free ring: x and y inputs swapped",
+    ),
+    # ---- contact margin
+    Mutant(
+        "contact",
+        P + "contact.py",
+        "        lo -= (adv + 0.5) * count",
+        "        lo -= adv * count",
+        T_CONTACT,
+        "encoder band without the half count",
+    ),
+    Mutant(
+        "contact",
+        P + "contact.py",
+        "        half = 0.5 * omega_e_rad_s * ts / m",
+        "        half = omega_e_rad_s * ts / m",
+        T_CONTACT,
+        "hold half-width doubled (ω_e T_s)",
+    ),
+    Mutant(
+        "contact",
+        P + "contact.py",
+        "        adv = delay + (m - 0.5) / m",
+        "        adv = delay + 0.5",
+        T_CONTACT,
+        "largest advance of m updates taken as d + ½",
+    ),
+    Mutant(
+        "contact",
+        P + "contact.py",
+        "theta = np.array([0.0, 0.0, 0.5 * math.pi, 0.5 * math.pi]) / k",
+        "theta = np.array([0.0, 0.0, 0.0, 0.0]) / k",
+        T_CONTACT,
+        "worst stiffness axis not checked",
+    ),
+    Mutant(
+        "contact",
+        P + "contact.py",
+        "return params.load.torque_nm - params.load.lever_torque_amplitude_nm",
+        "return params.load.torque_nm + params.load.lever_torque_amplitude_nm",
+        T_CONTACT,
+        "the lever's worst torque taken as driving",
+    ),
+    Mutant(
+        "contact",
+        P + "contact.py",
+        "return bool(self.margin_load_n >= self.margin_n)",
+        "return bool(self.margin_load_n >= 0.0)",
+        T_CONTACT,
+        "contact criterion ignores the margin",
+    ),
+    # ---- tuning and verification
+    Mutant(
+        "tuning",
+        P + "tuning.py",
+        "    omega_e = 2 * math.pi * design_speed_hz\n    loop = DiscreteLoop(",
+        "    omega_e = design_speed_hz\n    loop = DiscreteLoop(",
+        T_TUNE,
+        "design speed read as rad/s (Hz taken for rad/s)",
+    ),
+    Mutant(
+        "tuning",
+        P + "tuning.py",
+        "ratio_s = rc.inertia_kgm2 / rc.damping_nms if controller",
+        "ratio_s = rc.damping_nms / rc.inertia_kgm2 if controller",
+        T_TUNE,
+        "PI ratio B/J, not J/B",
+    ),
+    Mutant(
+        "tuning",
+        P + "tuning.py",
+        "return (c.kp_v_s_per_rad + c.ki_v_per_rad * c.ts_s) * one_count_rad_s",
+        "return c.kp_v_s_per_rad * one_count_rad_s",
+        T_TUNE,
+        "count ripple without the Ki·T_s term",
+    ),
+    Mutant(
+        "tuning",
+        P + "tuning.py",
+        "BANDWIDTH_CAP_FRACTION = 0.1",
+        "BANDWIDTH_CAP_FRACTION = 0.2",
+        T_TUNE,
+        "bandwidth cap f_s/5",
+    ),
+    Mutant(
+        "verification",
+        P + "verification.py",
+        "SETTLING_BAND = 0.02",
+        "SETTLING_BAND = 0.05",
+        T_TUNE,
+        "settling band 5 %",
+    ),
+    Mutant(
+        "verification",
+        P + "verification.py",
+        "        speed[:, k] = omega_meas",
+        "        speed[:, k] = omega[:, k]",
+        T_TUNE,
+        "step metrics on the sample-instant speed, not the mean",
+    ),
+    Mutant(
+        "verification",
+        P + "verification.py",
+        "        gamma = float(np.max(np.abs(m_resp)) * asym)",
+        "        gamma = float(np.max(np.abs(m_resp)) / asym)",
+        T_TUNE,
+        "small-gain index inverted",
+    ),
+    Mutant(
+        "verification",
+        P + "verification.py",
+        "STEP_ELECTRIC_HZ = 100.0",
+        "STEP_ELECTRIC_HZ = 50.0",
+        T_TUNE,
+        "Fig. 6 step at 50 Hz electric",
+    ),
+    Mutant(
+        "verification",
+        P + "verification.py",
+        "        return bool(abs(self.steady_vq_v) <= self.vq_limit_v)",
+        "        return True",
+        T_TUNE,
+        "steady V_q never checked against the limit",
+    ),
+    Mutant(
+        "margins",
+        P + "margins.py",
+        "    sens = 1.0 / np.abs(1.0 + lw)",
+        "    sens = 1.0 / np.abs(1.0 - lw)",
+        T_TUNE,
+        "sensitivity of positive feedback",
+    ),
+    # ---- controller (float and fixed point)
+    Mutant(
+        "controller",
+        P + "controller.py",
+        '"speed_scale": F32(2.0 * math.pi / (self.counts_per_rev * self.ts_s)),',
+        '"speed_scale": F32(2.0 * math.pi / self.counts_per_rev),',
+        T_CTRL,
+        "speed scale without T_s",
+    ),
+    Mutant(
+        "controller",
+        P + "controller.py",
+        '"angle_offset": F32(math.pi * self.gear_ratio / self.counts_per_rev),',
+        '"angle_offset": F32(2 * math.pi * self.gear_ratio / self.counts_per_rev),',
+        T_CTRL,
+        "a whole count of offset instead of half",
+    ),
+    Mutant(
+        "controller",
+        P + "controller.py",
+        "            self.gear_ratio * (self.delay_samples + 0.5) * self.ts_s",
+        "            self.gear_ratio * (self.delay_samples + 1.0) * self.ts_s",
+        T_CTRL,
+        "float advance d + 1 samples",
+    ),
+    Mutant(
+        "controller",
+        P + "controller.py",
+        "integ_new = np.minimum(np.maximum(integ + ki_ts * err, -vq_lim - p), vq_lim - p)",
+        "integ_new = np.minimum(np.maximum(integ + ki_ts * err, -vq_lim + p), vq_lim - p)",
+        T_CTRL,
+        "anti-windup lower clamp sign",
+    ),
+    Mutant(
+        "controller",
+        P + "controller.py",
+        "math.sqrt(max(self.v_limit_v**2 - self.vd_v**2, 0.0))",
+        "math.sqrt(max(self.v_limit_v**2 + self.vd_v**2, 0.0))",
+        T_CTRL,
+        "circle limit with +V_d²",
+    ),
+    Mutant(
+        "controller",
+        P + "controller.py",
+        "    delta = (counts - last_counts).astype(np.int32)",
+        "    delta = counts - last_counts",
+        T_CTRL,
+        "no 32-bit wrap of the count difference",
+    ),
+    Mutant(
+        "controller",
+        P + "controller.py",
+        "half_counts = 2 * ((m * k) % cpr) + k  #",
+        "half_counts = 2 * ((m * k) % cpr)  #",
+        T_CTRL,
+        "fixed point without the half count",
+    ),
+    Mutant(
+        "controller",
+        P + "controller.py",
+        "    return (x + (np.int64(1) << np.int64(shift - 1))) >> np.int64(shift)",
+        "    return x >> np.int64(shift)",
+        T_CTRL,
+        "Q rounding by truncation",
+    ),
+    Mutant(
+        "controller",
+        P + "controller.py",
+        "_PIO2_LO = F32(-4.371139000186243e-08)",
+        "_PIO2_LO = F32(4.371139000186243e-08)",
+        T_CTRL,
+        "sin/cos range reduction constant sign",
+    ),
+    # ---- the load model
+    Mutant(
+        "model",
+        P + "model.py",
+        "        -load.lever_mass_kg\n",
+        "        load.lever_mass_kg\n",
+        (*T_SIM, "tests/test_preset_consistency.py"),
+        "lever torque sign",
+    ),
+    Mutant(
+        "model",
+        P + "model.py",
+        "* np.cos(theta - load.lever_zero_angle_rad)",
+        "* np.sin(theta - load.lever_zero_angle_rad)",
+        T_SIM,
+        "lever torque phase",
+    ),
+    # ---- simulator kernel
+    Mutant(
+        "kernel",
+        P + "simulation/kernel.py",
+        "    x[5] = (j * x[5] + k * l_ring) / (j + m_t * (k * rho) ** 2)",
+        "    x[5] = (j * x[5] + l_ring) / (j + m_t * (k * rho) ** 2)",
+        T_SIM,
+        "impact: ring momentum without the gear ratio",
+    ),
+    Mutant(
+        "kernel",
+        P + "simulation/kernel.py",
+        "    teeth = round(summary[S_REL_ANGLE, b] / (2.0 * math.pi))",
+        "    teeth = int(summary[S_REL_ANGLE, b] / (2.0 * math.pi))",
+        T_SIM,
+        "teeth slipped truncated instead of the nearest tooth",
+    ),
+    Mutant(
+        "kernel",
+        P + "simulation/kernel.py",
+        "    return f_n\n",
+        "    return f_n - 0.05\n",
+        T_SIM,
+        "separation 50 mN early",
+    ),
+    Mutant(
+        "kernel",
+        P + "simulation/kernel.py",
+        "    t_loss = -p[P_B_VISC] * omega - p[P_T_COUL] * math.tanh(omega / p[P_OMEGA_S])",
+        "    t_loss = -p[P_B_VISC] * omega + p[P_T_COUL] * math.tanh(omega / p[P_OMEGA_S])",
+        T_SIM,
+        "Coulomb friction drives the shaft",
+    ),
+    Mutant(
+        "kernel",
+        P + "simulation/kernel.py",
+        "        if r1 >= rho:  # back in contact",
+        "        if r1 >= 1.02 * rho:  # back in contact",
+        T_SIM,
+        "re-engagement 2 % late",
+    ),
+    Mutant(
+        "kernel",
+        P + "simulation/kernel.py",
+        "        out[8] = p[P_D_MEAN] * (rho * w) ** 2 - t_loss * omega",
+        "        out[8] = 2 * p[P_D_MEAN] * (rho * w) ** 2 - t_loss * omega",
+        T_SIM,
+        "ring damping counted twice in the energy",
+    ),
+    Mutant(
+        "kernel",
+        P + "simulation/kernel.py",
+        "        counts[C_NET_TEETH, b] += teeth",
+        "        counts[C_NET_TEETH, b] -= teeth",
+        T_SIM,
+        "net slip sign reversed",
+    ),
+    Mutant(
+        "kernel",
+        P + "simulation/kernel.py",
+        "        p[P_D_X],\n        p[P_D_Y],\n    )\n    out[0] = x[2]",
+        "        p[P_D_Y],\n        p[P_D_X],\n    )\n    out[0] = x[2]",
+        (*T_SIM, "tests/test_simulation_validation.py"),
+        "free ring: axis dampings swapped",
+    ),
+    # ---- report and drive
+    Mutant(
+        "report",
+        P + "simulation/report.py",
+        "STALL_SPEED_FRACTION = 0.5",
+        "STALL_SPEED_FRACTION = 0.3",
+        T_SIM,
+        "stall threshold 30 % of the target",
+    ),
+    Mutant(
+        "report",
+        P + "simulation/report.py",
+        "TRACKING_TOLERANCE = 0.05",
+        "TRACKING_TOLERANCE = 0.2",
+        T_SIM,
+        "tracking within 20 %",
+    ),
+    Mutant(
+        "report",
+        P + "simulation/report.py",
+        "return th0 + 2 * math.pi * math.ceil((theta_start_rad - th0) / (2 * math.pi))",
+        "return th0 + 2 * math.pi * math.floor((theta_start_rad - th0) / (2 * math.pi))",
+        T_SIM,
+        "lever's worst angle behind the start",
+    ),
+    Mutant(
+        "drive",
+        P + "simulation/drive.py",
+        "return np.floor(theta_rad * (self.cpr / (2 * math.pi))).astype(np.int64)",
+        "return np.round(theta_rad * (self.cpr / (2 * math.pi))).astype(np.int64)",
+        T_SIM,
+        "encoder rounds instead of floor",
+    ),
+    Mutant(
+        "drive",
+        P + "simulation/drive.py",
+        "turn = step[None, :] * ((np.arange(m)[:, None] + 0.5) / m - 0.5)",
+        "turn = step[None, :] * (np.arange(m)[:, None] / m - 0.5)",
+        T_SIM,
+        "output updates at the start of their share",
+    ),
+    Mutant(
+        "drive",
+        P + "simulation/drive.py",
+        "self.psi += 2 * math.pi * self.ts_s * _evaluate(self.frequency, t_s, self.batch)",
+        "self.psi += math.pi * self.ts_s * _evaluate(self.frequency, t_s, self.batch)",
+        T_SIM,
+        "open-loop phase advances at half the frequency",
+    ),
+    Mutant(
+        "drive",
+        P + "simulation/drive.py",
+        "        v_x = np.clip(v_x, -self.v_limit_v, self.v_limit_v)",
+        "        v_x = np.clip(v_x, -2 * self.v_limit_v, 2 * self.v_limit_v)",
+        T_SIM,
+        "open loop: amplifier limit read as peak-to-peak",
+    ),
+    # ---- firmware
+    Mutant(
+        "firmware",
+        P + "firmware/fixed_point.py",
+        "integer = int(math.copysign(math.floor(abs(scaled) + 0.5), scaled))",
+        "integer = int(math.floor(scaled + 0.5))",
+        T_FW,
+        "Q rounding half up, not away from zero",
+    ),
+    Mutant(
+        "firmware",
+        P + "firmware/header.py",
+        "        line for line in text.splitlines(keepends=True) if not line.startswith(CRC_DEFINE)",
+        '        line for line in text.splitlines(keepends=True) if not line.startswith("#define")',
+        T_FW,
+        "CRC skips every #define",
+    ),
+    Mutant(
+        "firmware",
+        P + "firmware/templates/pad_controller.c",
+        "    angle = angle + PAD_ANGLE_OFFSET_RAD; /* the middle of the count */",
+        "    /* offset dropped */",
+        T_FW,
+        "C float step without the half-count offset",
+    ),
+    Mutant(
+        "firmware",
+        P + "firmware/templates/pad_controller_q.c",
+        "    a = 2 * (int64_t)e_counts + PAD_GEAR_RATIO;",
+        "    a = 2 * (int64_t)e_counts;",
+        T_FW,
+        "C fixed step without the half count",
+    ),
+    # ---- units and parameters
+    Mutant(
+        "units",
+        P + "units.py",
+        '"force": {"n": 1.0, "mn": 1e-3},',
+        '"force": {"n": 1.0, "mn": 1e-6},',
+        T_UNITS,
+        "mN read as µN",
+    ),
+    Mutant(
+        "units",
+        P + "units.py",
+        '"rpm": _TWO_PI / 60.0,',
+        '"rpm": 1.0 / 60.0,',
+        T_UNITS,
+        "rpm without 2π",
+    ),
+    Mutant("units", P + "units.py", '"vpp": 0.5,', '"vpp": 1.0,', T_UNITS, "Vpp read as peak"),
+    Mutant(
+        "params",
+        P + "params.py",
+        "return self.total_mass_kg * (2 * math.pi * self.f_x_hz) ** 2",
+        "return self.total_mass_kg * (math.pi * self.f_x_hz) ** 2",
+        T_PARAMS,
+        "K_x without the 2 of 2π",
+    ),
+    Mutant(
+        "params",
+        P + "params.py",
+        "return 2 * self.zeta_x * self.total_mass_kg * 2 * math.pi * self.f_x_hz",
+        "return self.zeta_x * self.total_mass_kg * 2 * math.pi * self.f_x_hz",
+        T_PARAMS,
+        "damping d_x = ζ M ω (factor 2 lost)",
+    ),
+    Mutant(
+        "params",
+        P + "params.py",
+        "return self.lever_mass_kg * self.lever_length_m**2",
+        "return self.lever_mass_kg * self.lever_length_m",
+        T_PARAMS,
+        "lever inertia m L",
+    ),
+    # ---- the derivation and its generated code
+    Mutant(
+        "equations",
+        P + "_equations.py",
+        "return k**2*m_t*omega**2*rho + k_x*rho*numpy.sin(k*theta)**2 - k_x*rho - k_y*rho*numpy.sin(k*theta)**2 + n*v_d\n",
+        "return k*m_t*omega**2*rho + k_x*rho*numpy.sin(k*theta)**2 - k_x*rho - k_y*rho*numpy.sin(k*theta)**2 + n*v_d\n",
+        T_PLANT + T_CONTACT + ("tests/test_preset_consistency.py",),
+        "(13a) centrifugal term with k, not k²",
+    ),
+    Mutant(
+        "equations",
+        P + "_equations.py",
+        "+ k*n*rho*v_q + torque)/(j_r + k**2*m_t*rho**2)",
+        "+ n*rho*v_q + torque)/(j_r + k**2*m_t*rho**2)",
+        T_PLANT + T_SIM,
+        "(13b) drive gain Nρ, not kNρ",
+    ),
+    Mutant(
+        "equations",
+        P + "_equations.py",
+        "        v_d*numpy.cos(alpha) - v_q*numpy.sin(alpha),\n        v_d*numpy.sin(alpha) + v_q*numpy.cos(alpha),",
+        "        v_d*numpy.cos(alpha) + v_q*numpy.sin(alpha),\n        -v_d*numpy.sin(alpha) + v_q*numpy.cos(alpha),",
+        T_PLANT + T_SIM,
+        "the printed (transposed) transform (12)",
+    ),
+    Mutant(
+        "equations",
+        P + "_equations.py",
+        "return k**2*m_t*omega**2*rho + k_x*rho*numpy.sin(k*theta)**2 - k_x*rho - k_y*rho*numpy.sin(k*theta)**2 + n*(v_d*numpy.cos(psi) - v_q*numpy.sin(psi))",
+        "return k**2*m_t*omega**2*rho + k_x*rho*numpy.sin(k*theta)**2 - k_x*rho - k_y*rho*numpy.sin(k*theta)**2 + n*(v_d*numpy.cos(psi) + v_q*numpy.sin(psi))",
+        T_CONTACT,
+        "hold F_N with the V_q term's sign reversed",
+    ),
+    Mutant(
+        "derivation",
+        P + "symbolic/derivation.py",
+        "    return sp.Matrix([[sp.cos(angle), -sp.sin(angle)], [sp.sin(angle), sp.cos(angle)]])",
+        "    return sp.Matrix([[sp.cos(angle), sp.sin(angle)], [-sp.sin(angle), sp.cos(angle)]])",
+        T_DERIV,
+        "the derivation uses the printed (12)",
+    ),
+)
+
+
+def _copy_repo(dst: Path) -> None:
+    ignore = shutil.ignore_patterns(
+        ".git", "__pycache__", "*.pyc", "_build", ".venv", "*.egg-info"
+    )
+    shutil.copytree(REPO, dst, ignore=ignore)
+
+
+def _run(work: Path, tests: tuple[str, ...], timeout_s: float) -> tuple[bool, str]:
+    """True when the tests fail (the mutant is killed); the last line of pytest's output."""
+    deselect = " and ".join(f"not {g}" for g in GOLDEN)
+    env = dict(os.environ, PYTHONPATH=str(work), PYTHONDONTWRITEBYTECODE="1")
+    cmd = [
+        sys.executable,
+        "-m",
+        "pytest",
+        "-x",
+        "-q",
+        "-p",
+        "no:cacheprovider",
+        "-k",
+        deselect,
+        *tests,
+    ]
+    try:
+        proc = subprocess.run(
+            cmd, cwd=work, env=env, capture_output=True, text=True, timeout=timeout_s, check=False
+        )
+    except subprocess.TimeoutExpired:
+        return True, "timeout (counted as killed: the mutant hangs a test)"
+    lines = [ln for ln in proc.stdout.strip().splitlines() if ln.strip()]
+    return proc.returncode != 0, lines[-1] if lines else proc.stderr.strip()[-200:]
+
+
+def main() -> int:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--only", help="run the mutants of this module only (e.g. plant)")
+    ap.add_argument("--list", action="store_true", help="print the mutants and stop")
+    ap.add_argument("--timeout", type=float, default=600.0, help="seconds per mutant")
+    args = ap.parse_args()
+    mutants = [m for m in MUTANTS if args.only in (None, m.module)]
+    for m in mutants:  # each mutant must match exactly once in the pristine tree
+        n = (REPO / m.path).read_text().count(m.old)
+        if n != 1:
+            print(f"mutant '{m.what}' matches {n} times in {m.path}", file=sys.stderr)
+            return 2
+    if args.list:
+        for i, m in enumerate(mutants, 1):
+            print(f"{i:3d} {m.module:12} {m.what}")
+        return 0
+    work = Path(tempfile.mkdtemp(prefix="pad-mutate-")) / "repo"
+    _copy_repo(work)
+    probe = subprocess.run(
+        [sys.executable, "-c", "import pad_design; print(pad_design.__file__)"],
+        cwd=work,
+        env=dict(os.environ, PYTHONPATH=str(work)),
+        capture_output=True,
+        text=True,
+        check=True,
+    ).stdout.strip()
+    if not probe.startswith(str(work)):
+        print(f"the scratch copy is not imported first ({probe})", file=sys.stderr)
+        return 2
+    results: list[tuple[Mutant, bool, str]] = []
+    t0 = time.perf_counter()
+    for i, m in enumerate(mutants, 1):
+        target = work / m.path
+        pristine = target.read_text()
+        target.write_text(pristine.replace(m.old, m.new))
+        try:
+            killed, last = _run(work, m.tests, args.timeout)
+        finally:
+            target.write_text(pristine)
+        results.append((m, killed, last))
+        print(
+            f"[{i:3d}/{len(mutants)}] {'killed  ' if killed else 'SURVIVED'} {m.module:12} "
+            f"{m.what}  ({time.perf_counter() - t0:.0f} s)",
+            flush=True,
+        )
+    print("\nscore per module (killed by a behavioural test / mutants):")
+    for module in dict.fromkeys(m.module for m in mutants):
+        rs = [k for m, k, _ in results if m.module == module]
+        print(f"  {module:12} {sum(rs):3d} / {len(rs):3d}")
+    killed = sum(k for _, k, _ in results)
+    print(f"  {'all':12} {killed:3d} / {len(results):3d}  ({100 * killed / len(results):.0f} %)")
+    survivors = [(m, last) for m, k, last in results if not k]
+    if survivors:
+        print("\nsurvivors:")
+        for m, last in survivors:
+            print(f"  - {m.module}: {m.what} [{m.path}]  ({last})")
+    shutil.rmtree(work.parent, ignore_errors=True)
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
