@@ -200,3 +200,89 @@ def test_pi_loop_factor():
     z = np.exp(1j * 0.3)
     expected = (0.01 * (z - 1) + 30.0 * TS * z) / (TS * z)
     assert np.polyval(num, z) / np.polyval(den, z) == pytest.approx(expected, rel=1e-12)
+
+
+def test_vd_to_mean_normal_force_is_n_times_the_sinc_of_the_hold():
+    """d F̄_N / d V_d = N · mean of cos ψ over the hold = N·sinc(ω_e T_s/2) (symmetric hold).
+
+    Within 0.5 %: V_d's torque G V_d sin ψ is odd over the hold, so it leaves a parabolic
+    speed ripple with a non-zero mean, which the centrifugal term turns into ≈ 2.8e-4 N/V
+    at 300 Hz (0.25 %). A trapezoid that weighed the hold's end fully would be 3 % off.
+    """
+    for f_e in (0.0, 150.0, 300.0):  # the coupling grows as ω_e²: 1.4 % at 700 Hz
+        sp = sampled_plant_matrices(P, 2 * np.pi * f_e)
+        a = np.pi * f_e * TS
+        sinc = np.sin(a) / a if a else 1.0
+        # the command reaches the hold after the delay: F_N responds d samples later
+        x = sp.b[:, 0].copy()
+        for _ in range(P.drive.delay_samples - 1):
+            x = sp.a @ x
+        gain = sp.c[0] @ x + (sp.d[0, 0] if P.drive.delay_samples == 0 else 0.0)
+        assert gain == pytest.approx(P.motor.force_factor_n_per_v * sinc, rel=5e-3), f_e
+
+
+@pytest.mark.parametrize("updates", (1, 2, 3))
+def test_period_map_with_several_output_updates_is_the_solve_ivp_map(updates):
+    """The period map's Jacobian against DOP853 with m output updates, each its own hold."""
+    p = P.replace(drive={"output_updates": updates})
+    omega_e = 2 * np.pi * 400
+    sp = sampled_plant_matrices(p, omega_e)
+    op = sp.operating
+    m, k, ts = p.motor, K, TS
+    step = omega_e / K * ts
+    ks = m.stiffness_mean_n_per_m
+    j_r = m.shaft_inertia_kgm2
+
+    def period(z, u):
+        t_ext = u[2] - m.coulomb_nm
+        theta, omega, theta_prev = z[:3]
+        reg = z[3:]
+        turn = k * (theta - theta_prev)
+        queue = [
+            (u[0], u[1], k * theta + 1.5 * turn, turn),
+            tuple(reg) if updates > 1 else (*reg, turn),
+        ]
+        vd, vq, alpha, inc = queue[1]
+        x = np.array([theta, omega])
+        for j in range(updates):
+            v_x, v_y = eq.dq_to_xy(vd, vq, alpha + inc * ((j + 0.5) / updates - 0.5))
+
+            def rhs(_t, s, v_x=v_x, v_y=v_y):
+                v_d, v_q = eq.xy_to_dq(v_x, v_y, k * s[0])
+                acc = eq.shaft_acceleration_dq(
+                    s[1],
+                    s[0],
+                    v_d,
+                    v_q,
+                    t_ext - m.viscous_nms * s[1],
+                    k,
+                    m.orbit_radius_m,
+                    m.total_mass_kg,
+                    j_r,
+                    ks,
+                    ks,
+                    m.force_factor_n_per_v,
+                    m.damping_mean_ns_per_m,
+                )
+                return [s[1], acc]
+
+            x = solve_ivp(rhs, (0, ts / updates), x, method="DOP853", rtol=1e-13, atol=1e-15).y[
+                :, -1
+            ]
+        new = queue[0] if updates > 1 else queue[0][:3]
+        return np.array([x[0], x[1], theta, *new])
+
+    reg0 = [op.vd_v, op.vq_v, k * 0.5 * step] + ([k * step] if updates > 1 else [])
+    z0 = np.array([0.0, op.omega_sample_rad_s, -step, *reg0])
+    u0 = np.array([op.vd_v, op.vq_v, op.load_torque_nm])
+    n = z0.size
+    h = np.array(
+        [1e-6, 1e-3, 1e-6, 1e-3, 1e-3, 1e-5] + ([1e-5] if updates > 1 else []) + [1e-3, 1e-3, 1e-7]
+    )
+    jac = np.empty((n, n + 3))
+    for i in range(n + 3):
+        e = np.zeros(n + 3)
+        e[i] = h[i]
+        jac[:, i] = (period(z0 + e[:n], u0 + e[n:]) - period(z0 - e[:n], u0 - e[n:])) / (2 * h[i])
+    np.testing.assert_allclose(sp.a, jac[:, :n], rtol=1e-5, atol=1e-7)
+    np.testing.assert_allclose(sp.b, jac[:, n:], rtol=1e-5, atol=1e-7)

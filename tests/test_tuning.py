@@ -156,3 +156,25 @@ def test_json_is_si_with_units_in_keys(result):
     k, rho = m.gear_ratio, m.orbit_radius_m
     stiffness = k**2 * rho**2 * abs(m.stiffness_x_n_per_m - m.stiffness_y_n_per_m)
     assert data["plant"]["asymmetry_stiffness_nm_per_rad"] == pytest.approx(stiffness, rel=1e-6)
+
+
+def test_a_design_speed_away_from_standstill_puts_the_crossover_there():
+    """Designed at 300 Hz electric, the loop crosses at 13 Hz *at 300 Hz* (not at standstill)."""
+    r = tune(P, 13.0, speeds_hz=(0.0, 300.0), design_speed_hz=300.0)
+    at = {p.f_e_hz: p.margins.crossover_w_rad_s / (2 * np.pi) for p in r.points}
+    assert at[300.0] == pytest.approx(13.0, rel=1e-3)
+    assert r.crossover_hz == pytest.approx(13.0, rel=1e-3)
+    assert at[0.0] > 13.0 * 1.02  # the gain falls with speed: more crossover at standstill
+    r0 = tune(P, 13.0, speeds_hz=(0.0, 300.0))
+    assert r.controller.ki_v_per_rad > 1.02 * r0.controller.ki_v_per_rad
+
+
+def test_one_encoder_count_steps_vq_by_the_gains_times_the_count_speed():
+    one_count = 2 * np.pi / (P.drive.counts_per_rev * TS)  # rad/s per count per sample
+    r = tune(P, 13.0, speeds_hz=(0.0,))
+    c = r.controller
+    assert r.count_ripple_v == pytest.approx(c.ki_v_per_rad * TS * one_count, rel=1e-12)
+    pi = tune(LEVER, 13.0, controller="pi", speeds_hz=(0.0,))
+    expected = (pi.controller.kp_v_s_per_rad + pi.controller.ki_v_per_rad * TS) * one_count
+    assert pi.count_ripple_v == pytest.approx(expected, rel=1e-12)
+    assert pi.count_ripple_v > 10.0  # the lever's PI: one count is volts of V_q chatter

@@ -55,6 +55,7 @@ T_PLANT = (
     "tests/test_tuning.py",
 )
 T_CONTACT = (
+    "tests/test_contact.py",
     "tests/test_engaged_plant_vs_simulator.py",
     "tests/test_preset_consistency.py",
     "tests/test_cli_tune.py",
