@@ -178,3 +178,18 @@ def test_one_encoder_count_steps_vq_by_the_gains_times_the_count_speed():
     expected = (pi.controller.kp_v_s_per_rad + pi.controller.ki_v_per_rad * TS) * one_count
     assert pi.count_ripple_v == pytest.approx(expected, rel=1e-12)
     assert pi.count_ripple_v > 10.0  # the lever's PI: one count is volts of V_q chatter
+
+
+def test_asymmetry_index_is_the_detent_stiffness_over_the_loops_stiffness():
+    """γ = max|P_θT/(1 + L)|·k²ρ²|K_x − K_y|: at low frequency |P_θT/(1 + L)| = 1/(G Ki)
+    (the integral loop is a position spring), so γ ≥ the ratio of the two stiffnesses,
+    and not much more (the loop hardly peaks); 0 for equal axes."""
+    from pad_design.plant import asymmetry_stiffness_nm_per_rad
+
+    r = tune(P, 13.0, speeds_hz=(0.0, 300.0))
+    g = rigid_coefficients(P).torque_constant_nm_per_v
+    ratio = asymmetry_stiffness_nm_per_rad(P) / (g * r.controller.ki_v_per_rad)
+    for p in r.points:
+        assert ratio * (1 - 1e-6) <= p.asymmetry_index <= 1.2 * ratio
+    sym = P.replace(motor={"f_y_hz": P.motor.f_x_hz})
+    assert all(p.asymmetry_index == pytest.approx(0.0, abs=1e-9) for p in tune(sym, 13.0).points)
