@@ -193,3 +193,15 @@ def test_asymmetry_index_is_the_detent_stiffness_over_the_loops_stiffness():
         assert ratio * (1 - 1e-6) <= p.asymmetry_index <= 1.2 * ratio
     sym = P.replace(motor={"f_y_hz": P.motor.f_x_hz})
     assert all(p.asymmetry_index == pytest.approx(0.0, abs=1e-9) for p in tune(sym, 13.0).points)
+
+
+def test_the_verified_step_is_the_papers_fig6_step():
+    """Fig. 6: a step of 0.56 rev/s (100 Hz electric); its peak V_q at least holds the
+    viscous loss at the new speed."""
+    r = tune(P, 13.0, speeds_hz=(0.0,))
+    step = r.points[0].step
+    assert step.step_rad_s == pytest.approx(0.56 * 2 * np.pi, rel=0.01)  # 0.56 rev/s
+    assert step.step_rad_s == pytest.approx(2 * np.pi * 100.0 / P.motor.gear_ratio, rel=1e-12)
+    rc = rigid_coefficients(P)
+    # the steady V_q after the step holds the viscous loss at the new speed
+    assert step.peak_vq_v >= rc.damping_nms * step.step_rad_s / rc.torque_constant_nm_per_v

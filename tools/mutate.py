@@ -596,7 +596,7 @@ MUTANTS: tuple[Mutant, ...] = (
         P + "data/pad7344.toml",
         "viscous_nms = { value = 1.5e-4,",
         "viscous_nms = { value = 1.8e-4,",
-        T_PARAMS + ("tests/test_simulation_validation.py", "tests/test_tuning.py"),
+        (*T_PARAMS, "tests/test_simulation_validation.py", "tests/test_tuning.py"),
         "viscous loss 20 % higher (an assumed value: which claim pins it?)",
     ),
     Mutant(
@@ -604,8 +604,7 @@ MUTANTS: tuple[Mutant, ...] = (
         P + "data/pad7344.toml",
         "force_factor_n_per_v = { value = 0.1144,",
         "force_factor_n_per_v = { value = 0.1040,",
-        T_PARAMS
-        + ("tests/test_simulation_validation.py", "tests/test_engaged_plant_vs_simulator.py"),
+        (*T_PARAMS, "tests/test_simulation_validation.py", "tests/test_engaged_plant_vs_simulator.py"),
         "force factor 9 % low (the calibrated value)",
     ),
     # ---- the derivation and its generated code
