@@ -205,3 +205,15 @@ def test_the_verified_step_is_the_papers_fig6_step():
     rc = rigid_coefficients(P)
     # the steady V_q after the step holds the viscous loss at the new speed
     assert step.peak_vq_v >= rc.damping_nms * step.step_rad_s / rc.torque_constant_nm_per_v
+
+
+def test_a_load_beyond_the_voltage_limit_fails_naming_the_speed():
+    """A constant brake of 25 mN·m needs V_q ≈ 70 V, beyond the 49 V limit: no operating point."""
+    heavy = P.replace(load={"torque_nm": -25e-3})
+    r = tune(heavy, 13.0, speeds_hz=(0.0, 300.0))
+    for p in r.points:
+        assert not p.steady_ok and p.steady_vq_v > r.controller.vq_limit_v
+    assert not r.passed
+    assert any("exceeds the V_q limit" in f and "at 300 Hz electric" in f for f in r.failures)
+    light = P.replace(load={"torque_nm": -5e-3})
+    assert all(p.steady_ok for p in tune(light, 13.0, speeds_hz=(0.0, 300.0)).points)
