@@ -67,6 +67,8 @@ T_TUNE = (
     "tests/test_engaged_plant_vs_simulator.py",
 )
 T_CTRL = (
+    "tests/test_controller.py",
+    "tests/test_firmware_header.py",
     "tests/test_firmware_c.py",
     "tests/test_firmware_fixed.py",
     "tests/test_simulation_numerics.py",
