@@ -76,6 +76,7 @@ T_CTRL = (
     "tests/test_engaged_plant_vs_simulator.py",
 )
 T_SIM = (
+    "tests/test_simulation_report.py",
     "tests/test_simulation_numerics.py",
     "tests/test_simulation_validation.py",
     "tests/test_engaged_plant_vs_simulator.py",
