@@ -67,73 +67,6 @@ def test_centrifugal_sensitivity_enters_normal_force_output():
     assert c[0, 0] == pytest.approx(fd, rel=1e-6)
 
 
-def _period_map_solve_ivp(p, op, z, u):
-    """One period of the sampled drive, written again here and integrated by DOP853."""
-    m, d = p.motor, p.drive
-    k, delay = m.gear_ratio, d.delay_samples
-    adv = delay + 0.5
-    theta, omega, theta_prev = z[:3]
-    regs = [z[3 + 3 * i : 6 + 3 * i] for i in range(delay)]
-    alpha_cmd = k * theta + adv * k * (theta - theta_prev)
-    queue = [(u[0], u[1], alpha_cmd), *[tuple(r) for r in regs]]
-    v_x, v_y = eq.dq_to_xy(*queue[delay])
-    ks = m.stiffness_mean_n_per_m
-    j_r = m.shaft_inertia_kgm2 + p.load.total_inertia_kgm2
-    t_ext = u[2] - m.coulomb_nm * np.sign(op.omega_e_rad_s)
-
-    def rhs(_t, x):
-        v_d, v_q = eq.xy_to_dq(v_x, v_y, k * x[0])
-        torque = t_ext - m.viscous_nms * x[1]
-        acc = eq.shaft_acceleration_dq(
-            x[1],
-            x[0],
-            v_d,
-            v_q,
-            torque,
-            k,
-            m.orbit_radius_m,
-            m.total_mass_kg,
-            j_r,
-            ks,
-            ks,
-            m.force_factor_n_per_v,
-            m.damping_mean_ns_per_m,
-        )
-        return [x[1], acc]
-
-    sol = solve_ivp(
-        rhs, (0, d.sample_time_s), [theta, omega], method="DOP853", rtol=1e-13, atol=1e-15
-    )
-    out = [sol.y[0, -1], sol.y[1, -1], theta]
-    for r in queue[:delay]:
-        out += list(r)
-    return np.array(out)
-
-
-def test_sampled_plant_is_the_jacobian_of_the_period_map_by_solve_ivp():
-    """Central differences of a solve_ivp period map (independent code) give A and B."""
-    omega_e = 2 * np.pi * 300
-    sp = sampled_plant_matrices(P, omega_e)
-    op = sp.operating
-    step = omega_e / K * TS
-    z0 = np.array([0.0, op.omega_sample_rad_s, -step, op.vd_v, op.vq_v, K * (-step + 1.5 * step)])
-    u0 = np.array([op.vd_v, op.vq_v, op.load_torque_nm])
-    # the orbit is periodic: one period shifts θ by Ω0 T_s and the registers by ω_e T_s
-    z1 = _period_map_solve_ivp(P, op, z0, u0)
-    shift = np.array([step, 0, step, 0, 0, K * step])
-    np.testing.assert_allclose(z1 - z0, shift, atol=1e-7)  # RK4 vs DOP853: 2e-8 rad/s
-    h = np.array([1e-6, 1e-3, 1e-6, 1e-3, 1e-3, 1e-5, 1e-3, 1e-3, 1e-7])
-    jac = np.empty((6, 9))
-    for i in range(9):
-        e = np.zeros(9)
-        e[i] = h[i]
-        zp = _period_map_solve_ivp(P, op, z0 + e[:6], u0 + e[6:])
-        zm = _period_map_solve_ivp(P, op, z0 - e[:6], u0 - e[6:])
-        jac[:, i] = (zp - zm) / (2 * h[i])
-    np.testing.assert_allclose(sp.a, jac[:, :6], rtol=1e-5, atol=1e-7)
-    np.testing.assert_allclose(sp.b, jac[:, 6:], rtol=1e-5, atol=1e-7)
-
-
 def test_operating_point_holds_the_speed_against_load_and_losses():
     rc = rigid_coefficients(P)
     for f_e, load in ((100.0, 0.0), (300.0, -5e-3), (500.0, -10e-3)):
@@ -223,7 +156,8 @@ def test_vd_to_mean_normal_force_is_n_times_the_sinc_of_the_hold():
 
 @pytest.mark.parametrize("updates", (1, 2, 3))
 def test_period_map_with_several_output_updates_is_the_solve_ivp_map(updates):
-    """The period map's Jacobian against DOP853 with m output updates, each its own hold."""
+    """The period map's Jacobian against central differences of a DOP853 period map written
+    again here (same specification, independent numerics), with m output updates."""
     p = P.replace(drive={"output_updates": updates})
     omega_e = 2 * np.pi * 400
     sp = sampled_plant_matrices(p, omega_e)
@@ -275,6 +209,9 @@ def test_period_map_with_several_output_updates_is_the_solve_ivp_map(updates):
     reg0 = [op.vd_v, op.vq_v, k * 0.5 * step] + ([k * step] if updates > 1 else [])
     z0 = np.array([0.0, op.omega_sample_rad_s, -step, *reg0])
     u0 = np.array([op.vd_v, op.vq_v, op.load_torque_nm])
+    # the orbit is periodic: one period shifts θ by Ω0 T_s and the registers' angle by ω_e T_s
+    shift = np.array([step, 0, step, 0, 0, k * step] + ([0.0] if updates > 1 else []))
+    np.testing.assert_allclose(period(z0, u0) - z0, shift, atol=1e-7)
     n = z0.size
     h = np.array(
         [1e-6, 1e-3, 1e-6, 1e-3, 1e-3, 1e-5] + ([1e-5] if updates > 1 else []) + [1e-3, 1e-3, 1e-7]
