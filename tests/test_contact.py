@@ -115,3 +115,27 @@ def test_a_margin_between_zero_and_the_required_one_fails_naming_speed_and_load(
     assert "300 Hz electric" in text and "-5 mN·m" in text and "V_d ≥ 11 V" in text
     ok = ContactPoint(300.0, -5e-3, 20.0, 0.05, 0.05, 45.0, -0.5, 10.0, 8.0, 0.02)
     assert ok.passed and ok.failure() is None
+
+
+def test_the_hold_normal_force_is_13a_on_the_held_vector_seen_from_the_rotor():
+    """normal_force_hold(ψ) against (13a) applied to the stationary vector R(α̂)(V_d, V_q)
+    transformed back at the rotor angle α̂ − ψ (the generated transforms, another path)."""
+    m = P.motor
+    rng = np.random.default_rng(7)
+    theta = rng.uniform(0, 2 * np.pi / K, 50)
+    psi = rng.uniform(-0.5, 0.5, 50)
+    v_d, v_q, omega = 12.0, 35.0, 8.0
+    alpha_hat = K * theta + psi  # the held vector's angle, ψ ahead of the rotor
+    v_x, v_y = eq.dq_to_xy(v_d, v_q, alpha_hat)
+    rot_d, rot_q = eq.xy_to_dq(v_x, v_y, K * theta)
+    args = (
+        K,
+        m.orbit_radius_m,
+        m.total_mass_kg,
+        m.stiffness_x_n_per_m,
+        m.stiffness_y_n_per_m,
+        m.force_factor_n_per_v,
+    )
+    direct = eq.normal_force_dq(omega, theta, rot_d, rot_q, *args)
+    held = eq.normal_force_hold(omega, theta, v_d, v_q, psi, *args)
+    np.testing.assert_allclose(held, direct, rtol=1e-12, atol=1e-12)

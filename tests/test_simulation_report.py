@@ -88,3 +88,16 @@ def test_a_stalled_open_loop_slips_forward_the_ring_runs_ahead_of_the_shaft():
         assert res.teeth_slipped_abs[0] > 10
         # the swinging lever slips both ways; on balance the ring runs ahead of the shaft
         assert np.sign(res.teeth_slipped[0]) == np.sign(f_hz)
+
+
+def test_the_open_loop_generator_clips_each_channel_at_the_peak_limit():
+    """100 Vpp amplifiers: ±50 V per channel, whatever the amplitude asked for."""
+    from pad_design.simulation.drive import OpenLoopDrive
+
+    drive = OpenLoopDrive(70.0, 37.0, P.drive.sample_time_s, K, P.drive.voltage_limit_v)
+    drive.start(np.zeros(1))
+    peaks = []
+    for n in range(400):
+        s = drive.sample(n, n * P.drive.sample_time_s, np.zeros(1))
+        peaks.append(max(abs(s.v_x[0]), abs(s.v_y[0])))
+    assert max(peaks) == pytest.approx(50.0) and min(peaks) > 35.0  # clipped, not scaled

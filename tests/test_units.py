@@ -114,3 +114,12 @@ def test_unknown_units_rejected(garbage):
         return
     with pytest.raises(InputError):
         parse_quantity(f"1 {garbage}", "frequency")
+
+
+def test_force_units_against_their_definitions():
+    """Independent of the unit table: 1 mN is 10⁻³ N, and N/V scale the same way."""
+    from pad_design.units import parse_quantity
+
+    assert parse_quantity("20mN", "force") == pytest.approx(0.020, rel=1e-15)
+    assert parse_quantity("0.5N", "force") == 0.5
+    assert parse_quantity("114.4mN/V", "force_factor") == pytest.approx(0.1144, rel=1e-15)
