@@ -32,8 +32,11 @@ here is which one applies:
   whole number of 2π of the relative angle — in a plastic impact that keeps
   the momentum along the constraint (the θ coordinate with φ = kθ).
 
-No penalty stiffness, no numerical contact parameter: the verdicts depend on
-the physics and on the step size only through the RK4 accuracy (tested).
+No penalty stiffness, no numerical contact parameter. The pull-out verdicts and
+the stall threshold converge with the step (tested over 10–40 substeps); near
+pull-out the rigid contact chatters (F_N grazes zero every hold), so the moment
+of the first slip — the stall angle — and the number of contact losses are
+chaotic and not converged (docs/validation.md).
 """
 
 from __future__ import annotations
