@@ -11,7 +11,8 @@ What it fits (two values, each fixed by one claim, iterated because they interac
 2. the orbit radius ρ (with N = G/(kρ)): the largest ρ not above the inferred 25 µm
    whose engagement margin over one sample hold (sampled (13a), ``pad_design.contact``)
    keeps the default margin under the lever at 100 Hz with V_d = 10 V (Fig. 8, closed
-   loop) — the paper's vector-control run, which the first preset could not carry.
+   loop) — the paper's vector-control run, which the first preset could not carry;
+   rounded down to 0.1 µm, so that the preset keeps the margin it was fitted to.
 
 Everything else keeps its provenance. Then each claim of the paper is evaluated in the
 simulator and printed with its verdict; where two claims cannot hold together with the
@@ -113,6 +114,7 @@ def calibrate(p: PadParams, rounds: int = 2) -> PadParams:
             if _margin_excess(25e-6, p, g) >= 0
             else brentq(_margin_excess, 5e-6, 25e-6, args=(p, g), xtol=1e-8)
         )
+        rho = math.floor(rho * 1e7) / 1e7  # down to 0.1 µm: the preset keeps its margin
         q = with_g_rho(p, g, rho)
         print(
             f"round {r + 1}: G {g:.4e} N·m/V, ρ {rho * 1e6:.2f} µm, N "

@@ -150,16 +150,26 @@ def pullout_report(
     ``target_speed_rad_s`` defaults to the drive's speed reference at the end
     (vector mode); pass the synchronous speed 2π f / k for the open loop. The
     final speed is the mean over the last tenth of the run, from the recorded
-    shaft angle (needs ``record_every`` ≥ 1), else from the final state. With a
-    lever ``load``, the report says whether the shaft passed the lever's angle of
-    largest braking torque, and warns when it did not (the run proves nothing then).
+    shaft angle (needs ``record_every`` ≥ 1), else from the final state; with a
+    lever ``load`` and more than a turn run, the mean over the last whole turn (the
+    lever's torque repeats every turn). With a lever, the report also says whether
+    the shaft passed the lever's angle of largest braking torque, and warns when it
+    did not (the run proves nothing then).
     """
     k = result.gear_ratio
+    lever = load is not None and load.lever_mass_kg > 0
     if target_speed_rad_s is None:
         ref = result.omega_ref_rad_s
         target_speed_rad_s = float(ref[index]) if ref is not None else math.nan
     t = result.t_s
-    if t.size >= 2:
+    turned = (
+        t.size >= 2 and abs(result["theta"][-1, index] - result["theta"][0, index]) > 2 * math.pi
+    )
+    if lever and turned:  # the lever's torque repeats every turn: the mean over the last one
+        th_all = result["theta"][:, index]
+        last_turn = np.flatnonzero(np.abs(th_all - th_all[-1]) >= 2 * math.pi)[-1]
+        final = float((th_all[-1] - th_all[last_turn]) / (t[-1] - t[last_turn]))
+    elif t.size >= 2:
         sel = t >= t[-1] - 0.1 * result.duration_s
         th = result["theta"][sel, index]
         span = t[sel][-1] - t[sel][0]

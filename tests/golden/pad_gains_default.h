@@ -6,11 +6,11 @@
  * Written by pad-design 0.1.0; regenerate it with the command below.
  *
  * command:        pad-design tune --bandwidth 13Hz --header pad_gains.h
- * parameter set:  pad7344, SHA-256 74f476109b460d55c1f33655e604cbe14adeb2d68f47c332b85f7e97de51476e
+ * parameter set:  pad7344, SHA-256 705b5200fdbb9f669b1cce81802af61d10da5cb24f881f7f58d415975244a273
  * target:         bandwidth 13 Hz, fs 4000 Hz, Ts 0.00025 s
  * discretisation: plant ZOH at Ts with 1 sample(s) delay, at 0 Hz electric; integrator backward Euler
- * achieved:       crossover 13 Hz, PM 78.0596254 deg, GM 32.1906821 dB at 188.946355 Hz,
- *                 Ms 1.14787937, settling time 0.03775 s
+ * achieved:       crossover 13 Hz, PM 78.061712 deg, GM 32.1902732 dB at 188.959402 Hz,
+ *                 Ms 1.14785779, settling time 0.03775 s
  * verified:       PASS over 0-500 Hz electric (6 points); worst 0 Hz: PM 78.1 deg, GM 32.2 dB, Ms 1.15
  *
  * Types for a TI C2000 (C28x): int is 16 bits there, so counts and Q values are
@@ -26,11 +26,11 @@
 /** pad-design version that wrote this */
 #define PAD_GAINS_TOOL_VERSION "0.1.0"
 /** SHA-256 of the canonical parameter set (PadParams.sha256()) */
-#define PAD_GAINS_PARAMS_SHA256 "74f476109b460d55c1f33655e604cbe14adeb2d68f47c332b85f7e97de51476e"
+#define PAD_GAINS_PARAMS_SHA256 "705b5200fdbb9f669b1cce81802af61d10da5cb24f881f7f58d415975244a273"
 /** number format of the loop constants */
 #define PAD_GAINS_FORMAT "float"
 /** CRC-32 (zlib) of this file without this line; report it over telemetry */
-#define PAD_GAINS_CRC32 0x945A0639UL
+#define PAD_GAINS_CRC32 0x488A2A60UL
 
 /* ---- loop rate, and the firmware's own (build fails on a mismatch) ----- */
 
@@ -56,24 +56,24 @@
 /** achieved gain crossover of the discrete loop [Hz] */
 #define PAD_CROSSOVER_HZ 13.0f
 /** phase margin [deg] */
-#define PAD_PHASE_MARGIN_DEG 78.0596237f
+#define PAD_PHASE_MARGIN_DEG 78.0617142f
 /** gain margin [dB] */
-#define PAD_GAIN_MARGIN_DB 32.1906815f
+#define PAD_GAIN_MARGIN_DB 32.1902733f
 /** frequency of the gain margin (phase crossover) [Hz] */
-#define PAD_GAIN_MARGIN_FREQ_HZ 188.94635f
+#define PAD_GAIN_MARGIN_FREQ_HZ 188.959396f
 /** peak sensitivity Ms = max |1/(1+L)| [1] */
-#define PAD_SENSITIVITY_PEAK 1.14787936f
+#define PAD_SENSITIVITY_PEAK 1.14785779f
 /** settling time of the speed step response [s] */
 #define PAD_SETTLING_TIME_S 0.0377499983f
 
 /* ---- speed controller (paper sec. IV-B): V_q = Kp*e + I, e = Omega_ref - Omega_meas --- */
 
 /** continuous integral gain Ki: V_q = Ki * integral(e dt) [V/rad] */
-#define PAD_KI_V_PER_RAD 35.1969185f
+#define PAD_KI_V_PER_RAD 35.212822f
 /** proportional gain Kp (0: integral-only controller) [V*s/rad] */
 #define PAD_KP_V_S_PER_RAD 0.0f
 /** per-sample integral gain Ki*Ts, what the loop uses [V*s/rad] */
-#define PAD_KI_TS_V_S_PER_RAD 0.00879922882f
+#define PAD_KI_TS_V_S_PER_RAD 0.00880320463f
 /** integrator form: backward Euler, I[n] = I[n-1] + Ki*Ts*e[n], C(z) = Kp + Ki*Ts*z/(z-1) */
 #define PAD_INTEGRATOR_FORM_BACKWARD_EULER 1
 /** anti-windup: I clamped to [-VQ_LIMIT - Kp*e, VQ_LIMIT - Kp*e] every sample */
