@@ -605,9 +605,13 @@ MUTANTS: tuple[Mutant, ...] = (
     Mutant(
         "preset",
         P + "data/pad7344.toml",
-        "force_factor_n_per_v = { value = 0.1144,",
+        "force_factor_n_per_v = { value = 0.1146,",
         "force_factor_n_per_v = { value = 0.1040,",
-        (*T_PARAMS, "tests/test_simulation_validation.py", "tests/test_engaged_plant_vs_simulator.py"),
+        (
+            *T_PARAMS,
+            "tests/test_simulation_validation.py",
+            "tests/test_engaged_plant_vs_simulator.py",
+        ),
         "force factor 9 % low (the calibrated value)",
     ),
     # ---- the derivation and its generated code
@@ -684,7 +688,9 @@ def _run(work: Path, tests: tuple[str, ...], timeout_s: float) -> tuple[bool, st
     except subprocess.TimeoutExpired:
         return True, "timeout (counted as killed: the mutant hangs a test)"
     lines = [ln for ln in proc.stdout.strip().splitlines() if ln.strip()]
-    return proc.returncode != 0, lines[-1] if lines else proc.stderr.strip()[-200:]
+    failed = [ln.split(" - ")[0] for ln in lines if ln.startswith(("FAILED", "ERROR"))]
+    last = failed[0] if failed else (lines[-1] if lines else proc.stderr.strip()[-200:])
+    return proc.returncode != 0, last
 
 
 def main() -> int:
@@ -716,6 +722,13 @@ def main() -> int:
     if not probe.startswith(str(work)):
         print(f"the scratch copy is not imported first ({probe})", file=sys.stderr)
         return 2
+    # baseline: every test selection passes on the pristine copy, or a kill means nothing
+    for tests in dict.fromkeys(m.tests for m in mutants):
+        failed, last = _run(work, tests, args.timeout)
+        if failed:
+            print(f"baseline fails, no mutant can be judged: {' '.join(tests)}: {last}")
+            return 2
+    print("baseline: every selection passes unmutated", flush=True)
     results: list[tuple[Mutant, bool, str]] = []
     t0 = time.perf_counter()
     for i, m in enumerate(mutants, 1):
@@ -729,7 +742,7 @@ def main() -> int:
         results.append((m, killed, last))
         print(
             f"[{i:3d}/{len(mutants)}] {'killed  ' if killed else 'SURVIVED'} {m.module:12} "
-            f"{m.what}  ({time.perf_counter() - t0:.0f} s)",
+            f"{m.what}  ({time.perf_counter() - t0:.0f} s)  {last if killed else ''}",
             flush=True,
         )
     print("\nscore per module (killed by a behavioural test / mutants):")
