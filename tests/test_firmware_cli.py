@@ -114,33 +114,10 @@ def test_reference_c_is_refused_for_a_faster_output_stage(tmp_path, capsys):
     params = tmp_path / "fast.toml"
     params.write_text('[drive]\noutput_updates = { value = 4, unit = "" }\n')
     header = tmp_path / "g.h"
-    code = main(
-        [
-            "tune",
-            "--bandwidth",
-            "13Hz",
-            "--params",
-            str(params),
-            "--quiet",
-            "--header",
-            str(header),
-            "--reference-c",
-            str(tmp_path / "src"),
-        ]
-    )
+    tune = ["tune", "--bandwidth", "13Hz", "--params", str(params), "--quiet"]
+    code = main([*tune, "--header", str(header), "--reference-c", str(tmp_path / "src")])
     err = capsys.readouterr().err
     assert code == 2 and "output_updates = 4" in err and len(err.strip().splitlines()) == 1
     assert not header.exists() and not (tmp_path / "src").exists()  # nothing written
-    code = main(
-        [
-            "tune",
-            "--bandwidth",
-            "13Hz",
-            "--params",
-            str(params),
-            "--quiet",
-            "--header",
-            str(header),
-        ]
-    )
+    code = main([*tune, "--header", str(header)])
     assert code in (0, 1) and "#define PAD_OUTPUT_UPDATES 4L" in header.read_text()
