@@ -292,8 +292,8 @@ def test_quantised_angle_prediction_locks_the_speed_at_whole_counts_per_sample()
 def test_predicted_smallest_vd_is_where_the_simulator_loses_contact(f_e, updates):
     """The sampled (13a) with the flank wedge: the ring leaves the gear below V_d,min, not above.
 
-    A braking load of 10 mN·m is ramped in; the run at V_d,min + 0.5 V keeps contact,
-    at V_d,min − 0.5 V it loses it (and has reached the load: V_q at its steady value),
+    A braking load of 10 mN·m is ramped in; the run at V_d,min + 0.3 V keeps contact,
+    at V_d,min − 0.3 V it loses it (±0.5 V at 100 Hz and with four updates) (and has reached the load: V_q at its steady value),
     with one output update per period and with a faster output (2 and 4 updates, which
     shrink the hold and lower V_d,min). Losing contact inside a hold is not yet a slip:
     3 V below, the ring still drops back into the same tooth gap every time.
@@ -306,7 +306,11 @@ def test_predicted_smallest_vd_is_where_the_simulator_loses_contact(f_e, updates
     assert 3.0 < vd_min < 25.0
     if updates > 1:  # the faster output needs less V_d than one update per period
         assert vd_min < smallest_vd(P0, w_e, vq, 0.0, load) - 2.0
-    vds = np.array([vd_min - 0.5, vd_min + 0.5, vd_min - 3.0])
+    # ±0.3 V where the simulation reaches the encoder band's worst case (measured within
+    # 0.1 V at 250 and 400 Hz); at 100 Hz a 0.3 s run meets it 0.4 V short (the bound is
+    # conservative there), and with four updates rare worst cases sit just above: ±0.5 V
+    band = 0.3 if (updates <= 2 and f_e > 100) else 0.5
+    vds = np.array([vd_min - band, vd_min + band, vd_min - 3.0])
     for substeps in (10, 20):
         losses, slips = [], []
         for vd in vds:
