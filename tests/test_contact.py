@@ -139,3 +139,23 @@ def test_the_hold_normal_force_is_13a_on_the_held_vector_seen_from_the_rotor():
     direct = eq.normal_force_dq(omega, theta, rot_d, rot_q, *args)
     held = eq.normal_force_hold(omega, theta, v_d, v_q, psi, *args)
     np.testing.assert_allclose(held, direct, rtol=1e-12, atol=1e-12)
+
+
+def test_the_reported_tooth_force_balances_the_shaft_on_its_own():
+    """The mesh torque λ = F_t ρ on the shaft alone: J_r Ω̇ = −k λ + T_load + T_loss, with Ω̇
+    the engaged model's own acceleration (tooth_torque and (13b), two derived results)."""
+    from pad_design.params import Load
+    from pad_design.simulation.model import PadModel
+
+    load = Load(-4e-3, 0.0, 0.0, 0.05, 0.0)
+    model = PadModel(P, 3, loads=load)
+    x = model.initial_state(np.array([0.0, 0.3, 1.1]), 5.0)
+    v_x, v_y = np.array([20.0, -5.0, 10.0]), np.array([30.0, 40.0, -10.0])
+    mode = model.initial_mode()
+    out = np.empty_like(x)
+    model.rhs(0.0, x, v_x, v_y, out, mode)
+    cf = model.contact_forces(x, v_x, v_y, mode)
+    omega = x[5]
+    t_loss = -P.motor.viscous_nms * omega - P.motor.coulomb_nm * np.tanh(omega / 0.05)
+    lam = (load.torque_nm + t_loss - P.motor.shaft_inertia_kgm2 * out[5]) / K
+    np.testing.assert_allclose(cf["f_t"], lam / P.motor.orbit_radius_m, rtol=1e-9)

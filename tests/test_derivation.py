@@ -127,3 +127,17 @@ def test_misprint_table_verdicts():
     """The notes' findings: J_eq, drive gain follow θ = kα; damping and (13b) match neither."""
     found = {c.equation: (c.matches_alpha_k_theta, c.matches_theta_k_alpha) for c in term_checks()}
     assert found == MISPRINT_VERDICTS
+
+
+def test_generated_charges_are_7a_7b_numerically():
+    """The printed numeric charges against (7a)/(7b): Q = Nρ(cos kθ, sin kθ) + C V."""
+    import numpy as np
+
+    from pad_design import _equations as eq
+
+    rng = np.random.default_rng(3)
+    theta, v_x, v_y = rng.uniform(-1, 1, (3, 20))
+    k, rho, n, c = 178.0, 17.6e-6, 0.1146, 1e-6
+    q_x, q_y = eq.charges(theta, v_x, v_y, k, rho, n, c)
+    np.testing.assert_allclose(q_x, n * rho * np.cos(k * theta) + c * v_x, rtol=1e-13)
+    np.testing.assert_allclose(q_y, n * rho * np.sin(k * theta) + c * v_y, rtol=1e-13)

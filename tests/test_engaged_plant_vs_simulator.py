@@ -293,7 +293,8 @@ def test_predicted_smallest_vd_is_where_the_simulator_loses_contact(f_e, updates
     """The sampled (13a) with the flank wedge: the ring leaves the gear below V_d,min, not above.
 
     A braking load of 10 mN·m is ramped in; the run at V_d,min + 0.3 V keeps contact,
-    at V_d,min − 0.3 V it loses it (±0.5 V at 100 Hz and with four updates) (and has reached the load: V_q at its steady value),
+    at V_d,min − 0.3 V it loses it (±0.5 V at 100 Hz and with four updates), having
+    reached the load (V_q at its steady value),
     with one output update per period and with a faster output (2 and 4 updates, which
     shrink the hold and lower V_d,min). Losing contact inside a hold is not yet a slip:
     3 V below, the ring still drops back into the same tooth gap every time.
