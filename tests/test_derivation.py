@@ -129,7 +129,7 @@ def test_misprint_table_verdicts():
     assert found == MISPRINT_VERDICTS
 
 
-def test_generated_charges_are_7a_7b_numerically():
+def test_numeric_charges_are_7a_7b():
     """The printed numeric charges against (7a)/(7b): Q = Nρ(cos kθ, sin kθ) + C V."""
     import numpy as np
 

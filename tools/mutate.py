@@ -33,8 +33,9 @@ REPO = Path(__file__).resolve().parents[1]
 GOLDEN = (
     "test_golden_default_header",
     "test_pad_design_tune_writes_the_golden_default_header",
-    "test_generated",
 )
+#: modules that only compare committed files with their regeneration (staleness)
+GOLDEN_MODULES = ("tests/test_generated.py",)
 
 
 @dataclass(frozen=True)
@@ -727,6 +728,7 @@ def _run(work: Path, tests: tuple[str, ...], timeout_s: float) -> tuple[bool, st
         "no:cacheprovider",
         "-k",
         deselect,
+        *(f"--ignore={m}" for m in GOLDEN_MODULES),
         *tests,
     ]
     try:
