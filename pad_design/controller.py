@@ -379,8 +379,8 @@ class SpeedController:
         """The same step in exact integer arithmetic with Q\\ *q_bits* voltages and gains.
 
         The integer constants are those of the ``--format q<q_bits>`` header
-        (:func:`pad_design.firmware.header.quantised_constants`: each
-        :attr:`constants` entry rounded by :func:`pad_design.firmware.fixed_point.quantise`).
+        (:func:`pad_design.qformat.quantised_constants`: each
+        :attr:`constants` entry rounded by :func:`pad_design.qformat.quantise`).
 
         Raises
         ------
@@ -416,9 +416,9 @@ def sincos_q30_constants() -> dict[str, int]:
     """Integer constants of :func:`sincos_q30`, by C name.
 
     The Cephes coefficients of :func:`sincos_f32` in Q30 and 2π in Q28, rounded
-    by :func:`pad_design.firmware.fixed_point.quantise` (half away from zero).
+    by :func:`pad_design.qformat.quantise` (half away from zero).
     """
-    from pad_design.firmware.fixed_point import quantise
+    from pad_design.qformat import quantise
 
     out = {
         name: quantise(name, float(v), SINCOS_Q_BITS).integer
@@ -546,7 +546,7 @@ class FixedPointController:
     def from_controller(cls, controller: SpeedController, q_bits: int) -> FixedPointController:
         """See :meth:`SpeedController.fixed_point`."""
         from pad_design.errors import InputError
-        from pad_design.firmware.header import quantised_constants
+        from pad_design.qformat import quantised_constants
 
         cpr, k, d = controller.counts_per_rev, controller.gear_ratio, controller.delay_samples
         if not (1 <= cpr < 2**30 and cpr * k < 2**32 and k * (2 * d + 1) < 2**31):

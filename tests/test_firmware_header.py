@@ -14,7 +14,6 @@ import pytest
 from pad_design import __version__
 from pad_design.controller import SpeedController
 from pad_design.errors import InputError
-from pad_design.firmware.fixed_point import parse_format, quantise
 from pad_design.firmware.header import (
     HeaderInputs,
     crc32_of_header,
@@ -24,6 +23,7 @@ from pad_design.firmware.header import (
     write_header,
 )
 from pad_design.params import preset
+from pad_design.qformat import parse_format, quantise
 
 GOLDEN = Path(__file__).parent / "golden" / "pad_gains_default.h"
 COMMAND = "pad-design tune --bandwidth 13Hz --header pad_gains.h"

@@ -523,7 +523,7 @@ MUTANTS: tuple[Mutant, ...] = (
     # ---- firmware
     Mutant(
         "firmware",
-        P + "firmware/fixed_point.py",
+        P + "qformat.py",
         "integer = int(math.copysign(math.floor(abs(scaled) + 0.5), scaled))",
         "integer = int(math.floor(scaled + 0.5))",
         T_FW,

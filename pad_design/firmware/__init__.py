@@ -1,7 +1,7 @@
 """Firmware output: the C gain header and the reference C controller.
 
 * :mod:`pad_design.firmware.header` — ``pad_gains.h`` and its JSON sidecar;
-* :mod:`pad_design.firmware.fixed_point` — Q-format quantisation;
+* Q-format quantisation lives below, in :mod:`pad_design.qformat` (the controller uses it too);
 * :mod:`pad_design.firmware.reference` — the C controller steps that mirror
   :meth:`pad_design.controller.SpeedController.step` (float32) and
   :meth:`pad_design.controller.FixedPointController.step` (Q format) operation

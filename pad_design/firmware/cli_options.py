@@ -61,7 +61,7 @@ def check_header_options(args: argparse.Namespace) -> int | None:
         controller.)
     """
     from pad_design.errors import InputError
-    from pad_design.firmware.fixed_point import parse_format
+    from pad_design.qformat import parse_format
 
     q_bits = parse_format(args.format)
     if args.header is None:

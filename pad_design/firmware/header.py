@@ -32,9 +32,9 @@ import numpy as np
 from pad_design import __version__
 from pad_design.controller import SpeedController
 from pad_design.errors import InputError
-from pad_design.firmware.fixed_point import QValue, quantise
 from pad_design.io import atomic_write_text
 from pad_design.params import PadParams
+from pad_design.qformat import QValue, quantised_constants
 
 __all__ = [
     "CRC_DEFINE",
@@ -42,54 +42,12 @@ __all__ = [
     "crc32_of_header",
     "format_f32",
     "header_json",
-    "quantised_constants",
     "render_header",
     "write_header",
 ]
 
 CRC_DEFINE = "#define PAD_GAINS_CRC32"
 INTEGRATOR_FORM = "backward Euler"  # I[n] = I[n-1] + Ki*Ts*e[n]; C(z) = Ki*Ts*z/(z-1)
-
-#: loop constants of SpeedController.constants -> (macro stem, unit text, doc)
-_LOOP_CONSTANTS: dict[str, tuple[str, str, str]] = {
-    "ki_ts": (
-        "PAD_KI_TS_V_S_PER_RAD",
-        "V*s/rad",
-        "integral gain per sample Ki*Ts: I[n] = I[n-1] + Ki*Ts*e[n], e in rad/s",
-    ),
-    "kp": (
-        "PAD_KP_V_S_PER_RAD",
-        "V*s/rad",
-        "proportional gain Kp: V_q = Kp*e + I (0 for the integral-only controller)",
-    ),
-    "vd": ("PAD_VD_V", "V", "d-axis voltage set-point V_d (peak)"),
-    "vq_limit": (
-        "PAD_VQ_LIMIT_V",
-        "V",
-        "limit of |V_q| (also the integrator clamp: I in [-lim - Kp*e, lim - Kp*e])",
-    ),
-    "v_limit": ("PAD_V_LIMIT_V", "V", "amplifier limit per channel; V_x, V_y clipped to +-this"),
-    "speed_scale": (
-        "PAD_SPEED_SCALE_RAD_S_PER_COUNT",
-        "rad/s per count",
-        "2*pi/(CPR*Ts): shaft speed from the count difference of one sample",
-    ),
-    "angle_scale": (
-        "PAD_ANGLE_SCALE_RAD_PER_COUNT",
-        "rad per count",
-        "2*pi/CPR: electric angle = ((counts mod CPR)*k mod CPR) * this",
-    ),
-    "advance_s": (
-        "PAD_ANGLE_ADVANCE_S",
-        "s",
-        "k*(delay + 1/2)*Ts: electric angle advance = Omega_meas * this (0: off)",
-    ),
-    "angle_offset": (
-        "PAD_ANGLE_OFFSET_RAD",
-        "rad",
-        "k*pi/CPR: half a count, added last (the floor-quantised count reads theta low)",
-    ),
-}
 
 
 def format_f32(value: float | np.floating) -> str:
@@ -198,15 +156,6 @@ def _verification_line(result: Any) -> str:
         f"electric ({len(speeds)} points); worst {w.f_e_hz:g} Hz: PM {w.margins.pm_deg:.1f} deg, "
         f"GM {w.margins.gm_db:.1f} dB, Ms {w.margins.ms:.2f}"
     )
-
-
-def quantised_constants(controller: SpeedController, q_bits: int) -> dict[str, QValue]:
-    """The loop constants quantised to Q\\ *q_bits* (raises InputError if one cannot be)."""
-    out = {}
-    for key, (stem, _unit, _doc) in _LOOP_CONSTANTS.items():
-        out[key] = quantise(stem, float(controller.constants[key]), q_bits)
-    out["pi"] = quantise("PAD_ANGLE_ADVANCE_LIMIT_RAD", float(np.float32(math.pi)), q_bits)
-    return out
 
 
 def _quantised_controller(controller: SpeedController, q: dict[str, QValue]) -> SpeedController:

@@ -1,9 +1,10 @@
-"""Q-format (fixed-point) numbers for the firmware header.
+"""Q-format (fixed-point) numbers: the controller's fixed-point step and the firmware header.
 
 A value ``x`` in Q\\ *N* is the 32-bit signed integer ``round(x · 2^N)``
 (TI IQmath's ``_IQN``; Q24 is IQ24). This module parses the ``--format``
-choice and quantises constants, refusing values that would round to zero
-or not fit 32 bits.
+choice, names the controller's loop constants (with the C macro each becomes)
+and quantises them, refusing values that would round to zero or not fit 32
+bits. It sits below the controller and the firmware package, which both use it.
 """
 
 from __future__ import annotations
@@ -11,10 +12,21 @@ from __future__ import annotations
 import math
 import re
 from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
 
 from pad_design.errors import InputError
 
-__all__ = ["INT32_MAX", "INT32_MIN", "QValue", "parse_format", "quantise"]
+__all__ = [
+    "INT32_MAX",
+    "INT32_MIN",
+    "LOOP_CONSTANTS",
+    "QValue",
+    "parse_format",
+    "quantise",
+    "quantised_constants",
+]
 
 INT32_MAX = 2**31 - 1
 INT32_MIN = -(2**31)
@@ -89,3 +101,54 @@ def quantise(name: str, value: float, q_bits: int) -> QValue:
 def _bits_needed(value: float) -> int:
     """Smallest N for which ``value`` does not round to zero in Q\\ *N*."""
     return max(1, math.ceil(-math.log2(2.0 * abs(value))))
+
+
+#: loop constants of SpeedController.constants -> (macro stem, unit text, doc)
+LOOP_CONSTANTS: dict[str, tuple[str, str, str]] = {
+    "ki_ts": (
+        "PAD_KI_TS_V_S_PER_RAD",
+        "V*s/rad",
+        "integral gain per sample Ki*Ts: I[n] = I[n-1] + Ki*Ts*e[n], e in rad/s",
+    ),
+    "kp": (
+        "PAD_KP_V_S_PER_RAD",
+        "V*s/rad",
+        "proportional gain Kp: V_q = Kp*e + I (0 for the integral-only controller)",
+    ),
+    "vd": ("PAD_VD_V", "V", "d-axis voltage set-point V_d (peak)"),
+    "vq_limit": (
+        "PAD_VQ_LIMIT_V",
+        "V",
+        "limit of |V_q| (also the integrator clamp: I in [-lim - Kp*e, lim - Kp*e])",
+    ),
+    "v_limit": ("PAD_V_LIMIT_V", "V", "amplifier limit per channel; V_x, V_y clipped to +-this"),
+    "speed_scale": (
+        "PAD_SPEED_SCALE_RAD_S_PER_COUNT",
+        "rad/s per count",
+        "2*pi/(CPR*Ts): shaft speed from the count difference of one sample",
+    ),
+    "angle_scale": (
+        "PAD_ANGLE_SCALE_RAD_PER_COUNT",
+        "rad per count",
+        "2*pi/CPR: electric angle = ((counts mod CPR)*k mod CPR) * this",
+    ),
+    "advance_s": (
+        "PAD_ANGLE_ADVANCE_S",
+        "s",
+        "k*(delay + 1/2)*Ts: electric angle advance = Omega_meas * this (0: off)",
+    ),
+    "angle_offset": (
+        "PAD_ANGLE_OFFSET_RAD",
+        "rad",
+        "k*pi/CPR: half a count, added last (the floor-quantised count reads theta low)",
+    ),
+}
+
+
+def quantised_constants(controller: Any, q_bits: int) -> dict[str, QValue]:
+    """The loop constants quantised to Q\\ *q_bits* (raises InputError if one cannot be)."""
+    out = {}
+    for key, (stem, _unit, _doc) in LOOP_CONSTANTS.items():
+        out[key] = quantise(stem, float(controller.constants[key]), q_bits)
+    out["pi"] = quantise("PAD_ANGLE_ADVANCE_LIMIT_RAD", float(np.float32(math.pi)), q_bits)
+    return out
