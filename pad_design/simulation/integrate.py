@@ -23,6 +23,7 @@ import numpy as np
 
 from pad_design.errors import InputError
 from pad_design.simulation import kernel as _kernel
+from pad_design.simulation import layout
 
 __all__ = ["PeriodStepper", "SimulationResult", "simulate"]
 
@@ -62,8 +63,8 @@ class PeriodStepper:
         self.model = model
         self.substeps = substeps
         batch, n_state = model.batch, model.n_state
-        kn = _kernel
-        self.work = np.zeros((batch, kn._W_ROWS, n_state))
+        kn = layout
+        self.work = np.zeros((batch, kn.W_ROWS, n_state))
         #: 1 engaged, 0 free, per member
         self.mode = model.initial_mode()
         #: rows kernel.S_*: min F_N, relative angle in flight, last angle, θ at the first
@@ -225,17 +226,17 @@ def simulate(
             ch["v_q"][j] = out.v_q_cmd
         if np.ndim(out.v_x) == 1:
             stepper.step(x, out.v_x, out.v_y, ts)
-            fn_min, fn_mean = stepper.period[_kernel.R_FN_MIN], stepper.period[_kernel.R_FN_MEAN]
-            start = stepper.period[[_kernel.R_REL_ANGLE, _kernel.R_RADIUS]].copy()
+            fn_min, fn_mean = stepper.period[layout.R_FN_MIN], stepper.period[layout.R_FN_MEAN]
+            start = stepper.period[[layout.R_REL_ANGLE, layout.R_RADIUS]].copy()
         else:  # faster output: the m updates of the period in turn, each held T_s/m
             m = out.v_x.shape[0]
             fn_min, fn_mean = np.full(batch, np.inf), np.zeros(batch)
             for i in range(m):
                 stepper.step(x, out.v_x[i], out.v_y[i], ts / m)
                 if i == 0:
-                    start = stepper.period[[_kernel.R_REL_ANGLE, _kernel.R_RADIUS]].copy()
-                fn_min = np.minimum(fn_min, stepper.period[_kernel.R_FN_MIN])
-                fn_mean = fn_mean + stepper.period[_kernel.R_FN_MEAN] / m
+                    start = stepper.period[[layout.R_REL_ANGLE, layout.R_RADIUS]].copy()
+                fn_min = np.minimum(fn_min, stepper.period[layout.R_FN_MIN])
+                fn_mean = fn_mean + stepper.period[layout.R_FN_MEAN] / m
         if keep:  # the period's contact quantities
             ch["f_n"][j], ch["f_n_mean"][j] = fn_min, fn_mean
             ch["rel_angle"][j], ch["r"][j] = start
@@ -256,13 +257,13 @@ def simulate(
         duration_s=n_total * ts,
         t_s=np.arange(n_rec) * (record_every * ts) if n_rec else np.empty(0),
         channels=ch,
-        min_normal_force_n=summary[_kernel.S_MIN_FN].copy(),
-        teeth_slipped=counts[_kernel.C_NET_TEETH].copy(),
-        teeth_slipped_abs=counts[_kernel.C_ALL_TEETH].copy(),
-        time_free_s=summary[_kernel.S_FREE_TIME].copy(),
-        contact_losses=counts[_kernel.C_LOSSES].copy(),
+        min_normal_force_n=summary[layout.S_MIN_FN].copy(),
+        teeth_slipped=counts[layout.C_NET_TEETH].copy(),
+        teeth_slipped_abs=counts[layout.C_ALL_TEETH].copy(),
+        time_free_s=summary[layout.S_FREE_TIME].copy(),
+        contact_losses=counts[layout.C_LOSSES].copy(),
         time_in_limit_s=limit_steps * ts,
-        theta_first_slip_rad=summary[_kernel.S_THETA_SLIP].copy(),
+        theta_first_slip_rad=summary[layout.S_THETA_SLIP].copy(),
         delta_alpha_min_rad=da_min,
         delta_alpha_max_rad=da_max,
         final_state=x.copy(),

@@ -36,30 +36,51 @@ import numpy as np
 from pad_design import _equations as eq
 from pad_design import controller as ctrl_module
 from pad_design import model as rigid
-from pad_design.simulation import model as sim_model
+from pad_design.simulation import layout
+from pad_design.simulation.layout import (
+    C_ALL_TEETH,
+    C_COUNT,
+    C_LOSSES,
+    C_NET_TEETH,
+    KIND_FLEX,
+    KIND_RIGID,
+    M_COUNT,
+    M_J_SHAFT,
+    M_LEVER_LENGTH,
+    M_LEVER_MASS,
+    M_LEVER_ZERO,
+    M_TORQUE,
+    M_USER,
+    P_B_VISC,
+    P_COUNT,
+    P_D_MEAN,
+    P_D_X,
+    P_D_Y,
+    P_ENABLED,
+    P_K,
+    P_K_X,
+    P_K_Y,
+    P_M_T,
+    P_N,
+    P_OMEGA_S,
+    P_RHO,
+    P_T_COUL,
+    R_COUNT,
+    R_FN_MEAN,
+    R_FN_MIN,
+    R_RADIUS,
+    R_REL_ANGLE,
+    S_COUNT,
+    S_FREE_TIME,
+    S_LAST_E,
+    S_MIN_FN,
+    S_REL_ANGLE,
+    S_THETA_SLIP,
+    W_ROWS,
+    wrap_angle,
+)
 
 __all__ = ["advance_period", "contact_batch", "controller_step", "derivatives", "warm_up"]
-
-# ---- indices into p (constants) ----
-P_K, P_RHO, P_M_T, P_K_X, P_K_Y, P_D_X, P_D_Y, P_N = 0, 1, 2, 3, 4, 5, 6, 7
-P_B_VISC, P_T_COUL, P_OMEGA_S, P_ENABLED, P_D_MEAN = 8, 9, 10, 11, 12
-P_COUNT = 13
-# ---- indices into pm (per member) ----
-M_J_SHAFT, M_TORQUE, M_LEVER_MASS, M_LEVER_LENGTH, M_LEVER_ZERO, M_USER = 0, 1, 2, 3, 4, 5
-M_COUNT = 6
-#: model kinds: the switching PAD model, and the engaged model that never separates
-KIND_FLEX, KIND_RIGID = 0, 1
-#: rows of ``summary`` (float, per member, whole run)
-S_MIN_FN, S_REL_ANGLE, S_LAST_E, S_THETA_SLIP, S_FREE_TIME = 0, 1, 2, 3, 4
-S_COUNT = 5
-#: rows of ``counts`` (int, per member, whole run)
-C_NET_TEETH, C_ALL_TEETH, C_LOSSES = 0, 1, 2
-C_COUNT = 3
-#: rows of ``rec`` (float, per member, the last period)
-R_FN_MIN, R_FN_MEAN, R_REL_ANGLE, R_RADIUS = 0, 1, 2, 3
-R_COUNT = 4
-#: rows of the per-member scratch ``work[b]``
-_W_ROWS = 8
 
 _JIT_OPTIONS = {"cache": True, "error_model": "numpy"}
 
@@ -74,7 +95,7 @@ def _cache_dir() -> str:
     for module_file in (
         eq.__file__,
         rigid.__file__,
-        sim_model.__file__,
+        layout.__file__,
         ctrl_module.__file__,
         __file__,
     ):
@@ -112,7 +133,7 @@ _LoadRecord = namedtuple(
 )
 
 
-_wrap = _jit(sim_model.wrap_angle)
+_wrap = _jit(wrap_angle)
 
 
 @_jit
@@ -509,7 +530,7 @@ def warm_up() -> float:
                     p,
                     pm,
                     mode.copy(),
-                    np.zeros((2, _W_ROWS, n_state)),
+                    np.zeros((2, W_ROWS, n_state)),
                     np.zeros((S_COUNT, 2)),
                     np.zeros((C_COUNT, 2), np.int64),
                     np.zeros((R_COUNT, 2)),

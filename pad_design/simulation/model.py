@@ -41,7 +41,6 @@ chaotic and not converged (docs/validation.md).
 
 from __future__ import annotations
 
-import math
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 from types import SimpleNamespace
@@ -51,19 +50,15 @@ import numpy as np
 from pad_design.errors import InputError
 from pad_design.model import load_torque
 from pad_design.params import Load, PadParams
+from pad_design.simulation import layout as kn
 
-__all__ = ["ContactModel", "LoadTorqueFn", "PadModel", "RigidModel", "wrap_angle"]
+__all__ = ["ContactModel", "LoadTorqueFn", "PadModel", "RigidModel"]
 
 #: a user load: ``torque_nm = fn(t_s, theta_rad, omega_rad_s)`` (arrays of shape (batch,))
 LoadTorqueFn = Callable[[float, np.ndarray, np.ndarray], np.ndarray]
 
 N_STATE = 6
 N_STATE_ENERGY = 9
-
-
-def wrap_angle(x: np.ndarray) -> np.ndarray:
-    """Wrap angles to (−π, π]."""
-    return math.pi - np.mod(math.pi - x, 2.0 * math.pi)
 
 
 @dataclass(frozen=True)
@@ -128,7 +123,7 @@ class PadModel:
         (state rows 6–8) for the energy balance.
     """
 
-    kind = 0  # kernel.KIND_FLEX
+    kind = kn.KIND_FLEX
 
     def __init__(
         self,
@@ -207,7 +202,6 @@ class PadModel:
     # ---------------------------------------------------------------- kernel data
     def _constants(self) -> np.ndarray:
         """The constants array ``p`` of :mod:`pad_design.simulation.kernel`."""
-        kn = _kernel()
         p = np.zeros(kn.P_COUNT)
         m = self.params.motor
         p[kn.P_K], p[kn.P_RHO], p[kn.P_M_T], p[kn.P_N] = self.k, self.rho, self.m_t, self.n
@@ -220,7 +214,6 @@ class PadModel:
 
     def _member_array(self) -> np.ndarray:
         """The per-member array ``pm`` of :mod:`pad_design.simulation.kernel`."""
-        kn = _kernel()
         pm = np.zeros((kn.M_COUNT, self.batch))
         la = self._load_arrays
         pm[kn.M_J_SHAFT] = self.j_shaft
@@ -240,7 +233,7 @@ class PadModel:
         if self.torque_fn is None:
             return
         value = np.asarray(self.torque_fn(t_s, x[4].copy(), x[5].copy()), float)
-        self.pm[_kernel().M_USER] = np.broadcast_to(value, (self.batch,))
+        self.pm[kn.M_USER] = np.broadcast_to(value, (self.batch,))
 
     # ---------------------------------------------------------------- forces
     def load_torque(self, t_s: float, theta: np.ndarray, omega: np.ndarray) -> np.ndarray:
@@ -306,7 +299,7 @@ class RigidModel(PadModel):
     gear. A run of :class:`PadModel` that never loses contact is this run.
     """
 
-    kind = 1  # kernel.KIND_RIGID
+    kind = kn.KIND_RIGID
 
     def initial_mode(self) -> np.ndarray:
         """Always engaged."""

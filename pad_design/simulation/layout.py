@@ -1,0 +1,39 @@
+"""The simulator's array layout: indices of the kernel's constants, per-member values,
+summaries, counts and per-period records, the model kinds, and the angle wrap.
+
+Shared by the compiled kernel (:mod:`pad_design.simulation.kernel`), the model that fills
+the arrays (:mod:`pad_design.simulation.model`) and the integrator that reads them
+(:mod:`pad_design.simulation.integrate`), so that none of them imports another for a number.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+# ---- indices into p (constants) ----
+P_K, P_RHO, P_M_T, P_K_X, P_K_Y, P_D_X, P_D_Y, P_N = 0, 1, 2, 3, 4, 5, 6, 7
+P_B_VISC, P_T_COUL, P_OMEGA_S, P_ENABLED, P_D_MEAN = 8, 9, 10, 11, 12
+P_COUNT = 13
+# ---- indices into pm (per member) ----
+M_J_SHAFT, M_TORQUE, M_LEVER_MASS, M_LEVER_LENGTH, M_LEVER_ZERO, M_USER = 0, 1, 2, 3, 4, 5
+M_COUNT = 6
+#: model kinds: the switching PAD model, and the engaged model that never separates
+KIND_FLEX, KIND_RIGID = 0, 1
+#: rows of ``summary`` (float, per member, whole run)
+S_MIN_FN, S_REL_ANGLE, S_LAST_E, S_THETA_SLIP, S_FREE_TIME = 0, 1, 2, 3, 4
+S_COUNT = 5
+#: rows of ``counts`` (int, per member, whole run)
+C_NET_TEETH, C_ALL_TEETH, C_LOSSES = 0, 1, 2
+C_COUNT = 3
+#: rows of ``rec`` (float, per member, the last period)
+R_FN_MIN, R_FN_MEAN, R_REL_ANGLE, R_RADIUS = 0, 1, 2, 3
+R_COUNT = 4
+#: rows of the per-member scratch ``work[b]``
+W_ROWS = 8
+
+
+def wrap_angle(x: np.ndarray) -> np.ndarray:
+    """Wrap angles to (−π, π]."""
+    return math.pi - np.mod(math.pi - x, 2.0 * math.pi)
