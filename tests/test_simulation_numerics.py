@@ -73,15 +73,19 @@ def test_step_halving_converges_at_fourth_order():
     assert e1 < 1e-3 * REF
 
 
-def _energy_imbalance(f_hz: float, amplitude_v: float, substeps: int):
-    lever = Load(
+def _lever(mass_kg: float) -> Load:
+    """A weight on a 5 cm lever, horizontal at θ = π/2 (the paper's is 30 g)."""
+    return Load(
         torque_nm=0.0,
         inertia_kgm2=0.0,
-        lever_mass_kg=0.01,
+        lever_mass_kg=mass_kg,
         lever_length_m=0.05,
         lever_zero_angle_rad=math.pi / 2,
     )
-    model = PadModel(P, 1, loads=lever, track_energy=True)
+
+
+def _energy_imbalance(f_hz: float, amplitude_v: float, substeps: int):
+    model = PadModel(P, 1, loads=_lever(0.01), track_energy=True)
     drive = OpenLoopDrive(amplitude_v, frequency_ramp(f_hz, 0.0, 0.05), TS, K, 50.0)
     res = simulate(model, drive, 0.15, substeps=substeps)
     x0 = model.initial_state(0.0, 0.0, amplitude_v)
@@ -121,16 +125,9 @@ def test_pull_out_verdicts_do_not_depend_on_the_step():
     zero in every hold and the rigid contact chatters (tens of thousands of separations
     per run), so the first slip's timing is chaotic (docs/validation.md).
     """
-    from pad_design.params import Load
     from pad_design.simulation.drive import frequency_step
 
-    lever = Load(
-        torque_nm=0.0,
-        inertia_kgm2=0.0,
-        lever_mass_kg=0.03,
-        lever_length_m=0.05,
-        lever_zero_angle_rad=math.pi / 2,
-    )
+    lever = _lever(0.03)
     v_pp = np.concatenate([[60.0, 70.0, 80.0], np.arange(82.0, 88.01, 0.5)])
     duration = 1.7 * math.pi / (2 * math.pi * 20.0 / K)
     thresholds = []
