@@ -215,6 +215,27 @@ class TuningResult:
         one_count_rad_s = 2 * math.pi / (c.counts_per_rev * c.ts_s)
         return (c.kp_v_s_per_rad + c.ki_v_per_rad * c.ts_s) * one_count_rad_s
 
+    @property
+    def settling_band_rad_s(self) -> float:
+        """Half-width of the 2 % settling band of the verification's speed step (rad/s)."""
+        step = next((p.step for p in self.points if p.step), None)
+        return SETTLING_BAND * step.step_rad_s if step else math.nan
+
+    @property
+    def encoder_resolves_settling(self) -> bool:
+        """True when one encoder count per sample is within the 2 % settling band.
+
+        When it is not (the preset: 0.63 rad/s against 0.07 rad/s), the last 2 % of a
+        step is below what Ω_meas resolves: the speed sits on whole count rates, the
+        angle prediction's quantisation locks it there for a while (V_d's synchronous
+        stiffness, docs/tuning.md), and the bench settles later than the linear
+        figure. With an encoder that resolves the band the simulator settles within
+        10 % of the linear figure at 0–700 Hz electric
+        (tests/test_engaged_plant_vs_simulator.py).
+        """
+        c = self.controller
+        return 2 * math.pi / (c.counts_per_rev * c.ts_s) <= self.settling_band_rad_s
+
     def _slack(self, p: SpeedPoint) -> float:
         if not p.stable:
             return -math.inf
@@ -280,6 +301,12 @@ class TuningResult:
             f"encoder: one count per sample is {c1:.4g} rad/s of speed; it steps V_q by "
             f"{self.count_ripple_v:.3g} V"
         )
+        if not self.encoder_resolves_settling:
+            lines.append(
+                f"  it is coarser than the 2 % settling band (±{self.settling_band_rad_s:.3g} "
+                "rad/s): the speed locks on whole counts per sample for a while, and the "
+                "settling on the motor is later than 'settle' (a linear figure)"
+            )
         w = self.worst
         lines.append("")
         lines.append(
@@ -418,6 +445,8 @@ class TuningResult:
             "worst_speed_electric_hz": self.worst.f_e_hz,
             "encoder_count_speed_rad_s": 2 * math.pi / (c.counts_per_rev * c.ts_s),
             "encoder_count_vq_step_v": self.count_ripple_v,
+            "settling_band_rad_s": _num(self.settling_band_rad_s),
+            "encoder_resolves_settling_band": self.encoder_resolves_settling,
             "contact": [_contact_json(cp) for cp in self.contact],
             "contact_rated_load": [_contact_json(cp) for cp in self.contact_rated],
             "points": [point(p) for p in self.points],

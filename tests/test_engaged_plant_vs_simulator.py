@@ -43,10 +43,10 @@ def phasor(t, y, f_hz, t_on, window_s):
     return np.sum((y[sel] - y[sel].mean()) * z)
 
 
-def spread_angles(n: int) -> np.ndarray:
+def spread_angles(n: int, cpr: int = CPR) -> np.ndarray:
     """n shaft angles stratified over one electric period and, at once, over one count."""
-    pos = np.floor(np.arange(n) / n * CPR / K)
-    return (pos + (np.arange(n) + 0.5) / n) * 2 * math.pi / CPR
+    pos = np.floor(np.arange(n) / n * cpr / K)
+    return (pos + (np.arange(n) + 0.5) / n) * 2 * math.pi / cpr
 
 
 # ------------------------------------------------------------------ open loop, 1–190 Hz
@@ -224,13 +224,13 @@ def _ensemble_step(f_e, step_rad_s=4.0, n=16, t_on=0.05, duration=0.25, p=None):
         VectorDrive(result.controller, lambda t: w0 + (step_rad_s if t >= t_on else 0.0)),
         t_on + duration,
         omega0_rad_s=op.omega_sample_rad_s,
-        theta0_rad=spread_angles(n),
+        theta0_rad=spread_angles(n, p.drive.counts_per_rev),
     )
     # the ensemble mean of the mean speed dθ/T_s decorrelates the encoder's pattern
     t = res.t_s[1:]
     speed = np.mean(np.diff(res["theta"], axis=0), axis=1) / TS - w0
     sel = t >= t_on
-    return result.points[0], t[sel] - t_on, speed[sel] / step_rad_s, res
+    return result, t[sel] - t_on, speed[sel] / step_rad_s, res
 
 
 def _settling(t, y):
@@ -241,22 +241,29 @@ def _settling(t, y):
     return math.inf if outside[-1] + 1 >= t.size else float(t[outside[-1] + 1])
 
 
-@pytest.mark.parametrize(
-    ("f_e", "rel"), ((0.0, 0.16), (100.0, 0.16), (700.0, 0.10)), ids=("0Hz", "100Hz", "700Hz")
-)
-def test_tune_settling_is_the_simulators(f_e, rel):
-    """2 % settling of the ensemble-mean step, against tune's linear figure.
+#: 16× the preset's lines: one count per sample (0.039 rad/s) inside the 2 % band (0.071)
+FINE_PPR = 16 * P0.drive.encoder_ppr
 
-    Within 10 % at 700 Hz electric; at 0 and 100 Hz the step crosses the low whole
-    count rates (0 → 6 counts per sample), where the locks of the next test hold the
-    speed for a few ms each: the simulator settles 10–15 % later there.
+
+@pytest.mark.parametrize("f_e", SPEEDS_HZ, ids=lambda f: f"{f:g}Hz")
+def test_tune_settling_is_the_simulators(f_e):
+    """2 % settling of the ensemble-mean step, against tune's linear figure, within 10 %.
+
+    With an encoder that resolves the settling band (tune says so), at every speed.
+    The preset's encoder does not (one count per sample is 9× the band): there the
+    count locks of the next test delay the settling, and tune says that instead.
     """
-    point, t, y, res = _ensemble_step(f_e)
+    fine = params_at(f_e).replace(drive={"encoder_ppr": FINE_PPR})
+    step = 2 * math.pi * 100.0 / K  # tune's own step (100 Hz electric)
+    result, t, y, res = _ensemble_step(f_e, step_rad_s=step, p=fine)
+    point = result.points[0]
+    assert result.encoder_resolves_settling
+    assert not tune(params_at(f_e), 13.0, speeds_hz=(f_e,)).encoder_resolves_settling
     assert np.all(res.teeth_slipped_abs == 0)
-    assert np.mean(y[-200:]) == pytest.approx(1.0, abs=0.01)  # the speed tracked the step
+    assert np.mean(y[-200:]) == pytest.approx(1.0, abs=0.005)  # the speed tracked the step
     settling_sim = _settling(t, y)
     assert settling_sim >= point.step.settling_s * 0.95  # never faster than the linear loop
-    assert point.step.settling_s == pytest.approx(settling_sim, rel=rel)
+    assert point.step.settling_s == pytest.approx(settling_sim, rel=0.10)
 
 
 def test_quantised_angle_prediction_locks_the_speed_at_whole_counts_per_sample():
@@ -270,7 +277,8 @@ def test_quantised_angle_prediction_locks_the_speed_at_whole_counts_per_sample()
     the preset. Shown on the symmetric motor (K_x = K_y), where nothing else ripples.
     """
     sym = params_at(300.0).replace(motor={"f_y_hz": P0.motor.f_x_hz})
-    point, t, y, _ = _ensemble_step(300.0, p=sym)
+    result, t, y, _ = _ensemble_step(300.0, p=sym)
+    point = result.points[0]
     w0 = 2 * math.pi * 300.0 / K
     counts_per_sample = (w0 + 4.0 * y) * TS * CPR / (2 * math.pi)
     locked = np.abs(counts_per_sample - np.round(counts_per_sample)) < 0.01
@@ -279,8 +287,8 @@ def test_quantised_angle_prediction_locks_the_speed_at_whole_counts_per_sample()
     assert _settling(t, y) > 1.3 * point.step.settling_s
     # on the preset at 300 and 500 Hz the same lock makes the step settle late
     for f_e in (300.0, 500.0):
-        point, t, y, _ = _ensemble_step(f_e)
-        assert _settling(t, y) > 1.5 * point.step.settling_s, f_e
+        result, t, y, _ = _ensemble_step(f_e)
+        assert _settling(t, y) > 1.5 * result.points[0].step.settling_s, f_e
 
 
 # ------------------------------------------------------------------ the contact margin

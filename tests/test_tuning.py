@@ -180,6 +180,19 @@ def test_one_encoder_count_steps_vq_by_the_gains_times_the_count_speed():
     assert pi.count_ripple_v > 10.0  # the lever's PI: one count is volts of V_q chatter
 
 
+def test_the_report_says_when_the_encoder_is_coarser_than_the_settling_band():
+    """The band is 2 % of the 100 Hz electric step; one count per sample is 2π/(CPR T_s)."""
+    r = tune(P, 13.0, speeds_hz=(0.0, 300.0))
+    band = 0.02 * 2 * np.pi * 100.0 / P.motor.gear_ratio
+    assert r.settling_band_rad_s == pytest.approx(band, rel=1e-12)
+    assert not r.encoder_resolves_settling  # 0.628 rad/s against 0.0706
+    assert "coarser than the 2 % settling band" in r.table()
+    assert r.to_json()["encoder_resolves_settling_band"] is False
+    # 9 × the lines puts one count per sample (0.0698 rad/s) just inside the band
+    fine = tune(P.replace(drive={"encoder_ppr": 9 * P.drive.encoder_ppr}), 13.0, speeds_hz=(0.0,))
+    assert fine.encoder_resolves_settling and "coarser" not in fine.table()
+
+
 def test_asymmetry_index_is_the_detent_stiffness_over_the_loops_stiffness():
     """γ = max|P_θT/(1 + L)|·k²ρ²|K_x − K_y|: at low frequency |P_θT/(1 + L)| = 1/(G Ki)
     (the integral loop is a position spring), so γ ≥ the ratio of the two stiffnesses,
