@@ -215,6 +215,14 @@ class TuningResult:
         one_count_rad_s = 2 * math.pi / (c.counts_per_rev * c.ts_s)
         return (c.kp_v_s_per_rad + c.ki_v_per_rad * c.ts_s) * one_count_rad_s
 
+    def crossover_of_hz(self, controller: SpeedController) -> float:
+        """Crossover (Hz) of ``controller`` on this result's design loop and grid.
+
+        The firmware header uses it for the crossover after the gains are quantised.
+        """
+        margins = design_margins(self.params, controller, self.design_speed_hz)
+        return margins.crossover_w_rad_s / (2 * math.pi)
+
     @property
     def settling_band_rad_s(self) -> float:
         """Half-width of the 2 % settling band of the verification's speed step (rad/s)."""

@@ -5,7 +5,8 @@ import math
 import numpy as np
 import pytest
 
-from pad_design.controller import F32, SpeedController
+from pad_design.controller import SpeedController
+from pad_design.controller.float_step import F32
 from pad_design.params import preset
 
 P = preset()

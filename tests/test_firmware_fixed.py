@@ -33,18 +33,8 @@ from firmware_support import (
     sequences,
 )
 
-from pad_design.controller import (
-    _C1,
-    _C2,
-    _C3,
-    _S1,
-    _S2,
-    _S3,
-    F32,
-    FixedPointController,
-    SpeedController,
-    sincos_q30,
-)
+from pad_design.controller import FixedPointController, SpeedController, sincos_q30
+from pad_design.controller.float_step import F32, SINCOS_F32_CONSTANTS
 from pad_design.errors import InputError
 from pad_design.firmware.header import render_header
 from pad_design.firmware.reference import reference_sources
@@ -170,7 +160,9 @@ def test_sincos_q30_is_within_its_stated_error():
     """
     r = np.linspace(-math.pi / 4, math.pi / 4, 100_001)
     z = r * r
-    s1, s2, s3, c1, c2, c3 = (float(v) for v in (_S1, _S2, _S3, _C1, _C2, _C3))
+    s1, s2, s3, c1, c2, c3 = (
+        float(SINCOS_F32_CONSTANTS[f"PAD_{n}"]) for n in ("S1", "S2", "S3", "C1", "C2", "C3")
+    )
     poly_err = max(
         np.abs(((s3 * z + s2) * z + s1) * z * r + r - np.sin(r)).max(),
         np.abs(((c3 * z + c2) * z + c1) * z * z - 0.5 * z + 1 - np.cos(r)).max(),

@@ -311,7 +311,7 @@ MUTANTS: tuple[Mutant, ...] = (
     # ---- controller (float and fixed point)
     Mutant(
         "controller",
-        P + "controller.py",
+        P + "controller/speed_controller.py",
         '"speed_scale": F32(2.0 * math.pi / (self.counts_per_rev * self.ts_s)),',
         '"speed_scale": F32(2.0 * math.pi / self.counts_per_rev),',
         T_CTRL,
@@ -319,7 +319,7 @@ MUTANTS: tuple[Mutant, ...] = (
     ),
     Mutant(
         "controller",
-        P + "controller.py",
+        P + "controller/speed_controller.py",
         '"angle_offset": F32(math.pi * self.gear_ratio / self.counts_per_rev),',
         '"angle_offset": F32(2 * math.pi * self.gear_ratio / self.counts_per_rev),',
         T_CTRL,
@@ -327,7 +327,7 @@ MUTANTS: tuple[Mutant, ...] = (
     ),
     Mutant(
         "controller",
-        P + "controller.py",
+        P + "controller/speed_controller.py",
         "            self.gear_ratio * (self.delay_samples + 0.5) * self.ts_s",
         "            self.gear_ratio * (self.delay_samples + 1.0) * self.ts_s",
         T_CTRL,
@@ -335,7 +335,7 @@ MUTANTS: tuple[Mutant, ...] = (
     ),
     Mutant(
         "controller",
-        P + "controller.py",
+        P + "controller/float_step.py",
         "integ_new = np.minimum(np.maximum(integ + ki_ts * err, -vq_lim - p), vq_lim - p)",
         "integ_new = np.minimum(np.maximum(integ + ki_ts * err, -vq_lim + p), vq_lim - p)",
         T_CTRL,
@@ -343,7 +343,7 @@ MUTANTS: tuple[Mutant, ...] = (
     ),
     Mutant(
         "controller",
-        P + "controller.py",
+        P + "controller/speed_controller.py",
         "math.sqrt(max(self.v_limit_v**2 - self.vd_v**2, 0.0))",
         "math.sqrt(max(self.v_limit_v**2 + self.vd_v**2, 0.0))",
         T_CTRL,
@@ -351,7 +351,7 @@ MUTANTS: tuple[Mutant, ...] = (
     ),
     Mutant(
         "controller",
-        P + "controller.py",
+        P + "controller/float_step.py",
         "    delta = (counts - last_counts).astype(np.int32)",
         "    delta = counts - last_counts",
         T_CTRL,
@@ -359,7 +359,7 @@ MUTANTS: tuple[Mutant, ...] = (
     ),
     Mutant(
         "controller",
-        P + "controller.py",
+        P + "controller/fixed_step.py",
         "half_counts = 2 * ((m * k) % cpr) + k  #",
         "half_counts = 2 * ((m * k) % cpr)  #",
         T_CTRL,
@@ -367,7 +367,7 @@ MUTANTS: tuple[Mutant, ...] = (
     ),
     Mutant(
         "controller",
-        P + "controller.py",
+        P + "controller/fixed_step.py",
         "    return (x + (np.int64(1) << np.int64(shift - 1))) >> np.int64(shift)",
         "    return x >> np.int64(shift)",
         T_CTRL,
@@ -375,7 +375,7 @@ MUTANTS: tuple[Mutant, ...] = (
     ),
     Mutant(
         "controller",
-        P + "controller.py",
+        P + "controller/float_step.py",
         "_PIO2_LO = F32(-4.371139000186243e-08)",
         "_PIO2_LO = F32(4.371139000186243e-08)",
         T_CTRL,

@@ -25,7 +25,7 @@ import os
 import zlib
 from collections.abc import Callable
 from dataclasses import dataclass
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
@@ -35,6 +35,9 @@ from pad_design.errors import InputError
 from pad_design.io import atomic_write_text
 from pad_design.params import PadParams
 from pad_design.qformat import QValue, quantised_constants
+
+if TYPE_CHECKING:  # annotation only: the tuning layer passes its result in
+    from pad_design.tuning import TuningResult
 
 __all__ = [
     "CRC_DEFINE",
@@ -112,21 +115,16 @@ class HeaderInputs:
     verification: str = ""
 
     @classmethod
-    def from_tuning(cls, result: Any, command: str) -> HeaderInputs:
+    def from_tuning(cls, result: TuningResult, command: str) -> HeaderInputs:
         """Build the inputs from a :class:`pad_design.tuning.TuningResult`.
 
         Margins are those of the discrete loop at the design speed; the
-        crossover after quantisation is found on the same loop and grid.
+        crossover after quantisation is the tuning layer's
+        :meth:`~pad_design.tuning.TuningResult.crossover_of_hz` (the same loop and grid).
         """
         m = result.design_margins
         params = result.params
-
-        def crossover_of(controller: SpeedController) -> float:
-            from pad_design.tuning import design_margins
-
-            # the same loop and grid as pad_design.tuning.tune's design margins
-            margins = design_margins(params, controller, result.design_speed_hz)
-            return margins.crossover_w_rad_s / (2 * math.pi)
+        crossover_of = result.crossover_of_hz
 
         return cls(
             controller=result.controller,
@@ -147,7 +145,7 @@ class HeaderInputs:
         )
 
 
-def _verification_line(result: Any) -> str:
+def _verification_line(result: TuningResult) -> str:
     """'PASS over 0-500 Hz electric (6 points); worst 500 Hz: PM .., GM .. dB, Ms ..'."""
     speeds = [p.f_e_hz for p in result.points]
     w = result.worst

@@ -20,7 +20,8 @@ from pathlib import Path
 import numpy as np
 
 from pad_design import __version__
-from pad_design import controller as _ctl
+from pad_design.controller import sincos_q30_constants
+from pad_design.controller.float_step import SINCOS_F32_CONSTANTS
 from pad_design.firmware.header import format_f32
 from pad_design.io import atomic_write_text
 
@@ -28,21 +29,6 @@ __all__ = ["Q_SOURCE_NAMES", "SOURCE_NAMES", "reference_sources", "write_referen
 
 SOURCE_NAMES = ("pad_controller.h", "pad_controller.c")
 Q_SOURCE_NAMES = ("pad_controller_q.h", "pad_controller_q.c")
-
-#: C name -> float32 constant of pad_design.controller.sincos_f32
-_SINCOS = {
-    "PAD_TWO_OVER_PI": _ctl._TWO_OVER_PI,
-    "PAD_PIO2_HI": _ctl._PIO2_HI,
-    "PAD_PIO2_LO": _ctl._PIO2_LO,
-    "PAD_S1": _ctl._S1,
-    "PAD_S2": _ctl._S2,
-    "PAD_S3": _ctl._S3,
-    "PAD_C1": _ctl._C1,
-    "PAD_C2": _ctl._C2,
-    "PAD_C3": _ctl._C3,
-    "PAD_HALF": _ctl._HALF,
-    "PAD_ONE": _ctl._ONE,
-}
 
 
 def _c_long(value: int) -> str:
@@ -64,12 +50,13 @@ def reference_sources(q_bits: int | None = None) -> dict[str, str]:
     if q_bits is None:
         names, key = SOURCE_NAMES, "@SINCOS_CONSTANTS@"
         consts = "\n".join(
-            f"#define {name} {format_f32(np.float32(v))}" for name, v in _SINCOS.items()
+            f"#define {name} {format_f32(np.float32(v))}"
+            for name, v in SINCOS_F32_CONSTANTS.items()
         )
     else:
         names, key = Q_SOURCE_NAMES, "@SINCOS_Q30_CONSTANTS@"
         consts = "\n".join(
-            f"#define {name} {_c_long(v)}" for name, v in _ctl.sincos_q30_constants().items()
+            f"#define {name} {_c_long(v)}" for name, v in sincos_q30_constants().items()
         )
     out = {}
     for name in names:

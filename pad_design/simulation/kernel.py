@@ -34,8 +34,8 @@ import numba
 import numpy as np
 
 from pad_design import _equations as eq
-from pad_design import controller as ctrl_module
 from pad_design import model as rigid
+from pad_design.controller import float_step as ctrl_module
 from pad_design.simulation import layout
 from pad_design.simulation.layout import (
     C_ALL_TEETH,
@@ -498,7 +498,7 @@ def _compile_family(module, names: tuple[str, ...]):
     return {name: namespace[name] for name in names}
 
 
-#: SpeedController's float32 step (pad_design.controller.step_f32), compiled; pass it
+#: SpeedController's float32 step (pad_design.controller.float_step.step_f32), compiled; pass it
 #: as ``impl`` to :meth:`~pad_design.controller.SpeedController.step`. Bit-identical to
 #: the numpy step (tests/test_simulation_numerics.py), hence to the firmware's C.
 controller_step = _compile_family(

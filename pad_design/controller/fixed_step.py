@@ -1,0 +1,266 @@
+"""The controller step in exact integer arithmetic (:class:`FixedPointController`).
+
+Q-format voltages and gains, an exact electric angle in half counts, and a Q30
+sine/cosine from the same polynomial as :func:`pad_design.controller.float_step.sincos_f32`;
+the generated fixed-point C controller mirrors it operation for operation.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+from typing import TYPE_CHECKING
+
+import numpy as np
+
+from pad_design.controller.float_step import SINCOS_F32_CONSTANTS
+from pad_design.qformat import INT32_MAX, INT32_MIN
+
+if TYPE_CHECKING:
+    from pad_design.controller.speed_controller import SpeedController
+
+__all__ = [
+    "FixedPointController",
+    "FixedPointState",
+    "round_shift",
+    "sincos_q30",
+    "sincos_q30_constants",
+]
+
+# Fixed point
+# ============================================================================
+
+#: Q format of sin/cos and the reduced angle (1.0 = 2^30 fits int32)
+SINCOS_Q_BITS = 30
+#: Q format of the 2π constant that turns a binary angle into radians
+TWO_PI_Q_BITS = 28
+
+#: C name stem -> value of the fixed-point sine/cosine constants (the sincos_f32 polynomial)
+_SINCOS_Q_SOURCES = {
+    "PAD_Q30_S1": SINCOS_F32_CONSTANTS["PAD_S1"],
+    "PAD_Q30_S2": SINCOS_F32_CONSTANTS["PAD_S2"],
+    "PAD_Q30_S3": SINCOS_F32_CONSTANTS["PAD_S3"],
+    "PAD_Q30_C1": SINCOS_F32_CONSTANTS["PAD_C1"],
+    "PAD_Q30_C2": SINCOS_F32_CONSTANTS["PAD_C2"],
+    "PAD_Q30_C3": SINCOS_F32_CONSTANTS["PAD_C3"],
+}
+
+
+def sincos_q30_constants() -> dict[str, int]:
+    """Integer constants of :func:`sincos_q30`, by C name.
+
+    The Cephes coefficients of :func:`sincos_f32` in Q30 and 2π in Q28, rounded
+    by :func:`pad_design.qformat.quantise` (half away from zero).
+    """
+    from pad_design.qformat import quantise
+
+    out = {
+        name: quantise(name, float(v), SINCOS_Q_BITS).integer
+        for name, v in _SINCOS_Q_SOURCES.items()
+    }
+    out["PAD_Q28_TWO_PI"] = quantise("PAD_Q28_TWO_PI", 2.0 * math.pi, TWO_PI_Q_BITS).integer
+    return out
+
+
+def round_shift(x: np.ndarray, shift: int) -> np.ndarray:
+    """``floor((x + 2^(shift−1)) / 2^shift)``: divide by 2^shift, rounding half up.
+
+    The one rounding rule of the fixed-point step (int64 in, int64 out).
+    """
+    x = np.asarray(x, np.int64)
+    return (x + (np.int64(1) << np.int64(shift - 1))) >> np.int64(shift)
+
+
+def _sat32(x: np.ndarray) -> np.ndarray:
+    return np.minimum(np.maximum(x, INT32_MIN), INT32_MAX)
+
+
+def sincos_q30(turns_q32: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Sine and cosine in Q30 of a binary angle (uint32: 2^32 = one turn), int64 arrays.
+
+    The quadrant is ``q = floor(4·turns + ½)`` (as :func:`sincos_f32`), read
+    from the top two bits of ``turns + 2^29``; the rest is the reduced angle
+    ``r ∈ [−π/4, π/4)``, converted to Q30 radians with 2π in Q28. Sine and
+    cosine of r are the Cephes polynomials of :func:`sincos_f32`, evaluated in
+    Q30 in the same order, every product rounded by :func:`round_shift`. The
+    result is within 1.3·10⁻⁸ of the true sine and cosine (polynomial error
+    5.6·10⁻⁹ plus eight roundings of 2⁻³¹).
+    """
+    k = sincos_q30_constants()
+    qb = SINCOS_Q_BITS
+    u = (np.asarray(turns_q32, np.int64) + (1 << 29)) & 0xFFFFFFFF
+    quadrant = u >> 30
+    r_q32 = (u & 0x3FFFFFFF) - (1 << 29)  # [-2^29, 2^29): 1/8 turn = π/4
+    r = round_shift(r_q32 * k["PAD_Q28_TWO_PI"], 32 + TWO_PI_Q_BITS - qb)
+    z = round_shift(r * r, qb)
+    t = round_shift(k["PAD_Q30_S3"] * z, qb) + k["PAD_Q30_S2"]
+    t = round_shift(t * z, qb) + k["PAD_Q30_S1"]
+    t = round_shift(t * z, qb)
+    s = round_shift(t * r, qb) + r
+    t = round_shift(k["PAD_Q30_C3"] * z, qb) + k["PAD_Q30_C2"]
+    t = round_shift(t * z, qb) + k["PAD_Q30_C1"]
+    t = round_shift(t * z, qb)
+    t = round_shift(t * z, qb)
+    c = t - round_shift(z, 1) + (1 << qb)
+    sin = np.where(quadrant == 0, s, np.where(quadrant == 1, c, np.where(quadrant == 2, -s, -c)))
+    cos = np.where(quadrant == 0, c, np.where(quadrant == 1, -s, np.where(quadrant == 2, -c, s)))
+    return sin, cos
+
+
+@dataclass
+class FixedPointState:
+    """Mutable state of a batch of fixed-point controllers (int64 arrays of shape ``(batch,)``).
+
+    ``integrator_q`` is the integrator I in Q\\ *N* volts (always within int32).
+    """
+
+    integrator_q: np.ndarray
+    last_counts: np.ndarray
+
+
+@dataclass(frozen=True)
+class FixedPointController:
+    """The controller step of :class:`SpeedController` in exact integer arithmetic.
+
+    Build it with :meth:`SpeedController.fixed_point`. Number formats (N = ``q_bits``):
+
+    ========================  ==============================  ====================
+    quantity                  format                          stored as
+    ========================  ==============================  ====================
+    counts, count difference  integer counts                  uint32 / int32
+    Ω_ref, Ω_meas, e          Q\\ *N* rad/s                   int32 (e saturated)
+    Ki·T_s, Kp                Q\\ *N* V·s/rad                 int32 constants
+    I, V_q, V_d, V_x, V_y     Q\\ *N* V                       int32
+    limits                    Q\\ *N* V                       int32 constants
+    speed scale               Q\\ *N* rad/s per count         int32 constant
+    electric angle            binary angle, 2^32 = 1 turn     uint32
+    reduced angle, sin, cos   Q30                             int32
+    2π                        Q28                             int32 constant
+    ========================  ==============================  ====================
+
+    Products are formed in int64 and brought back by :func:`round_shift`
+    (round half up); sums are int64, then saturated or clamped to int32.
+
+    The step (the float step's stages, same order):
+
+    1. ``delta`` = counts − last counts (wrapped to int32),
+       ``e = sat32(Ω_ref − delta·SPEED_SCALE)`` (the product is already Q\\ *N*);
+    2. ``p = sat32(rs(Kp·e, N))``, ``I ← clamp(I + rs(Ki·T_s·e, N), lo, hi)``
+       with ``lo = max(−V_q,lim − p, INT32_MIN)``, ``hi = min(V_q,lim − p, INT32_MAX)``
+       (clamping anti-windup), ``V_q = clamp(p + I, ±V_q,lim)``;
+    3. the electric angle exactly, in half counts of 2π/(2·CPR):
+       ``a = 2·((θ mod CPR)·k mod CPR) + k + clamp(delta·k·(2d + 1), ±CPR)``, which is
+       α = kθ at the middle of the count plus the advance Ω_meas·k·(d + ½)·T_s
+       clamped to ±π (the advance term is 0 without angle compensation); then the binary angle
+       ``round((a mod 2CPR)·2^32 / 2CPR)``;
+    4. :func:`sincos_q30`, ``V_x = rs(cos·V_d − sin·V_q, 30)``,
+       ``V_y = rs(sin·V_d + cos·V_q, 30)``, each clamped to ±V_lim.
+
+    It differs from the float step by the quantisation of the constants
+    (≤ ½ LSB each), the roundings (≤ ½ LSB per rounded product), the float
+    step's own float32 rounding, and, far outside the operating range, the
+    saturation of e at ±2^(31−N) rad/s and of p and I at the int32 range.
+
+    Attributes
+    ----------
+    controller
+        The float controller it parameterises.
+    q_bits
+        N: the Q format of voltages, gains and speeds.
+    ints
+        The integer constants by :attr:`SpeedController.constants` key
+        (``ki_ts``, ``kp``, ``vd``, ``vq_limit``, ``v_limit``, ``speed_scale``, ...).
+    """
+
+    controller: SpeedController
+    q_bits: int
+    ints: dict[str, int] = field(repr=False)
+
+    @classmethod
+    def from_controller(cls, controller: SpeedController, q_bits: int) -> FixedPointController:
+        """See :meth:`SpeedController.fixed_point`."""
+        from pad_design.errors import InputError
+        from pad_design.qformat import quantised_constants
+
+        cpr, k, d = controller.counts_per_rev, controller.gear_ratio, controller.delay_samples
+        if not (1 <= cpr < 2**30 and cpr * k < 2**32 and k * (2 * d + 1) < 2**31):
+            raise InputError(
+                f"counts_per_rev = {cpr}, gear_ratio = {k}, delay = {d}: the fixed-point step "
+                "needs CPR < 2^30, CPR*k < 2^32 and k*(2*delay + 1) < 2^31"
+            )
+        q = quantised_constants(controller, q_bits)
+        return cls(controller, int(q_bits), {key: v.integer for key, v in q.items()})
+
+    @property
+    def lsb(self) -> float:
+        """The value of one LSB of Q\\ *N*, 2^−N."""
+        return 2.0**-self.q_bits
+
+    def to_q(self, x: np.ndarray | float) -> np.ndarray:
+        """Round values to Q\\ *N* integers (half away from zero), saturated to int32."""
+        scaled = np.asarray(x, np.float64) * 2.0**self.q_bits
+        return _sat32(np.copysign(np.floor(np.abs(scaled) + 0.5), scaled).astype(np.int64))
+
+    def init_state(
+        self, batch: int = 1, counts: np.ndarray | int = 0, integrator_q: np.ndarray | int = 0
+    ) -> FixedPointState:
+        """A fresh state: ``batch`` controllers, encoder at ``counts``, integrator in Q\\ *N*."""
+        return FixedPointState(
+            integrator_q=np.broadcast_to(np.asarray(integrator_q, np.int64), (batch,)).copy(),
+            last_counts=np.broadcast_to(np.asarray(counts, np.int64), (batch,)).copy(),
+        )
+
+    def angle_turns_q32(self, counts: np.ndarray, delta: np.ndarray) -> np.ndarray:
+        """Step 3: the output angle as a binary angle (2^32 = one electric turn), exact."""
+        c = self.controller
+        cpr, k = c.counts_per_rev, c.gear_ratio
+        m = np.mod(np.asarray(counts, np.int64), cpr)
+        half_counts = 2 * ((m * k) % cpr) + k  # + half a count: the middle of the count
+        if c.angle_compensation:
+            adv = np.asarray(delta, np.int64) * (k * (2 * c.delay_samples + 1))
+            half_counts = half_counts + np.minimum(np.maximum(adv, -cpr), cpr)
+        a = np.mod(half_counts, 2 * cpr)
+        return ((a << 32) + cpr) // (2 * cpr) & 0xFFFFFFFF
+
+    def step(
+        self, state: FixedPointState, counts: np.ndarray, omega_ref_q: np.ndarray
+    ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """One control period: counts and Ω_ref (Q\\ *N* rad/s) in; (V_x, V_y, V_q) in Q\\ *N* V.
+
+        Parameters
+        ----------
+        state
+            Controller state, updated in place.
+        counts
+            Encoder position (counts since power-up, any integer) per batch member.
+        omega_ref_q
+            Shaft speed reference in Q\\ *N* rad/s (int32 range).
+
+        Returns
+        -------
+        v_x_q, v_y_q, v_q_q
+            int64 arrays holding int32 values.
+        """
+        n, i = self.q_bits, self.ints
+        lim, vlim = i["vq_limit"], i["v_limit"]
+        # 1. speed error from counts (backward difference, 32-bit counter wrap)
+        counts = np.asarray(counts, np.int64)
+        delta = counts - state.last_counts
+        delta = ((delta + 2**31) % 2**32) - 2**31
+        state.last_counts = counts.copy()
+        err = _sat32(np.asarray(omega_ref_q, np.int64) - delta * i["speed_scale"])
+        # 2. speed law with clamping anti-windup
+        p = _sat32(round_shift(i["kp"] * err, n))
+        integ = state.integrator_q + round_shift(i["ki_ts"] * err, n)
+        lo = np.maximum(-lim - p, INT32_MIN)
+        hi = np.minimum(lim - p, INT32_MAX)
+        state.integrator_q = np.minimum(np.maximum(integ, lo), hi)
+        v_q = np.minimum(np.maximum(p + state.integrator_q, -lim), lim)
+        # 3.-4. exact electric angle, sin/cos in Q30, inverse transform (12), limit
+        s, co = sincos_q30(self.angle_turns_q32(counts, delta))
+        v_d = i["vd"]
+        v_x = round_shift(co * v_d - s * v_q, SINCOS_Q_BITS)
+        v_y = round_shift(s * v_d + co * v_q, SINCOS_Q_BITS)
+        v_x = np.minimum(np.maximum(v_x, -vlim), vlim)
+        v_y = np.minimum(np.maximum(v_y, -vlim), vlim)
+        return v_x, v_y, v_q

@@ -1,0 +1,141 @@
+"""The float32 controller step as pure array functions: THE controller arithmetic.
+
+:class:`pad_design.controller.SpeedController` calls them with numpy; the simulator
+compiles these same functions with numba (:mod:`pad_design.simulation.kernel`), and
+the firmware's C mirrors them operation for operation. The sine and cosine are our
+own (Cephes single-precision polynomials, not ``np.sin``) so that Python and C agree
+to the bit.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+__all__ = [
+    "F32",
+    "SINCOS_F32_CONSTANTS",
+    "electric_angle_f32",
+    "measure_f32",
+    "sincos_core_f32",
+    "sincos_f32",
+    "speed_law_f32",
+    "step_f32",
+]
+
+F32 = np.float32
+_TWO_OVER_PI = F32(2.0 / math.pi)
+_PIO2_HI = F32(1.5707963705062866)  # float32 nearest π/2
+_PIO2_LO = F32(-4.371139000186243e-08)  # π/2 − _PIO2_HI
+# Cephes single-precision minimax coefficients on [−π/4, π/4]
+_S1, _S2, _S3 = F32(-1.6666654611e-1), F32(8.3321608736e-3), F32(-1.9515295891e-4)
+_C1, _C2, _C3 = F32(4.166664568298827e-2), F32(-1.388731625493765e-3), F32(2.443315711809948e-5)
+_HALF, _ONE = F32(0.5), F32(1.0)
+#: the constants of :func:`sincos_f32` by the name the C reference gives them
+SINCOS_F32_CONSTANTS = {
+    "PAD_TWO_OVER_PI": _TWO_OVER_PI,
+    "PAD_PIO2_HI": _PIO2_HI,
+    "PAD_PIO2_LO": _PIO2_LO,
+    "PAD_S1": _S1,
+    "PAD_S2": _S2,
+    "PAD_S3": _S3,
+    "PAD_C1": _C1,
+    "PAD_C2": _C2,
+    "PAD_C3": _C3,
+    "PAD_HALF": _HALF,
+    "PAD_ONE": _ONE,
+}
+
+
+_PI = F32(math.pi)
+
+
+# ---- the float32 step as pure array functions --------------------------------------------
+# These functions are THE controller arithmetic. SpeedController's methods call them
+# with numpy; the simulator compiles these same functions with numba
+# (pad_design.simulation.kernel), and the firmware's C mirrors them operation for
+# operation. Arguments are float32/int64 arrays of shape (batch,) and float32 scalars.
+
+
+def measure_f32(last_counts: np.ndarray, counts: np.ndarray, speed_scale: np.float32):
+    """Step 1: Ω_meas = Δcounts · speed_scale; the int64 → int32 cast is the 32-bit wrap."""
+    delta = (counts - last_counts).astype(np.int32)
+    return delta.astype(F32) * speed_scale
+
+
+def speed_law_f32(integ, omega_meas, omega_ref, ki_ts, kp, vq_lim):
+    """Step 2: (V_q, new integrator) with clamping anti-windup.
+
+    The clamp keeps ``p + I`` within ±V_q,limit up to rounding; the final clamp
+    removes that rounding (the C does the same).
+    """
+    err = omega_ref - omega_meas
+    p = kp * err
+    integ_new = np.minimum(np.maximum(integ + ki_ts * err, -vq_lim - p), vq_lim - p)
+    return np.minimum(np.maximum(p + integ_new, -vq_lim), vq_lim), integ_new
+
+
+def electric_angle_f32(counts, omega_meas, cpr, k, angle_scale, advance_s, angle_offset):
+    """Step 3: α = (k·counts mod CPR)·2π/CPR in integers, the clamped delay advance, and
+    half a count: floor() quantisation leaves θ in [counts, counts + 1), so the
+    unbiased estimate is the middle of the count (k·π/CPR electric)."""
+    e_counts = ((counts % cpr) * k) % cpr
+    adv = np.minimum(np.maximum(omega_meas * advance_s, -_PI), _PI)
+    return (e_counts.astype(F32) * angle_scale + adv) + angle_offset
+
+
+def step_f32(
+    integ,
+    last_counts,
+    counts,
+    omega_ref,
+    ki_ts,
+    kp,
+    vq_lim,
+    v_lim,
+    vd,
+    speed_scale,
+    angle_scale,
+    advance_s,
+    angle_offset,
+    cpr,
+    k,
+):
+    """One period: returns (V_x, V_y, V_q, new integrator)."""
+    omega_meas = measure_f32(last_counts, counts, speed_scale)
+    v_q, integ_new = speed_law_f32(integ, omega_meas, omega_ref, ki_ts, kp, vq_lim)
+    alpha = electric_angle_f32(counts, omega_meas, cpr, k, angle_scale, advance_s, angle_offset)
+    s, c = sincos_core_f32(alpha)
+    v_x = c * vd - s * v_q
+    v_y = s * vd + c * v_q
+    return (
+        np.minimum(np.maximum(v_x, -v_lim), v_lim),
+        np.minimum(np.maximum(v_y, -v_lim), v_lim),
+        v_q,
+        integ_new,
+    )
+
+
+def sincos_f32(angle: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Sine and cosine in float32, reproducible bit for bit by the generated C.
+
+    Quadrant reduction with a two-term π/2 and Cephes polynomials; accurate
+    to about 2 ulp for |angle| < 100 rad.
+    """
+    return sincos_core_f32(np.asarray(angle, dtype=F32))
+
+
+def sincos_core_f32(x: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """:func:`sincos_f32` on a float32 array (the form the compiled simulator calls)."""
+    n = np.floor(x * _TWO_OVER_PI + _HALF)  # float32 in, float32 out
+    r = (x - n * _PIO2_HI) - n * _PIO2_LO
+    z = r * r
+    s = ((_S3 * z + _S2) * z + _S1) * z * r + r
+    c = ((_C3 * z + _C2) * z + _C1) * z * z - _HALF * z + _ONE
+    q = n.astype(np.int64)
+    # quadrant q: (sin, cos) = (s, c), (c, −s), (−s, −c), (−c, s); negation is exact
+    odd = (q & 1) == 1
+    s1, c1 = np.where(odd, c, s), np.where(odd, -s, c)
+    upper = (q & 2) == 2
+    return np.where(upper, -s1, s1), np.where(upper, -c1, c1)

@@ -1,0 +1,257 @@
+"""The speed controller's settings, state and step (:class:`SpeedController`).
+
+The arithmetic is :mod:`pad_design.controller.float_step`; this module binds it to
+a parameter set (gains, limits, encoder and delay scalings).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from functools import cached_property
+from typing import TYPE_CHECKING
+
+import numpy as np
+
+from pad_design.controller.float_step import F32, electric_angle_f32, speed_law_f32, step_f32
+from pad_design.params import PadParams
+
+if TYPE_CHECKING:  # fixed_step refers back to SpeedController (annotation only)
+    from pad_design.controller.fixed_step import FixedPointController
+
+__all__ = ["ControllerState", "SpeedController"]
+
+
+@dataclass
+class ControllerState:
+    """Mutable state of a batch of controllers (arrays of shape ``(batch,)``)."""
+
+    integrator_v: np.ndarray
+    last_counts: np.ndarray
+
+
+@dataclass(frozen=True)
+class SpeedController:
+    """Gains, limits and scalings of the vector speed controller.
+
+    Parameters
+    ----------
+    ki_v_per_rad
+        Integral gain Ki: V_q = Ki ∫ (Ω_ref − Ω) dt, in V per rad.
+    kp_v_s_per_rad
+        Proportional gain Kp in V per rad/s (0 for the integral controller).
+    ts_s
+        Sample time T_s.
+    vd_v
+        d-axis voltage set-point.
+    v_limit_v
+        Amplifier limit per channel (peak).
+    limit_strategy
+        ``"circle"``: |V_q| ≤ sqrt(limit² − V_d²), so |V| never exceeds the limit;
+        ``"channel"``: |V_q| ≤ limit, then each channel clipped at ±limit.
+    counts_per_rev, gear_ratio
+        Encoder counts per shaft revolution (after decoding) and k.
+    delay_samples
+        Computation delay, used by the angle compensation.
+    angle_compensation
+        Advance the output angle by Ω_meas · k · (delay + ½) · T_s.
+    output_updates
+        dq → xy output transforms per period (``drive.output_updates``); the step
+        returns the vector for the middle of the period, and a drive with faster
+        output turns it by the measured angle increment between updates
+        (:class:`pad_design.simulation.drive.VectorDrive`). The generated C writes
+        once per period.
+    """
+
+    ki_v_per_rad: float
+    kp_v_s_per_rad: float
+    ts_s: float
+    vd_v: float
+    v_limit_v: float
+    limit_strategy: str
+    counts_per_rev: int
+    gear_ratio: int
+    delay_samples: int
+    angle_compensation: bool
+    output_updates: int = 1
+
+    @classmethod
+    def from_params(
+        cls,
+        params: PadParams,
+        ki_v_per_rad: float,
+        kp_v_s_per_rad: float = 0.0,
+        vd_v: float | None = None,
+    ) -> SpeedController:
+        """Build the controller for a parameter set and gains."""
+        d = params.drive
+        return cls(
+            ki_v_per_rad=float(ki_v_per_rad),
+            kp_v_s_per_rad=float(kp_v_s_per_rad),
+            ts_s=d.sample_time_s,
+            vd_v=d.vd_setpoint_v if vd_v is None else float(vd_v),
+            v_limit_v=d.voltage_limit_v,
+            limit_strategy=d.limit_strategy,
+            counts_per_rev=d.counts_per_rev,
+            gear_ratio=int(params.motor.gear_ratio),
+            delay_samples=d.delay_samples,
+            angle_compensation=d.angle_compensation,
+            output_updates=d.output_updates,
+        )
+
+    # ---- the float32 constants the step uses (also printed into the C header) ----
+    @cached_property
+    def constants(self) -> dict[str, np.float32]:
+        """Every float32 constant of the step, by name (the C header prints these)."""
+        vq_lim = (
+            math.sqrt(max(self.v_limit_v**2 - self.vd_v**2, 0.0))
+            if self.limit_strategy == "circle"
+            else self.v_limit_v
+        )
+        adv = (
+            self.gear_ratio * (self.delay_samples + 0.5) * self.ts_s
+            if self.angle_compensation
+            else 0.0
+        )
+        return {
+            "ki_ts": F32(self.ki_v_per_rad * self.ts_s),
+            "kp": F32(self.kp_v_s_per_rad),
+            "vd": F32(self.vd_v),
+            "vq_limit": F32(vq_lim),
+            "v_limit": F32(self.v_limit_v),
+            "speed_scale": F32(2.0 * math.pi / (self.counts_per_rev * self.ts_s)),
+            "angle_scale": F32(2.0 * math.pi / self.counts_per_rev),
+            "advance_s": F32(adv),
+            "angle_offset": F32(math.pi * self.gear_ratio / self.counts_per_rev),
+        }
+
+    @property
+    def vq_limit_v(self) -> float:
+        """The V_q limit of the limiting strategy at this V_d."""
+        return float(self.constants["vq_limit"])
+
+    def init_state(
+        self, batch: int = 1, counts: np.ndarray | int = 0, integrator_v: np.ndarray | float = 0.0
+    ) -> ControllerState:
+        """A fresh state for ``batch`` controllers, with the encoder at ``counts``."""
+        return ControllerState(
+            integrator_v=np.broadcast_to(np.asarray(integrator_v, F32), (batch,)).copy(),
+            last_counts=np.broadcast_to(np.asarray(counts, np.int64), (batch,)).copy(),
+        )
+
+    def speed_law(
+        self, state: ControllerState, omega_meas: np.ndarray, omega_ref: np.ndarray
+    ) -> np.ndarray:
+        """Step 2: update the integrator and return V_q (float32), limited.
+
+        The integrator is clamped so that ``Kp·e + I`` stays within ±V_q,limit
+        (clamping anti-windup: the integrator never runs past what the output
+        can realise).
+        """
+        c = self.constants
+        v_q, state.integrator_v = speed_law_f32(
+            state.integrator_v,
+            np.asarray(omega_meas, F32),
+            np.asarray(omega_ref, F32),
+            c["ki_ts"],
+            c["kp"],
+            c["vq_limit"],
+        )
+        return v_q
+
+    def electric_angle(self, counts: np.ndarray, omega_meas: np.ndarray) -> np.ndarray:
+        """Step 3: the output angle α (float32, rad) from counts, advanced for the delay."""
+        c = self.constants
+        return electric_angle_f32(
+            np.asarray(counts, np.int64),
+            np.asarray(omega_meas, F32),
+            self.counts_per_rev,
+            self.gear_ratio,
+            c["angle_scale"],
+            c["advance_s"],
+            c["angle_offset"],
+        )
+
+    @cached_property
+    def step_constants(self) -> tuple:
+        """The constant arguments of :func:`step_f32`, in its order."""
+        c = self.constants
+        return (
+            c["ki_ts"],
+            c["kp"],
+            c["vq_limit"],
+            c["v_limit"],
+            c["vd"],
+            c["speed_scale"],
+            c["angle_scale"],
+            c["advance_s"],
+            c["angle_offset"],
+            self.counts_per_rev,
+            self.gear_ratio,
+        )
+
+    def step(
+        self,
+        state: ControllerState,
+        counts: np.ndarray,
+        omega_ref: np.ndarray,
+        *,
+        impl=step_f32,
+        vd_v: np.ndarray | None = None,
+    ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """One control period: counts and Ω_ref in; (V_x, V_y, V_q) out (float32 arrays).
+
+        Parameters
+        ----------
+        state
+            Controller state, updated in place.
+        counts
+            Encoder position (counts since power-up, any integer) per batch member.
+        omega_ref
+            Shaft speed reference, rad/s.
+        impl
+            The step function: :func:`step_f32` (numpy), or the same function
+            compiled by :mod:`pad_design.simulation.kernel`.
+        vd_v
+            V_d for this step, per member (default the set-point ``vd_v``); the
+            V_q limit stays the set-point's.
+        """
+        counts = np.asarray(counts, np.int64)
+        omega_ref = np.asarray(omega_ref, F32)
+        constants = self.step_constants
+        if vd_v is not None:  # a V_d per member and sample instead of the set-point
+            vd = np.ascontiguousarray(np.broadcast_to(np.asarray(vd_v, F32), counts.shape))
+            constants = (*constants[:4], vd, *constants[5:])
+        v_x, v_y, v_q, state.integrator_v = impl(
+            state.integrator_v, state.last_counts, counts, omega_ref, *constants
+        )
+        state.last_counts = counts.copy()
+        return v_x, v_y, v_q
+
+    def error_to_vq(self) -> tuple[np.ndarray, np.ndarray]:
+        """Linear speed law C(z) = Kp + Ki·T_s·z/(z − 1), as (num, den) in z (descending).
+
+        The measurement (1 − z⁻¹)/T_s on θ and the delay z^(−d) are parts of
+        the loop, not of C(z); see :mod:`pad_design.plant`.
+        """
+        ki_ts = self.ki_v_per_rad * self.ts_s
+        kp = self.kp_v_s_per_rad
+        return np.array([kp + ki_ts, -kp]), np.array([1.0, -1.0])
+
+    # ---- the fixed-point parameterisation of the same step ----
+    def fixed_point(self, q_bits: int) -> FixedPointController:
+        """The same step in exact integer arithmetic with Q\\ *q_bits* voltages and gains.
+
+        The integer constants are those of the ``--format q<q_bits>`` header
+        (:func:`pad_design.qformat.quantised_constants`: each
+        :attr:`constants` entry rounded by :func:`pad_design.qformat.quantise`).
+
+        Raises
+        ------
+        InputError
+            A constant rounds to zero or overflows 32 bits in Q\\ *q_bits*, or the
+            encoder scaling does not fit the 64-bit intermediates.
+        """
+        from pad_design.controller.fixed_step import FixedPointController
+
+        return FixedPointController.from_controller(self, q_bits)
