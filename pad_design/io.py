@@ -4,6 +4,7 @@ file, and an existing file is replaced only once the new content is complete."""
 from __future__ import annotations
 
 import contextlib
+import math
 import os
 import tempfile
 from collections.abc import Iterator
@@ -12,7 +13,18 @@ from typing import IO
 
 from pad_design.errors import InputError
 
-__all__ = ["atomic_open", "atomic_write_bytes", "atomic_write_text", "check_writable"]
+__all__ = [
+    "atomic_open",
+    "atomic_write_bytes",
+    "atomic_write_text",
+    "check_writable",
+    "json_number",
+]
+
+
+def json_number(x: float | None) -> float | None:
+    """A number for JSON: NaN and ±inf become ``None`` (null), the one rule of every output."""
+    return float(x) if x is not None and math.isfinite(x) else None
 
 
 def check_writable(path: str | os.PathLike[str], what: str = "output") -> None:

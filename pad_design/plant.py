@@ -38,26 +38,20 @@ Inputs ``v_d, v_q`` (V, the controller's commands), ``t_load`` (N·m); outputs
 ``f_n`` (N, the mean over the period that follows the sample, as the simulator
 records it), ``omega`` (rad/s) and ``theta`` (rad) at the samples.
 
-The speed loop seen by the controller (:class:`DiscreteLoop`) is
-``L(z) = C(z) · (1 − z⁻¹)/T_s · P_θ(z)``: the controller C(z) of
-:meth:`pad_design.controller.SpeedController.error_to_vq` acting on the
-backward-difference speed of θ. For the integral controller
-``C(z)(1 − z⁻¹)/T_s = Ki`` exactly: a proportional position loop.
+The speed loop closed around this plant is :class:`pad_design.loop.DiscreteLoop`.
 """
 
 from __future__ import annotations
 
 import math
 from dataclasses import dataclass
-from functools import cached_property
 from typing import TYPE_CHECKING
 
 import numpy as np
-import scipy.linalg
 
 from pad_design import _equations as eq
-from pad_design.controller import SpeedController
 from pad_design.errors import InfeasibleError
+from pad_design.lti import ss_frequency_response
 from pad_design.model import rigid_coefficients
 from pad_design.params import PadParams
 
@@ -65,7 +59,6 @@ if TYPE_CHECKING:  # python-control imports matplotlib: only when a system is as
     import control
 
 __all__ = [
-    "DiscreteLoop",
     "OperatingPoint",
     "SampledPlant",
     "asymmetry_stiffness_nm_per_rad",
@@ -73,12 +66,9 @@ __all__ = [
     "dq_plant_matrices",
     "free_ring_plant",
     "free_ring_plant_matrices",
-    "loop_factor",
     "operating_point",
     "sampled_plant",
     "sampled_plant_matrices",
-    "ss_frequency_response",
-    "zoh",
 ]
 
 INPUTS = ("v_d", "v_q", "t_load")
@@ -511,15 +501,6 @@ class SampledPlant:
         )
 
 
-def zoh(a: np.ndarray, b: np.ndarray, ts_s: float) -> tuple[np.ndarray, np.ndarray]:
-    """Exact zero-order-hold discretisation: expm([[A, B], [0, 0]] T_s) (as ``c2d 'zoh'``)."""
-    n, m = b.shape
-    blk = np.zeros((n + m, n + m))
-    blk[:n, :n], blk[:n, n:] = a, b
-    e = scipy.linalg.expm(blk * ts_s)
-    return e[:n, :n], e[:n, n:]
-
-
 #: complex-step size: derivatives exact to rounding (no subtraction), any small h works
 _COMPLEX_STEP = 1e-30
 
@@ -600,178 +581,3 @@ def sampled_plant(
         its v_q → θ path is ``c2d(dq_plant, T_s, 'zoh')`` times z^(−d).
     """
     return sampled_plant_matrices(params, omega_e_rad_s, ts_s, delay_samples).to_control()
-
-
-def ss_frequency_response(
-    a: np.ndarray,
-    b: np.ndarray,
-    c: np.ndarray,
-    d: float,
-    w_rad_s: np.ndarray,
-    ts_s: float | None = None,
-) -> np.ndarray:
-    """SISO frequency response ``c (xI − a)⁻¹ b + d`` with numpy, vectorised over ``w``.
-
-    ``x = exp(jωT_s)`` for a discrete system (``ts_s`` given), ``x = jω`` otherwise.
-    """
-    w = np.asarray(w_rad_s, dtype=float)
-    x = np.exp(1j * w * ts_s) if ts_s is not None else 1j * w
-    n = a.shape[0]
-    b, c = np.asarray(b, float).reshape(n), np.asarray(c, float).reshape(n)
-    lam, vec = np.linalg.eig(a)
-    if np.linalg.cond(vec) < 1e8:  # modal form: Σ r_i / (x − λ_i)
-        residues = (c @ vec) * np.linalg.solve(vec, b)
-        return (residues[None, :] / (x[:, None] - lam[None, :])).sum(axis=1) + d
-    m = x[:, None, None] * np.eye(n) - a[None, :, :]
-    rhs = np.broadcast_to(b.reshape(n, 1), (w.size, n, 1))
-    return np.linalg.solve(m, rhs)[:, :, 0] @ c + d
-
-
-def loop_factor(controller: SpeedController) -> tuple[np.ndarray, np.ndarray]:
-    """``K(z) = C(z) · (1 − z⁻¹)/T_s`` as (num, den) in z, the common root z = 1 cancelled.
-
-    C(z) has its integrator pole at z = 1 and the backward difference its zero
-    there; common roots at z = 0 are cancelled too, so for the integral
-    controller K(z) = Ki exactly.
-    """
-    c_num, c_den = controller.error_to_vq()
-    num = np.polymul(c_num, [1.0, -1.0])
-    den = np.polymul(c_den, [controller.ts_s, 0.0])
-    qn, rn = np.polydiv(num, [1.0, -1.0])
-    qd, rd = np.polydiv(den, [1.0, -1.0])
-    if np.allclose(rn, 0.0, atol=1e-12 * np.abs(num).max()) and np.allclose(
-        rd, 0.0, atol=1e-12 * np.abs(den).max()
-    ):
-        num, den = qn, qd
-    num, den = np.trim_zeros(np.atleast_1d(num), "f"), np.trim_zeros(np.atleast_1d(den), "f")
-    while num.size > 1 and den.size > 1 and num[-1] == 0.0 and den[-1] == 0.0:
-        num, den = num[:-1], den[:-1]  # a common root at z = 0
-    return num / den[0], den / den[0]
-
-
-def _tf2ss(num: np.ndarray, den: np.ndarray) -> tuple[np.ndarray, ...]:
-    """Controllable canonical form of a proper SISO (num, den), den monic."""
-    n = den.size - 1
-    num = np.concatenate([np.zeros(den.size - num.size), num])
-    d = num[0]
-    r = num[1:] - d * den[1:]
-    a = np.zeros((n, n))
-    if n:
-        a[0, :] = -den[1:]
-        a[1:, :-1] = np.eye(n - 1)
-    b = np.zeros((n, 1))
-    if n:
-        b[0, 0] = 1.0
-    return a, b, r.reshape(1, n), float(d)
-
-
-@dataclass(frozen=True)
-class DiscreteLoop:
-    """The sampled speed loop at one operating speed.
-
-    ``L(z) = K(z) · P_θ(z)`` with ``K = C(z)(1 − z⁻¹)/T_s`` (:func:`loop_factor`) and
-    ``P_θ`` the sampled plant from the v_q command to θ (hold and delay included).
-    Negative feedback:
-    ``V_q = C(z)·(Ω_ref − Ω_meas)``.
-
-    Attributes
-    ----------
-    plant
-        The sampled plant (:func:`sampled_plant_matrices`).
-    controller
-        The speed controller whose gains close the loop.
-    """
-
-    plant: SampledPlant
-    controller: SpeedController
-
-    @property
-    def ts_s(self) -> float:
-        """Sample time T_s."""
-        return self.plant.ts_s
-
-    @property
-    def delay_samples(self) -> int:
-        """The computation delay d."""
-        return self.plant.delay_samples
-
-    @property
-    def omega_e_rad_s(self) -> float:
-        """Electric speed of the operating point."""
-        return self.plant.omega_e_rad_s
-
-    def _theta_path(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        p = self.plant
-        return p.a, p.b[:, 1], p.c[2, :]
-
-    @cached_property
-    def _factor(self) -> tuple[np.ndarray, np.ndarray]:
-        return loop_factor(self.controller)
-
-    def plant_response(self, w_rad_s: np.ndarray) -> np.ndarray:
-        """P_θ(e^{jωT_s}): v_q command → θ (rad/V), hold and delay included."""
-        return self.plant.response("theta", "v_q", w_rad_s)
-
-    def factor_response(self, w_rad_s: np.ndarray) -> np.ndarray:
-        """K(e^{jωT_s}) of :func:`loop_factor`."""
-        num, den = self._factor
-        z = np.exp(1j * np.asarray(w_rad_s) * self.ts_s)
-        return np.polyval(num, z) / np.polyval(den, z)
-
-    def response(self, w_rad_s: np.ndarray) -> np.ndarray:
-        """Open loop L(e^{jωT_s})."""
-        return self.factor_response(w_rad_s) * self.plant_response(w_rad_s)
-
-    def closed_loop_matrices(self) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
-        """State-space (A, B, C, D) of the closed loop Ω_ref → [Ω, V_q].
-
-        The state is the plant's (delay included) followed by K(z)'s. With
-        e = Ω_ref − Ω_meas and ``Ω_meas = (1 − z⁻¹)θ/T_s``, the loop on θ is
-        closed through K(z) and the reference enters through C(z)·Ω_ref
-        = K(z)·θ_ref; equivalently V_q = K(z)(θ_ref − θ) with
-        θ_ref = T_s/(1 − z⁻¹) Ω_ref (the reference integrated as counts).
-        """
-        ap, bp, cp = self._theta_path()
-        num, den = self._factor
-        ak, bk, ck, dk = _tf2ss(num, den)
-        ts = self.ts_s
-        # reference integrator θ_ref[n] = θ_ref[n-1] + T_s Ω_ref[n] (backward Euler):
-        # a state r[n] = θ_ref[n-1], θ_ref[n] = r[n] + T_s Ω_ref[n]
-        n_p, n_k = ap.shape[0], ak.shape[0]
-        n = n_p + n_k + 1
-        a = np.zeros((n, n))
-        b = np.zeros((n, 1))
-        c = np.zeros((2, n))
-        dd = np.zeros((2, 1))
-        ip, ik, ir = slice(0, n_p), slice(n_p, n_p + n_k), n_p + n_k
-        # K input e_θ = θ_ref − θ = r + T_s Ω_ref − cp x
-        # u = ck xk + dk e_θ
-        a[ip, ip] = ap - dk * np.outer(bp, cp)
-        a[ip, ik] = np.outer(bp, ck)
-        a[ip, ir] = dk * bp
-        b[ip, 0] = dk * bp * ts
-        a[ik, ip] = -np.outer(bk[:, 0], cp)
-        a[ik, ik] = ak
-        a[ik, ir] = bk[:, 0]
-        b[ik, 0] = bk[:, 0] * ts
-        a[ir, ir] = 1.0
-        b[ir, 0] = ts
-        c[0, ip] = self.plant.c[1, :]
-        c[1, ip] = -dk * cp
-        c[1, ik] = ck[0]
-        c[1, ir] = dk
-        dd[1, 0] = dk * ts
-        return a, b, c, dd
-
-    def closed_loop_poles(self) -> np.ndarray:
-        """Poles of the closed speed loop (the reference integrator's z = 1 excluded)."""
-        ap, bp, cp = self._theta_path()
-        num, den = self._factor
-        ak, bk, ck, dk = _tf2ss(num, den)
-        n_p, n_k = ap.shape[0], ak.shape[0]
-        a = np.zeros((n_p + n_k, n_p + n_k))
-        a[:n_p, :n_p] = ap - dk * np.outer(bp, cp)
-        a[:n_p, n_p:] = np.outer(bp, ck)
-        a[n_p:, :n_p] = -np.outer(bk[:, 0], cp)
-        a[n_p:, n_p:] = ak
-        return np.linalg.eigvals(a)

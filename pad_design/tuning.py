@@ -1,7 +1,7 @@
 """Discrete-aware tuning of the speed controller for a requested crossover frequency.
 
 The gain is solved on the sampled loop ``L(z) = C(z)(1 − z⁻¹)/T_s · z^(−d) · P_θ(z)``
-(:class:`pad_design.plant.DiscreteLoop`) so that ``|L(e^{jω_c T_s})| = 1`` at the
+(:class:`pad_design.loop.DiscreteLoop`) so that ``|L(e^{jω_c T_s})| = 1`` at the
 requested ω_c, at the design speed (default standstill). Both controllers are
 linear in Ki for a fixed Kp/Ki, so the gain follows directly from the loop
 evaluated with Ki = 1:
@@ -23,7 +23,6 @@ from typing import Any
 
 import numpy as np
 
-from pad_design import __version__
 from pad_design.contact import (
     DEFAULT_CONTACT_MARGIN_N,
     ContactPoint,
@@ -32,10 +31,11 @@ from pad_design.contact import (
 )
 from pad_design.controller import SpeedController
 from pad_design.errors import InfeasibleError, InputError
+from pad_design.loop import DiscreteLoop
 from pad_design.margins import LoopMargins, loop_margins
 from pad_design.model import RigidCoefficients, rigid_coefficients
 from pad_design.params import PadParams
-from pad_design.plant import DiscreteLoop, asymmetry_stiffness_nm_per_rad, sampled_plant_matrices
+from pad_design.plant import asymmetry_stiffness_nm_per_rad, sampled_plant_matrices
 from pad_design.verification import (
     DEFAULT_SPEEDS_HZ,
     SETTLING_BAND,
@@ -215,6 +215,11 @@ class TuningResult:
         one_count_rad_s = 2 * math.pi / (c.counts_per_rev * c.ts_s)
         return (c.kp_v_s_per_rad + c.ki_v_per_rad * c.ts_s) * one_count_rad_s
 
+    @property
+    def controller_label(self) -> str:
+        """The controller kind in words (``"integral"``, ``"PI (Kp/Ki = J/B)"``)."""
+        return CONTROLLERS[self.controller_kind]
+
     def crossover_of_hz(self, controller: SpeedController) -> float:
         """Crossover (Hz) of ``controller`` on this result's design loop and grid.
 
@@ -265,217 +270,15 @@ class TuningResult:
     # ------------------------------------------------------------------ report
     def table(self) -> str:
         """A readable report: gains, crossover, margins per speed, pass/fail, worst point."""
-        c = self.controller
-        d = self.params.drive
-        lines = [
-            f"pad-design tune: {self.params.name}, {CONTROLLERS[self.controller_kind]} "
-            f"controller, fs {d.sample_rate_hz / 1e3:g} kHz, delay {d.delay_samples} sample(s)",
-            f"  Ki        {c.ki_v_per_rad:.6g} V/rad   (per sample Ki·Ts = "
-            f"{c.ki_v_per_rad * c.ts_s:.6g} V·s/rad)",
-        ]
-        if c.kp_v_s_per_rad:
-            lines.append(
-                f"  Kp        {c.kp_v_s_per_rad:.6g} V·s/rad (Kp/Ki = J/B = "
-                f"{c.kp_v_s_per_rad / c.ki_v_per_rad * 1e3:.4g} ms)"
-            )
-        lines += [
-            f"  crossover {self.crossover_hz:.4g} Hz achieved "
-            f"(requested {self.bandwidth_hz:g} Hz, "
-            f"discrete loop at {self.design_speed_hz:g} Hz electric)",
-            f"  plant     J {self.rigid.inertia_kgm2:.4g} kg·m², B {self.rigid.damping_nms:.4g} "
-            f"N·m·s, mechanical pole {_hz(self.rigid.mechanical_pole_rad_s):.4g} Hz; x/y "
-            f"asymmetry stiffness {self.asymmetry_stiffness_nm_per_rad:.3g} N·m/rad at 2α",
-            "",
-            " f_e(Hz)  fc(Hz)  PM(deg)  GM(dB) at(Hz)    Ms   BW(Hz)  DM(ms)  settle(ms)  "
-            "OS(%)  Vq_pk(V)  dip(rad/s)  γ_asym  ok",
-        ]
-        for p in self.points:
-            m = p.margins
-            s, ld = p.step, p.load_step
-            lines.append(
-                f" {p.f_e_hz:7.4g} {_fmt(_hz(m.crossover_w_rad_s), '7.4g')} "
-                f"{_fmt(m.pm_deg, '8.1f')} {_fmt(m.gm_db, '7.1f')} "
-                f"{_fmt(_hz(m.gm_w_rad_s), '6.4g'):>6} {m.ms:6.3g} "
-                f"{_fmt(_hz(m.bandwidth_w_rad_s), '7.4g')} {_fmt(m.delay_margin_s * 1e3, '7.3g')} "
-                f"{_fmt(s.settling_s * 1e3 if s else math.nan, '10.4g'):>10}  "
-                f"{_fmt(s.overshoot_pct if s else math.nan, '5.2g'):>5}  "
-                f"{_fmt(s.peak_vq_v if s else math.nan, '8.3g'):>8}  "
-                f"{_fmt(ld.peak_dip_rad_s if ld else math.nan, '10.3g'):>10}  "
-                f"{p.asymmetry_index:6.3g}  {'yes' if p.passed else 'NO'}"
-            )
-        lines += self._contact_table()
-        c1 = 2 * math.pi / (c.counts_per_rev * c.ts_s)
-        lines.append(
-            f"encoder: one count per sample is {c1:.4g} rad/s of speed; it steps V_q by "
-            f"{self.count_ripple_v:.3g} V"
-        )
-        if not self.encoder_resolves_settling:
-            lines.append(
-                f"  it is coarser than the 2 % settling band (±{self.settling_band_rad_s:.3g} "
-                "rad/s): the speed locks on whole counts per sample for a while, and the "
-                "settling on the motor is later than 'settle' (a linear figure)"
-            )
-        w = self.worst
-        lines.append("")
-        lines.append(
-            f"worst point: {w.f_e_hz:g} Hz electric (PM {_fmt(w.margins.pm_deg, '.1f')}°, "
-            f"GM {_fmt(w.margins.gm_db, '.1f')} dB, Ms {w.margins.ms:.3g})"
-        )
-        cr = self.criteria
-        crit = f"PM ≥ {cr.pm_min_deg:g}°, GM ≥ {cr.gm_min_db:g} dB, Ms ≤ {cr.ms_max:g}"
-        if self.contact:
-            crit += f", contact margin ≥ {self.contact[0].margin_n:g} N"
-        if self.passed:
-            lines.append(f"result: PASS ({crit} at every speed)")
-        else:
-            lines.append(f"result: FAIL ({crit}):")
-            lines += [f"  - {f}" for f in self.failures]
-        return "\n".join(lines) + "\n"
+        from pad_design.tuning_report import report_table
 
-    def _contact_table(self) -> list[str]:
-        if not self.contact:
-            return []
-        c0 = self.contact[0]
-        rated = self.contact_rated
-        lines = [
-            "",
-            f"contact over one sample hold (sampled (13a), margin F_N,min ≥ "
-            f"{c0.margin_n:g} N), V_d {c0.vd_v:g} V, design load "
-            f"{c0.load_torque_nm * 1e3:.3g} mN·m"
-            + (f", rated {rated[0].load_torque_nm * 1e3:.3g} mN·m" if rated else ""),
-            " f_e(Hz)  Vq_load(V)  FNmin(N)  margin(N)  margin@Vq_lim(N)  Vd_min(V)"
-            + ("  Vd_min_rated(V)" if rated else "")
-            + "  ok",
-        ]
-        for i, cp in enumerate(self.contact):
-            row = (
-                f" {cp.f_e_hz:7.4g}  {cp.vq_load_v:10.3g}  {cp.fn_min_load_n:8.3g}  "
-                f"{cp.margin_load_n:9.3g}  {cp.margin_limit_n:16.3g}  "
-                f"{_fmt(cp.vd_min_v, '9.3g', 'none'):>9}"
-            )
-            if rated:
-                row += f"  {_fmt(rated[i].vd_min_v, '15.3g', 'none'):>15}"
-            lines.append(row + f"  {'yes' if cp.passed else 'NO'}")
-        lost = [cp.f_e_hz for cp in self.contact if cp.margin_load_n < 0]
-        if lost:
-            lines.append(
-                "linear plant: the engaged model (13); at "
-                + ", ".join(f"{f:g}" for f in lost)
-                + " Hz electric the ring leaves the gear inside the hold under the design "
-                "load, where it does not describe the drive"
-            )
-        return lines
+        return report_table(self)
 
     def to_json(self) -> dict[str, Any]:
         """The table plus plant, gains and per-speed margins; SI, the unit named in each key."""
-        c = self.controller
-        m = self.params.motor
+        from pad_design.tuning_report import report_json
 
-        def point(p: SpeedPoint) -> dict[str, Any]:
-            mg = p.margins
-            out: dict[str, Any] = {
-                "speed_electric_hz": p.f_e_hz,
-                "crossover_hz": _num(_hz(mg.crossover_w_rad_s)),
-                "phase_margin_deg": _num(mg.pm_deg),
-                "phase_margin_at_hz": _num(_hz(mg.pm_w_rad_s)),
-                "gain_margin_db": _num(mg.gm_db),
-                "gain_margin_at_hz": _num(_hz(mg.gm_w_rad_s)),
-                "delay_margin_s": _num(mg.delay_margin_s),
-                "max_sensitivity": _num(mg.ms),
-                "max_sensitivity_at_hz": _num(_hz(mg.ms_w_rad_s)),
-                "closed_loop_bandwidth_hz": _num(_hz(mg.bandwidth_w_rad_s)),
-                "stable": p.stable,
-                "pole_radius_max": p.pole_radius_max,
-                "asymmetry_small_gain_index": p.asymmetry_index,
-                "gain_crossings": [
-                    {"f_hz": x.f_hz, "phase_margin_deg": x.margin} for x in mg.gain_crossings
-                ],
-                "phase_crossings": [
-                    {"f_hz": x.f_hz, "gain_margin_db": _num(20 * math.log10(x.margin))}
-                    for x in mg.phase_crossings
-                ],
-                "passed": p.passed,
-                "failures": list(p.failures),
-            }
-            if p.step:
-                out["speed_step"] = {
-                    "step_rad_s": p.step.step_rad_s,
-                    "rise_time_s": _num(p.step.rise_s),
-                    "settling_time_2pct_s": _num(p.step.settling_s),
-                    "overshoot_pct": p.step.overshoot_pct,
-                    "peak_vq_v": p.step.peak_vq_v,
-                    "saturated": p.step.saturated,
-                }
-            if p.load_step:
-                out["load_step"] = {
-                    "step_nm": p.load_step.step_nm,
-                    "peak_speed_dip_rad_s": p.load_step.peak_dip_rad_s,
-                    "recovery_time_s": _num(p.load_step.recovery_s),
-                }
-            return out
-
-        return {
-            "tool": f"pad-design {__version__}",
-            "command_line": self.command_line,
-            "params_name": self.params.name,
-            "params_sha256": self.params.sha256(),
-            "controller": {
-                "kind": self.controller_kind,
-                "ki_v_per_rad": c.ki_v_per_rad,
-                "ki_ts_v_s_per_rad": c.ki_v_per_rad * c.ts_s,
-                "kp_v_s_per_rad": c.kp_v_s_per_rad,
-                "sample_time_s": c.ts_s,
-                "delay_samples": c.delay_samples,
-                "vq_limit_v": c.vq_limit_v,
-                "vd_v": c.vd_v,
-            },
-            "bandwidth_requested_hz": self.bandwidth_hz,
-            "crossover_hz": _num(self.crossover_hz),
-            "design_speed_electric_hz": self.design_speed_hz,
-            "settling_time_2pct_s": _num(self.settling_s),
-            "plant": {
-                "inertia_kgm2": self.rigid.inertia_kgm2,
-                "damping_nms": self.rigid.damping_nms,
-                "torque_constant_nm_per_v": self.rigid.torque_constant_nm_per_v,
-                "mechanical_pole_hz": _hz(self.rigid.mechanical_pole_rad_s),
-                "bender_f_x_hz": m.f_x_hz,
-                "bender_f_y_hz": m.f_y_hz,
-                "bender_zeta_x": m.zeta_x,
-                "bender_zeta_y": m.zeta_y,
-                "asymmetry_stiffness_nm_per_rad": self.asymmetry_stiffness_nm_per_rad,
-            },
-            "criteria": {
-                "phase_margin_min_deg": self.criteria.pm_min_deg,
-                "gain_margin_min_db": self.criteria.gm_min_db,
-                "max_sensitivity_max": self.criteria.ms_max,
-            },
-            "passed": self.passed,
-            "worst_speed_electric_hz": self.worst.f_e_hz,
-            "encoder_count_speed_rad_s": 2 * math.pi / (c.counts_per_rev * c.ts_s),
-            "encoder_count_vq_step_v": self.count_ripple_v,
-            "settling_band_rad_s": _num(self.settling_band_rad_s),
-            "encoder_resolves_settling_band": self.encoder_resolves_settling,
-            "contact": [_contact_json(cp) for cp in self.contact],
-            "contact_rated_load": [_contact_json(cp) for cp in self.contact_rated],
-            "points": [point(p) for p in self.points],
-            "params": self.params.to_dict(),
-        }
-
-
-def _contact_json(cp: ContactPoint) -> dict[str, Any]:
-    return {
-        "speed_electric_hz": cp.f_e_hz,
-        "load_torque_nm": cp.load_torque_nm,
-        "vq_load_v": cp.vq_load_v,
-        "normal_force_min_n": cp.fn_min_load_n,
-        "engagement_margin_min_n": cp.margin_load_n,
-        "vq_limit_v": cp.vq_limit_v,
-        "engagement_margin_at_vq_limit_n": cp.margin_limit_n,
-        "vd_v": cp.vd_v,
-        "vd_min_v": _num(cp.vd_min_v),
-        "required_margin_n": cp.margin_n,
-        "passed": cp.passed,
-    }
+        return report_json(self)
 
 
 def _check_speeds(params: PadParams, speeds_hz: Sequence[float]) -> tuple[float, ...]:

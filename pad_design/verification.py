@@ -1,6 +1,6 @@
 """Verification of a speed controller over a grid of operating speeds.
 
-At each electric speed of the grid the sampled loop (:class:`pad_design.plant.DiscreteLoop`)
+At each electric speed of the grid the sampled loop (:class:`pad_design.loop.DiscreteLoop`)
 is checked in the frequency domain (every crossing, PM, GM, delay margin, Ms,
 closed-loop bandwidth, with :func:`pad_design.margins.loop_margins`), for
 closed-loop stability from its poles, and — only when stable — in the time
@@ -32,13 +32,10 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from pad_design.controller import SpeedController
+from pad_design.loop import DiscreteLoop
 from pad_design.margins import LoopMargins, frequency_grid, loop_margins
 from pad_design.params import PadParams
-from pad_design.plant import (
-    DiscreteLoop,
-    asymmetry_stiffness_nm_per_rad,
-    sampled_plant_matrices,
-)
+from pad_design.plant import asymmetry_stiffness_nm_per_rad, sampled_plant_matrices
 
 __all__ = [
     "DEFAULT_SPEEDS_HZ",

@@ -15,9 +15,9 @@ ROOT = pathlib.Path(__file__).resolve().parents[1] / "pad_design"
 
 #: the layers, lowest first (CONTRIBUTING.md); a module belongs to the first prefix it matches
 LAYERS = (
-    ("foundation", ("errors", "units", "io", "qformat", "margins", "params", "data")),
+    ("foundation", ("errors", "units", "io", "qformat", "margins", "lti", "params", "data")),
     ("symbolic model", ("symbolic", "_equations", "model")),
-    ("plant and controller", ("controller", "plant", "lti", "contact")),
+    ("plant and controller", ("controller", "plant", "loop", "contact")),
     ("tuning and verification", ("verification", "tuning", "tuning_report", "plotting.loop")),
     ("simulation", ("simulation", "plotting.pullout", "plotting")),
     ("firmware", ("firmware",)),

@@ -229,7 +229,8 @@ def test_crossover_after_quantisation_on_the_tuned_loop(tuned):
     tuned loop's own frequency response (for a plain integrator and mechanical pole
     n = 1 + x²/(1 + x²), x = ω_c/ω_p; the sample hold and delay bend it a little).
     """
-    from pad_design.plant import DiscreteLoop, sampled_plant_matrices
+    from pad_design.loop import DiscreteLoop
+    from pad_design.plant import sampled_plant_matrices
 
     inputs = HeaderInputs.from_tuning(tuned, COMMAND)
     # the format among Q12..Q16 that moves Ki*Ts by the most: a visible shift

@@ -9,14 +9,13 @@ from scipy.integrate import solve_ivp
 
 from pad_design import _equations as eq
 from pad_design.controller import SpeedController
+from pad_design.loop import DiscreteLoop, loop_factor
 from pad_design.model import normal_force_dq, rigid_coefficients
 from pad_design.params import preset
 from pad_design.plant import (
-    DiscreteLoop,
     asymmetry_stiffness_nm_per_rad,
     dq_plant,
     free_ring_plant,
-    loop_factor,
     operating_point,
     sampled_plant,
     sampled_plant_matrices,
@@ -125,6 +124,24 @@ def test_integral_loop_is_a_proportional_position_loop():
     p_theta = sampled_plant(P, omega_e)["theta", "v_q"]
     ref = c_meas * p_theta.frequency_response(w).complex.ravel()
     np.testing.assert_allclose(loop.response(w), ref, rtol=1e-8)
+
+
+@pytest.mark.parametrize("kind", ["i", "pi"])
+def test_closed_loop_poles_are_python_controls_feedback_poles(kind):
+    """The loop's own closed-loop assembly against python-control's feedback of K·P_θ."""
+    ctrl = SpeedController.from_params(P, 36.0, 0.004 if kind == "pi" else 0.0)
+    omega_e = 2 * np.pi * 300
+    loop = DiscreteLoop(sampled_plant_matrices(P, omega_e), ctrl)
+    num, den = loop_factor(ctrl)
+    k = control.tf(num, den, TS)
+    ref = control.feedback(k * sampled_plant(P, omega_e)["theta", "v_q"], 1).poles()
+    ours = loop.closed_loop_poles()
+    assert ours.size == ref.size
+    # every pole of one is a pole of the other (eigenvalues to 1e-9; z = 0 poles of the
+    # delay registers are defective, so compare the sets by nearest distance)
+    for p in ref:
+        assert np.min(np.abs(ours - p)) < 1e-6
+    assert np.abs(ours).max() < 1.0
 
 
 def test_pi_loop_factor():

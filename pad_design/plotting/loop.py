@@ -12,7 +12,8 @@ from typing import TYPE_CHECKING
 import numpy as np
 
 from pad_design.io import atomic_open
-from pad_design.plant import DiscreteLoop, sampled_plant_matrices
+from pad_design.loop import DiscreteLoop
+from pad_design.plant import sampled_plant_matrices
 from pad_design.verification import STEP_ELECTRIC_HZ, horizon_s, loop_grid, simulate_steps
 
 if TYPE_CHECKING:
