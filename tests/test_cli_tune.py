@@ -90,7 +90,8 @@ def test_json_and_quiet_and_options(capsys, tmp_path):
     assert data["controller"]["kind"] == "pi"
     assert [p["speed_electric_hz"] for p in data["points"]] == [0.0, 250.0, 500.0]
     assert data["crossover_hz"] == pytest.approx(8.0, rel=0.01)
-    assert data["command_line"].startswith("pad-design")
+    assert data["command_line"].startswith("pad-design tune ")  # the argv main() was given
+    assert data["command_line"].endswith(f"--json {path} --quiet")
 
 
 @pytest.mark.parametrize(

@@ -1,19 +1,16 @@
-"""The header options that ``pad-design tune`` takes (pad_design.firmware.cli_options)."""
+"""The header options that ``pad-design tune`` takes (pad_design.cli.firmware_options)."""
 
 from __future__ import annotations
 
 import argparse
 import json
+import shlex
 
 import pytest
 
+from pad_design.cli.firmware_options import add_header_options, write_header_outputs
 from pad_design.cli.main import main
 from pad_design.errors import InputError
-from pad_design.firmware.cli_options import (
-    add_header_options,
-    command_line,
-    write_header_outputs,
-)
 from pad_design.firmware.header import HeaderInputs, render_header
 from pad_design.params import preset
 
@@ -45,7 +42,7 @@ def test_writes_header_json_and_reference_sources(tmp_path, tuned):
         "--reference-c",
         str(tmp_path),
     ]
-    cmd = command_line(["tune", "--bandwidth", "13Hz", *argv])
+    cmd = shlex.join(["pad-design", "tune", "--bandwidth", "13Hz", *argv])
     written = write_header_outputs(_parse(argv), tuned, cmd)
     assert sorted(p.rsplit("/", 1)[1] for p in written) == [
         "g.h",
@@ -87,12 +84,15 @@ def test_pad_design_tune_writes_the_golden_default_header(tmp_path, monkeypatch,
 
     from pad_design.cli.main import main
 
-    argv = ["tune", "--bandwidth", "13Hz", "--header", "pad_gains.h", "--quiet"]
+    argv = ["tune", "--bandwidth", "13Hz", "--header", "pad_gains.h"]
     monkeypatch.chdir(tmp_path)
-    monkeypatch.setattr("sys.argv", ["pad-design", *argv[:-1]])
+    # the header records the command main() was given, not the process's sys.argv
+    monkeypatch.setattr("sys.argv", ["python", "-m", "ipykernel_launcher", "-f", "k.json"])
     assert main(argv) == 0
+    capsys.readouterr()
     golden = Path(__file__).parent / "golden" / "pad_gains_default.h"
     assert (tmp_path / "pad_gains.h").read_text() == golden.read_text()
+    assert "ipykernel" not in golden.read_text()
 
     # a refused Q format: exit 2, one line, the existing header untouched
     before = (tmp_path / "pad_gains.h").read_bytes()

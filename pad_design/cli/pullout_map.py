@@ -6,7 +6,7 @@ import argparse
 import math
 import sys
 
-from pad_design.cli.simulate import LOAD_HELP, add_common
+from pad_design.cli._common import LOAD_HELP, add_common
 
 
 def register(sub: argparse._SubParsersAction) -> None:
@@ -52,7 +52,7 @@ def run(args: argparse.Namespace) -> int:
 
     import numpy as np
 
-    from pad_design.cli.simulate import (
+    from pad_design.cli._common import (
         controller_for,
         default_duration_s,
         parse_load,

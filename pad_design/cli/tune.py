@@ -8,11 +8,10 @@ from __future__ import annotations
 
 import argparse
 import json
-import shlex
-import sys
 from pathlib import Path
 
-from pad_design.firmware.cli_options import (
+from pad_design.cli._common import command_line as cli_command_line
+from pad_design.cli.firmware_options import (
     add_header_options,
     check_header_options,
     check_reference_output,
@@ -138,7 +137,7 @@ def run(args: argparse.Namespace) -> int:
         ),
     )
     contact_margin_n = parse_quantity(args.contact_margin, "force", name="--contact-margin")
-    command_line = shlex.join(["pad-design", *sys.argv[1:]])
+    command_line = cli_command_line(args)
     check_header_options(args)
     check_reference_output(args, params.drive.output_updates)
     if args.json:

@@ -6,10 +6,9 @@
   :meth:`pad_design.controller.SpeedController.step` (float32) and
   :meth:`pad_design.controller.FixedPointController.step` (Q format) operation
   for operation;
-* :mod:`pad_design.firmware.cli_options` — the ``pad-design tune`` header options.
+* the ``pad-design tune`` header options are in :mod:`pad_design.cli.firmware_options`.
 
-The names below are imported on first use, so that ``pad-design --help``
-(which loads :mod:`~pad_design.firmware.cli_options`) stays light.
+The names below are imported on first use, so that importing the package stays light.
 """
 
 from __future__ import annotations

@@ -1,5 +1,5 @@
 """The firmware options of ``pad-design tune``: ``--header``, ``--format``, ``--header-json``,
-``--reference-c``.
+``--reference-c`` (argparse stays in the CLI package; the firmware package writes).
 
 ``pad_design.cli.tune`` calls :func:`add_header_options` in ``register`` and
 :func:`write_header_outputs` in ``run`` once the tuning is done.
@@ -8,12 +8,18 @@
 from __future__ import annotations
 
 import argparse
-import shlex
-import sys
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING
 
-__all__ = ["add_header_options", "check_header_options", "command_line", "write_header_outputs"]
+if TYPE_CHECKING:
+    from pad_design.tuning import TuningResult
+
+__all__ = [
+    "add_header_options",
+    "check_header_options",
+    "check_reference_output",
+    "write_header_outputs",
+]
 
 
 def add_header_options(parser: argparse.ArgumentParser) -> None:
@@ -40,12 +46,6 @@ def add_header_options(parser: argparse.ArgumentParser) -> None:
         help="write the reference C controller into DIR: pad_controller.c/.h (float32), "
         "or pad_controller_q.c/.h (integer) with --format qN",
     )
-
-
-def command_line(argv: list[str] | None = None) -> str:
-    """The full command as typed, for the header's provenance."""
-    args = sys.argv[1:] if argv is None else argv
-    return shlex.join(["pad-design", *args])
 
 
 def check_header_options(args: argparse.Namespace) -> int | None:
@@ -95,7 +95,9 @@ def check_reference_output(args: argparse.Namespace, output_updates: int) -> Non
         )
 
 
-def write_header_outputs(args: argparse.Namespace, result: Any, command: str) -> list[str]:
+def write_header_outputs(
+    args: argparse.Namespace, result: TuningResult, command: str
+) -> list[str]:
     """Write what the header options ask for from a tuning result; returns the paths written.
 
     Raises
