@@ -23,9 +23,11 @@ __all__ = [
     "INT32_MIN",
     "LOOP_CONSTANTS",
     "QValue",
+    "c_integer",
     "parse_format",
     "quantise",
     "quantised_constants",
+    "round_half_away",
 ]
 
 INT32_MAX = 2**31 - 1
@@ -70,6 +72,17 @@ class QValue:
         return 0.0 if self.value == 0 else (self.quantised - self.value) / self.value
 
 
+def round_half_away(x: np.ndarray | float) -> np.ndarray:
+    """Round to the nearest integer, halves away from zero (as C's ``lround``), as float64."""
+    x = np.asarray(x, np.float64)
+    return np.copysign(np.floor(np.abs(x) + 0.5), x)
+
+
+def c_integer(value: int) -> str:
+    """A C ``long`` literal; negative ones parenthesised so that macros expand safely."""
+    return f"({value}L)" if value < 0 else f"{value}L"
+
+
 def quantise(name: str, value: float, q_bits: int) -> QValue:
     """Round ``value`` to Q\\ *q_bits* (round half away from zero).
 
@@ -81,8 +94,7 @@ def quantise(name: str, value: float, q_bits: int) -> QValue:
     """
     if not math.isfinite(value):
         raise InputError(f"{name} = {value!r} is not finite; it cannot be written in Q{q_bits}")
-    scaled = value * 2.0**q_bits
-    integer = int(math.copysign(math.floor(abs(scaled) + 0.5), scaled))
+    integer = int(round_half_away(value * 2.0**q_bits))
     if value != 0 and integer == 0:
         raise InputError(
             f"{name} = {value:.9g} rounds to zero in Q{q_bits} (LSB {2.0**-q_bits:.3g}); "

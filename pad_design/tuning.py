@@ -44,6 +44,7 @@ from pad_design.verification import (
     horizon_s,
     loop_grid,
     simulate_steps,
+    time_to_band_s,
     verify,
 )
 
@@ -391,10 +392,7 @@ def settling_time_s(
     loop = DiscreteLoop(sampled_plant_matrices(params, 0.0, vd_v=ctrl.vd_v), ctrl)
     duration_s = horizon_s(2 * math.pi * bandwidth_hz) if duration_s is None else duration_s
     sim = simulate_steps([loop], ctrl, duration_s, omega_step_rad_s=1.0)
-    outside = np.flatnonzero(np.abs(sim["speed_rad_s"][0] - 1.0) > SETTLING_BAND)
-    if outside.size and outside[-1] == sim["t_s"].size - 1:
-        return math.nan
-    return float(sim["t_s"][outside[-1] + 1]) if outside.size else 0.0
+    return time_to_band_s(sim["t_s"], sim["speed_rad_s"][0], 1.0, SETTLING_BAND)
 
 
 def bandwidth_for_settling(params: PadParams, settling_s: float, controller: str = "i") -> float:

@@ -46,6 +46,7 @@ __all__ = [
     "horizon_s",
     "loop_grid",
     "simulate_steps",
+    "time_to_band_s",
     "verify",
 ]
 
@@ -161,19 +162,27 @@ def _failures(point: SpeedPoint, criteria: Criteria) -> list[str]:
     return out
 
 
+def time_to_band_s(t_s: np.ndarray, y: np.ndarray, target: float, tolerance: float) -> float:
+    """The time after which ``|y − target| ≤ tolerance`` for good: the one settling rule.
+
+    0 when ``y`` is inside from the start; NaN when its last sample is still outside
+    (not settled within the record).
+    """
+    outside = np.flatnonzero(np.abs(np.asarray(y) - target) > tolerance)
+    if outside.size == 0:
+        return 0.0
+    if outside[-1] == len(t_s) - 1:
+        return math.nan
+    return float(t_s[outside[-1] + 1])
+
+
 def _metrics(t_s: np.ndarray, y: np.ndarray, target: float) -> tuple[float, float, float]:
     """Rise 10→90 %, 2 % settling and overshoot (%) of a step response towards ``target``."""
     frac = y / target
     i10 = np.flatnonzero(frac >= 0.1)
     i90 = np.flatnonzero(frac >= 0.9)
     rise = float(t_s[i90[0]] - t_s[i10[0]]) if i90.size and i10.size else math.nan
-    outside = np.flatnonzero(np.abs(frac - 1.0) > SETTLING_BAND)
-    if outside.size == 0:
-        settling = 0.0
-    elif outside[-1] == t_s.size - 1:
-        settling = math.nan
-    else:
-        settling = float(t_s[outside[-1] + 1])
+    settling = time_to_band_s(t_s, frac, 1.0, SETTLING_BAND)
     overshoot = max(float(frac.max()) - 1.0, 0.0) * 100.0
     return rise, settling, overshoot
 
@@ -310,12 +319,7 @@ def verify(
             )
             dip = sim["speed_rad_s"][nst + j]
             peak_dip = float(np.max(np.abs(dip)))
-            outside = np.flatnonzero(np.abs(dip) > SETTLING_BAND * peak_dip)
-            rec = (
-                math.nan
-                if outside.size == 0 or outside[-1] == t.size - 1
-                else float(t[outside[-1] + 1])
-            )
+            rec = time_to_band_s(t, dip, 0.0, SETTLING_BAND * peak_dip)
             points[i].load_step = LoadStepMetrics(LOAD_STEP_NM, peak_dip, rec)
     for p in points:
         p.failures = _failures(p, criteria)

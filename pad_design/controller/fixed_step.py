@@ -14,7 +14,7 @@ from typing import TYPE_CHECKING
 import numpy as np
 
 from pad_design.controller.float_step import SINCOS_F32_CONSTANTS
-from pad_design.qformat import INT32_MAX, INT32_MIN
+from pad_design.qformat import INT32_MAX, INT32_MIN, round_half_away
 
 if TYPE_CHECKING:
     from pad_design.controller.speed_controller import SpeedController
@@ -198,8 +198,9 @@ class FixedPointController:
 
     def to_q(self, x: np.ndarray | float) -> np.ndarray:
         """Round values to Q\\ *N* integers (half away from zero), saturated to int32."""
-        scaled = np.asarray(x, np.float64) * 2.0**self.q_bits
-        return _sat32(np.copysign(np.floor(np.abs(scaled) + 0.5), scaled).astype(np.int64))
+        return _sat32(
+            round_half_away(np.asarray(x, np.float64) * 2.0**self.q_bits).astype(np.int64)
+        )
 
     def init_state(
         self, batch: int = 1, counts: np.ndarray | int = 0, integrator_q: np.ndarray | int = 0

@@ -34,7 +34,7 @@ from pad_design.controller import SpeedController
 from pad_design.errors import InputError
 from pad_design.io import atomic_write_text
 from pad_design.params import PadParams
-from pad_design.qformat import QValue, quantised_constants
+from pad_design.qformat import QValue, c_integer, quantised_constants
 
 if TYPE_CHECKING:  # annotation only: the tuning layer passes its result in
     from pad_design.tuning import TuningResult
@@ -68,10 +68,6 @@ def format_f32(value: float | np.floating) -> str:
         text += ".0"
     text += "f"
     return f"({text})" if v < 0 or text.startswith("-") else text
-
-
-def _format_int(value: int) -> str:
-    return f"({value}L)" if value < 0 else f"{value}L"
 
 
 @dataclass(frozen=True)
@@ -568,7 +564,7 @@ def render_header(
             name = qv.name + "_Q"
             w.define(
                 name,
-                _format_int(qv.integer),
+                c_integer(qv.integer),
                 f"{qv.name} in Q{q_bits}: {qv.quantised:.9g} (rel. error {qv.rel_error:+.2e})",
             )
         xq = fx["crossover_after_quantisation_hz"]

@@ -24,15 +24,12 @@ from pad_design.controller import sincos_q30_constants
 from pad_design.controller.float_step import SINCOS_F32_CONSTANTS
 from pad_design.firmware.header import format_f32
 from pad_design.io import atomic_write_text
+from pad_design.qformat import c_integer
 
 __all__ = ["Q_SOURCE_NAMES", "SOURCE_NAMES", "reference_sources", "write_reference_sources"]
 
 SOURCE_NAMES = ("pad_controller.h", "pad_controller.c")
 Q_SOURCE_NAMES = ("pad_controller_q.h", "pad_controller_q.c")
-
-
-def _c_long(value: int) -> str:
-    return f"({value}L)" if value < 0 else f"{value}L"
 
 
 def reference_sources(q_bits: int | None = None) -> dict[str, str]:
@@ -56,7 +53,7 @@ def reference_sources(q_bits: int | None = None) -> dict[str, str]:
     else:
         names, key = Q_SOURCE_NAMES, "@SINCOS_Q30_CONSTANTS@"
         consts = "\n".join(
-            f"#define {name} {_c_long(v)}" for name, v in sincos_q30_constants().items()
+            f"#define {name} {c_integer(v)}" for name, v in sincos_q30_constants().items()
         )
     out = {}
     for name in names:
