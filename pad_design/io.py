@@ -9,7 +9,7 @@ import os
 import tempfile
 from collections.abc import Iterator
 from pathlib import Path
-from typing import IO
+from typing import IO, Any
 
 from pad_design.errors import InputError
 
@@ -19,6 +19,7 @@ __all__ = [
     "atomic_write_text",
     "check_writable",
     "json_number",
+    "save_figure",
 ]
 
 
@@ -94,3 +95,14 @@ def atomic_write_bytes(path: str | os.PathLike[str], data: bytes) -> None:
     """Write ``data`` to ``path`` atomically."""
     with atomic_open(path, "wb") as fh:
         fh.write(data)
+
+
+def save_figure(figure: Any, path: str | os.PathLike[str], dpi: int = 110) -> Path:
+    """Save a matplotlib figure atomically, in the format its suffix names (png, pdf, svg)."""
+    import io
+
+    suffix = Path(path).suffix.lower().lstrip(".") or "png"
+    buf = io.BytesIO()
+    figure.savefig(buf, format=suffix, dpi=dpi, bbox_inches="tight")
+    atomic_write_bytes(path, buf.getvalue())
+    return Path(path)

@@ -269,6 +269,27 @@ class TuningResult:
         return point.step.settling_s if point.step else math.nan
 
     # ------------------------------------------------------------------ report
+    def plot_bode(self, axes=None):
+        """Bode of the loop at every grid speed, crossover, PM and GM marked; returns the axes.
+
+        See :func:`pad_design.plotting.loop.plot_bode` (matplotlib is imported here).
+        """
+        from pad_design.plotting.loop import plot_bode
+
+        return plot_bode(self, axes)
+
+    def plot_nyquist(self, ax=None):
+        """Nyquist of the loop at every grid speed with the 1/Ms circle; returns the axes."""
+        from pad_design.plotting.loop import plot_nyquist
+
+        return plot_nyquist(self, ax)
+
+    def plot_steps(self, axes=None):
+        """Speed-reference and load steps (linear) with the ±2 % band; returns the axes."""
+        from pad_design.plotting.loop import plot_steps
+
+        return plot_steps(self, axes)
+
     def table(self) -> str:
         """A readable report: gains, crossover, margins per speed, pass/fail, worst point."""
         from pad_design.tuning_report import report_table

@@ -1,6 +1,7 @@
 """``pad-design simulate`` and ``pad-design pullout-map``: runs, exit codes, outputs."""
 
 import json
+import shlex
 
 import pytest
 
@@ -77,7 +78,8 @@ def test_load_ramp_spares_a_shaft_still_at_rest(capsys, tmp_path):
         (["simulate", "--mode", "sideways"], "--mode"),
         (["simulate", "--vd", "80V"], "--vd"),
         (["simulate", "--load", "lever:length=5cm"], "mass"),
-        (["simulate", "--plot", "out.bmpx"], "--plot"),
+        (["simulate", "--plot", "/dev/null"], "is not a directory"),
+        (["pullout-map", "--plot", "/no/such/dir/maps"], "does not exist"),
         (["simulate", "--csv", "/no/such/dir/out.csv", *SHORT], "does not exist"),
         (["pullout-map", "--modes", "sideways"], "--modes"),
         (["pullout-map", "--voltages", ""], "--voltages"),
@@ -137,22 +139,51 @@ def test_pullout_map_writes_csv_and_json(tmp_path, capsys):
         "--json",
         str(json_path),
     ]
-    assert main(argv) == 0
-    records = json.loads(json_path.read_text())
+    assert main(argv) == 1  # a point pulled out: exit 1, as simulate
+    data = json.loads(json_path.read_text())
+    assert data["command_line"] == shlex.join(["pad-design", *argv])
+    records = data["points"]
     assert [r["voltage_v"] for r in records] == [20.0, 50.0]
     # the lever stalls the open loop at 40 V pk-pk, not at 100 V pk-pk (Fig. 8)
     assert [r["passed"] for r in records] == [False, True]
+    assert records[0]["teeth_slipped"] > 0  # it did pull out
     assert records[1]["first_slip_angle_rad"] is None
-    assert len(csv_path.read_text().splitlines()) == 3
+    import csv
+
+    with csv_path.open(newline="") as fh:
+        rows = list(csv.DictReader(fh))
+    assert [r["passed"] for r in rows] == ["false", "true"]  # no Python literals
+    assert rows[1]["first_slip_angle_rad"] == ""  # NaN (no slip) is an empty cell
+    assert float(rows[0]["voltage_v"]) == 20.0
+    text = csv_path.read_text()
+    assert "nan" not in text and "False" not in text
 
 
-def test_plots_are_written(tmp_path, capsys):
-    run_png, prefix = tmp_path / "run.png", tmp_path / "map"
-    assert main(["simulate", *SHORT, "--plot", str(run_png)]) == 0
+def test_pullout_map_json_to_stdout_is_clean_json(capsys):
     argv = ["pullout-map", "--voltages", "100Vpp", "--frequencies", "100Hz"]
-    assert main([*argv, "--duration", "0.1s", "--plot", str(prefix)]) == 0
-    for path in (run_png, tmp_path / "map_delta_alpha.png", tmp_path / "map_stall_map.png"):
+    assert main([*argv, "--duration", "0.3s", "--json", "-"]) == 0
+    data = json.loads(capsys.readouterr().out)  # nothing but the JSON on stdout
+    assert data["points"][0]["passed"] is True
+
+
+def test_plots_are_written_into_the_plot_directory(tmp_path, capsys):
+    assert main(["simulate", *SHORT, "--plot", str(tmp_path / "sim")]) == 0
+    argv = ["pullout-map", "--voltages", "100Vpp", "--frequencies", "100Hz"]
+    assert main([*argv, "--duration", "0.3s", "--plot", str(tmp_path / "map")]) == 0
+    for path in (
+        tmp_path / "sim" / "run.png",
+        tmp_path / "map" / "delta_alpha.png",
+        tmp_path / "map" / "stall_map.png",
+    ):
         assert path.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+
+
+def test_quiet_prints_nothing_and_keeps_the_exit_code(capsys):
+    assert main(["simulate", *SHORT, "--quiet"]) == 0
+    argv = ["pullout-map", "--voltages", "40Vpp", "--frequencies", "100Hz", "--quiet"]
+    assert main([*argv, "--duration", "0.3s"]) == 1
+    out, err = capsys.readouterr()
+    assert out == "" and err == ""
 
 
 def test_fast_path_does_not_import_numba():
@@ -172,7 +203,7 @@ def test_pullout_map_reports_pull_out_tracking_and_the_lever_peak_separately(cap
     """One stall and one carry at 20 Hz; the default duration passes the lever's worst angle,
     in 1 s neither stalls yet and both are flagged."""
     argv = ["pullout-map", "--modes", "open", "--voltages", "40V,45V", "--frequencies", "20Hz"]
-    assert main(argv) == 0
+    assert main(argv) == 1  # one point pulled out
     rows = [ln.split() for ln in capsys.readouterr().out.splitlines() if ln.startswith("open")]
     assert [r[-4:] for r in rows] == [["yes", "no", "NO", "FAIL"], ["no", "yes", "yes", "PASS"]]
     assert main([*argv, "--duration", "1s"]) == 0

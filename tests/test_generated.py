@@ -7,7 +7,7 @@ import pytest
 
 from pad_design import _equations
 from pad_design.symbolic.codegen import ARG_NAMES, generate_module, generated_functions
-from pad_design.symbolic.regenerate import DERIVATION_DOC, EQUATIONS_MODULE
+from pad_design.symbolic.regenerate import DERIVATION_DOC, EQUATIONS_MODULE, RENDERED
 from pad_design.symbolic.report import render
 
 
@@ -20,6 +20,14 @@ def test_equations_module_is_not_stale():
 def test_derivation_document_is_not_stale():
     assert DERIVATION_DOC.read_text("utf-8") == render("markdown"), (
         "derivations/equations.md is stale: run python -m pad_design.symbolic.regenerate"
+    )
+
+
+@pytest.mark.parametrize("fmt", sorted(RENDERED))
+def test_committed_renderings_that_derive_prints_are_not_stale(fmt):
+    """``pad-design derive`` prints these without sympy; they are what sympy derives now."""
+    assert RENDERED[fmt].read_text("utf-8") == render(fmt), (
+        f"{RENDERED[fmt].name} is stale: run python -m pad_design.symbolic.regenerate"
     )
 
 

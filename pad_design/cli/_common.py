@@ -96,6 +96,37 @@ def controller_for(params, bandwidth_hz: float, vd_v: float):
     return tuned_controller(params, bandwidth_hz, vd_v=vd_v, controller=kind)[0]
 
 
+def write_csv(path: str, header: list[str], rows: list[list[object]]) -> None:
+    """Write a CSV atomically with the csv module: NaN and ±inf as empty cells, booleans
+    as ``true``/``false`` (no Python literals)."""
+    import csv
+    import io
+
+    def cell(v: object) -> object:
+        if isinstance(v, bool):
+            return "true" if v else "false"
+        if isinstance(v, float) and not math.isfinite(v):
+            return ""
+        return v
+
+    buf = io.StringIO()
+    writer = csv.writer(buf, lineterminator="\n")
+    writer.writerow(header)
+    writer.writerows([cell(v) for v in row] for row in rows)
+    write_text(path, buf.getvalue())
+
+
+def make_dir(path: str):
+    """Create the ``--plot`` directory (and parents); an OS failure is one line (exit 2)."""
+    from pathlib import Path
+
+    try:
+        Path(path).mkdir(parents=True, exist_ok=True)
+    except OSError as exc:
+        raise InputError(f"--plot: cannot create directory {path!r}: {exc.strerror}") from None
+    return Path(path)
+
+
 def write_text(path: str, text: str) -> None:
     """Write an output atomically; an OS failure becomes a one-line error (exit 2).
 
@@ -114,3 +145,107 @@ def command_line(args: argparse.Namespace) -> str:
     or a test records its own arguments, not the Python process's ``sys.argv``.
     """
     return shlex.join(["pad-design", *getattr(args, "argv", [])])
+
+
+def add_output_options(p: argparse.ArgumentParser, plot_help: str) -> None:
+    """``--json FILE|-``, ``--plot DIR`` and ``--quiet``: the same on every subcommand."""
+    p.add_argument("--json", metavar="FILE", help="write the result as JSON (SI); '-': stdout")
+    p.add_argument("--plot", metavar="DIR", help=plot_help)
+    p.add_argument("--quiet", action="store_true", help="print nothing; use the exit code")
+
+
+def check_outputs(args: argparse.Namespace, *files: tuple[str, str | None]) -> None:
+    """Check every output before any work: ``--json`` (unless '-'), ``--plot DIR``, files.
+
+    Raises
+    ------
+    InputError
+        An output that could not be written (missing directory, a directory in the
+        way, no permission), or ``--plot`` naming an existing file.
+    """
+    from pathlib import Path
+
+    from pad_design.io import check_writable
+
+    if getattr(args, "json", None) not in (None, "-"):
+        check_writable(args.json, "--json")
+    plot = getattr(args, "plot", None)
+    if plot is not None:
+        if Path(plot).exists() and not Path(plot).is_dir():
+            raise InputError(f"--plot {plot!r} exists and is not a directory; give a directory")
+        parent = Path(plot).resolve().parent
+        if not parent.is_dir():
+            raise InputError(f"--plot {plot!r}: directory {str(parent)!r} does not exist")
+    for option, path in files:
+        if path:
+            check_writable(path, option)
+
+
+def write_json(args: argparse.Namespace, data: object) -> None:
+    """Write ``data`` as JSON to ``--json`` (stdout for '-'), NaN and ±inf as null."""
+    import json
+    import sys
+
+    from pad_design.io import atomic_write_text
+
+    text = json.dumps(_json_safe(data), indent=2, allow_nan=False) + "\n"
+    if args.json == "-":
+        sys.stdout.write(text)
+        return
+    atomic_write_text(args.json, text)
+    say(args, f"wrote {args.json}")
+
+
+def _json_safe(data: object) -> object:
+    from pad_design.io import json_number
+
+    if isinstance(data, dict):
+        return {k: _json_safe(v) for k, v in data.items()}
+    if isinstance(data, list | tuple):
+        return [_json_safe(v) for v in data]
+    if isinstance(data, float):
+        return json_number(data)
+    return data
+
+
+def say(args: argparse.Namespace, text: str) -> None:
+    """Print a line unless ``--quiet`` (or the JSON goes to stdout: keep it clean)."""
+    if not getattr(args, "quiet", False) and getattr(args, "json", None) != "-":
+        print(text)
+
+
+def progress_bar(args: argparse.Namespace, what: str):
+    """A ``fraction -> None`` callback drawing a tqdm bar on a terminal; None otherwise.
+
+    Nothing is drawn with ``--quiet`` or when stderr is not a terminal (logs, CI).
+    """
+    import sys
+
+    if getattr(args, "quiet", False) or not sys.stderr.isatty():
+        return None
+    from tqdm import tqdm
+
+    bar = tqdm(total=1000, desc=what, file=sys.stderr, leave=False, unit="‰")
+
+    def update(fraction: float) -> None:
+        bar.update(max(0, round(1000 * fraction) - bar.n))
+        if fraction >= 1.0:
+            bar.close()
+
+    return update
+
+
+def announce_compile(args: argparse.Namespace) -> None:
+    """One line on stderr when the simulator's kernels are not compiled yet (10–16 s)."""
+    import sys
+
+    if getattr(args, "quiet", False):
+        return
+    from pad_design.simulation.kernel import is_compiled
+
+    if not is_compiled():
+        print(
+            "pad-design: compiling the simulator (first run after install, 10-20 s; "
+            "'pad-design warm-up' does it ahead)",
+            file=sys.stderr,
+        )

@@ -23,19 +23,35 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument(
         "--output", "-o", metavar="FILE", help="write to FILE (atomically) instead of stdout"
     )
+    p.add_argument(
+        "--rederive",
+        action="store_true",
+        help="run the sympy derivation now (about 8 s) instead of printing the committed "
+        "result (which the test suite checks against it)",
+    )
+    p.add_argument("--quiet", action="store_true", help="print nothing but the derivation")
     p.set_defaults(run=run)
 
 
 def run(args: argparse.Namespace) -> int:
-    """Render and print (or write) the derivation."""
-    from pad_design.symbolic.report import render
+    """Print (or write) the derivation: the committed rendering, or sympy's with --rederive."""
+    if args.rederive:
+        from pad_design.symbolic.report import render
 
-    text = render(args.format)
+        text = render(args.format)
+    else:
+        from importlib import resources
+
+        suffix = {"text": "txt", "latex": "tex", "markdown": "md"}[args.format]
+        text = (
+            resources.files("pad_design.data").joinpath(f"derivation.{suffix}").read_text("utf-8")
+        )
     if args.output:
         from pad_design.io import atomic_write_text
 
         atomic_write_text(args.output, text)
-        print(f"wrote {args.output}")
+        if not args.quiet:
+            print(f"wrote {args.output}")
     else:
         print(text, end="")
     return 0

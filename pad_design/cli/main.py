@@ -17,7 +17,7 @@ from pad_design import __version__
 from pad_design.errors import PadDesignError
 
 #: subcommand modules, in the order --help lists them
-COMMANDS = ("derive", "tune", "simulate", "pullout_map")
+COMMANDS = ("derive", "tune", "simulate", "pullout_map", "warm_up")
 
 
 class _Parser(argparse.ArgumentParser):

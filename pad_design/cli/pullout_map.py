@@ -6,7 +6,7 @@ import argparse
 import math
 import sys
 
-from pad_design.cli._common import LOAD_HELP, add_common
+from pad_design.cli._common import LOAD_HELP, add_common, add_output_options
 
 
 def register(sub: argparse._SubParsersAction) -> None:
@@ -15,7 +15,7 @@ def register(sub: argparse._SubParsersAction) -> None:
         "pullout-map",
         help="sweep voltage × frequency × load (× mode) for pull-out",
         description="Simulate a grid of operating points in batches "
-        "and report which pull out (teeth slip or stall).",
+        "and report which pull out (teeth slip) or do not track. Exit 1 when any does.",
     )
     p.add_argument("--modes", default="open", help="comma list of open, vector (default open)")
     p.add_argument(
@@ -29,10 +29,7 @@ def register(sub: argparse._SubParsersAction) -> None:
     )
     add_common(p)
     p.add_argument("--csv", metavar="FILE", help="write one row per point")
-    p.add_argument("--json", metavar="FILE", help="write the reports as JSON")
-    p.add_argument(
-        "--plot", metavar="PREFIX", help="write PREFIX_delta_alpha.png and PREFIX_stall_map.png"
-    )
+    add_output_options(p, "write delta_alpha.png and stall_map.png into DIR")
     p.set_defaults(run=run)
 
 
@@ -47,32 +44,26 @@ def _list(text: str, dimension: str, name: str) -> list[float]:
 
 
 def run(args: argparse.Namespace) -> int:
-    """Run the map, print a table, write CSV/JSON/plots."""
-    import json
-
-    import numpy as np
-
+    """Run the map, print a table, write CSV/JSON/plots; 1 when any point fails."""
     from pad_design.cli._common import (
+        announce_compile,
+        check_outputs,
+        command_line,
         controller_for,
         default_duration_s,
+        make_dir,
         parse_load,
-        write_text,
+        progress_bar,
+        say,
+        write_csv,
+        write_json,
     )
     from pad_design.errors import InputError
-    from pad_design.io import check_writable
     from pad_design.params import load_params
     from pad_design.simulation.sweep import pullout_map
     from pad_design.units import parse_quantity
 
-    outputs = [("--csv", args.csv), ("--json", args.json)]
-    if args.plot:
-        outputs += [
-            ("--plot", f"{args.plot}_delta_alpha.png"),
-            ("--plot", f"{args.plot}_stall_map.png"),
-        ]
-    for option, path in outputs:
-        if path:
-            check_writable(path, option)  # before the sweep, not after it
+    check_outputs(args, ("--csv", args.csv))  # before the sweep, not after it
     params = load_params(args.params)
     modes = [m.strip() for m in args.modes.split(",") if m.strip()]
     bad = [m for m in modes if m not in ("open", "vector")]
@@ -106,33 +97,25 @@ def run(args: argparse.Namespace) -> int:
         modes,
         duration_s=duration,
         controller=controller,
-        progress=True,
+        progress=progress_bar(args, "pullout-map"),
+        on_start=lambda: announce_compile(args),
     )
-    k = params.motor.gear_ratio
-    print(
+    say(
+        args,
         f"{'mode':6} {'V (pk)':>7} {'f_e Hz':>7} {'load':28} {'min F_N mN':>10} "
-        f"{'slips':>5} {'stall θ rad':>11} {'pull-out':>8} {'tracks':>6} {'peak':>4}  verdict"
+        f"{'slips':>5} {'stall θ rad':>11} {'pull-out':>8} {'tracks':>6} {'peak':>4}  verdict",
     )
-    records = []
     short = 0
     for pt, rep, _theta, _da in rows:
         peak = {None: "—", True: "yes", False: "NO"}[rep.lever_peak_reached]
         short += rep.lever_peak_reached is False and not rep.pulled_out
-        print(
+        say(
+            args,
             f"{pt.mode:6} {pt.voltage_v:7.1f} {pt.frequency_hz:7.1f} {pt.load_label[:28]:28} "
             f"{rep.min_normal_force_n * 1e3:10.2f} {rep.teeth_slipped:5d} "
             f"{rep.first_slip_angle_rad:11.3f} {'yes' if rep.pulled_out else 'no':>8} "
             f"{'yes' if rep.tracking else 'no':>6} {peak:>4}  "
-            f"{'PASS' if rep.passed else 'FAIL'}"
-        )
-        records.append(
-            {
-                "mode": pt.mode,
-                "voltage_v": pt.voltage_v,
-                "frequency_hz": pt.frequency_hz,
-                "load": pt.load_label,
-                **rep.to_dict(),
-            }
+            f"{'PASS' if rep.passed else 'FAIL'}",
         )
     if short:
         print(
@@ -140,41 +123,19 @@ def run(args: argparse.Namespace) -> int:
             "the run is too short to show a pull-out under the peak torque; run longer",
             file=sys.stderr,
         )
+    records = rows.records()
     if args.csv:
-        keys = list(records[0])
-        lines = [",".join(keys)] + [
-            ",".join(json.dumps(r[c]) if isinstance(r[c], str) else repr(r[c]) for c in keys)
-            for r in records
-        ]
-        write_text(args.csv, "\n".join(lines) + "\n")
-        print(f"wrote {args.csv}")
+        write_csv(args.csv, list(records[0]), [list(r.values()) for r in records])
+        say(args, f"wrote {args.csv}")
     if args.json:
-        safe = [
-            {
-                key: (None if isinstance(v, float) and not np.isfinite(v) else v)
-                for key, v in r.items()
-            }
-            for r in records
-        ]  # NaN (no slip) and inf are not JSON: null
-        write_text(args.json, json.dumps(safe, indent=1, allow_nan=False) + "\n")
-        print(f"wrote {args.json}")
+        write_json(args, {"command_line": command_line(args), "points": records})
     if args.plot:
-        from pad_design.plotting.pullout import plot_delta_alpha_vs_angle, plot_stall_map
+        from pad_design.io import save_figure
 
-        curves = [
-            (
-                f"{pt.mode} {2 * pt.voltage_v:g}Vpp {pt.frequency_hz:g}Hz",
-                th,
-                da - da[0] if pt.mode == "open" else da,
-            )
-            for pt, _, th, da in rows
-        ]
-        plot_delta_alpha_vs_angle(curves, f"{args.plot}_delta_alpha.png", k)
-        plot_stall_map(
-            np.array([p.voltage_v for p, *_ in rows]),
-            np.array([p.frequency_hz for p, *_ in rows]),
-            np.array([r.passed for _, r, *_ in rows]),
-            f"{args.plot}_stall_map.png",
-        )
-        print(f"wrote {args.plot}_delta_alpha.png, {args.plot}_stall_map.png")
-    return 0
+        directory = make_dir(args.plot)
+        for name, ax in (
+            ("delta_alpha.png", rows.plot_delta_alpha()),
+            ("stall_map.png", rows.plot_stall_map()),
+        ):
+            say(args, f"wrote {save_figure(ax.figure, directory / name)}")
+    return 0 if rows.passed else 1

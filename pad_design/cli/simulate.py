@@ -10,11 +10,19 @@ import numpy as np
 from pad_design.cli._common import (
     LOAD_HELP,
     add_common,
+    add_output_options,
+    announce_compile,
+    check_outputs,
+    command_line,
     controller_for,
     default_duration_s,
     electric_hz,
+    make_dir,
     parse_load,
-    write_text,
+    progress_bar,
+    say,
+    write_csv,
+    write_json,
 )
 from pad_design.errors import InputError
 
@@ -45,13 +53,12 @@ def register(sub: argparse._SubParsersAction) -> None:
     )
     add_common(p)
     p.add_argument("--csv", metavar="FILE", help="write the recorded channels as CSV")
-    p.add_argument("--plot", metavar="FILE", help="plot speed and Δα (PNG/PDF/SVG)")
+    add_output_options(p, "write run.png (speed, Δα in electric rad, F_N) into DIR")
     p.set_defaults(run=run)
 
 
 def run(args: argparse.Namespace) -> int:
     """Simulate, print the report, write CSV/plot; 1 when it pulls out."""
-    from pad_design.io import check_writable
     from pad_design.params import load_params
     from pad_design.simulation.drive import OpenLoopDrive, VectorDrive, frequency_ramp
     from pad_design.simulation.integrate import simulate
@@ -59,11 +66,7 @@ def run(args: argparse.Namespace) -> int:
     from pad_design.simulation.report import pullout_report
     from pad_design.units import parse_quantity
 
-    if args.plot and not str(args.plot).lower().endswith((".png", ".pdf", ".svg")):
-        raise InputError(f"--plot {args.plot!r}: the file name must end in .png, .pdf or .svg")
-    for option, path in (("--csv", args.csv), ("--plot", args.plot)):
-        if path:
-            check_writable(path, option)  # before the run, not after it
+    check_outputs(args, ("--csv", args.csv))  # before the run, not after it
     params = load_params(args.params)
     k = params.motor.gear_ratio
     label, load = parse_load(args.load, params.load)
@@ -113,23 +116,36 @@ def run(args: argparse.Namespace) -> int:
         def torque_fn(t_s, theta, omega):
             return np.full(theta.shape, torque_nm * min(t_s / load_ramp, 1.0))
 
-    res = simulate(PadModel(params, torque_fn=torque_fn), drive, duration)
-    rep = pullout_report(res, 0, target_speed_rad_s=ref, load=load)
-    print(
-        f"{args.mode} drive, {f_e:g} Hz electric ({ref:.4g} rad/s), load {label}, "
-        f"{res.duration_s:g} s"
+    bar = progress_bar(args, "simulate")
+    res = simulate(
+        PadModel(params, torque_fn=torque_fn),
+        drive,
+        duration,
+        on_sample=None if bar is None else (lambda n, n_total: bar(n / n_total)),
+        on_start=lambda: announce_compile(args),
     )
-    print(rep.format())
+    if bar is not None:
+        bar(1.0)
+    rep = pullout_report(res, 0, target_speed_rad_s=ref, load=load)
+    say(
+        args,
+        f"{args.mode} drive, {f_e:g} Hz electric ({ref:.4g} rad/s), load {label}, "
+        f"{res.duration_s:g} s",
+    )
+    say(args, rep.format())
     if args.csv:
         names = list(res.channels)
-        lines = ["t_s," + ",".join(names)]
-        for i, t in enumerate(res.t_s):
-            lines.append(f"{t:.6g}," + ",".join(f"{res[n][i, 0]:.9g}" for n in names))
-        write_text(args.csv, "\n".join(lines) + "\n")
-        print(f"wrote {args.csv}")
+        rows = [
+            [f"{t:.6g}", *(f"{res[n][i, 0]:.9g}" for n in names)] for i, t in enumerate(res.t_s)
+        ]
+        write_csv(args.csv, ["t_s", *names], rows)
+        say(args, f"wrote {args.csv}")
+    if args.json:
+        write_json(args, {"command_line": command_line(args), "label": label, **rep.to_dict()})
     if args.plot:
-        from pad_design.plotting.pullout import plot_run
+        from pad_design.io import save_figure
 
-        plot_run(res, args.plot, title=f"{args.mode}, {f_e:g} Hz, load {label}")
-        print(f"wrote {args.plot}")
+        axes = res.plot(title=f"{args.mode}, {f_e:g} Hz electric, load {label}")
+        path = save_figure(axes[0].figure, make_dir(args.plot) / "run.png")
+        say(args, f"wrote {path}")
     return 0 if rep.passed else 1

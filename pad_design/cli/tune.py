@@ -7,9 +7,8 @@ further outputs (e.g. a firmware header) are one more step at the end.
 from __future__ import annotations
 
 import argparse
-import json
-from pathlib import Path
 
+from pad_design.cli._common import add_output_options, check_outputs, make_dir, say, write_json
 from pad_design.cli._common import command_line as cli_command_line
 from pad_design.cli.firmware_options import (
     add_header_options,
@@ -81,11 +80,7 @@ def register(sub: argparse._SubParsersAction) -> None:
         help="contact margin F_N,min the set V_d must keep over every sample "
         "hold at every grid speed under the parameters' load (default 20mN)",
     )
-    p.add_argument("--json", metavar="FILE", help="write the full result as JSON (SI units)")
-    p.add_argument(
-        "--plot", metavar="DIR", help="write Bode, Nyquist and step-response PNGs into DIR"
-    )
-    p.add_argument("--quiet", action="store_true", help="print nothing; use the exit code")
+    add_output_options(p, "write bode.png, nyquist.png and steps.png into DIR")
     add_header_options(p)  # --header, --format, --header-json, --reference-c
     p.set_defaults(run=run)
 
@@ -140,10 +135,7 @@ def run(args: argparse.Namespace) -> int:
     command_line = cli_command_line(args)
     check_header_options(args)
     check_reference_output(args, params.drive.output_updates)
-    if args.json:
-        from pad_design.io import check_writable
-
-        check_writable(args.json, "--json")  # before the work, so no output is left half done
+    check_outputs(args)  # before the work, so no output is left half done
 
     # ---- tune and verify
     result = tune(
@@ -157,23 +149,16 @@ def run(args: argparse.Namespace) -> int:
     )
 
     # ---- print
-    if not args.quiet:
-        print(result.table(), end="")
+    say(args, result.table().rstrip("\n"))
 
     # ---- write outputs
     if args.json:
-        from pad_design.io import atomic_write_text
-
-        atomic_write_text(args.json, json.dumps(result.to_json(), indent=2) + "\n")
-        if not args.quiet:
-            print(f"wrote {args.json}")
+        write_json(args, result.to_json())
     if args.plot:
         from pad_design.plotting.loop import write_plots
 
-        for path in write_plots(result, Path(args.plot)):
-            if not args.quiet:
-                print(f"wrote {path}")
+        for path in write_plots(result, make_dir(args.plot)):
+            say(args, f"wrote {path}")
     for path in write_header_outputs(args, result, command_line):
-        if not args.quiet:
-            print(f"wrote {path}")
+        say(args, f"wrote {path}")
     return 0 if result.passed else 1

@@ -140,6 +140,15 @@ class SimulationResult:
     def __getitem__(self, name: str) -> np.ndarray:
         return self.channels[name]
 
+    def plot(self, index: int = 0, axes=None, title: str = ""):
+        """Speed, Δα (electric rad) and F_N of run ``index`` against time; returns the axes.
+
+        See :func:`pad_design.plotting.pullout.plot_run` (matplotlib is imported here).
+        """
+        from pad_design.plotting.pullout import plot_run
+
+        return plot_run(self, index, axes, title)
+
 
 #: the recorded channels of one call may use at most this much memory
 MAX_RECORD_BYTES = 4 * 2**30
@@ -155,6 +164,7 @@ def simulate(
     theta0_rad: np.ndarray | float = 0.0,
     omega0_rad_s: np.ndarray | float = 0.0,
     on_sample: Callable[[int, int], None] | None = None,
+    on_start: Callable[[], None] | None = None,
 ) -> SimulationResult:
     """Simulate the sampled drive on ``model`` for ``duration_s``.
 
@@ -177,6 +187,9 @@ def simulate(
         Initial shaft angle and speed (scalars or per member).
     on_sample
         Progress callback ``fn(n, n_total)`` called every 100 periods.
+    on_start
+        Called once the run's settings are checked, before the first period (whose
+        first call of a fresh install compiles the kernels): e.g. to say so.
 
     Returns
     -------
@@ -203,6 +216,8 @@ def simulate(
             "shorten the run or record less often"
         )
     ch = {name: np.empty((n_rec, batch)) for name in CHANNELS}
+    if on_start is not None:
+        on_start()
     vector = drive.mode == "vector"
     for n in range(n_total):
         t = n * ts

@@ -80,7 +80,14 @@ from pad_design.simulation.layout import (
     wrap_angle,
 )
 
-__all__ = ["advance_period", "contact_batch", "controller_step", "derivatives", "warm_up"]
+__all__ = [
+    "advance_period",
+    "contact_batch",
+    "controller_step",
+    "derivatives",
+    "is_compiled",
+    "warm_up",
+]
 
 _JIT_OPTIONS = {"cache": True, "error_model": "numpy"}
 
@@ -505,6 +512,13 @@ controller_step = _compile_family(
     ctrl_module,
     ("measure_f32", "speed_law_f32", "electric_angle_f32", "sincos_core_f32", "step_f32"),
 )["step_f32"]
+
+
+def is_compiled() -> bool:
+    """True when this source's kernels are in the on-disk cache (a run starts at once)."""
+    import os
+
+    return any(name.endswith(".nbi") for _, _, names in os.walk(_CACHE_DIR) for name in names)
 
 
 def warm_up() -> float:

@@ -4,9 +4,9 @@ from __future__ import annotations
 
 import itertools
 import math
-import sys
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 
@@ -16,7 +16,7 @@ from pad_design.simulation.integrate import simulate
 from pad_design.simulation.model import PadModel
 from pad_design.simulation.report import PulloutReport, pullout_report
 
-__all__ = ["OperatingPoint", "pullout_map"]
+__all__ = ["MapPoint", "OperatingPoint", "PulloutMap", "pullout_map"]
 
 
 @dataclass(frozen=True)
@@ -30,6 +30,69 @@ class OperatingPoint:
     load_label: str
 
 
+@dataclass(frozen=True)
+class MapPoint:
+    """One simulated map point: where it ran, its report, θ(t) and Δα(t) (electric rad)."""
+
+    point: OperatingPoint
+    report: PulloutReport
+    theta_rad: np.ndarray
+    delta_alpha_rad: np.ndarray
+
+    def __iter__(self):  # unpacks as (point, report, θ, Δα)
+        return iter((self.point, self.report, self.theta_rad, self.delta_alpha_rad))
+
+
+class PulloutMap(list):
+    """The points of :func:`pullout_map` (a list of :class:`MapPoint`) with plots and records."""
+
+    @property
+    def passed(self) -> bool:
+        """True when no point pulled out and every point tracked."""
+        return all(m.report.passed for m in self)
+
+    def records(self) -> list[dict[str, Any]]:
+        """One flat record per point (mode, voltage, frequency, load and the report)."""
+        return [
+            {
+                "mode": m.point.mode,
+                "voltage_v": m.point.voltage_v,
+                "frequency_hz": m.point.frequency_hz,
+                "load": m.point.load_label,
+                **m.report.to_dict(),
+            }
+            for m in self
+        ]
+
+    def plot_stall_map(self, ax=None, title: str = ""):
+        """Synchronous / pull-out over voltage × frequency with the boundary; returns the axes."""
+        from pad_design.plotting.pullout import plot_stall_map
+
+        return plot_stall_map(
+            np.array([m.point.voltage_v for m in self]),
+            np.array([m.point.frequency_hz for m in self]),
+            np.array([m.report.passed for m in self]),
+            ax=ax,
+            title=title,
+        )
+
+    def plot_delta_alpha(self, ax=None):
+        """Δα (electric rad) against the shaft angle, one curve per point; returns the axes."""
+        from pad_design.plotting.pullout import plot_delta_alpha_vs_angle
+
+        curves = [
+            (
+                f"{m.point.mode} {2 * m.point.voltage_v:g}Vpp {m.point.frequency_hz:g}Hz",
+                m.theta_rad,
+                m.delta_alpha_rad - m.delta_alpha_rad[0]
+                if m.point.mode == "open"
+                else m.delta_alpha_rad,
+            )
+            for m in self
+        ]
+        return plot_delta_alpha_vs_angle(curves, ax=ax)
+
+
 def pullout_map(
     params: PadParams,
     voltages_v: Sequence[float],
@@ -40,15 +103,19 @@ def pullout_map(
     duration_s: float = 0.5,
     ramp_s: float = 0.1,
     controller=None,
-    progress: bool = False,
+    progress: Callable[[float], None] | None = None,
     record_every: int = 8,
-) -> list[tuple[OperatingPoint, PulloutReport, np.ndarray, np.ndarray]]:
-    """Simulate every combination and return (point, report, θ(t), Δα(t)) per point.
+    on_start: Callable[[], None] | None = None,
+) -> PulloutMap:
+    """Simulate every combination and return a :class:`MapPoint` per point.
 
     Open-loop points are batched together (one batch per load inertia); vector
     points form one batch per V_d (the controller's V_d is a scalar). The
     frequency (electric) or speed reference is ramped from 0 over ``ramp_s``.
     ``controller`` is a function ``vd_v -> SpeedController`` for vector mode.
+    ``progress``, when given, is called with the fraction done (0 to 1) as the
+    batches advance (the CLI drives a tqdm bar with it; the library prints nothing);
+    ``on_start`` is passed to the first batch's :func:`simulate`.
     """
     points = [
         OperatingPoint(m, float(v), float(f), ld, lab)
@@ -80,18 +147,24 @@ def pullout_map(
         size = len(members)
 
         def tick(n, n_total, done=done, size=size):
-            if progress:
-                frac = (done + size * n / n_total) / len(points)
-                bar = "#" * int(30 * frac)
-                print(f"\r[{bar:<30}] {100 * frac:5.1f} %", end="", file=sys.stderr, flush=True)
+            progress((done + size * n / n_total) / len(points))
 
-        res = simulate(model, drive, duration_s, record_every=record_every, on_sample=tick)
+        res = simulate(
+            model,
+            drive,
+            duration_s,
+            record_every=record_every,
+            on_sample=tick if progress is not None else None,
+            on_start=on_start if done == 0 else None,
+        )
         for j, i in enumerate(idx):
             rep = pullout_report(
                 res, j, target_speed_rad_s=2 * math.pi * f[j] / k, load=points[i].load
             )
-            out[i] = (points[i], rep, res["theta"][:, j].copy(), res["delta_alpha"][:, j].copy())
+            out[i] = MapPoint(
+                points[i], rep, res["theta"][:, j].copy(), res["delta_alpha"][:, j].copy()
+            )
         done += len(members)
-    if progress:
-        print(f"\r[{'#' * 30}] 100.0 %", file=sys.stderr)
-    return out
+    if progress is not None:
+        progress(1.0)
+    return PulloutMap(out)

@@ -1,0 +1,45 @@
+"""The façade ``import pad_design as pd``: every name is its module's, loaded lazily."""
+
+import importlib
+import subprocess
+import sys
+
+import numpy as np
+import pytest
+
+import pad_design as pd
+
+
+@pytest.mark.parametrize("name", sorted(pd.API))
+def test_every_facade_name_is_the_modules_own_object(name):
+    assert getattr(pd, name) is getattr(importlib.import_module(pd.API[name]), name)
+    assert name in dir(pd)
+
+
+def test_unknown_names_raise_attribute_error():
+    with pytest.raises(AttributeError, match="no attribute 'tuen'"):
+        pd.tuen  # noqa: B018
+
+
+def test_import_pad_design_loads_no_heavy_package():
+    code = (
+        "import sys, pad_design as pd; pd.preset; "
+        "print(sorted(m for m in ('sympy', 'matplotlib', 'numba', 'control', 'dask') "
+        "if m in sys.modules))"
+    )
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
+    assert out.stdout.strip() == "[]"
+
+
+def test_the_docstring_example_runs_and_tracks(tmp_path):
+    """The module docstring's example, end to end: tuned, simulated, header written."""
+    p = pd.preset()
+    result = pd.tune(p, bandwidth_hz=13.0, speeds_hz=(0.0, 100.0))
+    assert result.passed and "result: PASS" in result.table()
+    run = pd.simulate(pd.PadModel(p), pd.VectorDrive(result.controller, 17.0), 0.5)
+    speed = np.diff(run["theta"][:, 0]) / np.diff(run.t_s)
+    assert np.mean(speed[-400:]) == pytest.approx(17.0, rel=0.01)  # it tracked
+    report = pd.pullout_report(run)
+    assert not report.pulled_out
+    text = pd.write_header(tmp_path / "g.h", pd.HeaderInputs.from_tuning(result, "notebook"))
+    assert "PAD_KI_TS" in text and (tmp_path / "g.h").read_text() == text
