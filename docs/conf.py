@@ -28,7 +28,17 @@ napoleon_google_docstring = False
 napoleon_numpy_docstring = True
 autodoc_typehints = "description"
 autodoc_member_order = "bysource"
-nitpicky = False
+# Every cross-reference must resolve. The build is offline (no intersphinx inventories),
+# so references into other projects' documentation are accepted unresolved; references
+# into pad-design must resolve.
+nitpicky = True
+nitpick_ignore_regex = [
+    (
+        r"py:.*",
+        r"(numpy|np|sympy|matplotlib|scipy|control|collections\.abc|os|pathlib|typing)\..*",
+    ),
+    (r"py:class", r"(Axes|Path|Schedule|LoadTorqueFn|signed)"),
+]
 
 # Notebooks are executed at build time (stored without outputs); an error fails the build.
 nb_execution_mode = "force"

@@ -29,7 +29,7 @@ def json_number(x: float | None) -> float | None:
 
 
 def check_writable(path: str | os.PathLike[str], what: str = "output") -> None:
-    """Raise :class:`InputError` now if ``path`` could not be written later.
+    """Raise :class:`~pad_design.errors.InputError` now if ``path`` could not be written later.
 
     Commands call this for every output before doing any work, so that a bad
     path never costs a run or leaves some outputs written and others not.
@@ -51,7 +51,7 @@ def atomic_open(path: str | os.PathLike[str], mode: str = "w") -> Iterator[IO]:
     """Open a temporary file beside ``path``; rename it over ``path`` on success.
 
     If the body raises, the temporary file is removed and ``path`` is untouched.
-    An operating-system error becomes an :class:`InputError` naming the path.
+    An operating-system error becomes an :class:`~pad_design.errors.InputError` naming the path.
     """
     target = Path(path)
     check_writable(target)

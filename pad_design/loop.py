@@ -59,7 +59,7 @@ class DiscreteLoop:
     Attributes
     ----------
     plant
-        The sampled plant (:func:`sampled_plant_matrices`).
+        The sampled plant (:func:`~pad_design.plant.sampled_plant_matrices`).
     controller
         The speed controller whose gains close the loop.
     """

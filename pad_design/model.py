@@ -47,7 +47,7 @@ class RigidCoefficients:
 
     @property
     def mechanical_pole_rad_s(self) -> float:
-        """B / J: the corner of the speed-vs-V_q response."""
+        """B / J, the corner of the speed-vs-V_q response."""
         return self.damping_nms / self.inertia_kgm2
 
 

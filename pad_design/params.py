@@ -112,7 +112,7 @@ class Motor:
 
     @property
     def stiffness_mean_n_per_m(self) -> float:
-        """K_s of the paper: the mean of K_x and K_y."""
+        """K_s of the paper, the mean of K_x and K_y."""
         return 0.5 * (self.stiffness_x_n_per_m + self.stiffness_y_n_per_m)
 
     @property
@@ -179,7 +179,7 @@ class Drive:
 
     @property
     def output_rate_hz(self) -> float:
-        """Rate of the dq → xy output transform: ``output_updates`` × f_s."""
+        """Rate of the dq → xy output transform, ``output_updates`` × f_s."""
         return self.output_updates * self.sample_rate_hz
 
     @property
@@ -221,12 +221,12 @@ class Load:
 
     @property
     def lever_torque_amplitude_nm(self) -> float:
-        """m g L: the largest gravity torque of the lever."""
+        """m g L, the largest gravity torque of the lever."""
         return self.lever_mass_kg * STANDARD_GRAVITY_M_S2 * self.lever_length_m
 
     @property
     def total_inertia_kgm2(self) -> float:
-        """Inertia the load adds to the shaft: added inertia plus the lever's."""
+        """Inertia the load adds to the shaft, the added inertia plus the lever's."""
         return self.inertia_kgm2 + self.lever_inertia_kgm2
 
 

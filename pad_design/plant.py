@@ -451,7 +451,7 @@ class SampledPlant:
 
     Inputs ``v_d, v_q, t_load``; outputs ``f_n, omega, theta``; states
     ``theta, omega, theta_prev`` and, per queued command, ``v_d, v_q, alpha``
-    (deviations from the periodic orbit :attr:`operating`).
+    (deviations from the periodic orbit ``operating``).
     """
 
     a: np.ndarray

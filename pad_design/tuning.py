@@ -211,7 +211,7 @@ class TuningResult:
 
     @property
     def count_ripple_v(self) -> float:
-        """V_q step that one encoder count of Ω_meas causes: (Kp + Ki·T_s)·2π/(CPR·T_s) (V)."""
+        """V_q step that one encoder count of Ω_meas causes, (Kp + Ki·T_s)·2π/(CPR·T_s) (V)."""
         c = self.controller
         one_count_rad_s = 2 * math.pi / (c.counts_per_rev * c.ts_s)
         return (c.kp_v_s_per_rad + c.ki_v_per_rad * c.ts_s) * one_count_rad_s

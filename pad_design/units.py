@@ -20,7 +20,7 @@ __all__ = ["DIMENSIONS", "format_quantity", "parse_quantity"]
 
 _TWO_PI = 2.0 * math.pi
 
-# dimension -> {normalised unit spelling: factor to SI}
+#: each dimension with its unit spellings (normalised) and their factors to SI
 DIMENSIONS: dict[str, dict[str, float]] = {
     "frequency": {  # SI: Hz (cycles per second)
         "hz": 1.0,
@@ -149,7 +149,7 @@ def parse_quantity(
         The quantity. A bare number is accepted only for dimensionless and
         count quantities; everything else needs its unit.
     dimension
-        A key of :data:`DIMENSIONS`, e.g. ``"frequency"``.
+        A key of :data:`~pad_design.units.DIMENSIONS`, e.g. ``"frequency"``.
     name
         What the value is, used in error messages (e.g. ``"--bandwidth"``).
     allow_negative, allow_zero

@@ -43,3 +43,21 @@ def test_the_docstring_example_runs_and_tracks(tmp_path):
     assert not report.pulled_out
     text = pd.write_header(tmp_path / "g.h", pd.HeaderInputs.from_tuning(result, "notebook"))
     assert "PAD_KI_TS" in text and (tmp_path / "g.h").read_text() == text
+
+
+def test_the_readme_python_example_runs(monkeypatch):
+    """The README's 'From Python' block, executed as written (Agg backend)."""
+    import pathlib
+    import re
+
+    import matplotlib
+
+    matplotlib.use("Agg")
+    readme = (pathlib.Path(__file__).resolve().parents[1] / "README.md").read_text("utf-8")
+    (block,) = re.findall(r"```python\n(.*?)```", readme, flags=re.S)
+    monkeypatch.setattr("builtins.print", lambda *a, **k: None)
+    namespace: dict = {}
+    exec(compile(block, "README.md", "exec"), namespace)
+    assert namespace["result"].passed
+    theta = namespace["run"]["theta"][:, 0]
+    assert (theta[-1] - theta[-401]) / (400 * 2.5e-4) == pytest.approx(17.0, rel=0.01)

@@ -102,7 +102,7 @@ def settling_time(t_s, w, target, band=0.02):
     return t_s[outside[-1] + 1]
 
 
-def test_b_vector_step_follows_reference_and_settles_as_tuned():
+def test_vector_step_follows_the_reference_and_settles_as_tuned():
     from pad_design.loop import DiscreteLoop
     from pad_design.plant import sampled_plant_matrices
     from pad_design.verification import simulate_steps
@@ -134,7 +134,7 @@ def braking_load(t_s, theta, omega):
     return np.full(theta.shape, -(full if t_s < T_EASE_S else EASED_LOAD_NM))
 
 
-def test_c_500hz_full_load_saturates_without_skipping_and_recovers():
+def test_500hz_full_load_saturates_vq_without_a_slip_and_recovers():
     params = P.replace(drive={"limit_strategy": "channel", "vd_setpoint_v": 50.0})
     ctrl, _ = tuned_controller(params, 13.0)
     ref = 2 * math.pi * 500 / K  # 2.5 × the rated 200 Hz
@@ -212,7 +212,7 @@ def test_vector_control_at_vd_10v_carries_the_lever_through_its_peak_torque():
     assert np.ptp(v_q) > 0.5 * ctrl.vq_limit_v
 
 
-def test_e_rotor_removed_ring_resonances():
+def test_rotor_removed_ring_resonates_at_720_and_740_hz():
     f_hz = np.arange(700.0, 762.0, 2.0)
     free = PadModel(P, f_hz.size, contact=ContactModel(enabled=False))
     # swept sine V = (cos, sin)·1 V on both channels; lock-in on u_x, u_y in steady state

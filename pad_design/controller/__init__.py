@@ -33,10 +33,11 @@ arithmetic (:class:`FixedPointController`: Q-format voltages and gains, an
 exact electric angle, Q30 sine/cosine), which the generated fixed-point C
 controller mirrors operation for operation.
 
-The package holds one concept per module: :mod:`.float_step` (the float32
+The package holds one concept per module: :mod:`pad_design.controller.float_step` (the float32
 arithmetic as pure array functions, which the simulator compiles with numba),
-:mod:`.speed_controller` (:class:`SpeedController`, its settings and state) and
-:mod:`.fixed_step` (the same step in exact integer arithmetic).
+:mod:`pad_design.controller.speed_controller` (:class:`SpeedController`, its settings
+and state) and :mod:`pad_design.controller.fixed_step` (the same step in exact integer
+arithmetic).
 """
 
 from pad_design.controller.fixed_step import (

@@ -128,11 +128,11 @@ class FixedPointController:
     quantity                  format                          stored as
     ========================  ==============================  ====================
     counts, count difference  integer counts                  uint32 / int32
-    Ω_ref, Ω_meas, e          Q\\ *N* rad/s                   int32 (e saturated)
-    Ki·T_s, Kp                Q\\ *N* V·s/rad                 int32 constants
-    I, V_q, V_d, V_x, V_y     Q\\ *N* V                       int32
-    limits                    Q\\ *N* V                       int32 constants
-    speed scale               Q\\ *N* rad/s per count         int32 constant
+    Ω_ref, Ω_meas, e          Q\\ *N*  rad/s                   int32 (e saturated)
+    Ki·T_s, Kp                Q\\ *N*  V·s/rad                 int32 constants
+    I, V_q, V_d, V_x, V_y     Q\\ *N*  V                       int32
+    limits                    Q\\ *N*  V                       int32 constants
+    speed scale               Q\\ *N*  rad/s per count         int32 constant
     electric angle            binary angle, 2^32 = 1 turn     uint32
     reduced angle, sin, cos   Q30                             int32
     2π                        Q28                             int32 constant
@@ -239,7 +239,7 @@ class FixedPointController:
 
         Returns
         -------
-        v_x_q, v_y_q, v_q_q
+        v_x_q, v_y_q, v_q_q : numpy.ndarray
             int64 arrays holding int32 values.
         """
         n, i = self.q_bits, self.ints

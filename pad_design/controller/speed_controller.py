@@ -174,7 +174,7 @@ class SpeedController:
 
     @cached_property
     def step_constants(self) -> tuple:
-        """The constant arguments of :func:`step_f32`, in its order."""
+        """The constant arguments of :func:`~.float_step.step_f32`, in its order."""
         c = self.constants
         return (
             c["ki_ts"],
@@ -210,8 +210,8 @@ class SpeedController:
         omega_ref
             Shaft speed reference, rad/s.
         impl
-            The step function: :func:`step_f32` (numpy), or the same function
-            compiled by :mod:`pad_design.simulation.kernel`.
+            The step function: :func:`~.float_step.step_f32` (numpy), or the
+            same function compiled by :mod:`pad_design.simulation.kernel`.
         vd_v
             V_d for this step, per member (default the set-point ``vd_v``); the
             V_q limit stays the set-point's.

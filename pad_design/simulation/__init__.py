@@ -3,5 +3,5 @@
 Modules: :mod:`.model` (ring, contact, mesh, shaft, loads), :mod:`.kernel`
 (the compiled numba physics and RK4; numba is imported only here), :mod:`.drive`
 (vector control and open loop, sampled), :mod:`.integrate` (batched RK4),
-:mod:`.report` (:class:`PulloutReport`), :mod:`.sweep` (pull-out maps).
+:mod:`.report` (:class:`~.report.PulloutReport`), :mod:`.sweep` (pull-out maps).
 """

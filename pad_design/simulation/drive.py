@@ -73,7 +73,7 @@ class DriveSample:
     in_limit: np.ndarray
     """The applied voltage is limited (V_q or a channel at its limit)."""
     v_q_cmd: np.ndarray
-    """V_q computed by the controller (open loop: NaN)."""
+    """V_q computed by the controller (NaN in open loop)."""
 
 
 class VectorDrive:
@@ -176,7 +176,7 @@ class VqDrive(VectorDrive):
     Everything but the speed law is the vector drive's (encoder, electric angle
     and its advance, inverse transform (12), limits, delay): the controller is
     the given one with zero gains, and its integrator is set to the commanded
-    V_q before each step, so that :meth:`SpeedController.step` returns it
+    V_q before each step, so that :meth:`~pad_design.controller.SpeedController.step` returns it
     (limited). Used to identify the plant from V_q to the speed.
 
     Parameters

@@ -115,7 +115,7 @@ class SimulationResult:
     channels: dict[str, np.ndarray]
     min_normal_force_n: np.ndarray
     teeth_slipped: np.ndarray
-    """Net teeth slipped (signed: positive when the ring runs ahead of the shaft)."""
+    """Net teeth slipped (signed, positive when the ring runs ahead of the shaft)."""
     teeth_slipped_abs: np.ndarray
     """Every tooth skip counted once, either direction."""
     time_free_s: np.ndarray
@@ -124,7 +124,7 @@ class SimulationResult:
     """How many times the ring left the gear."""
     time_in_limit_s: np.ndarray
     theta_first_slip_rad: np.ndarray
-    """Shaft angle at the first tooth skip (NaN: none): the stall angle of Fig. 8."""
+    """Shaft angle at the first tooth skip (NaN if none), the stall angle of Fig. 8."""
     delta_alpha_min_rad: np.ndarray
     delta_alpha_max_rad: np.ndarray
     """Δα envelope in electric rad (divide by k for mechanical rad)."""

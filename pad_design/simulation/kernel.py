@@ -451,7 +451,8 @@ PARALLEL_MIN_BATCH = 16
 
 
 def advance_period(kind, x, v_x, v_y, h, substeps, p, pm, mode, work, summary, counts, rec):
-    """Advance ``x`` in place by one control period; see :func:`_advance_period`."""
+    """Advance ``x`` in place by one control period (the compiled ``_advance_period``, in
+    parallel over the batch from ``PARALLEL_MIN_BATCH`` members)."""
     fn = advance_parallel if x.shape[1] >= PARALLEL_MIN_BATCH else advance_serial
     fn(kind, x, v_x, v_y, h, substeps, p, pm, mode, work, summary, counts, rec)
 

@@ -115,7 +115,7 @@ def pullout_map(
     ``controller`` is a function ``vd_v -> SpeedController`` for vector mode.
     ``progress``, when given, is called with the fraction done (0 to 1) as the
     batches advance (the CLI drives a tqdm bar with it; the library prints nothing);
-    ``on_start`` is passed to the first batch's :func:`simulate`.
+    ``on_start`` is passed to the first batch's :func:`~pad_design.simulation.integrate.simulate`.
     """
     points = [
         OperatingPoint(m, float(v), float(f), ld, lab)
