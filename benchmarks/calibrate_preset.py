@@ -30,7 +30,7 @@ from scipy.optimize import brentq
 
 from pad_design.contact import DEFAULT_CONTACT_MARGIN_N, hold_margins
 from pad_design.params import Load, PadParams, preset
-from pad_design.plant import operating_point
+from pad_design.sampled_plant import operating_point
 from pad_design.simulation.drive import (
     OpenLoopDrive,
     VectorDrive,

@@ -31,7 +31,10 @@ API = {
     "InputError": "pad_design.errors",
     "parse_quantity": "pad_design.units",
     "dq_plant": "pad_design.plant",
-    "sampled_plant": "pad_design.plant",
+    # (the module pad_design.sampled_plant shadows its own function's name here: use
+    # pad_design.sampled_plant.sampled_plant, or these)
+    "sampled_plant_matrices": "pad_design.sampled_plant",
+    "operating_point": "pad_design.sampled_plant",
     "free_ring_plant": "pad_design.plant",
     "SpeedController": "pad_design.controller",
     "tune": "pad_design.tuning",

@@ -43,7 +43,7 @@ from scipy.optimize import brentq
 from pad_design import _equations as eq
 from pad_design.controller import SpeedController
 from pad_design.params import PadParams
-from pad_design.plant import operating_point
+from pad_design.sampled_plant import operating_point
 
 __all__ = [
     "DEFAULT_CONTACT_MARGIN_N",

@@ -20,7 +20,7 @@ import numpy as np
 
 from pad_design.controller import SpeedController
 from pad_design.lti import tf2ss
-from pad_design.plant import SampledPlant
+from pad_design.sampled_plant import SampledPlant
 
 __all__ = ["DiscreteLoop", "loop_factor"]
 
@@ -59,7 +59,7 @@ class DiscreteLoop:
     Attributes
     ----------
     plant
-        The sampled plant (:func:`~pad_design.plant.sampled_plant_matrices`).
+        The sampled plant (:func:`~pad_design.sampled_plant.sampled_plant_matrices`).
     controller
         The speed controller whose gains close the loop.
     """

@@ -1,5 +1,8 @@
 """The parameter model: one typed, frozen description of motor, drive and load.
 
+About 440 lines: each of the ~40 fields carries its dimension, range and doc, and the
+TOML loader validates every one of them with a one-line error.
+
 All fields are SI. Each field carries its dimension and allowed range in its
 ``metadata``; the TOML loader validates against exactly that, so the ranges
 live in one place. Quantities that follow from others (total mass, stiffness

@@ -120,7 +120,7 @@ LOOP_CONSTANTS: dict[str, tuple[str, str, str]] = {
     "ki_ts": (
         "PAD_KI_TS_V_S_PER_RAD",
         "V*s/rad",
-        "integral gain per sample Ki*Ts: I[n] = I[n-1] + Ki*Ts*e[n], e in rad/s",
+        "per-sample integral gain Ki*Ts, what the loop uses: I[n] = I[n-1] + Ki*Ts*e[n]",
     ),
     "kp": (
         "PAD_KP_V_S_PER_RAD",
@@ -131,30 +131,38 @@ LOOP_CONSTANTS: dict[str, tuple[str, str, str]] = {
     "vq_limit": (
         "PAD_VQ_LIMIT_V",
         "V",
-        "limit of |V_q| (also the integrator clamp: I in [-lim - Kp*e, lim - Kp*e])",
+        "limit of |V_q|, also the integrator clamp: I in [-lim - Kp*e, lim - Kp*e]",
     ),
-    "v_limit": ("PAD_V_LIMIT_V", "V", "amplifier limit per channel; V_x, V_y clipped to +-this"),
+    "v_limit": (
+        "PAD_V_LIMIT_V",
+        "V",
+        "amplifier limit per channel, peak; V_x and V_y clipped to +-this",
+    ),
     "speed_scale": (
         "PAD_SPEED_SCALE_RAD_S_PER_COUNT",
         "rad/s per count",
-        "2*pi/(CPR*Ts): shaft speed from the count difference of one sample",
+        "2*pi/(CPR*Ts): Omega_meas = (int32 count difference) * this",
     ),
     "angle_scale": (
         "PAD_ANGLE_SCALE_RAD_PER_COUNT",
         "rad per count",
-        "2*pi/CPR: electric angle = ((counts mod CPR)*k mod CPR) * this",
+        "2*pi/CPR: alpha = (((counts mod CPR)*k) mod CPR) * this, integer first "
+        "(CPR/k is not an integer)",
     ),
     "advance_s": (
         "PAD_ANGLE_ADVANCE_S",
         "s",
-        "k*(delay + 1/2)*Ts: electric angle advance = Omega_meas * this (0: off)",
+        "k*(delay + 1/2)*Ts, or 0 without compensation: advance = Omega_meas * this",
     ),
     "angle_offset": (
         "PAD_ANGLE_OFFSET_RAD",
         "rad",
-        "k*pi/CPR: half a count, added last (the floor-quantised count reads theta low)",
+        "k*pi/CPR: half a count of electric angle, added after the advance: the count "
+        "floor(theta*CPR/2pi) reads theta half a count low on average",
     ),
 }
+"""The loop constants, one table: ``SpeedController.constants`` key -> (C name, unit,
+doc). The header's float and Q defines are written from it."""
 
 
 def quantised_constants(controller: Any, q_bits: int) -> dict[str, QValue]:

@@ -1,5 +1,8 @@
 """Discrete-aware tuning of the speed controller for a requested crossover frequency.
 
+About 440 lines: the gain solution and the result object (its report formatting is
+:mod:`pad_design.tuning_report`, its figures :mod:`pad_design.plotting.loop`).
+
 The gain is solved on the sampled loop ``L(z) = C(z)(1 − z⁻¹)/T_s · z^(−d) · P_θ(z)``
 (:class:`pad_design.loop.DiscreteLoop`) so that ``|L(e^{jω_c T_s})| = 1`` at the
 requested ω_c, at the design speed (default standstill). Both controllers are
@@ -35,7 +38,8 @@ from pad_design.loop import DiscreteLoop
 from pad_design.margins import LoopMargins, loop_margins
 from pad_design.model import RigidCoefficients, rigid_coefficients
 from pad_design.params import PadParams
-from pad_design.plant import asymmetry_stiffness_nm_per_rad, sampled_plant_matrices
+from pad_design.plant import asymmetry_stiffness_nm_per_rad
+from pad_design.sampled_plant import sampled_plant_matrices
 from pad_design.verification import (
     DEFAULT_SPEEDS_HZ,
     SETTLING_BAND,

@@ -19,7 +19,7 @@ by cos 2α does not increase the L2 gain).
 
 The operating point of each grid speed is the one the drive holds there: the
 controller's V_d and the parameter set's constant load (see
-:func:`pad_design.plant.operating_point`); a point whose steady V_q exceeds the
+:func:`pad_design.sampled_plant.operating_point`); a point whose steady V_q exceeds the
 controller's V_q limit fails.
 """
 
@@ -35,7 +35,8 @@ from pad_design.controller import SpeedController
 from pad_design.loop import DiscreteLoop
 from pad_design.margins import LoopMargins, frequency_grid, loop_margins
 from pad_design.params import PadParams
-from pad_design.plant import asymmetry_stiffness_nm_per_rad, sampled_plant_matrices
+from pad_design.plant import asymmetry_stiffness_nm_per_rad
+from pad_design.sampled_plant import sampled_plant_matrices
 
 __all__ = [
     "DEFAULT_SPEEDS_HZ",

@@ -17,7 +17,7 @@ ROOT = pathlib.Path(__file__).resolve().parents[1] / "pad_design"
 LAYERS = (
     ("foundation", ("errors", "units", "io", "qformat", "margins", "lti", "params", "data")),
     ("symbolic model", ("symbolic", "_equations", "model")),
-    ("plant and controller", ("controller", "plant", "loop", "contact")),
+    ("plant and controller", ("controller", "plant", "sampled_plant", "loop", "contact")),
     ("tuning and verification", ("verification", "tuning", "tuning_report", "plotting.loop")),
     ("simulation", ("simulation", "plotting.pullout", "plotting")),
     ("firmware", ("firmware",)),

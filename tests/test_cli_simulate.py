@@ -143,7 +143,7 @@ def test_pullout_map_writes_csv_and_json(tmp_path, capsys):
     data = json.loads(json_path.read_text())
     assert data["command_line"] == shlex.join(["pad-design", *argv])
     records = data["points"]
-    assert [r["voltage_v"] for r in records] == [20.0, 50.0]
+    assert [r["voltage_peak_v"] for r in records] == [20.0, 50.0]  # 40 and 100 Vpp given
     # the lever stalls the open loop at 40 V pk-pk, not at 100 V pk-pk (Fig. 8)
     assert [r["passed"] for r in records] == [False, True]
     assert records[0]["teeth_slipped"] > 0  # it did pull out
@@ -154,7 +154,7 @@ def test_pullout_map_writes_csv_and_json(tmp_path, capsys):
         rows = list(csv.DictReader(fh))
     assert [r["passed"] for r in rows] == ["false", "true"]  # no Python literals
     assert rows[1]["first_slip_angle_rad"] == ""  # NaN (no slip) is an empty cell
-    assert float(rows[0]["voltage_v"]) == 20.0
+    assert float(rows[0]["voltage_peak_v"]) == 20.0
     text = csv_path.read_text()
     assert "nan" not in text and "False" not in text
 

@@ -18,7 +18,7 @@ from pad_design.contact import hold_margins, smallest_vd
 from pad_design.controller import SpeedController
 from pad_design.loop import DiscreteLoop
 from pad_design.params import preset
-from pad_design.plant import operating_point, sampled_plant_matrices
+from pad_design.sampled_plant import operating_point, sampled_plant_matrices
 from pad_design.simulation.drive import VectorDrive, VqDrive
 from pad_design.simulation.integrate import simulate
 from pad_design.simulation.model import PadModel

@@ -61,3 +61,20 @@ def test_the_readme_python_example_runs(monkeypatch):
     assert namespace["result"].passed
     theta = namespace["run"]["theta"][:, 0]
     assert (theta[-1] - theta[-401]) / (400 * 2.5e-4) == pytest.approx(17.0, rel=0.01)
+
+
+def test_the_simulation_package_exposes_simulate_as_the_readme_says():
+    import pad_design.simulation as sim
+    from pad_design.simulation import integrate, sweep
+
+    assert sim.simulate is integrate.simulate and sim.pullout_map is sweep.pullout_map
+    with pytest.raises(AttributeError):
+        sim.simulat  # noqa: B018
+
+
+def test_no_facade_name_is_shadowed_by_a_submodule():
+    """`import pad_design.x` binds pad_design.x to the module: a façade name must not be one."""
+    import pkgutil
+
+    submodules = {m.name for m in pkgutil.iter_modules(pd.__path__)}
+    assert not submodules & set(pd.API)

@@ -279,7 +279,7 @@ def test_closed_loop_speed_responses_agree(preset_params):
     edge) plus the accumulated roundings, ≤ n·(L/2 + u·max|V_q|) per controller
     and the Ki·T_s quantisation (≤ L/2 relative to Ki·T_s) times max|V_q|.
     """
-    from pad_design.plant import sampled_plant_matrices
+    from pad_design.sampled_plant import sampled_plant_matrices
 
     ctl = SpeedController.from_params(preset_params, ki_v_per_rad=36.6929359)
     fpc = ctl.fixed_point(24)

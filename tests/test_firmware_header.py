@@ -230,7 +230,7 @@ def test_crossover_after_quantisation_on_the_tuned_loop(tuned):
     n = 1 + x²/(1 + x²), x = ω_c/ω_p; the sample hold and delay bend it a little).
     """
     from pad_design.loop import DiscreteLoop
-    from pad_design.plant import sampled_plant_matrices
+    from pad_design.sampled_plant import sampled_plant_matrices
 
     inputs = HeaderInputs.from_tuning(tuned, COMMAND)
     # the format among Q12..Q16 that moves Ki*Ts by the most: a visible shift

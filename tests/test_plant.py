@@ -12,14 +12,8 @@ from pad_design.controller import SpeedController
 from pad_design.loop import DiscreteLoop, loop_factor
 from pad_design.model import normal_force_dq, rigid_coefficients
 from pad_design.params import preset
-from pad_design.plant import (
-    asymmetry_stiffness_nm_per_rad,
-    dq_plant,
-    free_ring_plant,
-    operating_point,
-    sampled_plant,
-    sampled_plant_matrices,
-)
+from pad_design.plant import asymmetry_stiffness_nm_per_rad, dq_plant, free_ring_plant
+from pad_design.sampled_plant import operating_point, sampled_plant, sampled_plant_matrices
 
 P = preset()
 TS = P.drive.sample_time_s

@@ -97,7 +97,7 @@ def test_open_loop_needs_about_90vpp_under_rated_load():
 def test_contact_holds_at_vd_10v():
     """Fig. 8 runs vector control at V_d = 10 V without losing contact, under the lever."""
     from pad_design.contact import DEFAULT_CONTACT_MARGIN_N, hold_margins
-    from pad_design.plant import operating_point
+    from pad_design.sampled_plant import operating_point
 
     theta = np.linspace(0, 2 * math.pi / P.motor.gear_ratio, 361)  # one electric period
     assert np.min(normal_force_dq(P, 0.0, theta, 10.0, 0.0)) > 0  # worst axis is the stiffer y

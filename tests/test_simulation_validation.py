@@ -104,7 +104,7 @@ def settling_time(t_s, w, target, band=0.02):
 
 def test_vector_step_follows_the_reference_and_settles_as_tuned():
     from pad_design.loop import DiscreteLoop
-    from pad_design.plant import sampled_plant_matrices
+    from pad_design.sampled_plant import sampled_plant_matrices
     from pad_design.verification import simulate_steps
 
     ctrl, settling_tuned_s = tuned_controller(P, 13.0)

@@ -11,7 +11,7 @@ from scipy.optimize import brentq
 from pad_design.loop import DiscreteLoop
 from pad_design.model import rigid_coefficients
 from pad_design.params import preset
-from pad_design.plant import sampled_plant, sampled_plant_matrices
+from pad_design.sampled_plant import sampled_plant, sampled_plant_matrices
 from pad_design.tuning import bandwidth_for_settling, settling_time_s, tune
 from pad_design.verification import simulate_steps
 

@@ -108,7 +108,7 @@ MUTANTS: tuple[Mutant, ...] = (
     # ---- plant: the sampled engaged plant
     Mutant(
         "plant",
-        P + "plant.py",
+        P + "sampled_plant.py",
         "self.advance = (self.delay + 0.5) if d.angle_compensation",
         "self.advance = (self.delay + 1.0) if d.angle_compensation",
         T_PLANT,
@@ -116,7 +116,7 @@ MUTANTS: tuple[Mutant, ...] = (
     ),
     Mutant(
         "plant",
-        P + "plant.py",
+        P + "sampled_plant.py",
         "self.j_r = m.shaft_inertia_kgm2 + params.load.total_inertia_kgm2",
         "self.j_r = m.shaft_inertia_kgm2",
         T_PLANT,
@@ -124,7 +124,7 @@ MUTANTS: tuple[Mutant, ...] = (
     ),
     Mutant(
         "plant",
-        P + "plant.py",
+        P + "sampled_plant.py",
         "alpha_j = alpha_app + step_app * ((j + 0.5) / m - 0.5)",
         "alpha_j = alpha_app + step_app * (j / m - 0.5)",
         T_PLANT,
@@ -132,7 +132,7 @@ MUTANTS: tuple[Mutant, ...] = (
     ),
     Mutant(
         "plant",
-        P + "plant.py",
+        P + "sampled_plant.py",
         "step = self.k * (theta - theta_prev) if self.compensation",
         "step = (theta - theta_prev) if self.compensation",
         T_PLANT,
@@ -140,7 +140,7 @@ MUTANTS: tuple[Mutant, ...] = (
     ),
     Mutant(
         "plant",
-        P + "plant.py",
+        P + "sampled_plant.py",
         "return params.motor.coulomb_nm * float(np.sign(omega_e_rad_s))",
         "return -params.motor.coulomb_nm * float(np.sign(omega_e_rad_s))",
         T_PLANT,
@@ -164,7 +164,7 @@ MUTANTS: tuple[Mutant, ...] = (
     ),
     Mutant(
         "plant",
-        P + "plant.py",
+        P + "sampled_plant.py",
         "f_n_sum = f_n_sum + (0.5 * f_n if i == n_sub - 1 else f_n)",
         "f_n_sum = f_n_sum + f_n",
         T_PLANT,
@@ -524,8 +524,8 @@ MUTANTS: tuple[Mutant, ...] = (
     Mutant(
         "firmware",
         P + "qformat.py",
-        "integer = int(math.copysign(math.floor(abs(scaled) + 0.5), scaled))",
-        "integer = int(math.floor(scaled + 0.5))",
+        "return np.copysign(np.floor(np.abs(x) + 0.5), x)",
+        "return np.floor(x + 0.5)",
         T_FW,
         "Q rounding half up, not away from zero",
     ),

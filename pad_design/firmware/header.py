@@ -1,5 +1,10 @@
 """The firmware gain header: every constant the C2000 loop needs, with provenance.
 
+About 600 lines: the header's sections are written here in the order the file reads.
+Every loop constant's name, unit and doc comes from one table,
+:data:`pad_design.qformat.LOOP_CONSTANTS` (its float and its Q define); the other
+defines (identity, rate checks, tuning results, encoder layout) are written once, here.
+
 :func:`render_header` turns what the tuning produced (:class:`HeaderInputs`)
 into a C header; :func:`header_json` gives the same numbers as a JSON-ready
 dict; :func:`write_header` writes both atomically.
@@ -34,7 +39,7 @@ from pad_design.controller import SpeedController
 from pad_design.errors import InputError
 from pad_design.io import atomic_write_text
 from pad_design.params import PadParams
-from pad_design.qformat import QValue, c_integer, quantised_constants
+from pad_design.qformat import LOOP_CONSTANTS, QValue, c_integer, quantised_constants
 
 if TYPE_CHECKING:  # annotation only: the tuning layer passes its result in
     from pad_design.tuning import TuningResult
@@ -268,6 +273,11 @@ class _Writer:
         self.lines.append(f"/** {doc} */")
         self.lines.append(f"#define {name} {value}")
 
+    def loop_constant(self, controller: SpeedController, key: str, note: str = "") -> None:
+        """The float define of a loop constant, its name and doc from ``LOOP_CONSTANTS``."""
+        name, unit, doc = LOOP_CONSTANTS[key]
+        self.define(name, format_f32(controller.constants[key]), f"{doc}{note} [{unit}]")
+
     def section(self, title: str) -> None:
         self.lines.extend(["", f"/* ---- {title} " + "-" * max(3, 66 - len(title)) + " */", ""])
 
@@ -435,18 +445,8 @@ def render_header(
         format_f32(c.ki_v_per_rad),
         "continuous integral gain Ki: V_q = Ki * integral(e dt) [V/rad]",
     )
-    w.define(
-        "PAD_KP_V_S_PER_RAD",
-        format_f32(c.kp_v_s_per_rad),
-        "proportional gain Kp"
-        + (" (0: integral-only controller)" if c.kp_v_s_per_rad == 0 else "")
-        + " [V*s/rad]",
-    )
-    w.define(
-        "PAD_KI_TS_V_S_PER_RAD",
-        format_f32(c.constants["ki_ts"]),
-        "per-sample integral gain Ki*Ts, what the loop uses [V*s/rad]",
-    )
+    w.loop_constant(c, "kp")
+    w.loop_constant(c, "ki_ts")
     w.define(
         "PAD_INTEGRATOR_FORM_BACKWARD_EULER",
         "1",
@@ -460,22 +460,14 @@ def render_header(
 
     w.section("voltages and limits")
     circle = c.limit_strategy == "circle"
-    w.define("PAD_VD_V", format_f32(c.constants["vd"]), "d-axis voltage set-point V_d [V]")
-    w.define(
-        "PAD_V_LIMIT_V",
-        format_f32(c.constants["v_limit"]),
-        "amplifier limit per channel, peak; V_x and V_y clipped to +-this [V]",
-    )
-    w.define(
-        "PAD_VQ_LIMIT_V",
-        format_f32(c.constants["vq_limit"]),
-        "|V_q| limit: "
-        + (
-            "sqrt(V_LIMIT^2 - V_D^2), so |V| <= V_LIMIT"
-            if circle
-            else "V_LIMIT (each channel then clips)"
-        )
-        + " [V]",
+    w.loop_constant(c, "vd")
+    w.loop_constant(c, "v_limit")
+    w.loop_constant(
+        c,
+        "vq_limit",
+        "; sqrt(V_LIMIT^2 - V_D^2), so |V| <= V_LIMIT"
+        if circle
+        else "; V_LIMIT (each channel then clips)",
     )
     w.define(
         "PAD_INTEGRATOR_LIMIT_V",
@@ -504,17 +496,8 @@ def render_header(
         f"{c.counts_per_rev}L",
         "encoder counts per shaft revolution after quadrature decoding (CPR)",
     )
-    w.define(
-        "PAD_SPEED_SCALE_RAD_S_PER_COUNT",
-        format_f32(c.constants["speed_scale"]),
-        "2*pi/(CPR*Ts): Omega_meas = (int32 count difference) * this [rad/s per count]",
-    )
-    w.define(
-        "PAD_ANGLE_SCALE_RAD_PER_COUNT",
-        format_f32(c.constants["angle_scale"]),
-        "2*pi/CPR: alpha = (((counts mod CPR)*k) mod CPR) * this, integer first "
-        "(CPR/k is not an integer) [rad per count]",
-    )
+    w.loop_constant(c, "speed_scale")
+    w.loop_constant(c, "angle_scale")
     w.define(
         "PAD_OUTPUT_UPDATES",
         f"{c.output_updates}L",
@@ -531,22 +514,13 @@ def render_header(
         "1" if c.angle_compensation else "0",
         "1: output angle advanced by Omega_meas*k*(delay + 1/2)*Ts",
     )
-    w.define(
-        "PAD_ANGLE_ADVANCE_S",
-        format_f32(c.constants["advance_s"]),
-        "k*(delay + 1/2)*Ts, or 0 without compensation: advance = Omega_meas * this [s]",
-    )
+    w.loop_constant(c, "advance_s")
     w.define(
         "PAD_ANGLE_ADVANCE_LIMIT_RAD",
         format_f32(np.float32(math.pi)),
         "the angle advance is clamped to +-this (float32 pi) [rad]",
     )
-    w.define(
-        "PAD_ANGLE_OFFSET_RAD",
-        format_f32(c.constants["angle_offset"]),
-        "k*pi/CPR: half a count of electric angle, added after the advance: the count "
-        "floor(theta*CPR/2pi) reads theta half a count low on average [rad]",
-    )
+    w.loop_constant(c, "angle_offset")
 
     fx = s.get("fixed_point")
     if fx is not None:

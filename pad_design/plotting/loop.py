@@ -15,7 +15,7 @@ import numpy as np
 
 from pad_design.io import save_figure
 from pad_design.loop import DiscreteLoop
-from pad_design.plant import sampled_plant_matrices
+from pad_design.sampled_plant import sampled_plant_matrices
 from pad_design.verification import (
     LOAD_STEP_NM,
     SETTLING_BAND,

@@ -1,5 +1,8 @@
 """Compiled (numba) physics and RK4 kernel of the simulator: the one implementation.
 
+One module (about 570 lines) on purpose: numba resolves calls between jitted functions
+through one namespace, and the on-disk cache is keyed on this file's source.
+
 Nothing here is retyped: the engaged rigid model (13) with its normal force
 (13a) and tooth force, the free ring and the transform (12) are the generated
 functions of :mod:`pad_design._equations` compiled with ``numba.njit``; the load

@@ -21,7 +21,7 @@ __all__ = ["MapPoint", "OperatingPoint", "PulloutMap", "pullout_map"]
 
 @dataclass(frozen=True)
 class OperatingPoint:
-    """One map point: mode, voltage (open: amplitude; vector: V_d), electric frequency, load."""
+    """One map point: mode, voltage (V peak; open: the amplitude, vector: V_d), f_e, load."""
 
     mode: str
     voltage_v: float
@@ -56,7 +56,7 @@ class PulloutMap(list):
         return [
             {
                 "mode": m.point.mode,
-                "voltage_v": m.point.voltage_v,
+                "voltage_peak_v": m.point.voltage_v,
                 "frequency_hz": m.point.frequency_hz,
                 "load": m.point.load_label,
                 **m.report.to_dict(),
@@ -82,7 +82,7 @@ class PulloutMap(list):
 
         curves = [
             (
-                f"{m.point.mode} {2 * m.point.voltage_v:g}Vpp {m.point.frequency_hz:g}Hz",
+                f"{m.point.mode} {m.point.voltage_v:g} V pk, {m.point.frequency_hz:g} Hz",
                 m.theta_rad,
                 m.delta_alpha_rad - m.delta_alpha_rad[0]
                 if m.point.mode == "open"

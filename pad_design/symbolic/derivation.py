@@ -1,5 +1,7 @@
 """Symbolic derivation of the PAD model from its Lagrangian, eqs. (3)–(13).
 
+One derivation, one module (about 390 lines): each step feeds the next.
+
 This module is the single source of truth for the motor's equations. It
 derives them with sympy by a direct Euler–Lagrange procedure with Lagrange
 multipliers for the constraints (4) and a Rayleigh dissipation function (5),

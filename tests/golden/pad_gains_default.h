@@ -30,7 +30,7 @@
 /** number format of the loop constants */
 #define PAD_GAINS_FORMAT "float"
 /** CRC-32 (zlib) of this file without this line; report it over telemetry */
-#define PAD_GAINS_CRC32 0x488A2A60UL
+#define PAD_GAINS_CRC32 0x0BD1FC81UL
 
 /* ---- loop rate, and the firmware's own (build fails on a mismatch) ----- */
 
@@ -70,9 +70,9 @@
 
 /** continuous integral gain Ki: V_q = Ki * integral(e dt) [V/rad] */
 #define PAD_KI_V_PER_RAD 35.212822f
-/** proportional gain Kp (0: integral-only controller) [V*s/rad] */
+/** proportional gain Kp: V_q = Kp*e + I (0 for the integral-only controller) [V*s/rad] */
 #define PAD_KP_V_S_PER_RAD 0.0f
-/** per-sample integral gain Ki*Ts, what the loop uses [V*s/rad] */
+/** per-sample integral gain Ki*Ts, what the loop uses: I[n] = I[n-1] + Ki*Ts*e[n] [V*s/rad] */
 #define PAD_KI_TS_V_S_PER_RAD 0.00880320463f
 /** integrator form: backward Euler, I[n] = I[n-1] + Ki*Ts*e[n], C(z) = Kp + Ki*Ts*z/(z-1) */
 #define PAD_INTEGRATOR_FORM_BACKWARD_EULER 1
@@ -81,11 +81,11 @@
 
 /* ---- voltages and limits ----------------------------------------------- */
 
-/** d-axis voltage set-point V_d [V] */
+/** d-axis voltage set-point V_d (peak) [V] */
 #define PAD_VD_V 10.0f
 /** amplifier limit per channel, peak; V_x and V_y clipped to +-this [V] */
 #define PAD_V_LIMIT_V 50.0f
-/** |V_q| limit: sqrt(V_LIMIT^2 - V_D^2), so |V| <= V_LIMIT [V] */
+/** limit of |V_q|, also the integrator clamp: I in [-lim - Kp*e, lim - Kp*e]; sqrt(V_LIMIT^2 - V_D^2), so |V| <= V_LIMIT [V] */
 #define PAD_VQ_LIMIT_V 48.9897957f
 /** integrator clamp (with Kp = 0 the integrator is V_q itself) [V] */
 #define PAD_INTEGRATOR_LIMIT_V PAD_VQ_LIMIT_V
