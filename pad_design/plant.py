@@ -83,7 +83,7 @@ def dq_plant(params: PadParams, omega_e_rad_s: float = 0.0) -> control.StateSpac
 
     The linearisation of the derived rigid model (13) with an ideal modulator
     (the applied dq voltage is the commanded one); the sample hold is in
-    :func:`sampled_plant`.
+    :func:`~pad_design.sampled_plant.sampled_plant`.
 
     Parameters
     ----------

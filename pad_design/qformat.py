@@ -161,8 +161,8 @@ LOOP_CONSTANTS: dict[str, tuple[str, str, str]] = {
         "floor(theta*CPR/2pi) reads theta half a count low on average",
     ),
 }
-"""The loop constants, one table: ``SpeedController.constants`` key -> (C name, unit,
-doc). The header's float and Q defines are written from it."""
+"""The loop constants in one table, ``SpeedController.constants`` key -> (C name, unit,
+doc); the header's float and Q defines are written from it."""
 
 
 def quantised_constants(controller: Any, q_bits: int) -> dict[str, QValue]:

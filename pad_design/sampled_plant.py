@@ -402,7 +402,7 @@ def sampled_plant(
     Returns
     -------
     control.StateSpace
-        Discrete, with the named inputs and outputs of :func:`dq_plant` and the
+        Discrete, with the named inputs and outputs of :func:`~pad_design.plant.dq_plant` and the
         states of :attr:`SampledPlant.state_names`. At standstill with V_d = 0
         its v_q → θ path is ``c2d(dq_plant, T_s, 'zoh')`` times z^(−d).
     """

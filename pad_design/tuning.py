@@ -373,6 +373,14 @@ def tune(
         For a bandwidth ≤ 0, an unknown controller or a bad speed grid.
     InfeasibleError
         For a bandwidth above f_s/10 (the message gives the largest feasible one).
+
+    Examples
+    --------
+    >>> import pad_design as pd
+    >>> result = pd.tune(pd.preset(), bandwidth_hz=13.0)
+    >>> result.passed, round(result.crossover_hz, 1)
+    (True, 13.0)
+    >>> print(result.table())  # doctest: +SKIP
     """
     speeds = _check_speeds(params, speeds_hz)
     criteria = criteria or Criteria()

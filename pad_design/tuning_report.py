@@ -7,15 +7,16 @@ Non-finite numbers are ``null`` in JSON (:func:`pad_design.io.json_number`).
 from __future__ import annotations
 
 import math
-from typing import TYPE_CHECKING, Any
+from typing import Any
 
 from pad_design import __version__
 from pad_design.contact import ContactPoint
 from pad_design.io import json_number as _num
 from pad_design.verification import SpeedPoint
 
-if TYPE_CHECKING:
-    from pad_design.tuning import TuningResult
+#: a :class:`pad_design.tuning.TuningResult` (not imported: the tuning layer imports
+#: this module, never the reverse)
+TuningResult = Any
 
 __all__ = ["report_json", "report_table"]
 

@@ -1,9 +1,9 @@
 """The layers of CONTRIBUTING.md, checked on the source: no import runs back up.
 
 Every ``import`` of a ``pad_design`` module is read from the syntax tree, at module
-level or inside a function (a lazy import is still a dependency; only the imports
-under ``if TYPE_CHECKING:`` are annotations and do not count). A module may import
-its own layer or a lower one, and the graph has no cycle.
+level, inside a function (a lazy import is still a dependency) or under
+``if TYPE_CHECKING:`` (an annotation is one too). A module may import its own layer
+or a lower one, and the graph has no cycle.
 """
 
 import ast
@@ -59,25 +59,13 @@ def _resolve(name: str) -> str | None:
     return name or None
 
 
-def _type_checking_lines(tree: ast.AST) -> set[int]:
-    lines = set()
-    for node in ast.walk(tree):
-        if isinstance(node, ast.If) and "TYPE_CHECKING" in ast.unparse(node.test):
-            for sub in node.body:
-                lines.update(range(sub.lineno, (sub.end_lineno or sub.lineno) + 1))
-    return lines
-
-
 def imports(module: str) -> set[str]:
-    """The pad_design modules ``module`` imports (lazily or not; annotations excluded)."""
+    """The pad_design modules ``module`` imports (at import time, lazily or for annotations)."""
     path = MODULES[module]
     tree = ast.parse(path.read_text(encoding="utf-8"))
-    skip = _type_checking_lines(tree)
     package = module if path.name == "__init__.py" else module.rpartition(".")[0]
     out = set()
     for node in ast.walk(tree):
-        if getattr(node, "lineno", None) in skip:
-            continue
         names: list[str] = []
         if isinstance(node, ast.Import):
             names = [a.name for a in node.names]

@@ -78,3 +78,25 @@ def test_no_facade_name_is_shadowed_by_a_submodule():
 
     submodules = {m.name for m in pkgutil.iter_modules(pd.__path__)}
     assert not submodules & set(pd.API)
+
+
+@pytest.mark.parametrize(
+    "qualname",
+    [
+        "pad_design.tuning.tune",
+        "pad_design.simulation.integrate.simulate",
+        "pad_design.simulation.sweep.pullout_map",
+    ],
+)
+def test_the_examples_in_the_docstrings_run(qualname):
+    """The numpydoc Examples of the main entry points, run as doctests."""
+    import doctest
+
+    module_name, _, name = qualname.rpartition(".")
+    fn = getattr(importlib.import_module(module_name), name)
+    finder = doctest.DocTestFinder(recurse=False)
+    (test,) = finder.find(fn, name, globs={})
+    assert test.examples  # there are examples
+    runner = doctest.DocTestRunner(optionflags=doctest.ELLIPSIS)
+    result = runner.run(test, out=lambda s: None)
+    assert result.failed == 0, f"{result.failed} example(s) of {qualname} failed"

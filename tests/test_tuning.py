@@ -231,3 +231,27 @@ def test_a_load_beyond_the_voltage_limit_fails_naming_the_speed():
     assert any("exceeds the V_q limit" in f and "at 300 Hz electric" in f for f in r.failures)
     light = P.replace(load={"torque_nm": -5e-3})
     assert all(p.steady_ok for p in tune(light, 13.0, speeds_hz=(0.0, 300.0)).points)
+
+
+def test_the_tutorials_rig_fails_as_it_says_and_passes_as_it_says(tmp_path):
+    """docs/tutorial.md's two my_rig.toml files, read from the page and tuned as it says."""
+    import pathlib
+    import re
+
+    from pad_design.params import load_params
+
+    page = (pathlib.Path(__file__).resolve().parents[1] / "docs" / "tutorial.md").read_text()
+    first, second = re.findall(r"```toml\n(.*?)```", page, flags=re.S)
+    (tmp_path / "a.toml").write_text(first)
+    (tmp_path / "b.toml").write_text(second)
+    failing = tune(load_params(tmp_path / "a.toml"), 13.0)
+    assert not failing.passed
+    assert not any(p.stable for p in failing.points)  # I-only with the lever: unstable
+    assert all(-1.0 < p.margins.pm_deg < 0.0 for p in failing.points)  # PM ≈ −0.3°
+    at_500 = next(c for c in failing.contact if c.f_e_hz == 500.0)
+    assert at_500.vd_min_v == pytest.approx(26.9, abs=0.05)  # the page's figure
+    assert at_500.vq_load_v == pytest.approx(51.0, abs=0.6)
+    assert not at_500.passed
+    passing = tune(load_params(tmp_path / "b.toml"), 13.0, controller="pi")
+    assert passing.passed and passing.controller.vd_v == 28.0
+    assert max(c.vd_min_v for c in passing.contact) < 28.0

@@ -9,15 +9,16 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass, field
-from typing import TYPE_CHECKING
+from typing import Any
 
 import numpy as np
 
 from pad_design.controller.float_step import SINCOS_F32_CONSTANTS
 from pad_design.qformat import INT32_MAX, INT32_MIN, round_half_away
 
-if TYPE_CHECKING:
-    from pad_design.controller.speed_controller import SpeedController
+#: a :class:`pad_design.controller.SpeedController` (not imported: speed_controller
+#: imports this module, never the reverse)
+SpeedController = Any
 
 __all__ = [
     "FixedPointController",

@@ -28,7 +28,9 @@ from pad_design.verification import (
 if TYPE_CHECKING:
     from matplotlib.axes import Axes
 
-    from pad_design.tuning import TuningResult
+#: a :class:`pad_design.tuning.TuningResult` (not imported: the tuning layer imports
+#: this module, never the reverse)
+TuningResult = Any
 
 __all__ = ["plot_bode", "plot_nyquist", "plot_steps", "write_plots"]
 

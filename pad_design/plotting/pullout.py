@@ -17,7 +17,9 @@ import numpy as np
 if TYPE_CHECKING:
     from matplotlib.axes import Axes
 
-    from pad_design.simulation.integrate import SimulationResult
+#: a :class:`pad_design.simulation.integrate.SimulationResult` (not imported: the
+#: simulation layer imports this module, never the reverse)
+SimulationResult = Any
 
 __all__ = ["plot_delta_alpha_vs_angle", "plot_run", "plot_stall_map"]
 

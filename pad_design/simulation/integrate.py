@@ -194,6 +194,18 @@ def simulate(
     Returns
     -------
     SimulationResult
+
+    Examples
+    --------
+    Vector control at 17 rad/s on the preset, half a second:
+
+    >>> import pad_design as pd
+    >>> p = pd.preset()
+    >>> controller = pd.tune(p, bandwidth_hz=13.0).controller
+    >>> run = pd.simulate(pd.PadModel(p), pd.VectorDrive(controller, 17.0), 0.5)
+    >>> pd.pullout_report(run).passed
+    True
+    >>> run.plot()  # doctest: +SKIP
     """
     if not (math.isfinite(duration_s) and duration_s > 0):
         raise InputError(f"duration = {duration_s!r} s; it must be > 0")

@@ -115,7 +115,24 @@ def pullout_map(
     ``controller`` is a function ``vd_v -> SpeedController`` for vector mode.
     ``progress``, when given, is called with the fraction done (0 to 1) as the
     batches advance (the CLI drives a tqdm bar with it; the library prints nothing);
-    ``on_start`` is passed to the first batch's :func:`~pad_design.simulation.integrate.simulate`.
+    ``on_start`` is passed to the first batch's
+    :func:`~pad_design.simulation.integrate.simulate`.
+
+    Examples
+    --------
+    Open loop under the paper's lever (30 g at 5 cm, hanging at θ = 0) at 40 and
+    100 Vpp, 100 Hz electric: the first stalls, the second carries it:
+
+    >>> import math
+    >>> import pad_design as pd
+    >>> p = pd.preset()
+    >>> hanging = {"lever_mass_kg": 0.03, "lever_length_m": 0.05}
+    >>> hanging["lever_zero_angle_rad"] = math.pi / 2
+    >>> lever = p.replace(load=hanging).load
+    >>> points = pd.pullout_map(p, [20.0, 50.0], [100.0], [("lever", lever)], duration_s=0.3)
+    >>> [m.report.passed for m in points]
+    [False, True]
+    >>> points.plot_stall_map()  # doctest: +SKIP
     """
     points = [
         OperatingPoint(m, float(v), float(f), ld, lab)
