@@ -211,14 +211,27 @@ class ContactPoint:
     margin_n: float
 
     @property
+    def carries_load(self) -> bool:
+        """The V_q the design load needs is within the controller's V_q limit."""
+        return bool(abs(self.vq_load_v) <= self.vq_limit_v)
+
+    @property
     def passed(self) -> bool:
-        """The set V_d keeps the engagement margin under the design load."""
-        return bool(self.margin_load_n >= self.margin_n)
+        """The drive carries the design load and the set V_d keeps the engagement margin."""
+        return self.carries_load and bool(self.margin_load_n >= self.margin_n)
 
     def failure(self) -> str | None:
-        """One line naming speed and load when the set V_d is below the smallest V_d."""
+        """One line naming speed and load when the drive cannot carry the design load, or
+        the set V_d is below the smallest V_d."""
         if self.passed:
             return None
+        if not self.carries_load:
+            return (
+                f"load: {self.load_torque_nm * 1e3:.3g} mN·m at {self.f_e_hz:g} Hz electric "
+                f"needs V_q {self.vq_load_v:.3g} V, above the V_q limit {self.vq_limit_v:.3g} V: "
+                "the drive cannot carry it (less speed or load, a higher voltage limit, or a "
+                "lower V_d with circle limiting)"
+            )
         need = (
             "no V_d within the limit"
             if math.isinf(self.vd_min_v)

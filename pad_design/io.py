@@ -6,6 +6,7 @@ from __future__ import annotations
 import contextlib
 import math
 import os
+import stat
 import tempfile
 from collections.abc import Iterator
 from pathlib import Path
@@ -19,6 +20,7 @@ __all__ = [
     "atomic_write_text",
     "check_writable",
     "json_number",
+    "output_path",
     "save_figure",
 ]
 
@@ -28,22 +30,47 @@ def json_number(x: float | None) -> float | None:
     return float(x) if x is not None and math.isfinite(x) else None
 
 
+def output_path(path: str | os.PathLike[str], what: str = "output") -> Path:
+    """The file an output to ``path`` writes: a symlink's target, never a special file.
+
+    A regular file (or a new name) is written in place; a symlink is written through
+    to its target (the link stays a link); a device, FIFO, socket or directory is
+    refused, since renaming a file over it would destroy it.
+
+    Raises
+    ------
+    InputError
+        For a path that is not, and does not lead to, a regular file or a new name.
+    """
+    target = Path(os.path.realpath(path))
+    if target.exists() and not target.is_file():
+        kind = (
+            "a directory"
+            if target.is_dir()
+            else "a FIFO"
+            if stat.S_ISFIFO(target.stat().st_mode)
+            else "a socket"
+            if stat.S_ISSOCK(target.stat().st_mode)
+            else "a device"
+        )
+        raise InputError(f"{what}: {str(path)!r} is {kind}, not a regular file; give a file name")
+    return target
+
+
 def check_writable(path: str | os.PathLike[str], what: str = "output") -> None:
     """Raise :class:`~pad_design.errors.InputError` now if ``path`` could not be written later.
 
     Commands call this for every output before doing any work, so that a bad
     path never costs a run or leaves some outputs written and others not.
     """
-    target = Path(path)
-    directory = target.parent if str(target.parent) else Path(".")
+    target = output_path(path, what)
+    directory = target.parent
     if not directory.is_dir():
         raise InputError(
-            f"{what}: cannot write {str(target)!r}: directory {str(directory)!r} does not exist"
+            f"{what}: cannot write {str(path)!r}: directory {str(directory)!r} does not exist"
         )
-    if target.is_dir():
-        raise InputError(f"{what}: cannot write {str(target)!r}: it is a directory")
     if not os.access(directory, os.W_OK | os.X_OK):
-        raise InputError(f"{what}: cannot write {str(target)!r}: directory is not writable")
+        raise InputError(f"{what}: cannot write {str(path)!r}: directory is not writable")
 
 
 @contextlib.contextmanager
@@ -53,8 +80,8 @@ def atomic_open(path: str | os.PathLike[str], mode: str = "w") -> Iterator[IO]:
     If the body raises, the temporary file is removed and ``path`` is untouched.
     An operating-system error becomes an :class:`~pad_design.errors.InputError` naming the path.
     """
-    target = Path(path)
-    check_writable(target)
+    check_writable(path)
+    target = output_path(path)  # through a symlink to its target, in the target's directory
     try:
         fd, tmp = tempfile.mkstemp(prefix=f".{target.name}.", suffix=".tmp", dir=target.parent)
     except OSError as exc:

@@ -27,7 +27,7 @@ from pathlib import Path
 from typing import Any
 
 from pad_design.errors import ParameterError
-from pad_design.units import InputError, allowed_units, parse_quantity
+from pad_design.units import InputError, allowed_units, parse_quantity, si_unit
 
 __all__ = [
     "Drive",
@@ -40,6 +40,8 @@ __all__ = [
 ]
 
 STANDARD_GRAVITY_M_S2 = 9.80665
+#: a parameter file larger than this is refused (the preset is a few KiB)
+MAX_PARAMS_BYTES = 256 * 1024
 
 
 def _q(
@@ -69,6 +71,9 @@ def _flag(doc: str) -> Any:
 @dataclass(frozen=True)
 class Motor:
     """Electromechanical parameters of the PAD (symbols of the paper in brackets)."""
+
+    def __post_init__(self) -> None:
+        _validate_section("motor", self)
 
     gear_ratio: float = _q(
         "dimensionless",
@@ -138,10 +143,15 @@ class Motor:
 class Drive:
     """Amplifier, sampling and sensor parameters of the drive electronics."""
 
+    def __post_init__(self) -> None:
+        _validate_section("drive", self)
+
     voltage_limit_v: float = _q(
         "voltage", 0.0, 10_000.0, "amplifier limit per channel, peak (100 Vpp → 50 V)"
     )
-    sample_rate_hz: float = _q("frequency", 0.0, 1e7, "control loop sample rate f_s")
+    sample_rate_hz: float = _q(
+        "frequency", 100.0, 1e7, "control loop sample rate f_s (100 Hz to 10 MHz)", lo_open=False
+    )
     delay_samples: int = _q(
         "counts",
         0,
@@ -199,6 +209,9 @@ class Load:
     lever is horizontal); its inertia m L² adds to the shaft's.
     """
 
+    def __post_init__(self) -> None:
+        _validate_section("load", self)
+
     torque_nm: float = _q(
         "torque",
         -1.0,
@@ -237,6 +250,16 @@ class Load:
 class PadParams:
     """Motor, drive and load together, with the name of the set they came from."""
 
+    def __post_init__(self) -> None:
+        for section, cls in (("motor", Motor), ("drive", Drive), ("load", Load)):
+            if not isinstance(getattr(self, section), cls):
+                raise ParameterError(
+                    f"{section} must be a {cls.__name__}, got {getattr(self, section)!r}"
+                )
+        if not isinstance(self.name, str):
+            raise ParameterError(f"name must be a string, got {self.name!r}")
+        _validate_cross(self)
+
     motor: Motor
     drive: Drive
     load: Load
@@ -253,19 +276,33 @@ class PadParams:
             if key == "name":
                 updates[key] = value
                 continue
+            if key not in _SECTIONS:
+                raise ParameterError(
+                    f"replace: unknown section {key!r}; allowed: motor, drive, load, name"
+                )
             current = getattr(self, key)
             if isinstance(value, dict):
                 specs = field_specs(key)
+                parsed = {}
                 for name, v in value.items():
                     if name not in specs:
-                        raise ParameterError(f"{key}: unknown field {name!r}")
-                    if "dimension" in specs[name]:
-                        _checked(f"{key}.{name}", v, float(v), specs[name])
-                value = replace(current, **value)
+                        raise ParameterError(
+                            f"{key}: unknown field {name!r}; allowed: {', '.join(specs)}"
+                        )
+                    # SI numbers as they are; strings with units as in a TOML file
+                    parsed[name] = (
+                        _parse_entry(key, name, v, specs[name])
+                        if isinstance(v, str) and "dimension" in specs[name]
+                        else v
+                    )
+                value = replace(current, **parsed)  # __post_init__ validates every field
+            elif not isinstance(value, _SECTIONS[key]):
+                raise ParameterError(
+                    f"replace: {key} must be a dict of fields or a {_SECTIONS[key].__name__}, "
+                    f"got {type(value).__name__}"
+                )
             updates[key] = value
-        new = replace(self, **updates)
-        _validate_cross(new)
-        return new
+        return replace(self, **updates)
 
     def to_dict(self) -> dict[str, dict[str, Any]]:
         """The parameter values as plain SI numbers, keyed by section and field."""
@@ -337,6 +374,25 @@ def _checked(where: str, raw: Any, value: float, spec: dict[str, Any]) -> float 
             raise ParameterError(f"{where} = {raw!r} must be a whole number")
         return int(value)
     return value
+
+
+def _validate_section(section: str, obj: Any) -> None:
+    """Every field of a section against its spec: the same ranges as the TOML loader."""
+    for f in fields(obj):
+        spec, value, where = f.metadata, getattr(obj, f.name), f"{section}.{f.name}"
+        if "choices" in spec:
+            if value not in spec["choices"]:
+                raise ParameterError(f"{where}: {value!r} is not one of {list(spec['choices'])}")
+        elif "boolean" in spec:
+            if not isinstance(value, bool):
+                raise ParameterError(f"{where}: expected true or false, got {value!r}")
+        elif "dimension" in spec:
+            if isinstance(value, bool) or not isinstance(value, (int, float)):
+                raise ParameterError(
+                    f"{where}: expected a number in SI ({si_unit(spec['dimension']) or 'no unit'})"
+                    f", got {value!r}"
+                )
+            _checked(where, value, float(value), spec)
 
 
 def _validate_cross(p: PadParams) -> None:
@@ -420,7 +476,16 @@ def load_params(path: str | Path | None = None) -> PadParams:
     """
     if path is None:
         return preset()
+    if not isinstance(path, (str, Path)):
+        raise ParameterError(f"parameter file must be a path, got {type(path).__name__}")
     p = Path(path)
+    if p.exists() and not p.is_file():
+        raise ParameterError(f"parameter file {str(p)!r} is not a regular file")
+    if p.is_file() and p.stat().st_size > MAX_PARAMS_BYTES:
+        raise ParameterError(
+            f"parameter file {str(p)!r} is {p.stat().st_size} bytes; a parameter file is at most "
+            f"{MAX_PARAMS_BYTES // 1024} KiB"
+        )
     try:
         text = p.read_text("utf-8")
     except FileNotFoundError:
@@ -431,6 +496,10 @@ def load_params(path: str | Path | None = None) -> PadParams:
         data = tomllib.loads(text)
     except tomllib.TOMLDecodeError as exc:
         raise ParameterError(f"{p.name}: not valid TOML ({exc})") from None
+    except RecursionError:
+        raise ParameterError(
+            f"{p.name}: tables nested too deeply to be a parameter file"
+        ) from None
     base_name = data.get("base", "pad7344")
     if base_name == "none":
         base = None

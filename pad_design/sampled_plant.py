@@ -259,8 +259,13 @@ def operating_point(
         cols = np.column_stack([x, x + np.array([scale[0], 0]), x + np.array([0, scale[1]])])
         r = residual(cols)
         jac = (r[:, 1:] - r[:, :1]) / scale
-        dx = np.linalg.solve(jac, -r[:, 0])
+        try:
+            dx = np.linalg.solve(jac, -r[:, 0])
+        except np.linalg.LinAlgError:  # V_q has no effect on the orbit (e.g. N ≈ 0)
+            dx = np.full(2, np.nan)
         x = x + dx
+        if not np.all(np.isfinite(x)):
+            break
         if abs(dx[0]) < 1e-10 * max(1.0, abs(x[0])) and abs(dx[1]) < 1e-12 * max(1.0, abs(x[1])):
             break
     if not np.all(np.isfinite(x)):

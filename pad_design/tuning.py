@@ -40,6 +40,7 @@ from pad_design.model import RigidCoefficients, rigid_coefficients
 from pad_design.params import PadParams
 from pad_design.plant import asymmetry_stiffness_nm_per_rad
 from pad_design.sampled_plant import sampled_plant_matrices
+from pad_design.units import as_real
 from pad_design.verification import (
     DEFAULT_SPEEDS_HZ,
     SETTLING_BAND,
@@ -65,6 +66,8 @@ __all__ = [
 CONTROLLERS = {"i": "integral", "pi": "PI (Kp/Ki = J/B)"}
 #: the largest crossover accepted, as a fraction of the sample rate
 BANDWIDTH_CAP_FRACTION = 0.1
+#: the largest verification grid (each speed costs a period-map linearisation)
+MAX_GRID_SPEEDS = 200
 
 
 def max_bandwidth_hz(params: PadParams) -> float:
@@ -81,7 +84,7 @@ def _check_bandwidth(params: PadParams, bandwidth_hz: float) -> None:
         )
     if bandwidth_hz > cap:
         raise InfeasibleError(
-            f"bandwidth {bandwidth_hz:g} Hz is above f_s/10 = {cap:g} Hz at "
+            f"bandwidth {bandwidth_hz:.10g} Hz is above f_s/10 = {cap:.10g} Hz at "
             f"f_s = {params.drive.sample_rate_hz:g} Hz; the largest feasible "
             f"bandwidth is {cap:g} Hz"
         )
@@ -107,8 +110,9 @@ def design_controller(
     -------
     SpeedController
     """
-    if controller not in CONTROLLERS:
+    if not isinstance(controller, str) or controller not in CONTROLLERS:
         raise InputError(f"controller {controller!r} is not one of {', '.join(CONTROLLERS)}")
+    bandwidth_hz = as_real(bandwidth_hz, "bandwidth_hz")
     _check_bandwidth(params, bandwidth_hz)
     rc = rigid_coefficients(params)
     ratio_s = rc.inertia_kgm2 / rc.damping_nms if controller == "pi" else 0.0
@@ -259,7 +263,8 @@ class TuningResult:
             return -math.inf
         c, m = self.criteria, p.margins
         gm_db = m.gm_db if math.isfinite(m.gm_db) else math.inf
-        return min(m.pm_deg / c.pm_min_deg - 1, gm_db / c.gm_min_db - 1, c.ms_max / m.ms - 1)
+        gm_slack = gm_db / c.gm_min_db - 1 if c.gm_min_db > 0 else (gm_db >= 0) - 1.0
+        return min(m.pm_deg / c.pm_min_deg - 1, gm_slack, c.ms_max / m.ms - 1)
 
     @property
     def worst(self) -> SpeedPoint:
@@ -308,20 +313,32 @@ class TuningResult:
 
 
 def _check_speeds(params: PadParams, speeds_hz: Sequence[float]) -> tuple[float, ...]:
-    speeds = tuple(float(s) for s in speeds_hz)
+    if isinstance(speeds_hz, (str, bytes)) or not hasattr(speeds_hz, "__len__"):
+        raise InputError(
+            f"speeds_hz must be a sequence of electric speeds (Hz), got {speeds_hz!r}"
+        )
+    if len(speeds_hz) > MAX_GRID_SPEEDS:
+        raise InputError(
+            f"the speed grid has {len(speeds_hz)} speeds; at most {MAX_GRID_SPEEDS} "
+            "(each costs a period-map linearisation and a margin search)"
+        )
+    speeds = tuple(as_real(s, "speed in the grid (Hz)") for s in speeds_hz)
     nyquist_hz = 0.5 * params.drive.sample_rate_hz
     if not speeds:
         raise InputError("the speed grid is empty; give at least one electric speed ≥ 0 Hz")
     for s in speeds:
-        if not (math.isfinite(s) and 0 <= s <= nyquist_hz):
+        if not 0 <= s <= nyquist_hz:
             raise InputError(
-                f"speed {s:g} Hz in the grid must be ≥ 0 and at most f_s/2 = {nyquist_hz:g} Hz "
-                "electric (the sampled loop cannot follow a faster electric angle)"
+                f"speed {s:.10g} Hz in the grid must be ≥ 0 and at most f_s/2 = "
+                f"{nyquist_hz:.10g} Hz electric (the sampled loop cannot follow a faster "
+                "electric angle)"
             )
     return speeds
 
 
 def _check_criteria(criteria: Criteria) -> None:
+    for name in ("pm_min_deg", "gm_min_db", "ms_max"):
+        as_real(getattr(criteria, name), f"criteria.{name}")
     if not 0 < criteria.pm_min_deg < 180:
         raise InputError(f"phase margin {criteria.pm_min_deg:g}° must be in (0°, 180°)")
     if not (math.isfinite(criteria.gm_min_db) and criteria.gm_min_db >= 0):
@@ -382,11 +399,21 @@ def tune(
     (True, 13.0)
     >>> print(result.table())  # doctest: +SKIP
     """
+    if not isinstance(params, PadParams):
+        raise InputError(f"params must be a PadParams (pad_design.preset()), got {params!r}")
+    bandwidth_hz = as_real(bandwidth_hz, "bandwidth_hz")
+    design_speed_hz = as_real(
+        design_speed_hz,
+        "design_speed_hz (electric Hz)",
+        lo=0.0,
+        hi=0.5 * params.drive.sample_rate_hz,
+    )
+    contact_margin_n = as_real(contact_margin_n, "contact_margin_n (N)", lo=0.0)
     speeds = _check_speeds(params, speeds_hz)
     criteria = criteria or Criteria()
+    if not isinstance(criteria, Criteria):
+        raise InputError(f"criteria must be a Criteria, got {criteria!r}")
     _check_criteria(criteria)
-    if not (math.isfinite(contact_margin_n) and contact_margin_n >= 0):
-        raise InputError(f"contact margin {contact_margin_n:g} N must be finite and ≥ 0 N")
     ctrl = design_controller(params, bandwidth_hz, controller, design_speed_hz)
     margins_at_design = design_margins(params, ctrl, design_speed_hz)
     points = verify(params, ctrl, speeds, criteria)

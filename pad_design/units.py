@@ -13,19 +13,24 @@ from __future__ import annotations
 
 import math
 import re
+from typing import Any
 
 from pad_design.errors import InputError
 
-__all__ = ["DIMENSIONS", "format_quantity", "parse_quantity"]
+__all__ = ["DIMENSIONS", "as_real", "format_quantity", "parse_quantity"]
 
 _TWO_PI = 2.0 * math.pi
 
-#: each dimension with its unit spellings (normalised) and their factors to SI
+#: each dimension with its unit spellings and their factors to SI. Spellings are
+#: case-sensitive where an SI prefix makes case matter (m milli / M mega, n nano / N
+#: newton, p pico); the others are also read in any case (``hz``, ``RPM``, ``vpp``).
+#: Symbols are normalised first: ``·``, ``*`` and spaces dropped, ``µ`` → ``u``, ``²`` → ``2``.
 DIMENSIONS: dict[str, dict[str, float]] = {
     "frequency": {  # SI: Hz (cycles per second)
-        "hz": 1.0,
-        "khz": 1e3,
-        "mhz": 1e6,
+        "Hz": 1.0,
+        "kHz": 1e3,
+        "MHz": 1e6,
+        "mHz": 1e-3,
         "rad/s": 1.0 / _TWO_PI,
     },
     "angular_speed": {  # SI: rad/s
@@ -37,17 +42,17 @@ DIMENSIONS: dict[str, dict[str, float]] = {
         "deg/s": math.pi / 180.0,
     },
     "voltage": {  # SI: V peak
-        "v": 1.0,
-        "vpk": 1.0,
-        "vpp": 0.5,
-        "vpk-pk": 0.5,
-        "mv": 1e-3,
-        "kv": 1e3,
+        "V": 1.0,
+        "Vpk": 1.0,
+        "Vpp": 0.5,
+        "Vpk-pk": 0.5,
+        "mV": 1e-3,
+        "kV": 1e3,
     },
     "torque": {  # SI: N·m
-        "nm": 1.0,
-        "mnm": 1e-3,
-        "unm": 1e-6,
+        "Nm": 1.0,
+        "mNm": 1e-3,
+        "uNm": 1e-6,
     },
     "time": {  # SI: s
         "s": 1.0,
@@ -60,7 +65,7 @@ DIMENSIONS: dict[str, dict[str, float]] = {
         "cm": 1e-2,
         "mm": 1e-3,
         "um": 1e-6,
-        "nm_length": 1e-9,  # not reachable by spelling: "nm" is torque
+        "nm": 1e-9,
     },
     "mass": {"kg": 1.0, "g": 1e-3, "mg": 1e-6},
     "inertia": {  # SI: kg·m²
@@ -69,27 +74,31 @@ DIMENSIONS: dict[str, dict[str, float]] = {
         "gmm2": 1e-9,
         "kgmm2": 1e-6,
     },
-    "stiffness": {"n/m": 1.0, "n/mm": 1e3, "n/um": 1e6},
-    "force": {"n": 1.0, "mn": 1e-3},
-    "force_factor": {"n/v": 1.0, "mn/v": 1e-3},
-    "capacitance": {"f": 1.0, "uf": 1e-6, "nf": 1e-9, "pf": 1e-12},
-    "rotary_damping": {"nms": 1.0, "nms/rad": 1.0, "mnms": 1e-3, "unms": 1e-6},
-    "translational_damping": {"ns/m": 1.0, "kg/s": 1.0},
+    "stiffness": {"N/m": 1.0, "N/mm": 1e3, "N/um": 1e6},
+    "force": {"N": 1.0, "mN": 1e-3},
+    "force_factor": {"N/V": 1.0, "mN/V": 1e-3},
+    "capacitance": {"F": 1.0, "uF": 1e-6, "nF": 1e-9, "pF": 1e-12},
+    "rotary_damping": {"Nms": 1.0, "Nms/rad": 1.0, "mNms": 1e-3, "uNms": 1e-6},
+    "translational_damping": {"Ns/m": 1.0, "kg/s": 1.0},
     "acceleration": {"m/s2": 1.0},
     "angle": {"rad": 1.0, "deg": 3.141592653589793 / 180.0, "mrad": 1e-3},
-    "gain_db": {"db": 1.0, "": 1.0},
+    "gain_db": {"dB": 1.0, "": 1.0},
     "dimensionless": {"": 1.0, "1": 1.0},
     "counts": {"": 1.0, "ppr": 1.0, "counts": 1.0, "samples": 1.0},
 }
 
+#: first letters that make a spelling case-sensitive (SI prefixes and the newton)
+_CASE_SENSITIVE_START = frozenset("mMnNpP")
+
 _NUMBER = re.compile(
-    r"^\s*([+-]?(?:\d+\.?\d*|\.\d+)(?:[eE][+-]?\d+)?|[+-]?(?:nan|inf|infinity))\s*(.*?)\s*$",
-    re.IGNORECASE,
+    r"^\s*([+-]?(?:[0-9]+\.?[0-9]*|\.[0-9]+)(?:[eE][+-]?[0-9]+)?|[+-]?(?:nan|inf|infinity))"
+    r"\s*(.*?)\s*$",
+    re.IGNORECASE | re.ASCII,
 )
 
 
 def _normalise_unit(unit: str) -> str:
-    u = unit.strip().lower()
+    u = unit.strip()
     for a, b in (
         ("µ", "u"),
         ("μ", "u"),
@@ -102,20 +111,30 @@ def _normalise_unit(unit: str) -> str:
         ("_", "-"),
     ):
         u = u.replace(a, b)
-    if u in ("vpkpk", "vp-p"):
-        u = "vpp"
+    if u.lower() in ("vpkpk", "vp-p"):
+        u = "Vpp"
     return u
+
+
+def _lookup_unit(unit: str, units: dict[str, float]) -> str | None:
+    """The spelling of ``units`` that ``unit`` means, or None (case rule: DIMENSIONS)."""
+    if unit in units:
+        return unit
+    folded = [u for u in units if u.lower() == unit.lower()]
+    if len(folded) == 1 and folded[0][:1] not in _CASE_SENSITIVE_START:
+        return folded[0]
+    return None
 
 
 def allowed_units(dimension: str) -> str:
     """Return a human-readable list of the unit spellings accepted for ``dimension``."""
     pretty = {
-        "frequency": "Hz, kHz, rad/s",
+        "frequency": "Hz, kHz, MHz, mHz (milli), rad/s",
         "angular_speed": "rad/s, rpm, rev/s, deg/s",
-        "voltage": "V (peak), Vpk, Vpp, mV",
+        "voltage": "V (peak), Vpk, Vpp, mV, kV",
         "torque": "N·m, mN·m (mNm), uN·m",
-        "time": "s, ms, us",
-        "length": "m, cm, mm, um",
+        "time": "s, ms, us, ns",
+        "length": "m, cm, mm, um, nm",
         "mass": "kg, g, mg",
         "inertia": "kg·m², g·cm², kg·mm²",
         "stiffness": "N/m, N/mm, N/um",
@@ -131,6 +150,36 @@ def allowed_units(dimension: str) -> str:
         "counts": "no unit",
     }
     return pretty.get(dimension, ", ".join(DIMENSIONS[dimension]))
+
+
+def as_real(value: Any, name: str, *, lo: float = -math.inf, hi: float = math.inf) -> float:
+    """``value`` as a finite float in [lo, hi], for API arguments given in SI.
+
+    Raises
+    ------
+    InputError
+        For anything but a real number (a string with a unit, a bool, None, …), NaN,
+        ±inf, or a value outside [lo, hi]; the message names the argument.
+    """
+    if isinstance(value, bool) or not isinstance(value, (int, float, np_floating())):
+        raise InputError(
+            f"{name} must be a number in SI units, got {value!r} "
+            "(parse text such as '13Hz' with pad_design.units.parse_quantity)"
+        )
+    x = float(value)
+    if not math.isfinite(x):
+        raise InputError(f"{name} = {value!r} is not a finite number")
+    if not lo <= x <= hi:
+        raise InputError(f"{name} = {x:.10g} is outside [{lo:.10g}, {hi:.10g}]")
+    return x
+
+
+def np_floating() -> type:
+    """numpy's floating type when numpy is loaded (without importing it here)."""
+    import sys
+
+    np = sys.modules.get("numpy")
+    return np.floating if np is not None else float
 
 
 def parse_quantity(
@@ -186,15 +235,19 @@ def parse_quantity(
                 f"(allowed units: {allowed_units(dimension)})"
             )
         number = float(match.group(1))
-        unit = _normalise_unit(match.group(2))
-        if unit not in units or unit == "nm_length":
-            if unit == "":
+        spelled = _normalise_unit(match.group(2))
+        unit = _lookup_unit(spelled, units)
+        if unit is None and spelled == "" and number == 0.0:
+            unit = next(iter(units))  # zero is zero in every unit ("--ramp 0")
+        if unit is None:
+            if spelled == "":
                 raise InputError(
                     f"{name}: {text!r} has no unit; use one of {allowed_units(dimension)}"
                 )
             raise InputError(
                 f"{name}: unit {match.group(2)!r} is not a {dimension.replace('_', ' ')} unit "
-                f"(allowed: {allowed_units(dimension)})"
+                f"(allowed: {allowed_units(dimension)}; SI prefixes are case-sensitive: "
+                "m milli, M mega, n nano, N newton)"
             )
     if not math.isfinite(number):
         raise InputError(f"{name}: {text!r} is not a finite number")

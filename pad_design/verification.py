@@ -160,6 +160,15 @@ def _failures(point: SpeedPoint, criteria: Criteria) -> list[str]:
         out.append(
             f"Ms {m.ms:.2f} > {criteria.ms_max:g} {where} (at {m.ms_w_rad_s / (2 * np.pi):.4g} Hz)"
         )
+    s = point.step
+    if s is not None and not np.isfinite(s.settling_s):
+        out.append(f"the speed step does not settle within the simulated horizon {where}")
+    if s is not None and s.saturated:
+        out.append(
+            f"V_q reaches its limit {point.vq_limit_v:.3g} V in the speed step {where} "
+            f"(steady {point.steady_vq_v:.3g} V + step {s.peak_vq_v:.3g} V): the linear "
+            "figures do not hold"
+        )
     return out
 
 
@@ -315,8 +324,10 @@ def verify(
             vq = sim["v_q_v"][j]
             rise, settle, over = _metrics(t, y, step)
             peak = float(np.max(np.abs(vq)))
+            # saturated: the steady V_q of the point plus the step's excursion reach the limit
+            total = abs(points[i].steady_vq_v) + peak
             points[i].step = StepMetrics(
-                step, rise, settle, over, peak, bool(peak >= lim * (1 - 1e-6))
+                step, rise, settle, over, peak, bool(total >= lim * (1 - 1e-6))
             )
             dip = sim["speed_rad_s"][nst + j]
             peak_dip = float(np.max(np.abs(dip)))

@@ -248,10 +248,16 @@ def test_the_tutorials_rig_fails_as_it_says_and_passes_as_it_says(tmp_path):
     assert not failing.passed
     assert not any(p.stable for p in failing.points)  # I-only with the lever: unstable
     assert all(-1.0 < p.margins.pm_deg < 0.0 for p in failing.points)  # PM ≈ −0.3°
-    at_500 = next(c for c in failing.contact if c.f_e_hz == 500.0)
-    assert at_500.vd_min_v == pytest.approx(26.9, abs=0.05)  # the page's figure
-    assert at_500.vq_load_v == pytest.approx(51.0, abs=0.6)
-    assert not at_500.passed
-    passing = tune(load_params(tmp_path / "b.toml"), 13.0, controller="pi")
-    assert passing.passed and passing.controller.vd_v == 28.0
-    assert max(c.vd_min_v for c in passing.contact) < 28.0
+    at = {c.f_e_hz: c for c in failing.contact}
+    assert at[500.0].vq_load_v == pytest.approx(51.0, abs=0.6)  # the page's "about 51 V"
+    assert not at[500.0].carries_load  # above the V_q limit
+    assert at[200.0].carries_load and at[200.0].vd_min_v == pytest.approx(13.7, abs=0.05)
+    assert not at[200.0].passed  # 10 V < 13.7 V
+    # the same rig with PI at 13 Hz and V_d 14 V up to 200 Hz: V_q saturates in the step
+    rig = load_params(tmp_path / "b.toml")
+    fast = tune(rig, 13.0, controller="pi", speeds_hz=(0.0, 100.0, 200.0))
+    assert not fast.passed and all(p.step.saturated for p in fast.points)
+    passing = tune(rig, 7.0, controller="pi", speeds_hz=(0.0, 100.0, 200.0))
+    assert passing.passed and passing.controller.vd_v == 14.0
+    assert max(c.vd_min_v for c in passing.contact) < 14.0
+    assert not any(p.step.saturated for p in passing.points)

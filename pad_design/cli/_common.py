@@ -154,30 +154,57 @@ def add_output_options(p: argparse.ArgumentParser, plot_help: str) -> None:
     p.add_argument("--quiet", action="store_true", help="print nothing; use the exit code")
 
 
-def check_outputs(args: argparse.Namespace, *files: tuple[str, str | None]) -> None:
+def check_outputs(
+    args: argparse.Namespace,
+    *files: tuple[str, str | None],
+    inputs: tuple[tuple[str, str | None], ...] = (),
+    plot_names: tuple[str, ...] = (),
+) -> None:
     """Check every output before any work: ``--json`` (unless '-'), ``--plot DIR``, files.
+
+    No two paths of the command (outputs, the files ``--plot DIR`` will hold, and the
+    ``inputs``) may be the same file: an output never overwrites an input or another
+    output.
 
     Raises
     ------
     InputError
         An output that could not be written (missing directory, a directory in the
-        way, no permission), or ``--plot`` naming an existing file.
+        way, a device, FIFO or socket, no permission), ``--plot`` naming an existing
+        file, or two options naming the same file.
     """
+    import os
     from pathlib import Path
 
     from pad_design.io import check_writable
 
+    named: list[tuple[str, str]] = []
     if getattr(args, "json", None) not in (None, "-"):
-        check_writable(args.json, "--json")
+        named.append(("--json", args.json))
     plot = getattr(args, "plot", None)
+    if plot is not None:
+        named += [("--plot", str(Path(plot) / name)) for name in plot_names]
+    named += [(option, path) for option, path in files if path]
+    outputs = len(named)
+    named += [(option, path) for option, path in inputs if path]
+    seen: dict[str, str] = {}
+    for option, path in named:  # first: a clash is the clearer message
+        key = os.path.realpath(path)
+        if key in seen and seen[key] != option:
+            raise InputError(
+                f"{seen[key]} and {option} name the same file {path!r}; give each its own"
+            )
+        if key in seen:
+            raise InputError(f"{option} names {path!r} twice")
+        seen[key] = option
     if plot is not None:
         if Path(plot).exists() and not Path(plot).is_dir():
             raise InputError(f"--plot {plot!r} exists and is not a directory; give a directory")
         parent = Path(plot).resolve().parent
         if not parent.is_dir():
             raise InputError(f"--plot {plot!r}: directory {str(parent)!r} does not exist")
-    for option, path in files:
-        if path:
+    for option, path in named[:outputs]:
+        if option != "--plot":
             check_writable(path, option)
 
 

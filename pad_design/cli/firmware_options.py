@@ -18,6 +18,8 @@ __all__ = [
     "add_header_options",
     "check_header_options",
     "check_reference_output",
+    "prepare_header_outputs",
+    "reference_file_names",
     "write_header_outputs",
 ]
 
@@ -95,21 +97,19 @@ def check_reference_output(args: argparse.Namespace, output_updates: int) -> Non
         )
 
 
-def write_header_outputs(
+def prepare_header_outputs(
     args: argparse.Namespace, result: TuningResult, command: str
-) -> list[str]:
-    """Write what the header options ask for from a tuning result; returns the paths written.
+) -> list[tuple[str, str]]:
+    """Render everything the header options ask for: ``(path, text)`` pairs, nothing written.
 
     Raises
     ------
     InputError
         A bad ``--format``, ``--header-json`` or ``--reference-c`` without
         ``--header``, or gains that cannot be represented in the Q format.
-        Nothing is written then.
     """
-    from pad_design.errors import InputError
-    from pad_design.firmware.header import HeaderInputs, write_header
-    from pad_design.firmware.reference import write_reference_sources
+    from pad_design.firmware.header import HeaderInputs, render_header_files
+    from pad_design.firmware.reference import reference_sources
 
     q_bits = check_header_options(args)
     if args.header is None:
@@ -118,14 +118,47 @@ def write_header_outputs(
     check_reference_output(args, inputs.controller.output_updates)
     if args.reference_c is not None and q_bits is not None:
         inputs.controller.fixed_point(q_bits)  # refuse before writing anything
-    write_header(args.header, inputs, q_bits, json_path=args.header_json)
-    written = [args.header] + ([args.header_json] if args.header_json else [])
+    text, sidecar = render_header_files(inputs, q_bits, with_json=args.header_json is not None)
+    out = [(args.header, text)]
+    if sidecar is not None:
+        out.append((args.header_json, sidecar))
     if args.reference_c is not None:
+        out += [
+            (str(Path(args.reference_c) / name), src)
+            for name, src in reference_sources(q_bits).items()
+        ]
+    return out
+
+
+def reference_file_names(args: argparse.Namespace) -> list[str]:
+    """The files ``--reference-c DIR`` will write (for the same-file check)."""
+    from pad_design.firmware.reference import Q_SOURCE_NAMES, SOURCE_NAMES
+    from pad_design.qformat import parse_format
+
+    if args.reference_c is None:
+        return []
+    names = SOURCE_NAMES if parse_format(args.format) is None else Q_SOURCE_NAMES
+    return [str(Path(args.reference_c) / n) for n in names]
+
+
+def write_header_outputs(
+    args: argparse.Namespace, result: TuningResult, command: str
+) -> list[str]:
+    """Write what the header options ask for from a tuning result; returns the paths written.
+
+    Everything is rendered (and refused, if it must be) before the first write.
+    """
+    from pad_design.errors import InputError
+    from pad_design.io import atomic_write_text
+
+    pending = prepare_header_outputs(args, result, command)
+    if args.reference_c is not None and pending:
         try:
             Path(args.reference_c).mkdir(parents=True, exist_ok=True)
         except OSError as exc:
             raise InputError(
                 f"--reference-c: cannot create {args.reference_c!r}: {exc.strerror}"
             ) from None
-        written += [str(p) for p in write_reference_sources(args.reference_c, q_bits)]
-    return written
+    for path, text in pending:
+        atomic_write_text(path, text)
+    return [path for path, _ in pending]

@@ -63,7 +63,12 @@ def run(args: argparse.Namespace) -> int:
     from pad_design.simulation.sweep import pullout_map
     from pad_design.units import parse_quantity
 
-    check_outputs(args, ("--csv", args.csv))  # before the sweep, not after it
+    check_outputs(
+        args,
+        ("--csv", args.csv),
+        inputs=(("--params", args.params),),
+        plot_names=("delta_alpha.png", "stall_map.png"),
+    )
     params = load_params(args.params)
     modes = [m.strip() for m in args.modes.split(",") if m.strip()]
     bad = [m for m in modes if m not in ("open", "vector")]
@@ -72,14 +77,20 @@ def run(args: argparse.Namespace) -> int:
     volts = _list(args.voltages, "voltage", "--voltages")
     freqs = _list(args.frequencies, "frequency", "--frequencies")
     loads = [parse_load(s, params.load) for s in args.loads.split(";") if s.strip()]
+    if not loads:
+        raise InputError(f"--loads {args.loads!r}: no load given; e.g. 15mNm;lever:mass=30g")
     if args.duration is not None:
         duration = parse_quantity(args.duration, "time", name="--duration", allow_zero=False)
     else:  # long enough for the slowest point to pass each lever's worst angle
         slowest = 2 * math.pi * min(freqs) / params.motor.gear_ratio
         duration = max(default_duration_s(ld, slowest, 0.1) for _, ld in loads)
     bw = parse_quantity(args.bandwidth, "frequency", name="--bandwidth", allow_zero=False)
-    if max(volts) > params.drive.voltage_limit_v and "vector" in modes:
-        raise InputError(f"--voltages: V_d above the {params.drive.voltage_limit_v:g} V limit")
+    lim = params.drive.voltage_limit_v
+    if max(volts) > lim:
+        raise InputError(
+            f"--voltages: {max(volts):.6g} V peak exceeds the amplifier limit {lim:g} V peak "
+            f"({2 * lim:g} Vpp; open-loop amplitudes and V_d alike)"
+        )
     ctrl_by_load = {}
 
     def controller(vd):

@@ -41,8 +41,8 @@ def register(sub: argparse._SubParsersAction) -> None:
     g = p.add_mutually_exclusive_group()
     g.add_argument("--speed", help="shaft speed (rpm, rad/s, rev/s); default 0.56rev/s")
     g.add_argument("--frequency", help="electric frequency (Hz)")
-    p.add_argument("--voltage", default="100Vpp", help="open-loop amplitude (default 100Vpp)")
-    p.add_argument("--vd", help="vector-mode V_d (default: the parameter set's)")
+    p.add_argument("--voltage", help="open-loop amplitude (--mode open; default 100Vpp)")
+    p.add_argument("--vd", help="V_d of vector control (--mode vector; default the parameters')")
     p.add_argument("--load", default="none", help=LOAD_HELP)
     p.add_argument("--ramp", default="0.1s", help="ramp time of the frequency/speed (0: step)")
     p.add_argument(
@@ -66,7 +66,16 @@ def run(args: argparse.Namespace) -> int:
     from pad_design.simulation.report import pullout_report
     from pad_design.units import parse_quantity
 
-    check_outputs(args, ("--csv", args.csv))  # before the run, not after it
+    if args.mode == "vector" and args.voltage is not None:
+        raise InputError("--voltage is the open-loop amplitude; with --mode vector give --vd")
+    if args.mode == "open" and args.vd is not None:
+        raise InputError("--vd is vector control's V_d; with --mode open give --voltage")
+    check_outputs(
+        args,
+        ("--csv", args.csv),
+        inputs=(("--params", args.params),),
+        plot_names=("run.png",),
+    )
     params = load_params(args.params)
     k = params.motor.gear_ratio
     label, load = parse_load(args.load, params.load)
@@ -94,11 +103,12 @@ def run(args: argparse.Namespace) -> int:
         ctrl = controller_for(params, bw, vd)
         drive = VectorDrive(ctrl, (lambda t: ref * min(t / ramp, 1.0)) if ramp > 0 else ref)
     else:
-        amp = parse_quantity(args.voltage, "voltage", name="--voltage", allow_zero=False)
+        voltage = args.voltage or "100Vpp"
+        amp = parse_quantity(voltage, "voltage", name="--voltage", allow_zero=False)
         lim = params.drive.voltage_limit_v
         if amp > lim:
             raise InputError(
-                f"--voltage {args.voltage}: {amp:g} V peak exceeds the amplifier limit "
+                f"--voltage {voltage}: {amp:g} V peak exceeds the amplifier limit "
                 f"{lim:g} V peak ({2 * lim:g} Vpp)"
             )
         drive = OpenLoopDrive(

@@ -14,6 +14,8 @@ from pad_design.cli.firmware_options import (
     add_header_options,
     check_header_options,
     check_reference_output,
+    prepare_header_outputs,
+    reference_file_names,
     write_header_outputs,
 )
 
@@ -135,7 +137,14 @@ def run(args: argparse.Namespace) -> int:
     command_line = cli_command_line(args)
     check_header_options(args)
     check_reference_output(args, params.drive.output_updates)
-    check_outputs(args)  # before the work, so no output is left half done
+    check_outputs(  # before the work, so no output is left half done
+        args,
+        ("--header", args.header),
+        ("--header-json", args.header_json),
+        *(("--reference-c", p) for p in reference_file_names(args)),
+        inputs=(("--params", args.params),),
+        plot_names=("bode.png", "nyquist.png", "steps.png"),
+    )
 
     # ---- tune and verify
     result = tune(
@@ -151,7 +160,8 @@ def run(args: argparse.Namespace) -> int:
     # ---- print
     say(args, result.table().rstrip("\n"))
 
-    # ---- write outputs
+    # ---- render every output, then write: a refused header leaves nothing written
+    header_files = prepare_header_outputs(args, result, command_line)
     if args.json:
         write_json(args, result.to_json())
     if args.plot:
@@ -159,6 +169,7 @@ def run(args: argparse.Namespace) -> int:
 
         for path in write_plots(result, make_dir(args.plot)):
             say(args, f"wrote {path}")
-    for path in write_header_outputs(args, result, command_line):
-        say(args, f"wrote {path}")
+    if header_files:
+        for path in write_header_outputs(args, result, command_line):
+            say(args, f"wrote {path}")
     return 0 if result.passed else 1

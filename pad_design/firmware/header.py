@@ -37,7 +37,7 @@ import numpy as np
 from pad_design import __version__
 from pad_design.controller import SpeedController
 from pad_design.errors import InputError
-from pad_design.io import atomic_write_text
+from pad_design.io import atomic_write_text, json_number
 from pad_design.params import PadParams
 from pad_design.qformat import LOOP_CONSTANTS, QValue, c_integer, quantised_constants
 
@@ -51,6 +51,7 @@ __all__ = [
     "format_f32",
     "header_json",
     "render_header",
+    "render_header_files",
     "write_header",
 ]
 
@@ -569,13 +570,33 @@ def write_header(
     Everything is rendered before anything is written, so a refused format
     leaves existing files untouched. Returns the header text.
     """
-    text = render_header(inputs, q_bits)
-    data = None
-    if json_path is not None:
-        data = header_json(inputs, q_bits)
-        data["crc32"] = f"0x{crc32_of_header(text):08X}"
-        data = json.dumps(data, indent=2, sort_keys=True, allow_nan=True) + "\n"
+    text, data = render_header_files(inputs, q_bits, with_json=json_path is not None)
     atomic_write_text(path, text)
     if data is not None:
         atomic_write_text(json_path, data)
     return text
+
+
+def render_header_files(
+    inputs: HeaderInputs, q_bits: int | None = None, *, with_json: bool = False
+) -> tuple[str, str | None]:
+    """The header text and (``with_json``) its JSON sidecar text, nothing written.
+
+    The sidecar carries the header's CRC; NaN and ±inf are null in it.
+    """
+    text = render_header(inputs, q_bits)
+    if not with_json:
+        return text, None
+    data = header_json(inputs, q_bits)
+    data["crc32"] = f"0x{crc32_of_header(text):08X}"
+    return text, json.dumps(_null_non_finite(data), indent=2, sort_keys=True) + "\n"
+
+
+def _null_non_finite(data: Any) -> Any:
+    if isinstance(data, dict):
+        return {k: _null_non_finite(v) for k, v in data.items()}
+    if isinstance(data, list | tuple):
+        return [_null_non_finite(v) for v in data]
+    if isinstance(data, float):
+        return json_number(data)
+    return data

@@ -21,9 +21,10 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from pad_design.errors import InputError
+from pad_design.errors import InfeasibleError, InputError
 from pad_design.simulation import kernel as _kernel
 from pad_design.simulation import layout
+from pad_design.units import as_real
 
 __all__ = ["PeriodStepper", "SimulationResult", "simulate"]
 
@@ -152,6 +153,40 @@ class SimulationResult:
 
 #: the recorded channels of one call may use at most this much memory
 MAX_RECORD_BYTES = 4 * 2**30
+#: the state is checked for non-finite values this often (periods) and at the end
+DIVERGENCE_CHECK_PERIODS = 200
+
+
+#: RK4 is stable for |λh| < 2.78 on the imaginary axis; keep a margin below it
+RK4_STABLE_OMEGA_H = 2.0
+
+
+def _check_step_size(model, h_s: float, substeps: int) -> None:
+    """Refuse an RK4 step too long for the free ring's bender mode (the stiffest)."""
+    m = model.params.motor
+    omega = 2 * math.pi * max(m.f_x_hz, m.f_y_hz)
+    if omega * h_s > RK4_STABLE_OMEGA_H:
+        need = math.ceil(substeps * omega * h_s / RK4_STABLE_OMEGA_H)
+        raise InputError(
+            f"the RK4 step T_s/{substeps} = {h_s:.3g} s is too long for the "
+            f"{omega / (2 * math.pi):.4g} Hz bender mode (ω·h = {omega * h_s:.2f} > "
+            f"{RK4_STABLE_OMEGA_H:g}): use substeps ≥ {need}"
+        )
+
+
+def _check_finite(x: np.ndarray, n: int, ts: float, substeps: int) -> None:
+    """A non-finite state is an error naming the likely cause, never a verdict."""
+    bad = ~np.all(np.isfinite(x), axis=0)
+    if np.any(bad):
+        members = np.flatnonzero(bad)
+        raise InfeasibleError(
+            f"the simulated state became non-finite by t = {(n + 1) * ts:.6g} s in run(s) "
+            f"{', '.join(str(i) for i in members[:5])}{' …' if members.size > 5 else ''}: a "
+            f"non-finite or out-of-range input (amplitude, load, initial state), or an "
+            f"integration that diverged (RK4 step T_s/{substeps} = {ts / substeps:.3g} s "
+            "against the stiffest mode, or an unstable sampled loop, e.g. too low a sample "
+            "rate); check the inputs, or raise substeps"
+        )
 
 
 def simulate(
@@ -207,8 +242,17 @@ def simulate(
     True
     >>> run.plot()  # doctest: +SKIP
     """
-    if not (math.isfinite(duration_s) and duration_s > 0):
+    duration_s = as_real(duration_s, "duration_s")
+    if duration_s <= 0:
         raise InputError(f"duration = {duration_s!r} s; it must be > 0")
+    for name, value, lo in (("substeps", substeps, 1), ("record_every", record_every, 0)):
+        if isinstance(value, bool) or not isinstance(value, (int, np.integer)) or value < lo:
+            raise InputError(f"{name} = {value!r} must be a whole number ≥ {lo}")
+    for name, value in (("theta0_rad", theta0_rad), ("omega0_rad_s", omega0_rad_s)):
+        arr = np.asarray(value)
+        if arr.dtype.kind not in "iuf" or not np.all(np.isfinite(arr)):
+            raise InputError(f"{name} = {value!r} must be finite numbers")
+    _check_step_size(model, drive.ts_s / substeps, substeps)
     stepper = PeriodStepper(model, substeps)
     ts = drive.ts_s
     n_total = max(round(duration_s / ts), 1)
@@ -269,6 +313,8 @@ def simulate(
             ch["rel_angle"][j], ch["r"][j] = start
         if on_sample is not None and n % 100 == 0:
             on_sample(n, n_total)
+        if n % DIVERGENCE_CHECK_PERIODS == DIVERGENCE_CHECK_PERIODS - 1 or n == n_total - 1:
+            _check_finite(x, n, ts, substeps)
     ref = getattr(drive, "speed_ref", None)
     omega_ref = None
     if ref is not None:

@@ -10,11 +10,13 @@ from typing import Any
 
 import numpy as np
 
+from pad_design.errors import InputError
 from pad_design.params import Load, PadParams
 from pad_design.simulation.drive import OpenLoopDrive, VectorDrive, frequency_ramp
 from pad_design.simulation.integrate import simulate
 from pad_design.simulation.model import PadModel
 from pad_design.simulation.report import PulloutReport, pullout_report
+from pad_design.units import as_real
 
 __all__ = ["MapPoint", "OperatingPoint", "PulloutMap", "pullout_map"]
 
@@ -93,6 +95,47 @@ class PulloutMap(list):
         return plot_delta_alpha_vs_angle(curves, ax=ax)
 
 
+#: the largest map one call simulates, and the memory its kept traces may take
+MAX_MAP_POINTS = 100_000
+MAX_TRACE_BYTES = 2 * 2**30
+
+
+def _check_map(params, voltages_v, frequencies_hz, loads, modes, duration_s, record_every):
+    """The map's arguments, checked before anything runs (the API validates like the CLI)."""
+    if isinstance(modes, str) or not all(m in ("open", "vector") for m in modes) or not modes:
+        raise InputError(f"modes {modes!r}: each must be 'open' or 'vector'")
+    lim = params.drive.voltage_limit_v
+    for name, values, hi in (
+        ("voltages_v", voltages_v, lim),
+        ("frequencies_hz", frequencies_hz, 0.5 * params.drive.sample_rate_hz),
+    ):
+        if isinstance(values, str) or not hasattr(values, "__len__") or len(values) == 0:
+            raise InputError(f"{name} must be a non-empty sequence of numbers, got {values!r}")
+        for v in values:
+            as_real(v, f"{name} entry", lo=0.0, hi=hi)
+    if isinstance(loads, str) or not hasattr(loads, "__len__") or len(loads) == 0:
+        raise InputError("loads must be a non-empty sequence of (label, Load) pairs")
+    for item in loads:
+        if not (isinstance(item, tuple) and len(item) == 2 and isinstance(item[1], Load)):
+            raise InputError(f"loads: {item!r} is not a (label, Load) pair")
+    n = len(modes) * len(voltages_v) * len(frequencies_hz) * len(loads)
+    if n > MAX_MAP_POINTS:
+        raise InputError(
+            f"the map has {n} points; at most {MAX_MAP_POINTS} in one call (split it, or "
+            "call pullout_map per part)"
+        )
+    duration_s = as_real(duration_s, "duration_s", lo=0.0)
+    if record_every:
+        n_rec = duration_s / params.drive.sample_time_s / record_every
+        trace_bytes = n * n_rec * 2 * 8  # θ and Δα kept per point
+        if trace_bytes > MAX_TRACE_BYTES:
+            raise InputError(
+                f"{n} points × {duration_s:g} s would keep {trace_bytes / 2**30:.3g} GiB of "
+                f"traces (limit {MAX_TRACE_BYTES / 2**30:g} GiB); shorten the runs, use fewer "
+                "points, or record less often (record_every)"
+            )
+
+
 def pullout_map(
     params: PadParams,
     voltages_v: Sequence[float],
@@ -134,6 +177,7 @@ def pullout_map(
     [False, True]
     >>> points.plot_stall_map()  # doctest: +SKIP
     """
+    _check_map(params, voltages_v, frequencies_hz, loads, modes, duration_s, record_every)
     points = [
         OperatingPoint(m, float(v), float(f), ld, lab)
         for m, v, f, (lab, ld) in itertools.product(modes, voltages_v, frequencies_hz, loads)
