@@ -165,10 +165,38 @@ LOOP_CONSTANTS: dict[str, tuple[str, str, str]] = {
 doc); the header's float and Q defines are written from it."""
 
 
-def quantised_constants(controller: Any, q_bits: int) -> dict[str, QValue]:
-    """The loop constants quantised to Q\\ *q_bits* (raises InputError if one cannot be)."""
+#: the largest relative quantisation error a Q format may give any loop constant
+DEFAULT_MAX_QUANTISATION_ERROR = 1e-3
+
+
+def quantised_constants(
+    controller: Any, q_bits: int, max_rel_error: float = DEFAULT_MAX_QUANTISATION_ERROR
+) -> dict[str, QValue]:
+    """The loop constants rounded to Q\\ *q_bits* from their float64 design values.
+
+    Raises
+    ------
+    InputError
+        A constant that cannot be represented (rounds to zero, overflows), or whose
+        relative quantisation error exceeds ``max_rel_error``: the format is
+        representable but not accurate (e.g. the angle scale 2π/CPR in Q12).
+    """
     out = {}
     for key, (stem, _unit, _doc) in LOOP_CONSTANTS.items():
-        out[key] = quantise(stem, float(controller.constants[key]), q_bits)
-    out["pi"] = quantise("PAD_ANGLE_ADVANCE_LIMIT_RAD", float(np.float32(math.pi)), q_bits)
+        out[key] = quantise(stem, float(controller.design_constants[key]), q_bits)
+    out["pi"] = quantise("PAD_ANGLE_ADVANCE_LIMIT_RAD", math.pi, q_bits)
+    for qv in out.values():
+        if abs(qv.rel_error) > max_rel_error:
+            raise InputError(
+                f"{qv.name} = {qv.value:.9g} is off by {qv.rel_error:+.2e} (relative) in "
+                f"Q{q_bits}, more than the allowed ±{max_rel_error:.2g}; use a format with "
+                f"more fractional bits (--format q{_bits_for(qv.value, max_rel_error)} or "
+                "more, or float), or "
+                "raise --max-quantisation-error"
+            )
     return out
+
+
+def _bits_for(value: float, max_rel_error: float) -> int:
+    """The fewest fractional bits that put half an LSB within ``max_rel_error`` of ``value``."""
+    return max(1, math.ceil(math.log2(0.5 / (abs(value) * max_rel_error))))

@@ -36,6 +36,7 @@ def header_inputs(controller: SpeedController, params) -> HeaderInputs:
         ms=1.2,
         settling_s=0.03,
         command="pytest",
+        verified=True,
     )
 
 

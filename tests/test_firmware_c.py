@@ -80,6 +80,30 @@ def build(request, tmp_path_factory, preset_params):
     return ctl, d, exes
 
 
+#: contraction allowed, on a CPU with FMA: what arm-none-eabi-gcc does by default
+FMA_FLAGS = ("-O2", "-march=native", "-ffp-contract=fast")
+
+
+def test_with_fma_contraction_the_outputs_stay_within_a_bound(build):
+    """The header says -ffp-contract=off for bit-exactness; with FMAs the step still
+    agrees within a few float32 ulps of the voltages (bounded, not exact)."""
+    ctl, d, _ = build
+    exe = _compile_harness(d, list(FMA_FLAGS))
+    asm = run([GCC, *C_FLAGS, *FMA_FLAGS, RATE, "-I.", "-S", "-o", "-", "pad_controller.c"], d)
+    contracted = "vfmadd" in asm.stdout or "vfmsub" in asm.stdout or "vfnmadd" in asm.stdout
+    rng = np.random.default_rng(99)
+    starts, integ0, counts, omega_ref = sequences(rng, 20, 2000)
+    py = python_outputs(
+        ctl, ctl.init_state(len(starts), starts, integ0), counts, omega_ref, np.float32
+    )
+    c_out = c_outputs(exe, d, starts, integ0, counts, omega_ref, "<f4")
+    diff = np.abs(c_out.astype(np.float64) - py.astype(np.float64))
+    lim = float(ctl.constants["v_limit"])
+    assert diff.max() <= 1e-4 * lim, diff.max()  # 5 mV of a 50 V limit
+    if contracted:  # the compiler did fuse: then the outputs are not bit-identical
+        assert (c_out.view(np.uint32) != py.view(np.uint32)).any()
+
+
 def test_c_controller_equals_python_step_bit_for_bit(build):
     ctl, d, exes = build
     rng = np.random.default_rng(20240607)

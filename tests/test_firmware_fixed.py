@@ -51,7 +51,9 @@ def preset_params():
 
 def _write_q_sources(directory: Path, controller: SpeedController, params, q_bits: int) -> None:
     (directory / "pad_gains.h").write_text(
-        render_header(header_inputs(controller, params), q_bits)
+        render_header(
+            replace(header_inputs(controller, params), max_quantisation_error=1.0), q_bits
+        )
     )
     for name, text in reference_sources(q_bits).items():
         (directory / name).write_text(text)
@@ -77,7 +79,7 @@ def build_q(request, tmp_path_factory, preset_params):
     behaviour the C2000 compiler could exploit).
     """
     name, q_bits = CASES[request.param]
-    fpc = controllers(preset_params)[name].fixed_point(q_bits)
+    fpc = controllers(preset_params)[name].fixed_point(q_bits, 1.0)  # bit-exactness, any Q
     d = tmp_path_factory.mktemp(f"fwq_{request.param}")
     _write_q_sources(d, fpc.controller, preset_params, q_bits)
     variants = (("-O2",), ("-O0",), ("-O1", "-fsanitize=undefined", "-fno-sanitize-recover=all"))
@@ -226,7 +228,7 @@ def _float_vs_fixed_bound(ctl, fpc, integ_v, delta, omega_ref, alpha_f, alpha_ex
 def test_fixed_step_agrees_with_float_step_within_the_quantisation_bound(preset_params, name):
     ctl = controllers(preset_params)[name]
     q_bits = 24
-    fpc = ctl.fixed_point(q_bits)
+    fpc = ctl.fixed_point(q_bits, 1.0)
     rng = np.random.default_rng(5)
     batch = 200_000
     # states and references on a grid both formats hold exactly: I a multiple of 2^-18 V
@@ -340,7 +342,8 @@ def test_fixed_point_refuses_unrepresentable_setups(preset_params):
         ctl.fixed_point(26)
     with pytest.raises(InputError, match="CPR < 2"):
         replace(ctl, counts_per_rev=2**30, gear_ratio=1).fixed_point(24)
-    assert ctl.fixed_point(24).ints["ki_ts"] == round(float(ctl.constants["ki_ts"]) * 2**24)
+    # rounded from the float64 design value, not from its float32 image
+    assert ctl.fixed_point(24).ints["ki_ts"] == round(ctl.design_constants["ki_ts"] * 2**24)
 
 
 def test_tune_writes_the_fixed_point_reference(tmp_path, monkeypatch):

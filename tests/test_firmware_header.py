@@ -47,6 +47,7 @@ def _inputs(params=None, ki=35.0, **kw) -> HeaderInputs:
         ms=1.17,
         settling_s=0.031,
         command=COMMAND,
+        verified=True,
     )
     values.update(kw)
     return HeaderInputs(controller=ctl, params=params, **values)
@@ -209,7 +210,7 @@ def test_q24_header_integers_and_quantisation_error():
     text = render_header(inputs, 24)
     d = _defines(text)
     assert d["PAD_GAINS_Q_BITS"] == "24L"
-    ki_ts = float(inputs.controller.constants["ki_ts"])
+    ki_ts = inputs.controller.design_constants["ki_ts"]  # Q is rounded from float64
     q = int(d["PAD_KI_TS_V_S_PER_RAD_Q"].rstrip("L"))
     assert q == round(ki_ts * 2**24) and abs(q / 2**24 - ki_ts) <= 2**-25
     assert d["PAD_VD_V_Q"] == f"{10 * 2**24}L"  # 10 V is exact in Q24
@@ -232,7 +233,8 @@ def test_crossover_after_quantisation_on_the_tuned_loop(tuned):
     from pad_design.loop import DiscreteLoop
     from pad_design.sampled_plant import sampled_plant_matrices
 
-    inputs = HeaderInputs.from_tuning(tuned, COMMAND)
+    # Q12..Q16 are refused by default (the angle scale is off by > 1e-3): allow them here
+    inputs = replace(HeaderInputs.from_tuning(tuned, COMMAND), max_quantisation_error=1.0)
     # the format among Q12..Q16 that moves Ki*Ts by the most: a visible shift
     q_bits = max(
         range(12, 17),
@@ -264,7 +266,7 @@ def test_crossover_after_quantisation_uses_the_loop_model():
         seen.append(ctl.ki_v_per_rad)
         return 12.7 * ctl.ki_v_per_rad / 35.0
 
-    inputs = replace(_inputs(), crossover_of=crossover_of)
+    inputs = replace(_inputs(), crossover_of=crossover_of, max_quantisation_error=1.0)
     d = _defines(render_header(inputs, 12))
     q = int(d["PAD_KI_TS_V_S_PER_RAD_Q"].rstrip("L"))
     assert seen and seen[0] == pytest.approx(q / 2**12 * 4000.0, rel=1e-12)
@@ -274,10 +276,11 @@ def test_crossover_after_quantisation_uses_the_loop_model():
 def test_gain_rounding_to_zero_or_overflowing_is_refused(tmp_path):
     # Ki = 0.1 V/rad: Ki*Ts = 2.5e-5 is 0.41 LSB in Q14 and rounds to 0; 0.82 LSB in Q15 -> 1
     with pytest.raises(
-        InputError, match=r"PAD_KI_TS_V_S_PER_RAD = 2.49999\d*e-05 rounds to zero in Q14.*q15"
+        InputError, match=r"PAD_KI_TS_V_S_PER_RAD = 2.5e-05 rounds to zero in Q14.*q15"
     ):
-        render_header(_inputs(ki=0.1), 14)
-    assert "#define PAD_KI_TS_V_S_PER_RAD_Q 1L" in render_header(_inputs(ki=0.1), 15)
+        render_header(_inputs(ki=0.1, max_quantisation_error=1.0), 14)
+    loose = _inputs(ki=0.1, max_quantisation_error=1.0)
+    assert "#define PAD_KI_TS_V_S_PER_RAD_Q 1L" in render_header(loose, 15)
     # 2*pi/40000 rad per count needs Q12
     with pytest.raises(InputError, match=r"PAD_ANGLE_SCALE_RAD_PER_COUNT .* rounds to zero in Q6"):
         render_header(_inputs(), 6)

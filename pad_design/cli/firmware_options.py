@@ -43,6 +43,24 @@ def add_header_options(parser: argparse.ArgumentParser) -> None:
         "--header-json", metavar="FILE", help="write the header's numbers as JSON (needs --header)"
     )
     g.add_argument(
+        "--max-quantisation-error",
+        default="1e-3",
+        metavar="REL",
+        help="largest relative error a Q format may give any loop constant (default 1e-3)",
+    )
+    g.add_argument(
+        "--prefix",
+        default="PAD_",
+        help="prefix of the header's macros and include guard, e.g. M1_ for a second axis "
+        "(default PAD_; the reference C needs PAD_)",
+    )
+    g.add_argument(
+        "--allow-unverified",
+        action="store_true",
+        help="write the header of a design that fails verification; it then refuses to "
+        "build unless the firmware defines PAD_ALLOW_UNVERIFIED_GAINS",
+    )
+    g.add_argument(
         "--reference-c",
         metavar="DIR",
         help="write the reference C controller into DIR: pad_controller.c/.h (float32), "
@@ -63,12 +81,28 @@ def check_header_options(args: argparse.Namespace) -> int | None:
         controller.)
     """
     from pad_design.errors import InputError
+    from pad_design.firmware.header import check_prefix
     from pad_design.qformat import parse_format
 
     q_bits = parse_format(args.format)
+    max_quantisation_error(args)
+    check_prefix(args.prefix)
+    if args.reference_c is not None and args.prefix != "PAD_":
+        raise InputError(
+            f"--reference-c: the reference controller reads the PAD_ macros; it cannot be "
+            f"written with --prefix {args.prefix} (write the header alone, or use PAD_)"
+        )
     if args.header is None:
-        if args.header_json or args.reference_c or args.format != "float":
-            raise InputError("--format, --header-json and --reference-c need --header FILE")
+        if (
+            args.header_json
+            or args.reference_c
+            or args.format != "float"
+            or args.allow_unverified
+            or args.prefix != "PAD_"
+        ):
+            raise InputError(
+                "--format, --header-json, --reference-c and --allow-unverified need --header FILE"
+            )
         return q_bits
     from pad_design.io import check_writable
 
@@ -97,6 +131,22 @@ def check_reference_output(args: argparse.Namespace, output_updates: int) -> Non
         )
 
 
+def max_quantisation_error(args: argparse.Namespace) -> float:
+    """``--max-quantisation-error`` as a number in (0, 1)."""
+    from pad_design.errors import InputError
+    from pad_design.units import parse_quantity
+
+    value = parse_quantity(
+        args.max_quantisation_error,
+        "dimensionless",
+        name="--max-quantisation-error",
+        allow_zero=False,
+    )
+    if not value < 1:
+        raise InputError(f"--max-quantisation-error {value:g} must be in (0, 1)")
+    return value
+
+
 def prepare_header_outputs(
     args: argparse.Namespace, result: TuningResult, command: str
 ) -> list[tuple[str, str]]:
@@ -114,11 +164,22 @@ def prepare_header_outputs(
     q_bits = check_header_options(args)
     if args.header is None:
         return []
-    inputs = HeaderInputs.from_tuning(result, command)
+    from dataclasses import replace
+
+    inputs = replace(
+        HeaderInputs.from_tuning(result, command),
+        max_quantisation_error=max_quantisation_error(args),
+    )
     check_reference_output(args, inputs.controller.output_updates)
     if args.reference_c is not None and q_bits is not None:
-        inputs.controller.fixed_point(q_bits)  # refuse before writing anything
-    text, sidecar = render_header_files(inputs, q_bits, with_json=args.header_json is not None)
+        inputs.controller.fixed_point(q_bits, inputs.max_quantisation_error)  # refuse now
+    text, sidecar = render_header_files(
+        inputs,
+        q_bits,
+        with_json=args.header_json is not None,
+        allow_unverified=args.allow_unverified,
+        prefix=args.prefix,
+    )
     out = [(args.header, text)]
     if sidecar is not None:
         out.append((args.header_json, sidecar))

@@ -161,6 +161,16 @@ def run(args: argparse.Namespace) -> int:
     say(args, result.table().rstrip("\n"))
 
     # ---- render every output, then write: a refused header leaves nothing written
+    if args.header is not None and not result.passed and not args.allow_unverified:
+        import sys
+
+        print(
+            "pad-design tune: no output written: the design fails verification (the table "
+            "says where); --allow-unverified writes a header that refuses to build unless "
+            "the firmware defines PAD_ALLOW_UNVERIFIED_GAINS",
+            file=sys.stderr,
+        )
+        return 1
     header_files = prepare_header_outputs(args, result, command_line)
     if args.json:
         write_json(args, result.to_json())

@@ -14,7 +14,12 @@ from typing import Any
 import numpy as np
 
 from pad_design.controller.float_step import SINCOS_F32_CONSTANTS
-from pad_design.qformat import INT32_MAX, INT32_MIN, round_half_away
+from pad_design.qformat import (
+    DEFAULT_MAX_QUANTISATION_ERROR,
+    INT32_MAX,
+    INT32_MIN,
+    round_half_away,
+)
 
 #: a :class:`pad_design.controller.SpeedController` (not imported: speed_controller
 #: imports this module, never the reverse)
@@ -178,7 +183,12 @@ class FixedPointController:
     ints: dict[str, int] = field(repr=False)
 
     @classmethod
-    def from_controller(cls, controller: SpeedController, q_bits: int) -> FixedPointController:
+    def from_controller(
+        cls,
+        controller: SpeedController,
+        q_bits: int,
+        max_rel_error: float = DEFAULT_MAX_QUANTISATION_ERROR,
+    ) -> FixedPointController:
         """See :meth:`SpeedController.fixed_point`."""
         from pad_design.errors import InputError
         from pad_design.qformat import quantised_constants
@@ -189,7 +199,7 @@ class FixedPointController:
                 f"counts_per_rev = {cpr}, gear_ratio = {k}, delay = {d}: the fixed-point step "
                 "needs CPR < 2^30, CPR*k < 2^32 and k*(2*delay + 1) < 2^31"
             )
-        q = quantised_constants(controller, q_bits)
+        q = quantised_constants(controller, q_bits, max_rel_error)
         return cls(controller, int(q_bits), {key: v.integer for key, v in q.items()})
 
     @property

@@ -103,6 +103,11 @@ class SpeedController:
     @cached_property
     def constants(self) -> dict[str, np.float32]:
         """Every float32 constant of the step, by name (the C header prints these)."""
+        return {key: F32(value) for key, value in self.design_constants.items()}
+
+    @cached_property
+    def design_constants(self) -> dict[str, float]:
+        """The same constants in float64, as designed: what Q formats are rounded from."""
         vq_lim = (
             math.sqrt(max(self.v_limit_v**2 - self.vd_v**2, 0.0))
             if self.limit_strategy == "circle"
@@ -114,15 +119,15 @@ class SpeedController:
             else 0.0
         )
         return {
-            "ki_ts": F32(self.ki_v_per_rad * self.ts_s),
-            "kp": F32(self.kp_v_s_per_rad),
-            "vd": F32(self.vd_v),
-            "vq_limit": F32(vq_lim),
-            "v_limit": F32(self.v_limit_v),
-            "speed_scale": F32(2.0 * math.pi / (self.counts_per_rev * self.ts_s)),
-            "angle_scale": F32(2.0 * math.pi / self.counts_per_rev),
-            "advance_s": F32(adv),
-            "angle_offset": F32(math.pi * self.gear_ratio / self.counts_per_rev),
+            "ki_ts": float(self.ki_v_per_rad * self.ts_s),
+            "kp": float(self.kp_v_s_per_rad),
+            "vd": float(self.vd_v),
+            "vq_limit": float(vq_lim),
+            "v_limit": float(self.v_limit_v),
+            "speed_scale": 2.0 * math.pi / (self.counts_per_rev * self.ts_s),
+            "angle_scale": 2.0 * math.pi / self.counts_per_rev,
+            "advance_s": float(adv),
+            "angle_offset": math.pi * self.gear_ratio / self.counts_per_rev,
         }
 
     @property
@@ -239,19 +244,20 @@ class SpeedController:
         return np.array([kp + ki_ts, -kp]), np.array([1.0, -1.0])
 
     # ---- the fixed-point parameterisation of the same step ----
-    def fixed_point(self, q_bits: int) -> FixedPointController:
+    def fixed_point(self, q_bits: int, max_rel_error: float = 1e-3) -> FixedPointController:
         """The same step in exact integer arithmetic with Q\\ *q_bits* voltages and gains.
 
         The integer constants are those of the ``--format q<q_bits>`` header
         (:func:`pad_design.qformat.quantised_constants`: each
-        :attr:`constants` entry rounded by :func:`pad_design.qformat.quantise`).
+        :attr:`design_constants` entry rounded by :func:`pad_design.qformat.quantise`).
 
         Raises
         ------
         InputError
-            A constant rounds to zero or overflows 32 bits in Q\\ *q_bits*, or the
-            encoder scaling does not fit the 64-bit intermediates.
+            A constant rounds to zero, overflows 32 bits or is off by more than
+            ``max_rel_error`` in Q\\ *q_bits*, or the encoder scaling does not fit the
+            64-bit intermediates.
         """
         from pad_design.controller.fixed_step import FixedPointController
 
-        return FixedPointController.from_controller(self, q_bits)
+        return FixedPointController.from_controller(self, q_bits, max_rel_error)

@@ -39,7 +39,13 @@ from pad_design.controller import SpeedController
 from pad_design.errors import InputError
 from pad_design.io import atomic_write_text, json_number
 from pad_design.params import PadParams
-from pad_design.qformat import LOOP_CONSTANTS, QValue, c_integer, quantised_constants
+from pad_design.qformat import (
+    DEFAULT_MAX_QUANTISATION_ERROR,
+    LOOP_CONSTANTS,
+    QValue,
+    c_integer,
+    quantised_constants,
+)
 
 if TYPE_CHECKING:  # annotation only: the tuning layer passes its result in
     from pad_design.tuning import TuningResult
@@ -47,6 +53,8 @@ if TYPE_CHECKING:  # annotation only: the tuning layer passes its result in
 __all__ = [
     "CRC_DEFINE",
     "HeaderInputs",
+    "check_prefix",
+    "constants_crc32",
     "crc32_of_header",
     "format_f32",
     "header_json",
@@ -100,6 +108,10 @@ class HeaderInputs:
         report the crossover after quantising the gains (Q formats).
     verification
         One line: the verdict over the speed grid and its worst point.
+    verified
+        Whether the design passed every criterion at every grid speed. A header is
+        rendered for an unverified design only with ``allow_unverified``, and then
+        refuses to build unless the firmware defines ``PAD_ALLOW_UNVERIFIED_GAINS``.
     """
 
     controller: SpeedController
@@ -115,6 +127,8 @@ class HeaderInputs:
     discretisation: str = "plant ZOH at Ts with the computation delay; integrator backward Euler"
     crossover_of: Callable[[SpeedController], float] | None = None
     verification: str = ""
+    verified: bool = False
+    max_quantisation_error: float = DEFAULT_MAX_QUANTISATION_ERROR
 
     @classmethod
     def from_tuning(cls, result: TuningResult, command: str) -> HeaderInputs:
@@ -144,6 +158,7 @@ class HeaderInputs:
             f"{INTEGRATOR_FORM}",
             crossover_of=crossover_of,
             verification=_verification_line(result),
+            verified=bool(result.passed),
         )
 
 
@@ -228,7 +243,7 @@ def _summary(inputs: HeaderInputs, q_bits: int | None) -> dict[str, Any]:
         "constants_f32": {k: float(v) for k, v in consts.items()},
     }
     if q_bits is not None:
-        q = quantised_constants(c, q_bits)
+        q = quantised_constants(c, q_bits, inputs.max_quantisation_error)
         qc = _quantised_controller(c, q)
         crossover_q = None if inputs.crossover_of is None else float(inputs.crossover_of(qc))
         summary["fixed_point"] = {
@@ -253,11 +268,10 @@ def header_json(inputs: HeaderInputs, q_bits: int | None = None) -> dict[str, An
     return _summary(inputs, q_bits)
 
 
-def crc32_of_header(text: str) -> int:
+def crc32_of_header(text: str, prefix: str = "PAD_") -> int:
     """CRC-32 of ``text`` (UTF-8) with its ``#define PAD_GAINS_CRC32`` line removed."""
-    body = "".join(
-        line for line in text.splitlines(keepends=True) if not line.startswith(CRC_DEFINE)
-    )
+    define = CRC_DEFINE.replace("PAD_", prefix, 1)
+    body = "".join(line for line in text.splitlines(keepends=True) if not line.startswith(define))
     return zlib.crc32(body.encode("utf-8")) & 0xFFFFFFFF
 
 
@@ -293,6 +307,8 @@ def render_header(
     *,
     guard: str = "PAD_GAINS_H",
     source_date_epoch: str | None = None,
+    allow_unverified: bool = False,
+    prefix: str = "PAD_",
 ) -> str:
     """Render the C header text.
 
@@ -307,6 +323,13 @@ def render_header(
     source_date_epoch
         Overrides the ``SOURCE_DATE_EPOCH`` environment variable; when either
         is set a generation time is recorded, otherwise none (reproducible).
+    prefix
+        The macros' prefix (and the guard's), e.g. ``"M1_"`` for a second axis; the
+        macros the firmware defines (``PAD_FIRMWARE_*``) keep theirs.
+    allow_unverified
+        Render the header of a design that failed verification
+        (``inputs.verified`` False); it then ``#error``\\ s unless the firmware
+        defines ``PAD_ALLOW_UNVERIFIED_GAINS``.
 
     Raises
     ------
@@ -314,6 +337,15 @@ def render_header(
         A constant rounds to zero or overflows in Q\\ *N*, or the encoder
         scaling does not fit 32-bit arithmetic.
     """
+    check_prefix(prefix)
+    if not inputs.verified and not allow_unverified:
+        raise InputError(
+            "the gains are not verified"
+            + (f" ({inputs.verification})" if inputs.verification else "")
+            + "; a header is written only for a verified design, or with --allow-unverified "
+            "(allow_unverified=True), and then refuses to build unless the firmware "
+            "defines PAD_ALLOW_UNVERIFIED_GAINS"
+        )
     s = _summary(inputs, q_bits)
     c = inputs.controller
     t, lp = s["tuning"], s["loop"]
@@ -329,8 +361,8 @@ def render_header(
         " * GENERATED FILE - DO NOT EDIT.",
         f" * Written by pad-design {__version__}; regenerate it with the command below.",
         " *",
-        f" * command:        {inputs.command}",
-        f" * parameter set:  {inputs.params.name}, SHA-256 {s['params_sha256']}",
+        f" * command:        {_comment_safe(inputs.command)}",
+        f" * parameter set:  {_comment_safe(inputs.params.name)}, SHA-256 {s['params_sha256']}",
         f" * target:         bandwidth {_g(t['target_bandwidth_hz'])} Hz, "
         f"fs {_g(lp['fs_hz'])} Hz, Ts {_g(lp['ts_s'])} s",
         f" * discretisation: {t['discretisation']}",
@@ -340,7 +372,7 @@ def render_header(
         f"{_g(t['settling_time_s'])} s",
     )
     if t["verification"]:
-        w.raw(f" * verified:       {t['verification']}")
+        w.raw(f" * verified:       {_comment_safe(t['verification'])}")
     if stamp is not None:
         w.raw(f" * generated:      {stamp} (SOURCE_DATE_EPOCH)")
     w.raw(
@@ -348,6 +380,9 @@ def render_header(
         " * Types for a TI C2000 (C28x): int is 16 bits there, so counts and Q values are",
         " * int32_t/uint32_t (L literals); double may be 64-bit, so every float constant has",
         " * an f suffix and is printed with %.9g, which reads back as the same float32.",
+        " * The reference controller matches Python bit for bit only when the compiler",
+        " * does not contract a*b + c into an FMA: build it with -ffp-contract=off",
+        " * (arm-none-eabi-gcc contracts by default; TI cl2000: --fp_mode=strict).",
         " *",
         " * The firmware must define PAD_FIRMWARE_LOOP_HZ (its loop rate, integer Hz) before",
         " * including this file"
@@ -363,6 +398,18 @@ def render_header(
         "SHA-256 of the canonical parameter set (PadParams.sha256())",
     )
     w.define("PAD_GAINS_FORMAT", f'"{s["format"]}"', "number format of the loop constants")
+    w.define(
+        "PAD_GAINS_VERIFIED",
+        "1" if inputs.verified else "0",
+        "1: every criterion held at every grid speed; 0: written with --allow-unverified",
+    )
+    if not inputs.verified:
+        w.raw(
+            "#if !defined(PAD_ALLOW_UNVERIFIED_GAINS)",
+            '#error "pad_gains.h: these gains FAILED verification (see the header comment); '
+            'define PAD_ALLOW_UNVERIFIED_GAINS to build with them anyway"',
+            "#endif",
+        )
     w.raw(
         "/** CRC-32 (zlib) of this file without this line; report it over telemetry */",
         f"{CRC_DEFINE} 0x@CRC@UL",
@@ -535,7 +582,7 @@ def render_header(
             " * turn), so the angle-scale, advance and pi constants are for firmware that keeps",
             " * the angle in Q radians. Products are int64, rounded half up. */",
         )
-        for qv in quantised_constants(c, q_bits).values():
+        for qv in quantised_constants(c, q_bits, inputs.max_quantisation_error).values():
             name = qv.name + "_Q"
             w.define(
                 name,
@@ -552,10 +599,74 @@ def render_header(
         else:
             w.raw("/* crossover after quantisation: not computed (no loop model given) */")
 
+    w.section("integrity of the numbers (independent of the file's bytes)")
+    names = [LOOP_CONSTANTS[key][0] for key in LOOP_CONSTANTS]
+    w.define(
+        "PAD_GAINS_F32_CONSTANTS",
+        "{ " + ", ".join(names) + " }",
+        "the float loop constants in this order, as a float initialiser",
+    )
+    w.define(
+        "PAD_GAINS_F32_CONSTANTS_CRC32",
+        f"0x{constants_crc32([c.constants[key] for key in LOOP_CONSTANTS]):08X}UL",
+        "CRC-32 (IEEE 802.3, as zlib) of PAD_GAINS_F32_CONSTANTS as little-endian IEEE-754 "
+        "float32 bytes: check it on the target against what is in flash",
+    )
+    if q_bits is not None:
+        qvals = quantised_constants(c, q_bits, inputs.max_quantisation_error)
+        w.define(
+            "PAD_GAINS_Q_CONSTANTS",
+            "{ " + ", ".join(qv.name + "_Q" for qv in qvals.values()) + " }",
+            "the Q loop constants in this order, as an int32_t initialiser",
+        )
+        w.define(
+            "PAD_GAINS_Q_CONSTANTS_CRC32",
+            f"0x{constants_crc32([qv.integer for qv in qvals.values()], 'int32'):08X}UL",
+            "CRC-32 (IEEE 802.3) of PAD_GAINS_Q_CONSTANTS as little-endian int32 bytes",
+        )
+
     w.raw("", f"#endif /* {guard} */", "")
     text = "\n".join(w.lines)
-    crc = crc32_of_header(text)
+    if prefix != "PAD_":
+        text = _with_prefix(text, prefix)
+    crc = crc32_of_header(text, prefix)
     return text.replace("0x@CRC@UL", f"0x{crc:08X}UL")
+
+
+def _with_prefix(text: str, prefix: str) -> str:
+    """Every ``PAD_`` macro of the header renamed to ``prefix…`` (the firmware's own kept)."""
+    import re
+
+    return re.sub(r"\bPAD_(?!(?:FIRMWARE_|ALLOW_UNVERIFIED_GAINS\b))", prefix, text)
+
+
+def check_prefix(prefix: str) -> str:
+    """A macro prefix: upper-case letters, digits and underscores, ending in ``_``."""
+    import re
+
+    if not re.fullmatch(r"[A-Z][A-Z0-9_]*_", prefix or ""):
+        raise InputError(
+            f"--prefix {prefix!r}: a C macro prefix of capitals, digits and '_', ending in "
+            "'_' (e.g. M1_)"
+        )
+    if prefix.startswith("PAD_FIRMWARE_"):
+        raise InputError(f"--prefix {prefix!r} collides with the firmware's PAD_FIRMWARE_ macros")
+    return prefix
+
+
+def constants_crc32(values, kind: str = "float32") -> int:
+    """CRC-32 (as zlib) of ``values`` packed as little-endian float32 or int32."""
+    import struct
+
+    fmt = "<" + ("f" if kind == "float32" else "i") * len(values)
+    return zlib.crc32(struct.pack(fmt, *values)) & 0xFFFFFFFF
+
+
+def _comment_safe(text: str) -> str:
+    """Text inside a C comment: no ``*/`` or ``/*``, no line break, ASCII."""
+    text = " ".join(str(text).split())
+    text = text.replace("*/", "* /").replace("/*", "/ *")
+    return text.encode("ascii", "backslashreplace").decode("ascii")
 
 
 def write_header(
@@ -564,13 +675,16 @@ def write_header(
     q_bits: int | None = None,
     *,
     json_path: str | os.PathLike[str] | None = None,
+    allow_unverified: bool = False,
 ) -> str:
     """Render and write the header (and optionally its JSON sidecar) atomically.
 
     Everything is rendered before anything is written, so a refused format
     leaves existing files untouched. Returns the header text.
     """
-    text, data = render_header_files(inputs, q_bits, with_json=json_path is not None)
+    text, data = render_header_files(
+        inputs, q_bits, with_json=json_path is not None, allow_unverified=allow_unverified
+    )
     atomic_write_text(path, text)
     if data is not None:
         atomic_write_text(json_path, data)
@@ -578,17 +692,25 @@ def write_header(
 
 
 def render_header_files(
-    inputs: HeaderInputs, q_bits: int | None = None, *, with_json: bool = False
+    inputs: HeaderInputs,
+    q_bits: int | None = None,
+    *,
+    with_json: bool = False,
+    allow_unverified: bool = False,
+    prefix: str = "PAD_",
 ) -> tuple[str, str | None]:
     """The header text and (``with_json``) its JSON sidecar text, nothing written.
 
     The sidecar carries the header's CRC; NaN and ±inf are null in it.
     """
-    text = render_header(inputs, q_bits)
+    guard = f"{prefix}GAINS_H"
+    text = render_header(
+        inputs, q_bits, allow_unverified=allow_unverified, prefix=prefix, guard=guard
+    )
     if not with_json:
         return text, None
     data = header_json(inputs, q_bits)
-    data["crc32"] = f"0x{crc32_of_header(text):08X}"
+    data["crc32"] = f"0x{crc32_of_header(text, prefix):08X}"
     return text, json.dumps(_null_non_finite(data), indent=2, sort_keys=True) + "\n"
 
 

@@ -16,6 +16,9 @@
  * Types for a TI C2000 (C28x): int is 16 bits there, so counts and Q values are
  * int32_t/uint32_t (L literals); double may be 64-bit, so every float constant has
  * an f suffix and is printed with %.9g, which reads back as the same float32.
+ * The reference controller matches Python bit for bit only when the compiler
+ * does not contract a*b + c into an FMA: build it with -ffp-contract=off
+ * (arm-none-eabi-gcc contracts by default; TI cl2000: --fp_mode=strict).
  *
  * The firmware must define PAD_FIRMWARE_LOOP_HZ (its loop rate, integer Hz) before
  * including this file.
@@ -29,8 +32,10 @@
 #define PAD_GAINS_PARAMS_SHA256 "705b5200fdbb9f669b1cce81802af61d10da5cb24f881f7f58d415975244a273"
 /** number format of the loop constants */
 #define PAD_GAINS_FORMAT "float"
+/** 1: every criterion held at every grid speed; 0: written with --allow-unverified */
+#define PAD_GAINS_VERIFIED 1
 /** CRC-32 (zlib) of this file without this line; report it over telemetry */
-#define PAD_GAINS_CRC32 0x0BD1FC81UL
+#define PAD_GAINS_CRC32 0xB718A3A1UL
 
 /* ---- loop rate, and the firmware's own (build fails on a mismatch) ----- */
 
@@ -114,5 +119,12 @@
 #define PAD_ANGLE_ADVANCE_LIMIT_RAD 3.14159274f
 /** k*pi/CPR: half a count of electric angle, added after the advance: the count floor(theta*CPR/2pi) reads theta half a count low on average [rad] */
 #define PAD_ANGLE_OFFSET_RAD 0.0139800869f
+
+/* ---- integrity of the numbers (independent of the file's bytes) -------- */
+
+/** the float loop constants in this order, as a float initialiser */
+#define PAD_GAINS_F32_CONSTANTS { PAD_KI_TS_V_S_PER_RAD, PAD_KP_V_S_PER_RAD, PAD_VD_V, PAD_VQ_LIMIT_V, PAD_V_LIMIT_V, PAD_SPEED_SCALE_RAD_S_PER_COUNT, PAD_ANGLE_SCALE_RAD_PER_COUNT, PAD_ANGLE_ADVANCE_S, PAD_ANGLE_OFFSET_RAD }
+/** CRC-32 (IEEE 802.3, as zlib) of PAD_GAINS_F32_CONSTANTS as little-endian IEEE-754 float32 bytes: check it on the target against what is in flash */
+#define PAD_GAINS_F32_CONSTANTS_CRC32 0xF0290DDAUL
 
 #endif /* PAD_GAINS_H */

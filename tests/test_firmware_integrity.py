@@ -1,0 +1,226 @@
+"""Firmware output an engineer would flash: verified gains only, accurate Q formats,
+a CRC of the numbers the target can check, safe comments, a macro prefix per axis.
+
+Each C claim is compiled with gcc and run (or refused by the compiler, as promised).
+"""
+
+from __future__ import annotations
+
+import math
+import re
+from dataclasses import replace
+from pathlib import Path
+
+import pytest
+from firmware_support import C_FLAGS, GCC, RATE, controllers, header_inputs, run
+
+from pad_design.cli.main import main
+from pad_design.errors import InputError
+from pad_design.firmware.header import constants_crc32, render_header
+from pad_design.params import preset
+from pad_design.qformat import LOOP_CONSTANTS, quantised_constants
+
+P = preset()
+CTL = controllers(P)["default"]
+#: a design that fails its criteria: a phase margin of 89° cannot be met
+FAILING = ["tune", "--bandwidth", "13Hz", "--speeds", "0,100Hz", "--phase-margin", "89deg"]
+
+
+def _compile(directory: Path, source: str, *defs: str, run_it: bool = False):
+    (directory / "unit.c").write_text(source)
+    exe = directory / "unit"
+    res = run([GCC, *C_FLAGS, RATE, *defs, "-I.", "-o", str(exe), "unit.c"], directory)
+    if res.returncode or not run_it:
+        return res
+    return run([str(exe)], directory)
+
+
+# ---------------------------------------------------------------- 1. only verified gains
+def test_a_failing_design_writes_no_header_and_says_why(tmp_path, capsys, monkeypatch):
+    monkeypatch.chdir(tmp_path)
+    code = main([*FAILING, "--header", "g.h", "--json", "r.json"])
+    out, err = capsys.readouterr()
+    assert code == 1 and "result: FAIL" in out and "PM" in out
+    assert err.count("\n") == 1 and "no output written" in err and "--allow-unverified" in err
+    assert list(tmp_path.iterdir()) == []
+
+
+def test_an_unverified_header_refuses_to_build_unless_the_firmware_allows_it(
+    tmp_path, capsys, monkeypatch
+):
+    monkeypatch.chdir(tmp_path)
+    assert main([*FAILING, "--header", "pad_gains.h", "--allow-unverified", "--quiet"]) == 1
+    text = Path("pad_gains.h").read_text()
+    assert "#define PAD_GAINS_VERIFIED 0" in text and "FAIL over" in text
+    src = '#include "pad_gains.h"\nint main(void) { return PAD_GAINS_VERIFIED; }\n'
+    refused = _compile(tmp_path, src)
+    assert refused.returncode != 0 and "FAILED verification" in refused.stderr
+    allowed = _compile(tmp_path, src, "-DPAD_ALLOW_UNVERIFIED_GAINS", run_it=True)
+    assert allowed.returncode == 0  # main returns PAD_GAINS_VERIFIED = 0
+
+
+def test_a_verified_header_says_so_and_builds(tmp_path):
+    (tmp_path / "pad_gains.h").write_text(render_header(header_inputs(CTL, P)))
+    res = _compile(
+        tmp_path,
+        '#include "pad_gains.h"\nint main(void) { return PAD_GAINS_VERIFIED; }\n',
+        run_it=True,
+    )
+    assert res.returncode == 1  # PAD_GAINS_VERIFIED 1
+
+
+def test_the_api_refuses_an_unverified_header_unless_asked():
+    unverified = replace(header_inputs(CTL, P), verified=False, verification="FAIL over 0-0 Hz")
+    with pytest.raises(InputError, match=r"not verified.*allow_unverified"):
+        render_header(unverified)
+    assert "#define PAD_GAINS_VERIFIED 0" in render_header(unverified, allow_unverified=True)
+
+
+# --------------------------------------------------- 5. accurate, not only representable
+def test_every_q_format_the_tool_accepts_meets_the_error_bound():
+    accepted = []
+    for q_bits in range(1, 31):
+        try:
+            qvals = quantised_constants(CTL, q_bits)
+        except InputError as exc:
+            assert re.search(r"PAD_\w+ = ", str(exc)), str(exc)  # names the constant
+            continue
+        accepted.append(q_bits)
+        for qv in qvals.values():
+            assert abs(qv.rel_error) <= 1e-3, (q_bits, qv.name, qv.rel_error)
+    assert 24 in accepted and 12 not in accepted and 16 not in accepted
+    # Q16's angle scale is 2.9 % off: refused, naming it and the format that would do
+    with pytest.raises(InputError, match=r"PAD_ANGLE_SCALE_RAD_PER_COUNT .* Q16.*q22"):
+        quantised_constants(CTL, 16)
+    # a looser bound admits it, as --max-quantisation-error does
+    assert quantised_constants(CTL, 16, max_rel_error=0.05)["angle_scale"].integer > 0
+
+
+def test_q_constants_are_rounded_from_the_design_values_not_their_float32_images():
+    q = quantised_constants(CTL, 24)
+    design = CTL.design_constants
+    for key in LOOP_CONSTANTS:
+        assert q[key].integer == round(design[key] * 2**24), key
+    assert q["pi"].integer == round(math.pi * 2**24)  # not float32(π)·2^24, one LSB more
+
+
+def test_the_cli_refuses_an_inaccurate_format_before_writing(tmp_path, capsys):
+    header = tmp_path / "g.h"
+    code = main(["tune", "--bandwidth", "13Hz", "--header", str(header), "--format", "q16"])
+    err = capsys.readouterr().err
+    assert code == 2 and "off by" in err and "--max-quantisation-error" in err
+    assert not header.exists()
+    argv = [
+        "tune",
+        "--bandwidth",
+        "13Hz",
+        "--header",
+        str(header),
+        "--format",
+        "q16",
+        "--max-quantisation-error",
+        "0.05",
+        "--quiet",
+    ]
+    assert main(argv) == 0 and "#define PAD_GAINS_Q_BITS 16L" in header.read_text()
+
+
+# --------------------------------------------------------------- 6. integrity, integration
+CRC_C = r"""
+#include <stdint.h>
+#include <stdio.h>
+#include <string.h>
+#include "pad_gains.h"
+static uint32_t crc32(const unsigned char *p, size_t n)
+{
+    uint32_t c = 0xFFFFFFFFu;
+    size_t i;
+    int k;
+    for (i = 0; i < n; i++) {
+        c ^= p[i];
+        for (k = 0; k < 8; k++) c = (c >> 1) ^ (0xEDB88320u & (0u - (c & 1u)));
+    }
+    return c ^ 0xFFFFFFFFu;
+}
+int main(void)
+{
+    static const float f[] = PAD_GAINS_F32_CONSTANTS;
+    int ok = crc32((const unsigned char *)f, sizeof f) == PAD_GAINS_F32_CONSTANTS_CRC32;
+#ifdef PAD_GAINS_Q_CONSTANTS
+    static const int32_t q[] = PAD_GAINS_Q_CONSTANTS;
+    ok = ok && crc32((const unsigned char *)q, sizeof q) == PAD_GAINS_Q_CONSTANTS_CRC32;
+#endif
+    printf("%s\n", ok ? "match" : "MISMATCH");
+    return ok ? 0 : 1;
+}
+"""
+
+
+@pytest.mark.parametrize("q_bits", [None, 24], ids=["float", "q24"])
+def test_the_target_recomputes_the_constants_crc_from_the_macros(tmp_path, q_bits):
+    text = render_header(header_inputs(CTL, P), q_bits)
+    (tmp_path / "pad_gains.h").write_text(text)
+    defs = ["-DPAD_FIRMWARE_Q_BITS=24"] if q_bits else []
+    res = _compile(tmp_path, CRC_C, *defs, run_it=True)
+    assert res.returncode == 0 and res.stdout.strip() == "match", res.stdout + res.stderr
+
+
+def test_the_constants_crc_follows_the_numbers_not_the_file():
+    base = render_header(header_inputs(CTL, P))
+    crc = re.search(r"PAD_GAINS_F32_CONSTANTS_CRC32 (0x[0-9A-F]+)UL", base).group(1)
+    assert int(crc, 16) == constants_crc32([CTL.constants[k] for k in LOOP_CONSTANTS])
+    other_command = render_header(replace(header_inputs(CTL, P), command="pad-design tune -x"))
+    assert f"PAD_GAINS_F32_CONSTANTS_CRC32 {crc}UL" in other_command  # same numbers
+    assert other_command != base  # a different file (and file CRC)
+    retuned = replace(CTL, ki_v_per_rad=CTL.ki_v_per_rad * 1.01)
+    assert f"CONSTANTS_CRC32 {crc}UL" not in render_header(header_inputs(retuned, P))
+
+
+def test_a_comment_breaking_command_line_cannot_break_the_header(tmp_path):
+    nasty = "pad-design tune --json 'a*/b.json' /* x\n#define EVIL 1 é"
+    text = render_header(replace(header_inputs(CTL, P), command=nasty))
+    assert "*/b.json" not in text  # the comment is not closed early
+    assert not any(line.startswith("#define EVIL") for line in text.splitlines())
+    assert text.isascii()
+    (tmp_path / "pad_gains.h").write_text(text)
+    src = '#include "pad_gains.h"\nint main(void) { return 0; }\n'
+    res = _compile(tmp_path, src, run_it=True)
+    assert res.returncode == 0, res.stderr
+
+
+def test_two_axes_headers_with_prefixes_live_in_one_program(tmp_path, capsys):
+    for prefix, name in (("PAD_", "axis0.h"), ("M1_", "axis1.h")):
+        argv = ["tune", "--bandwidth", "13Hz", "--header", str(tmp_path / name), "--quiet"]
+        assert main([*argv, "--prefix", prefix]) == 0
+    axis1 = (tmp_path / "axis1.h").read_text()
+    assert "#ifndef M1_GAINS_H" in axis1 and "#define M1_KI_TS_V_S_PER_RAD" in axis1
+    assert "PAD_FIRMWARE_LOOP_HZ" in axis1  # the firmware's own macro keeps its name
+    assert re.search(r"\bPAD_(?!FIRMWARE_|ALLOW_UNVERIFIED)", axis1) is None
+    src = (
+        '#include "axis0.h"\n#include "axis1.h"\n'
+        "int main(void) { return (PAD_KI_TS_V_S_PER_RAD == M1_KI_TS_V_S_PER_RAD) ? 0 : 1; }\n"
+    )
+    assert _compile(tmp_path, src, run_it=True).returncode == 0
+    # the file CRC of the prefixed header is computed over its own text
+    from pad_design.firmware.header import crc32_of_header
+
+    crc = int(re.search(r"#define M1_GAINS_CRC32 0x([0-9A-F]+)UL", axis1).group(1), 16)
+    assert crc == crc32_of_header(axis1, "M1_")
+
+
+@pytest.mark.parametrize(
+    ("extra", "needle"),
+    [
+        (["--prefix", "m1_"], "C macro prefix"),
+        (["--prefix", "M1"], "ending in '_'"),
+        (["--prefix", "PAD_FIRMWARE_"], "collides"),
+        (["--prefix", "M1_", "--reference-c", "src"], "reads the PAD_ macros"),
+        (["--max-quantisation-error", "2"], "must be in (0, 1)"),
+    ],
+)
+def test_bad_firmware_options_are_refused_in_one_line(extra, needle, tmp_path, capsys):
+    argv = ["tune", "--bandwidth", "13Hz", "--header", str(tmp_path / "g.h"), *extra]
+    assert main(argv) == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and needle in err
+    assert not (tmp_path / "g.h").exists()
