@@ -164,6 +164,31 @@ class Drive:
     encoder_decoding: int = _q(
         "counts", 0, 4, "quadrature decoding factor (1, 2 or 4)", integer=True
     )
+    encoder_direction: int = _q(
+        "counts",
+        -1,
+        1,
+        "+1: the counter counts up as the shaft turns forward (θ grows); -1: down",
+        lo_open=False,
+        integer=True,
+    )
+    counter_bits: int = _q(
+        "counts",
+        16,
+        32,
+        "width of the firmware's position counter (16 or 32)",
+        integer=True,
+        lo_open=False,
+    )
+    counter_modulus: int = _q(
+        "counts",
+        0,
+        2**32,
+        "0: the counter runs free and wraps at 2^counter_bits; N: it counts 0 .. N-1 "
+        "(e.g. eQEP with QPOSMAX = CPR - 1)",
+        lo_open=False,
+        integer=True,
+    )
     vd_setpoint_v: float = _q(
         "voltage", 0.0, 10_000.0, "d-axis voltage set-point V_d", lo_open=False
     )
@@ -395,10 +420,34 @@ def _validate_section(section: str, obj: Any) -> None:
             _checked(where, value, float(value), spec)
 
 
+def max_counts_per_sample(p: PadParams) -> int:
+    """The largest plausible count increment in one sample: one electric turn, CPR/k.
+
+    Twice the Nyquist limit of the sampled electric angle (f_e ≤ f_s/2 is half a
+    turn per sample); a larger jump is a corrupted reading (a fault)."""
+    return math.ceil(p.drive.counts_per_rev / p.motor.gear_ratio)
+
+
 def _validate_cross(p: PadParams) -> None:
     d = p.drive
     if d.encoder_decoding not in (1, 2, 4):
         raise ParameterError(f"drive.encoder_decoding = {d.encoder_decoding} must be 1, 2 or 4")
+    if d.encoder_direction not in (-1, 1):
+        raise ParameterError(f"drive.encoder_direction = {d.encoder_direction} must be 1 or -1")
+    if d.counter_bits not in (16, 32):
+        raise ParameterError(f"drive.counter_bits = {d.counter_bits} must be 16 or 32")
+    if d.counter_modulus == 1 or d.counter_modulus > 2**d.counter_bits:
+        raise ParameterError(
+            f"drive.counter_modulus = {d.counter_modulus}: 0 (free-running) or 2 .. "
+            f"2^counter_bits = {2**d.counter_bits}"
+        )
+    wrap = d.counter_modulus or 2**d.counter_bits
+    if wrap < 4 * max_counts_per_sample(p):
+        raise ParameterError(
+            f"drive.counter_modulus/counter_bits: the counter wraps every {wrap} counts, less "
+            f"than 4 x the {max_counts_per_sample(p)} counts a sample may bring; the count "
+            "difference would be ambiguous"
+        )
     if d.vd_setpoint_v > d.voltage_limit_v:
         raise ParameterError(
             f"drive.vd_setpoint_v = {d.vd_setpoint_v:g} V exceeds drive.voltage_limit_v = "

@@ -22,6 +22,13 @@ GXX = shutil.which("g++")
 C_FLAGS = ["-std=c99", "-Wall", "-Wextra", "-Werror", "-pedantic"]
 CXX_FLAGS = ["-std=c++11", "-Wall", "-Wextra", "-Werror"]
 RATE = "-DPAD_FIRMWARE_LOOP_HZ=4000"
+#: the firmware settings the header checks, for the preset (as a firmware defines them)
+FIRMWARE = [
+    RATE,
+    "-DPAD_FIRMWARE_ENCODER_CPR=40000",
+    "-DPAD_FIRMWARE_COUNTER_BITS=32",
+    "-DPAD_FIRMWARE_DELAY_SAMPLES=1",
+]
 
 
 def header_inputs(controller: SpeedController, params) -> HeaderInputs:

@@ -14,10 +14,10 @@ import pytest
 from firmware_support import (
     C_FLAGS,
     CXX_FLAGS,
+    FIRMWARE,
     GCC,
     GXX,
     HARNESS_C,
-    RATE,
     c_outputs,
     controllers,
     header_inputs,
@@ -48,7 +48,7 @@ def _compile_harness(directory: Path, extra: list[str]) -> Path:
             GCC,
             *C_FLAGS,
             *extra,
-            RATE,
+            *FIRMWARE,
             "-I.",
             "-o",
             str(exe),
@@ -89,7 +89,9 @@ def test_with_fma_contraction_the_outputs_stay_within_a_bound(build):
     agrees within a few float32 ulps of the voltages (bounded, not exact)."""
     ctl, d, _ = build
     exe = _compile_harness(d, list(FMA_FLAGS))
-    asm = run([GCC, *C_FLAGS, *FMA_FLAGS, RATE, "-I.", "-S", "-o", "-", "pad_controller.c"], d)
+    asm = run(
+        [GCC, *C_FLAGS, *FMA_FLAGS, *FIRMWARE, "-I.", "-S", "-o", "-", "pad_controller.c"], d
+    )
     contracted = "vfmadd" in asm.stdout or "vfmsub" in asm.stdout or "vfnmadd" in asm.stdout
     rng = np.random.default_rng(99)
     starts, integ0, counts, omega_ref = sequences(rng, 20, 2000)
@@ -162,7 +164,7 @@ def test_header_and_controller_compile_strictly(tmp_path, preset_params, lang):
     _write_sources(tmp_path, ctl, preset_params)
     compiler, flags = (GCC, C_FLAGS) if lang == "c99" else (GXX, CXX_FLAGS)
     src = (tmp_path / "pad_controller.c").read_text()
-    res = _compile(tmp_path, compiler, flags, src, RATE)
+    res = _compile(tmp_path, compiler, flags, src, *FIRMWARE)
     assert res.returncode == 0, res.stderr
     # the Q header too, on its own
     (tmp_path / "pad_gains.h").write_text(render_header(header_inputs(ctl, preset_params), 24))
@@ -171,7 +173,7 @@ def test_header_and_controller_compile_strictly(tmp_path, preset_params, lang):
         compiler,
         flags,
         '#include "pad_gains.h"\nlong pad_ki = PAD_KI_TS_V_S_PER_RAD_Q;\n',
-        RATE,
+        *FIRMWARE,
         "-DPAD_FIRMWARE_Q_BITS=24",
     )
     assert res.returncode == 0, res.stderr
@@ -182,14 +184,18 @@ def test_header_and_controller_compile_strictly(tmp_path, preset_params, lang):
     [
         (None, ["-DPAD_FIRMWARE_LOOP_HZ=8000"], "PAD_FIRMWARE_LOOP_HZ disagrees with the 4000 Hz"),
         (None, [], "define PAD_FIRMWARE_LOOP_HZ"),
-        (None, [RATE, "-DPAD_FIRMWARE_Q_BITS=24"], "this header is float"),
+        (None, [*FIRMWARE, "-DPAD_FIRMWARE_Q_BITS=24"], "this header is float"),
         (
             24,
-            [RATE, "-DPAD_FIRMWARE_Q_BITS=15"],
+            [*FIRMWARE, "-DPAD_FIRMWARE_Q_BITS=15"],
             "PAD_FIRMWARE_Q_BITS disagrees with the header's Q24",
         ),
-        (24, [RATE], "this header is Q24; define PAD_FIRMWARE_Q_BITS"),
-        (24, [RATE, "-DPAD_FIRMWARE_Q_BITS=24", "-DGLOBAL_Q=20"], "IQmath GLOBAL_Q disagrees"),
+        (24, [*FIRMWARE], "this header is Q24; define PAD_FIRMWARE_Q_BITS"),
+        (
+            24,
+            [*FIRMWARE, "-DPAD_FIRMWARE_Q_BITS=24", "-DGLOBAL_Q=20"],
+            "IQmath GLOBAL_Q disagrees",
+        ),
     ],
 )
 def test_error_guards_fail_the_firmware_build(tmp_path, preset_params, q_bits, defs, message):
@@ -199,5 +205,5 @@ def test_error_guards_fail_the_firmware_build(tmp_path, preset_params, q_bits, d
     res = _compile(tmp_path, GCC, C_FLAGS, src, *defs)
     assert res.returncode != 0
     assert message in res.stderr
-    good = [RATE] + (["-DPAD_FIRMWARE_Q_BITS=24"] if q_bits else [])
+    good = [*FIRMWARE] + (["-DPAD_FIRMWARE_Q_BITS=24"] if q_bits else [])
     assert _compile(tmp_path, GCC, C_FLAGS, src, *good).returncode == 0

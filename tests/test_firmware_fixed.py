@@ -21,10 +21,10 @@ import pytest
 from firmware_support import (
     C_FLAGS,
     CXX_FLAGS,
+    FIRMWARE,
     GCC,
     GXX,
     HARNESS_C,
-    RATE,
     c_outputs,
     controllers,
     header_inputs,
@@ -62,7 +62,16 @@ def _write_q_sources(directory: Path, controller: SpeedController, params, q_bit
 def _compile_q_harness(directory: Path, q_bits: int, extra: list[str]) -> Path:
     assert GCC is not None, "the firmware tests need gcc"
     exe = directory / ("harness_q" + "".join(f.strip("-=") for f in extra))
-    cmd = [GCC, *C_FLAGS, *extra, RATE, f"-DPAD_FIRMWARE_Q_BITS={q_bits}", "-I.", "-o", str(exe)]
+    cmd = [
+        GCC,
+        *C_FLAGS,
+        *extra,
+        *FIRMWARE,
+        f"-DPAD_FIRMWARE_Q_BITS={q_bits}",
+        "-I.",
+        "-o",
+        str(exe),
+    ]
     res = run([*cmd, "-DPAD_HARNESS_Q", "pad_controller_q.c", str(HARNESS_C)], directory)
     assert res.returncode == 0, res.stderr
     return exe
@@ -144,7 +153,7 @@ def test_fixed_point_controller_compiles_strictly(tmp_path, preset_params, lang)
     _write_q_sources(tmp_path, ctl, preset_params, 24)
     compiler, flags = (GCC, C_FLAGS) if lang == "c99" else (GXX, CXX_FLAGS)
     lang_flags = ["-x", "c++"] if lang == "c++11" else []
-    base = [compiler, *flags, RATE, "-I.", *lang_flags, "-c", "pad_controller_q.c"]
+    base = [compiler, *flags, *FIRMWARE, "-I.", *lang_flags, "-c", "pad_controller_q.c"]
     res = run([*base, "-DPAD_FIRMWARE_Q_BITS=24", "-o", "q.o"], tmp_path)
     assert res.returncode == 0, res.stderr
     # with a float header it refuses to build, naming the fix

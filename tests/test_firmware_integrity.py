@@ -12,7 +12,7 @@ from dataclasses import replace
 from pathlib import Path
 
 import pytest
-from firmware_support import C_FLAGS, GCC, RATE, controllers, header_inputs, run
+from firmware_support import C_FLAGS, FIRMWARE, GCC, controllers, header_inputs, run
 
 from pad_design.cli.main import main
 from pad_design.errors import InputError
@@ -29,7 +29,7 @@ FAILING = ["tune", "--bandwidth", "13Hz", "--speeds", "0,100Hz", "--phase-margin
 def _compile(directory: Path, source: str, *defs: str, run_it: bool = False):
     (directory / "unit.c").write_text(source)
     exe = directory / "unit"
-    res = run([GCC, *C_FLAGS, RATE, *defs, "-I.", "-o", str(exe), "unit.c"], directory)
+    res = run([GCC, *C_FLAGS, *FIRMWARE, *defs, "-I.", "-o", str(exe), "unit.c"], directory)
     if res.returncode or not run_it:
         return res
     return run([str(exe)], directory)
@@ -224,3 +224,18 @@ def test_bad_firmware_options_are_refused_in_one_line(extra, needle, tmp_path, c
     err = capsys.readouterr().err
     assert err.count("\n") == 1 and needle in err
     assert not (tmp_path / "g.h").exists()
+
+
+def test_the_accepted_q_formats_of_the_preset_are_the_documented_q22_to_q25():
+    """docs/firmware.md: "Q22–Q25 pass" with the default tuning."""
+    from pad_design.tuning import tune
+
+    ctl = tune(P, 13.0, speeds_hz=(0.0,)).controller
+    ok = []
+    for q_bits in range(1, 31):
+        try:
+            quantised_constants(ctl, q_bits)
+        except InputError:
+            continue
+        ok.append(q_bits)
+    assert ok == [22, 23, 24, 25]

@@ -441,8 +441,15 @@ def test_a_non_finite_state_is_an_error_not_a_verdict():
         pd.simulate(pd.PadModel(P), pd.OpenLoopDrive(math.nan, 100.0, 2.5e-4, 178, 50.0), 0.05)
     with pytest.raises(PadDesignError, match="finite"):
         pd.simulate(pd.PadModel(P), pd.VectorDrive(ctrl, 17.0), 0.05, theta0_rad=math.nan)
-    with pytest.raises(PadDesignError, match="non-finite"):
-        pd.simulate(pd.PadModel(P), pd.VectorDrive(ctrl, math.nan), 0.05)
+    with pytest.raises(PadDesignError, match="must be finite"):
+        pd.VectorDrive(ctrl, math.nan)
+    # a reference that turns NaN during the run latches the controller's fault, as on
+    # the target: the outputs go to 0 and stay there (tests/test_firmware_faults.py)
+    drive = pd.VectorDrive(ctrl, lambda t: 17.0 if t < 0.02 else math.nan)
+    run = pd.simulate(pd.PadModel(P), drive, 0.05)
+    assert drive.state.fault.all() and np.isfinite(run.final_state).all()
+    late = run.t_s > 0.021
+    assert np.all(run["v_x"][late] == 0) and np.all(run["v_y"][late] == 0)
 
 
 def test_a_drive_that_cannot_carry_its_load_fails_naming_the_limit(capsys, tmp_path):

@@ -18,6 +18,7 @@ __all__ = [
     "add_header_options",
     "check_header_options",
     "check_reference_output",
+    "counter_settings",
     "prepare_header_outputs",
     "reference_file_names",
     "write_header_outputs",
@@ -47,6 +48,21 @@ def add_header_options(parser: argparse.ArgumentParser) -> None:
         default="1e-3",
         metavar="REL",
         help="largest relative error a Q format may give any loop constant (default 1e-3)",
+    )
+    g.add_argument(
+        "--counter-bits",
+        choices=("16", "32"),
+        help="width of the firmware's position counter (default: the parameters', 32)",
+    )
+    g.add_argument(
+        "--counter-modulus",
+        metavar="N",
+        help="the counter counts 0 .. N-1 (e.g. eQEP with QPOSMAX = CPR-1); 0: free-running",
+    )
+    g.add_argument(
+        "--encoder-direction",
+        choices=("1", "-1"),
+        help="-1 when the counter counts down as the shaft turns forward",
     )
     g.add_argument(
         "--prefix",
@@ -129,6 +145,21 @@ def check_reference_output(args: argparse.Namespace, output_updates: int) -> Non
             "controller writes V_x, V_y once per period; allowed: output_updates = 1 "
             "(the header alone may be written)"
         )
+
+
+def counter_settings(args: argparse.Namespace) -> dict[str, int]:
+    """The drive fields the counter options set (validated by the parameter model)."""
+    from pad_design.units import parse_quantity
+
+    out: dict[str, int] = {}
+    if args.counter_bits is not None:
+        out["counter_bits"] = int(args.counter_bits)
+    if args.counter_modulus is not None:
+        value = parse_quantity(args.counter_modulus, "counts", name="--counter-modulus")
+        out["counter_modulus"] = int(value) if value == int(value) else -1
+    if args.encoder_direction is not None:
+        out["encoder_direction"] = int(args.encoder_direction)
+    return out
 
 
 def max_quantisation_error(args: argparse.Namespace) -> float:

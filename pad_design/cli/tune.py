@@ -14,6 +14,7 @@ from pad_design.cli.firmware_options import (
     add_header_options,
     check_header_options,
     check_reference_output,
+    counter_settings,
     prepare_header_outputs,
     reference_file_names,
     write_header_outputs,
@@ -119,6 +120,8 @@ def run(args: argparse.Namespace) -> int:
     if args.fs is not None:
         fs_hz = parse_quantity(args.fs, "frequency", name="--fs", allow_zero=False)
         params = params.replace(drive={"sample_rate_hz": fs_hz})
+    if counter := counter_settings(args):
+        params = params.replace(drive=counter)
     bandwidth_hz = parse_quantity(
         args.bandwidth, "frequency", name="--bandwidth", allow_negative=True
     )

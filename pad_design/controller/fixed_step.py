@@ -13,7 +13,7 @@ from typing import Any
 
 import numpy as np
 
-from pad_design.controller.float_step import SINCOS_F32_CONSTANTS
+from pad_design.controller.float_step import SINCOS_F32_CONSTANTS, count_delta
 from pad_design.qformat import (
     DEFAULT_MAX_QUANTISATION_ERROR,
     INT32_MAX,
@@ -122,6 +122,9 @@ class FixedPointState:
 
     integrator_q: np.ndarray
     last_counts: np.ndarray
+    position: np.ndarray
+    offset: np.ndarray
+    fault: np.ndarray
 
 
 @dataclass(frozen=True)
@@ -149,13 +152,17 @@ class FixedPointController:
 
     The step (the float step's stages, same order):
 
-    1. ``delta`` = counts − last counts (wrapped to int32),
+    1. ``delta`` = the counter's increment (its width and modulus, times the
+       direction), a fault latched when ``|delta|`` exceeds the plausible limit
+       (then every output is 0 and I holds),
        ``e = sat32(Ω_ref − delta·SPEED_SCALE)`` (the product is already Q\\ *N*);
     2. ``p = sat32(rs(Kp·e, N))``, ``I ← clamp(I + rs(Ki·T_s·e, N), lo, hi)``
        with ``lo = max(−V_q,lim − p, INT32_MIN)``, ``hi = min(V_q,lim − p, INT32_MAX)``
-       (clamping anti-windup), ``V_q = clamp(p + I, ±V_q,lim)``;
-    3. the electric angle exactly, in half counts of 2π/(2·CPR):
-       ``a = 2·((θ mod CPR)·k mod CPR) + k + clamp(delta·k·(2d + 1), ±CPR)``, which is
+       (clamping anti-windup), then ``I ← clamp(I, ±V_q,lim)`` (the integrator bounded),
+       ``V_q = clamp(p + I, ±V_q,lim)``;
+    3. the tracked position ``θ ← (θ + delta) mod CPR`` and the electric angle exactly,
+       in half counts of 2π/(2·CPR), with the alignment offset o:
+       ``a = 2·((θ + o mod CPR)·k mod CPR) + k + clamp(delta·k·(2d + 1), ±CPR)``, which is
        α = kθ at the middle of the count plus the advance Ω_meas·k·(d + ½)·T_s
        clamped to ±π (the advance term is 0 without angle compensation); then the binary angle
        ``round((a mod 2CPR)·2^32 / 2CPR)``;
@@ -214,12 +221,24 @@ class FixedPointController:
         )
 
     def init_state(
-        self, batch: int = 1, counts: np.ndarray | int = 0, integrator_q: np.ndarray | int = 0
+        self,
+        batch: int = 1,
+        counts: np.ndarray | int = 0,
+        integrator_q: np.ndarray | int = 0,
+        position: np.ndarray | int | None = None,
+        offset: np.ndarray | int = 0,
     ) -> FixedPointState:
-        """A fresh state: ``batch`` controllers, encoder at ``counts``, integrator in Q\\ *N*."""
+        """A fresh state: ``batch`` controllers, the counter at ``counts``, integrator in Q\\ *N*
+        (position, offset and fault as :meth:`SpeedController.init_state`)."""
+        counts = np.broadcast_to(np.asarray(counts, np.int64), (batch,)).copy()
+        pos = counts if position is None else np.asarray(position, np.int64)
+        cpr = self.controller.counts_per_rev
         return FixedPointState(
             integrator_q=np.broadcast_to(np.asarray(integrator_q, np.int64), (batch,)).copy(),
-            last_counts=np.broadcast_to(np.asarray(counts, np.int64), (batch,)).copy(),
+            last_counts=counts,
+            position=np.broadcast_to(np.mod(pos, cpr), (batch,)).copy(),
+            offset=np.broadcast_to(np.asarray(offset, np.int64), (batch,)).copy(),
+            fault=np.zeros(batch, bool),
         )
 
     def angle_turns_q32(self, counts: np.ndarray, delta: np.ndarray) -> np.ndarray:
@@ -233,6 +252,15 @@ class FixedPointController:
             half_counts = half_counts + np.minimum(np.maximum(adv, -cpr), cpr)
         a = np.mod(half_counts, 2 * cpr)
         return ((a << 32) + cpr) // (2 * cpr) & 0xFFFFFFFF
+
+    def alignment_output(self, n: np.ndarray | int) -> tuple[np.ndarray, np.ndarray]:
+        """The alignment's (V_x, V_y) in Q\\ *N* at sample ``n`` (as the float step's)."""
+        c = self.controller
+        n = np.asarray(n, np.int64)
+        turns = np.where(n < c.align_sweep_samples, (n * c.align_step_turns) & 0xFFFFFFFF, 0)
+        s, co = sincos_q30(turns)
+        vlim = self.ints["v_limit"]
+        return round_shift(co * vlim, SINCOS_Q_BITS), round_shift(s * vlim, SINCOS_Q_BITS)
 
     def step(
         self, state: FixedPointState, counts: np.ndarray, omega_ref_q: np.ndarray
@@ -253,26 +281,34 @@ class FixedPointController:
         v_x_q, v_y_q, v_q_q : numpy.ndarray
             int64 arrays holding int32 values.
         """
-        n, i = self.q_bits, self.ints
+        n, i, c = self.q_bits, self.ints, self.controller
         lim, vlim = i["vq_limit"], i["v_limit"]
-        # 1. speed error from counts (backward difference, 32-bit counter wrap)
+        # 1. the count increment (the counter's width/modulus, direction) and the fault
         counts = np.asarray(counts, np.int64)
-        delta = counts - state.last_counts
-        delta = ((delta + 2**31) % 2**32) - 2**31
+        delta = count_delta(
+            state.last_counts, counts, c.counter_bits, c.counter_modulus, c.encoder_direction
+        )
         state.last_counts = counts.copy()
-        err = _sat32(np.asarray(omega_ref_q, np.int64) - delta * i["speed_scale"])
-        # 2. speed law with clamping anti-windup
+        state.fault = state.fault | (np.abs(delta) > c.max_delta)
+        fault = state.fault
+        delta = np.where(fault, 0, delta)
+        ref = np.where(fault, 0, np.asarray(omega_ref_q, np.int64))
+        err = _sat32(ref - delta * i["speed_scale"])
+        # 2. speed law with clamping anti-windup, the integrator bounded by the limit
         p = _sat32(round_shift(i["kp"] * err, n))
         integ = state.integrator_q + round_shift(i["ki_ts"] * err, n)
         lo = np.maximum(-lim - p, INT32_MIN)
         hi = np.minimum(lim - p, INT32_MAX)
-        state.integrator_q = np.minimum(np.maximum(integ, lo), hi)
+        integ = np.minimum(np.maximum(np.minimum(np.maximum(integ, lo), hi), -lim), lim)
+        state.integrator_q = np.where(fault, state.integrator_q, integ)
         v_q = np.minimum(np.maximum(p + state.integrator_q, -lim), lim)
-        # 3.-4. exact electric angle, sin/cos in Q30, inverse transform (12), limit
-        s, co = sincos_q30(self.angle_turns_q32(counts, delta))
+        # 3.-4. tracked position, exact electric angle, sin/cos in Q30, transform (12), limit
+        state.position = np.mod(state.position + delta, c.counts_per_rev)
+        s, co = sincos_q30(self.angle_turns_q32(state.position + state.offset, delta))
         v_d = i["vd"]
         v_x = round_shift(co * v_d - s * v_q, SINCOS_Q_BITS)
         v_y = round_shift(s * v_d + co * v_q, SINCOS_Q_BITS)
         v_x = np.minimum(np.maximum(v_x, -vlim), vlim)
         v_y = np.minimum(np.maximum(v_y, -vlim), vlim)
-        return v_x, v_y, v_q
+        zero = np.zeros_like(v_q)
+        return np.where(fault, zero, v_x), np.where(fault, zero, v_y), np.where(fault, zero, v_q)

@@ -16,7 +16,9 @@ import numpy as np
 __all__ = [
     "F32",
     "SINCOS_F32_CONSTANTS",
+    "count_delta",
     "electric_angle_f32",
+    "fault_f32",
     "measure_f32",
     "sincos_core_f32",
     "sincos_f32",
@@ -58,10 +60,32 @@ _PI = F32(math.pi)
 # operation. Arguments are float32/int64 arrays of shape (batch,) and float32 scalars.
 
 
-def measure_f32(last_counts: np.ndarray, counts: np.ndarray, speed_scale: np.float32):
-    """Step 1: Ω_meas = Δcounts · speed_scale; the int64 → int32 cast is the 32-bit wrap."""
-    delta = (counts - last_counts).astype(np.int32)
-    return delta.astype(F32) * speed_scale
+def count_delta(last_counts, counts, counter_bits, counter_modulus, direction):
+    """Step 1a: the shaft's count increment from two counter readings, wrap-safe.
+
+    A free-running counter (``counter_modulus`` 0) wraps at 2^counter_bits: the
+    difference is taken modulo 2^bits into [−2^(bits−1), 2^(bits−1)); a counter
+    that counts 0 … modulus − 1 (eQEP with QPOSMAX = CPR − 1) modulo the modulus into
+    [−modulus/2, modulus/2). ``direction`` (±1) turns counter counts into shaft counts.
+    """
+    raw = counts - last_counts
+    if counter_modulus > 0:
+        d = raw % counter_modulus
+        d = np.where(d >= (counter_modulus + 1) // 2, d - counter_modulus, d)
+    else:
+        half = np.int64(1) << np.int64(counter_bits - 1)
+        d = ((raw + half) % (half + half)) - half
+    return d * direction
+
+
+def measure_f32(delta: np.ndarray, speed_scale: np.float32):
+    """Step 1b: Ω_meas = Δcounts · speed_scale (the increment is an int32)."""
+    return delta.astype(np.int32).astype(F32) * speed_scale
+
+
+def fault_f32(fault, delta, omega_ref, max_delta):
+    """Step 1c: the latched fault: an implausible count jump or a non-finite reference."""
+    return fault | (np.abs(delta) > max_delta) | ~np.isfinite(omega_ref)
 
 
 def speed_law_f32(integ, omega_meas, omega_ref, ki_ts, kp, vq_lim):
@@ -72,15 +96,21 @@ def speed_law_f32(integ, omega_meas, omega_ref, ki_ts, kp, vq_lim):
     """
     err = omega_ref - omega_meas
     p = kp * err
+    # clamping anti-windup, and the integrator itself bounded by the limit (a PI whose
+    # error jumps would otherwise wind I up to ±(limit + |p|))
     integ_new = np.minimum(np.maximum(integ + ki_ts * err, -vq_lim - p), vq_lim - p)
+    integ_new = np.minimum(np.maximum(integ_new, -vq_lim), vq_lim)
     return np.minimum(np.maximum(p + integ_new, -vq_lim), vq_lim), integ_new
 
 
-def electric_angle_f32(counts, omega_meas, cpr, k, angle_scale, advance_s, angle_offset):
-    """Step 3: α = (k·counts mod CPR)·2π/CPR in integers, the clamped delay advance, and
+def electric_angle_f32(position, omega_meas, cpr, k, angle_scale, advance_s, angle_offset):
+    """Step 3: α = (k·position mod CPR)·2π/CPR in integers, the clamped delay advance, and
     half a count: floor() quantisation leaves θ in [counts, counts + 1), so the
-    unbiased estimate is the middle of the count (k·π/CPR electric)."""
-    e_counts = ((counts % cpr) * k) % cpr
+    unbiased estimate is the middle of the count (k·π/CPR electric).
+
+    ``position`` is the shaft position in counts from the electric zero (the tracked
+    position plus the alignment offset), any integer."""
+    e_counts = ((position % cpr) * k) % cpr
     adv = np.minimum(np.maximum(omega_meas * advance_s, -_PI), _PI)
     return (e_counts.astype(F32) * angle_scale + adv) + angle_offset
 
@@ -88,6 +118,9 @@ def electric_angle_f32(counts, omega_meas, cpr, k, angle_scale, advance_s, angle
 def step_f32(
     integ,
     last_counts,
+    position,
+    offset,
+    fault,
     counts,
     omega_ref,
     ki_ts,
@@ -101,19 +134,39 @@ def step_f32(
     angle_offset,
     cpr,
     k,
+    counter_bits,
+    counter_modulus,
+    direction,
+    max_delta,
 ):
-    """One period: returns (V_x, V_y, V_q, new integrator)."""
-    omega_meas = measure_f32(last_counts, counts, speed_scale)
-    v_q, integ_new = speed_law_f32(integ, omega_meas, omega_ref, ki_ts, kp, vq_lim)
-    alpha = electric_angle_f32(counts, omega_meas, cpr, k, angle_scale, advance_s, angle_offset)
+    """One period: returns (V_x, V_y, V_q, new integrator, new position, new fault).
+
+    ``position`` is the shaft position mod CPR tracked through the increments,
+    ``offset`` the alignment's electric offset (counts), ``fault`` the latched
+    fault flag: once set, every output is 0 and the integrator holds.
+    """
+    delta = count_delta(last_counts, counts, counter_bits, counter_modulus, direction)
+    fault_new = fault_f32(fault, delta, omega_ref, max_delta)
+    delta = np.where(fault_new, 0, delta)
+    omega_meas = measure_f32(delta, speed_scale)
+    ref = np.where(fault_new, F32(0.0), omega_ref)
+    v_q, integ_new = speed_law_f32(integ, omega_meas, ref, ki_ts, kp, vq_lim)
+    integ_new = np.where(fault_new, integ, integ_new)
+    position_new = (position + delta) % cpr
+    alpha = electric_angle_f32(
+        position_new + offset, omega_meas, cpr, k, angle_scale, advance_s, angle_offset
+    )
     s, c = sincos_core_f32(alpha)
     v_x = c * vd - s * v_q
     v_y = s * vd + c * v_q
+    zero = F32(0.0)
     return (
-        np.minimum(np.maximum(v_x, -v_lim), v_lim),
-        np.minimum(np.maximum(v_y, -v_lim), v_lim),
-        v_q,
+        np.where(fault_new, zero, np.minimum(np.maximum(v_x, -v_lim), v_lim)),
+        np.where(fault_new, zero, np.minimum(np.maximum(v_y, -v_lim), v_lim)),
+        np.where(fault_new, zero, v_q),
         integ_new,
+        position_new,
+        fault_new,
     )
 
 

@@ -13,7 +13,13 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
-from pad_design.controller.float_step import F32, electric_angle_f32, speed_law_f32, step_f32
+from pad_design.controller.float_step import (
+    F32,
+    electric_angle_f32,
+    sincos_core_f32,
+    speed_law_f32,
+    step_f32,
+)
 from pad_design.params import PadParams
 
 if TYPE_CHECKING:  # fixed_step refers back to SpeedController (annotation only)
@@ -24,10 +30,18 @@ __all__ = ["ControllerState", "SpeedController"]
 
 @dataclass
 class ControllerState:
-    """Mutable state of a batch of controllers (arrays of shape ``(batch,)``)."""
+    """Mutable state of a batch of controllers (arrays of shape ``(batch,)``).
+
+    ``position`` is the shaft position mod CPR, tracked through the count increments
+    (so counter wraps and re-initialisation keep it); ``offset`` the electric offset
+    the alignment found (counts); ``fault`` the latched fault flag (outputs 0).
+    """
 
     integrator_v: np.ndarray
     last_counts: np.ndarray
+    position: np.ndarray
+    offset: np.ndarray
+    fault: np.ndarray
 
 
 @dataclass(frozen=True)
@@ -61,6 +75,17 @@ class SpeedController:
         output turns it by the measured angle increment between updates
         (:class:`pad_design.simulation.drive.VectorDrive`). The generated C writes
         once per period.
+    encoder_direction, counter_bits, counter_modulus
+        The counter: +1/−1 counts per forward count, its width (16 or 32) and its
+        modulus (0: free-running; N: it counts 0 … N − 1).
+    max_delta_counts
+        The largest plausible count increment per sample; a larger one latches the
+        fault (0: one electric turn, CPR/k).
+    align_frequency_hz, align_turns, align_hold_s
+        The alignment (:meth:`alignment_output`): the voltage vector, at the
+        amplifier limit, turns ``align_turns`` electric turns at
+        ``align_frequency_hz`` in open loop (the PAD runs synchronous there,
+        whatever its start), then holds at electric angle 0 for ``align_hold_s``.
     """
 
     ki_v_per_rad: float
@@ -74,6 +99,13 @@ class SpeedController:
     delay_samples: int
     angle_compensation: bool
     output_updates: int = 1
+    encoder_direction: int = 1
+    counter_bits: int = 32
+    counter_modulus: int = 0
+    max_delta_counts: int = 0
+    align_frequency_hz: float = 10.0
+    align_turns: int = 2
+    align_hold_s: float = 0.1
 
     @classmethod
     def from_params(
@@ -97,6 +129,9 @@ class SpeedController:
             delay_samples=d.delay_samples,
             angle_compensation=d.angle_compensation,
             output_updates=d.output_updates,
+            encoder_direction=d.encoder_direction,
+            counter_bits=d.counter_bits,
+            counter_modulus=d.counter_modulus,
         )
 
     # ---- the float32 constants the step uses (also printed into the C header) ----
@@ -107,7 +142,7 @@ class SpeedController:
 
     @cached_property
     def design_constants(self) -> dict[str, float]:
-        """The same constants in float64, as designed: what Q formats are rounded from."""
+        """The same constants in float64 as designed (what Q formats are rounded from)."""
         vq_lim = (
             math.sqrt(max(self.v_limit_v**2 - self.vd_v**2, 0.0))
             if self.limit_strategy == "circle"
@@ -136,12 +171,27 @@ class SpeedController:
         return float(self.constants["vq_limit"])
 
     def init_state(
-        self, batch: int = 1, counts: np.ndarray | int = 0, integrator_v: np.ndarray | float = 0.0
+        self,
+        batch: int = 1,
+        counts: np.ndarray | int = 0,
+        integrator_v: np.ndarray | float = 0.0,
+        position: np.ndarray | int | None = None,
+        offset: np.ndarray | int = 0,
     ) -> ControllerState:
-        """A fresh state for ``batch`` controllers, with the encoder at ``counts``."""
+        """A fresh state for ``batch`` controllers, with the counter reading ``counts``.
+
+        ``position`` is the shaft position (counts, any integer; default: the counter
+        reading taken as the position since power-up) and ``offset`` the alignment's
+        electric offset; the fault is clear.
+        """
+        counts = np.broadcast_to(np.asarray(counts, np.int64), (batch,)).copy()
+        pos = counts if position is None else np.asarray(position, np.int64)
         return ControllerState(
             integrator_v=np.broadcast_to(np.asarray(integrator_v, F32), (batch,)).copy(),
-            last_counts=np.broadcast_to(np.asarray(counts, np.int64), (batch,)).copy(),
+            last_counts=counts,
+            position=np.broadcast_to(np.mod(pos, self.counts_per_rev), (batch,)).copy(),
+            offset=np.broadcast_to(np.asarray(offset, np.int64), (batch,)).copy(),
+            fault=np.zeros(batch, bool),
         )
 
     def speed_law(
@@ -165,7 +215,8 @@ class SpeedController:
         return v_q
 
     def electric_angle(self, counts: np.ndarray, omega_meas: np.ndarray) -> np.ndarray:
-        """Step 3: the output angle α (float32, rad) from counts, advanced for the delay."""
+        """Step 3: the output angle α (float32, rad) from a position (counts from the
+        electric zero), advanced for the delay."""
         c = self.constants
         return electric_angle_f32(
             np.asarray(counts, np.int64),
@@ -193,7 +244,57 @@ class SpeedController:
             c["angle_offset"],
             self.counts_per_rev,
             self.gear_ratio,
+            self.counter_bits,
+            self.counter_modulus,
+            self.encoder_direction,
+            self.max_delta,
         )
+
+    @property
+    def max_delta(self) -> int:
+        """The fault threshold on |Δcounts| per sample (default one electric turn)."""
+        return self.max_delta_counts or math.ceil(self.counts_per_rev / self.gear_ratio)
+
+    @property
+    def align_sweep_samples(self) -> int:
+        """Samples of the alignment's open-loop sweep (a whole number of turns)."""
+        return round(self.align_turns / (self.align_frequency_hz * self.ts_s))
+
+    @property
+    def alignment_samples(self) -> int:
+        """Samples of the whole alignment (the sweep, then the hold at electric zero)."""
+        return self.align_sweep_samples + round(self.align_hold_s / self.ts_s)
+
+    @property
+    def align_step_rad(self) -> np.float32:
+        """The sweep's electric angle step per sample, 2π·f·T_s·(whole turns), float32."""
+        return F32(2 * math.pi * self.align_turns / self.align_sweep_samples)
+
+    @property
+    def align_step_turns(self) -> int:
+        """The sweep's step as a binary angle (2^32 = one turn), for the integer step."""
+        return round(2**32 * self.align_turns / self.align_sweep_samples) % 2**32
+
+    def alignment_output(self, n: np.ndarray | int) -> tuple[np.ndarray, np.ndarray]:
+        """The alignment's (V_x, V_y) at sample ``n`` (float32; V_q is 0).
+
+        An incremental encoder powers up anywhere, so α = kθ needs an offset. A fixed
+        vector would not find it from every start (beyond about ±70° the contact
+        force N·V·cos(Δ) falls below K_sρ and the ring lets go); the open loop does:
+        the vector, at the amplifier limit, turns at ``align_frequency_hz`` (the PAD
+        runs synchronous there) and stops at electric angle 0, and the rotor's d
+        axis follows it there. Then :meth:`alignment_offset`.
+        """
+        n = np.asarray(n, np.int64)
+        psi = np.where(n < self.align_sweep_samples, n.astype(F32) * self.align_step_rad, F32(0))
+        s, c = sincos_core_f32(np.asarray(psi, F32))
+        amp = F32(self.v_limit_v)
+        return amp * c, amp * s
+
+    def alignment_offset(self, position: np.ndarray | int) -> np.ndarray:
+        """The electric offset (counts) after the alignment: the tracked ``position``
+        then reads electric zero, ``(−position) mod CPR``."""
+        return np.mod(-np.asarray(position, np.int64), self.counts_per_rev)
 
     def step(
         self,
@@ -227,8 +328,15 @@ class SpeedController:
         if vd_v is not None:  # a V_d per member and sample instead of the set-point
             vd = np.ascontiguousarray(np.broadcast_to(np.asarray(vd_v, F32), counts.shape))
             constants = (*constants[:4], vd, *constants[5:])
-        v_x, v_y, v_q, state.integrator_v = impl(
-            state.integrator_v, state.last_counts, counts, omega_ref, *constants
+        v_x, v_y, v_q, state.integrator_v, state.position, state.fault = impl(
+            state.integrator_v,
+            state.last_counts,
+            state.position,
+            state.offset,
+            state.fault,
+            counts,
+            omega_ref,
+            *constants,
         )
         state.last_counts = counts.copy()
         return v_x, v_y, v_q

@@ -384,8 +384,9 @@ def render_header(
         " * does not contract a*b + c into an FMA: build it with -ffp-contract=off",
         " * (arm-none-eabi-gcc contracts by default; TI cl2000: --fp_mode=strict).",
         " *",
-        " * The firmware must define PAD_FIRMWARE_LOOP_HZ (its loop rate, integer Hz) before",
-        " * including this file"
+        " * The firmware must define PAD_FIRMWARE_LOOP_HZ (its loop rate, integer Hz),",
+        " * PAD_FIRMWARE_ENCODER_CPR, PAD_FIRMWARE_COUNTER_BITS and PAD_FIRMWARE_DELAY_SAMPLES",
+        " * before including this file"
         + (", and PAD_FIRMWARE_Q_BITS (its Q format)." if q_bits is not None else "."),
         " */",
     )
@@ -543,6 +544,62 @@ def render_header(
         "PAD_ENCODER_COUNTS_PER_REV",
         f"{c.counts_per_rev}L",
         "encoder counts per shaft revolution after quadrature decoding (CPR)",
+    )
+    w.define(
+        "PAD_ENCODER_DIRECTION",
+        "1" if c.encoder_direction > 0 else "(-1)",
+        "+1: the counter counts up as the shaft turns forward; -1: down (check it: a "
+        "positive V_q must turn the shaft forward)",
+    )
+    w.define(
+        "PAD_COUNTER_BITS",
+        f"{c.counter_bits}L",
+        "width of the position counter; a free-running counter wraps at 2^bits",
+    )
+    w.define(
+        "PAD_COUNTER_MODULUS",
+        f"{c.counter_modulus}UL",
+        "0: the counter runs free; N: it counts 0 .. N-1 (eQEP QPOSMAX = N-1)",
+    )
+    w.define(
+        "PAD_MAX_DELTA_COUNTS",
+        f"{c.max_delta}L",
+        "a count increment larger than this in one sample (one electric turn) latches the "
+        "fault: outputs 0 until cleared",
+    )
+    for macro, value, what in (
+        ("ENCODER_CPR", c.counts_per_rev, "its encoder's counts per revolution"),
+        ("COUNTER_BITS", c.counter_bits, "its counter width"),
+        ("DELAY_SAMPLES", c.delay_samples, "the samples between encoder read and output"),
+    ):
+        w.raw(
+            f"#if !defined(PAD_FIRMWARE_{macro})",
+            f'#error "pad_gains.h: define PAD_FIRMWARE_{macro} ({what}) before including it"',
+            f"#elif (PAD_FIRMWARE_{macro}) != {value}",
+            f'#error "pad_gains.h: PAD_FIRMWARE_{macro} disagrees with the {value} these gains '
+            'were verified for; regenerate the header"',
+            "#endif",
+        )
+    w.define(
+        "PAD_ALIGN_SWEEP_SAMPLES",
+        f"{c.align_sweep_samples}L",
+        f"alignment: open-loop sweep of {c.align_turns} electric turns at "
+        f"{c.align_frequency_hz:g} Hz, at the amplifier limit [samples]",
+    )
+    w.define(
+        "PAD_ALIGN_SAMPLES",
+        f"{c.alignment_samples}L",
+        "alignment: the sweep, then the hold at electric angle 0 [samples]",
+    )
+    w.define(
+        "PAD_ALIGN_STEP_RAD",
+        format_f32(c.align_step_rad),
+        "alignment: electric angle step of the sweep per sample [rad]",
+    )
+    w.define(
+        "PAD_ALIGN_STEP_TURNS",
+        f"{c.align_step_turns}UL",
+        "the same step as a binary angle (2^32 = one turn), for the Q controller",
     )
     w.loop_constant(c, "speed_scale")
     w.loop_constant(c, "angle_scale")

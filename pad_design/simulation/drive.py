@@ -24,6 +24,7 @@ from pad_design.controller import SpeedController
 from pad_design.errors import InputError
 
 __all__ = [
+    "AlignmentDrive",
     "DriveSample",
     "OpenLoopDrive",
     "VectorDrive",
@@ -85,12 +86,29 @@ class VectorDrive:
         The discrete controller (gains, V_d, limits, strategy, delay).
     speed_ref_rad_s
         Shaft speed reference: constant, per-member array, or ``fn(t_s)``.
+    encoder_zero_counts
+        What the counter reads at θ = 0 (an incremental encoder powers up anywhere):
+        the counter reads ``floor(θ·CPR/2π)·direction + encoder_zero_counts``.
+    offset_counts
+        The controller's electric offset (counts), e.g. from
+        :meth:`~pad_design.controller.SpeedController.alignment_offset`.
     """
 
     mode = "vector"
 
-    def __init__(self, controller: SpeedController, speed_ref_rad_s: Schedule) -> None:
+    def __init__(
+        self,
+        controller: SpeedController,
+        speed_ref_rad_s: Schedule,
+        *,
+        encoder_zero_counts: np.ndarray | int = 0,
+        offset_counts: np.ndarray | int = 0,
+    ) -> None:
         self.controller = controller
+        if not callable(speed_ref_rad_s) and not np.all(np.isfinite(speed_ref_rad_s)):
+            raise InputError(f"speed_ref_rad_s = {speed_ref_rad_s!r} must be finite")
+        self.encoder_zero_counts = np.asarray(encoder_zero_counts, np.int64)
+        self.offset_counts = np.asarray(offset_counts, np.int64)
         self.speed_ref = speed_ref_rad_s
         self.ts_s = controller.ts_s
         self.cpr = controller.counts_per_rev
@@ -98,8 +116,9 @@ class VectorDrive:
         self.initial_vd_v = controller.vd_v
 
     def counts(self, theta_rad: np.ndarray) -> np.ndarray:
-        """The encoder: ``floor(θ · CPR / 2π)`` (int64)."""
-        return np.floor(theta_rad * (self.cpr / (2 * math.pi))).astype(np.int64)
+        """The counter: ``floor(θ · CPR / 2π)`` times the direction, plus the zero (int64)."""
+        shaft = np.floor(theta_rad * (self.cpr / (2 * math.pi))).astype(np.int64)
+        return shaft * self.controller.encoder_direction + self.encoder_zero_counts
 
     def start(self, theta0_rad: np.ndarray) -> None:
         """Reset for a run starting at shaft angle ``theta0_rad`` (one per member).
@@ -114,8 +133,14 @@ class VectorDrive:
         batch = theta0_rad.shape[0]
         self.batch = batch
         c0 = self.counts(theta0_rad)
-        self.state = self.controller.init_state(batch, counts=c0)
-        alpha0 = self.controller.electric_angle(c0, np.zeros(batch, np.float32))
+        # the firmware's position since power-up: the counter times the direction
+        pos0 = c0 * self.controller.encoder_direction
+        self.state = self.controller.init_state(
+            batch, counts=c0, position=pos0, offset=self.offset_counts
+        )
+        alpha0 = self.controller.electric_angle(
+            self.state.position + self.state.offset, np.zeros(batch, np.float32)
+        )
         v_x, v_y = eq.dq_to_xy(self.controller.vd_v, 0.0, alpha0.astype(float))
         m = self.controller.output_updates
         if m > 1:
@@ -157,7 +182,9 @@ class VectorDrive:
         if m > 1:
             ctl = self.controller
             step = (
-                (counts - last).astype(np.int32) * (2 * math.pi * self.k / self.cpr)
+                (counts - last).astype(np.int32)
+                * ctl.encoder_direction
+                * (2 * math.pi * self.k / self.cpr)
                 if ctl.angle_compensation
                 else np.zeros(self.batch)
             )
@@ -260,6 +287,36 @@ class OpenLoopDrive:
         v_y = np.clip(v_y, -self.v_limit_v, self.v_limit_v)
         self.psi += 2 * math.pi * self.ts_s * _evaluate(self.frequency, t_s, self.batch)
         return DriveSample(v_x, v_y, psi, in_limit, np.full(self.batch, np.nan))
+
+
+class AlignmentDrive:
+    """The controller's alignment (:meth:`~pad_design.controller.SpeedController.alignment_output`)
+    as a drive: the open-loop sweep, then the hold at electric angle 0."""
+
+    mode = "open"
+
+    def __init__(self, controller: SpeedController) -> None:
+        self.controller = controller
+        self.ts_s = controller.ts_s
+        self.initial_vd_v = controller.vd_v
+
+    def start(self, theta0_rad: np.ndarray) -> None:
+        """Reset for a run (the alignment starts wherever the shaft is)."""
+        self.batch = theta0_rad.shape[0]
+
+    def sample(self, n: int, t_s: float, theta_rad: np.ndarray) -> DriveSample:
+        """The alignment output of sample n, the same for every member."""
+        v_x, v_y = self.controller.alignment_output(n)
+        c = self.controller
+        psi = float(n) * float(c.align_step_rad) if n < c.align_sweep_samples else 0.0
+        ones = np.ones(self.batch)
+        return DriveSample(
+            float(v_x) * ones,
+            float(v_y) * ones,
+            psi * ones,
+            np.zeros(self.batch, bool),
+            np.full(self.batch, np.nan),
+        )
 
 
 def tuned_controller(

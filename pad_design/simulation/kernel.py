@@ -514,7 +514,15 @@ def _compile_family(module, names: tuple[str, ...]):
 #: the numpy step (tests/test_simulation_numerics.py), hence to the firmware's C.
 controller_step = _compile_family(
     ctrl_module,
-    ("measure_f32", "speed_law_f32", "electric_angle_f32", "sincos_core_f32", "step_f32"),
+    (
+        "count_delta",
+        "measure_f32",
+        "fault_f32",
+        "speed_law_f32",
+        "electric_angle_f32",
+        "sincos_core_f32",
+        "step_f32",
+    ),
 )["step_f32"]
 
 
@@ -557,21 +565,10 @@ def warm_up() -> float:
         contact_batch(p, pm, x, v, v, mode)
     f32 = np.ones(2, np.float32)
     one = np.float32(1.0)
+    i64 = np.zeros(2, np.int64)
     controller_step(
-        f32,
-        np.zeros(2, np.int64),
-        np.ones(2, np.int64),
-        f32,
-        one,
-        one,
-        one,
-        one,
-        one,
-        one,
-        one,
-        one,
-        one,
-        40_000,
-        178,
-    )
+        f32, i64, i64, i64, np.zeros(2, bool), np.ones(2, np.int64), f32,
+        one, one, one, one, one, one, one, one, one,
+        40_000, 178, 32, 0, 1, 225,
+    )  # fmt: skip
     return time.perf_counter() - t0

@@ -43,6 +43,7 @@ int main(int argc, char **argv)
 {
     FILE *fin, *fout;
     uint32_t head[2], counts0, seq, i;
+    int32_t pos0;
     value_t integ0;
     uint32_t *counts;
     value_t *omega_ref, *out;
@@ -74,7 +75,9 @@ int main(int argc, char **argv)
             fprintf(stderr, "harness: short input\n");
             return 2;
         }
-        CTRL_INIT(&st, counts0, integ0);
+        /* the position since power-up: the counter reading as a signed int32 */
+        pos0 = (counts0 <= 0x7FFFFFFFUL) ? (int32_t)counts0 : -(int32_t)(~counts0) - 1;
+        CTRL_INIT(&st, counts0, pos0, integ0);
         for (i = 0; i < head[1]; ++i) {
             CTRL_STEP(&st, counts[i], omega_ref[i], &o);
             out[3u * i] = OUT_X(o);

@@ -6,7 +6,7 @@
  * Written by pad-design 0.1.0; regenerate it with the command below.
  *
  * command:        pad-design tune --bandwidth 13Hz --header pad_gains.h
- * parameter set:  pad7344, SHA-256 705b5200fdbb9f669b1cce81802af61d10da5cb24f881f7f58d415975244a273
+ * parameter set:  pad7344, SHA-256 b9ab2d661af5f068116f4fb35022eca33745665225f789b95734e16a8ba1128c
  * target:         bandwidth 13 Hz, fs 4000 Hz, Ts 0.00025 s
  * discretisation: plant ZOH at Ts with 1 sample(s) delay, at 0 Hz electric; integrator backward Euler
  * achieved:       crossover 13 Hz, PM 78.061712 deg, GM 32.1902732 dB at 188.959402 Hz,
@@ -20,8 +20,9 @@
  * does not contract a*b + c into an FMA: build it with -ffp-contract=off
  * (arm-none-eabi-gcc contracts by default; TI cl2000: --fp_mode=strict).
  *
- * The firmware must define PAD_FIRMWARE_LOOP_HZ (its loop rate, integer Hz) before
- * including this file.
+ * The firmware must define PAD_FIRMWARE_LOOP_HZ (its loop rate, integer Hz),
+ * PAD_FIRMWARE_ENCODER_CPR, PAD_FIRMWARE_COUNTER_BITS and PAD_FIRMWARE_DELAY_SAMPLES
+ * before including this file.
  */
 
 /* ---- identity ---------------------------------------------------------- */
@@ -29,13 +30,13 @@
 /** pad-design version that wrote this */
 #define PAD_GAINS_TOOL_VERSION "0.1.0"
 /** SHA-256 of the canonical parameter set (PadParams.sha256()) */
-#define PAD_GAINS_PARAMS_SHA256 "705b5200fdbb9f669b1cce81802af61d10da5cb24f881f7f58d415975244a273"
+#define PAD_GAINS_PARAMS_SHA256 "b9ab2d661af5f068116f4fb35022eca33745665225f789b95734e16a8ba1128c"
 /** number format of the loop constants */
 #define PAD_GAINS_FORMAT "float"
 /** 1: every criterion held at every grid speed; 0: written with --allow-unverified */
 #define PAD_GAINS_VERIFIED 1
 /** CRC-32 (zlib) of this file without this line; report it over telemetry */
-#define PAD_GAINS_CRC32 0xB718A3A1UL
+#define PAD_GAINS_CRC32 0x3F589D92UL
 
 /* ---- loop rate, and the firmware's own (build fails on a mismatch) ----- */
 
@@ -103,6 +104,37 @@
 #define PAD_GEAR_RATIO 178L
 /** encoder counts per shaft revolution after quadrature decoding (CPR) */
 #define PAD_ENCODER_COUNTS_PER_REV 40000L
+/** +1: the counter counts up as the shaft turns forward; -1: down (check it: a positive V_q must turn the shaft forward) */
+#define PAD_ENCODER_DIRECTION 1
+/** width of the position counter; a free-running counter wraps at 2^bits */
+#define PAD_COUNTER_BITS 32L
+/** 0: the counter runs free; N: it counts 0 .. N-1 (eQEP QPOSMAX = N-1) */
+#define PAD_COUNTER_MODULUS 0UL
+/** a count increment larger than this in one sample (one electric turn) latches the fault: outputs 0 until cleared */
+#define PAD_MAX_DELTA_COUNTS 225L
+#if !defined(PAD_FIRMWARE_ENCODER_CPR)
+#error "pad_gains.h: define PAD_FIRMWARE_ENCODER_CPR (its encoder's counts per revolution) before including it"
+#elif (PAD_FIRMWARE_ENCODER_CPR) != 40000
+#error "pad_gains.h: PAD_FIRMWARE_ENCODER_CPR disagrees with the 40000 these gains were verified for; regenerate the header"
+#endif
+#if !defined(PAD_FIRMWARE_COUNTER_BITS)
+#error "pad_gains.h: define PAD_FIRMWARE_COUNTER_BITS (its counter width) before including it"
+#elif (PAD_FIRMWARE_COUNTER_BITS) != 32
+#error "pad_gains.h: PAD_FIRMWARE_COUNTER_BITS disagrees with the 32 these gains were verified for; regenerate the header"
+#endif
+#if !defined(PAD_FIRMWARE_DELAY_SAMPLES)
+#error "pad_gains.h: define PAD_FIRMWARE_DELAY_SAMPLES (the samples between encoder read and output) before including it"
+#elif (PAD_FIRMWARE_DELAY_SAMPLES) != 1
+#error "pad_gains.h: PAD_FIRMWARE_DELAY_SAMPLES disagrees with the 1 these gains were verified for; regenerate the header"
+#endif
+/** alignment: open-loop sweep of 2 electric turns at 10 Hz, at the amplifier limit [samples] */
+#define PAD_ALIGN_SWEEP_SAMPLES 800L
+/** alignment: the sweep, then the hold at electric angle 0 [samples] */
+#define PAD_ALIGN_SAMPLES 1200L
+/** alignment: electric angle step of the sweep per sample [rad] */
+#define PAD_ALIGN_STEP_RAD 0.0157079641f
+/** the same step as a binary angle (2^32 = one turn), for the Q controller */
+#define PAD_ALIGN_STEP_TURNS 10737418UL
 /** 2*pi/(CPR*Ts): Omega_meas = (int32 count difference) * this [rad/s per count] */
 #define PAD_SPEED_SCALE_RAD_S_PER_COUNT 0.628318548f
 /** 2*pi/CPR: alpha = (((counts mod CPR)*k) mod CPR) * this, integer first (CPR/k is not an integer) [rad per count] */

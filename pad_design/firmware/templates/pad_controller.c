@@ -21,15 +21,25 @@ static float pad_maxf(float a, float b) { return (a > b) ? a : b; }
 static float pad_minf(float a, float b) { return (a < b) ? a : b; }
 static float pad_clampf(float x, float lo, float hi) { return pad_minf(pad_maxf(x, lo), hi); }
 
-/* now - last as a signed 32-bit difference (counter wrap), without
-   implementation-defined unsigned-to-signed conversion */
+/* the shaft's count increment from two counter readings: the counter's modulus
+   (PAD_COUNTER_MODULUS > 0: it counts 0 .. MODULUS-1) or width (16 or 32 bits, free
+   running), times PAD_ENCODER_DIRECTION; no implementation-defined conversion */
 static int32_t pad_count_delta(uint32_t now, uint32_t last)
 {
+    int32_t s;
+#if PAD_COUNTER_MODULUS > 0
+    uint32_t d = (now >= last) ? (now - last) : (now + (uint32_t)PAD_COUNTER_MODULUS - last);
+    s = (d >= ((uint32_t)PAD_COUNTER_MODULUS + 1UL) / 2UL)
+            ? (int32_t)d - (int32_t)PAD_COUNTER_MODULUS
+            : (int32_t)d;
+#elif PAD_COUNTER_BITS == 16
+    uint32_t d = (now - last) & 0xFFFFUL;
+    s = (d <= 0x7FFFUL) ? (int32_t)d : (int32_t)d - (int32_t)0x10000L;
+#else
     uint32_t d = now - last;
-    if (d <= 0x7FFFFFFFUL) {
-        return (int32_t)d;
-    }
-    return -(int32_t)(~d) - 1;
+    s = (d <= 0x7FFFFFFFUL) ? (int32_t)d : -(int32_t)(~d) - 1;
+#endif
+    return (PAD_ENCODER_DIRECTION > 0) ? s : -s;
 }
 
 /* x mod CPR in [0, CPR) for any int32 x */
@@ -63,12 +73,33 @@ void pad_sincosf(float angle_rad, float *sin_out, float *cos_out)
     }
 }
 
-void pad_ctrl_init(pad_ctrl_state_t *state, uint32_t counts, float integrator_v)
+void pad_ctrl_init(pad_ctrl_state_t *state, uint32_t counts, int32_t position_counts,
+                   float integrator_v)
 {
     state->integrator_v = integrator_v;
     state->last_counts = counts;
-    state->shaft_counts_mod = pad_mod_cpr(pad_count_delta(counts, 0UL));
+    state->shaft_counts_mod = pad_mod_cpr(position_counts);
+    state->offset_counts = 0;
+    state->fault = 0U;
 }
+
+void pad_ctrl_align_output(uint32_t n, pad_ctrl_output_t *out)
+{
+    /* the open-loop sweep at the amplifier limit, then the hold at electric angle 0 */
+    float psi = (n < (uint32_t)PAD_ALIGN_SWEEP_SAMPLES) ? (float)n * PAD_ALIGN_STEP_RAD : 0.0f;
+    float s, co;
+    pad_sincosf(psi, &s, &co);
+    out->v_x_v = PAD_V_LIMIT_V * co;
+    out->v_y_v = PAD_V_LIMIT_V * s;
+    out->v_q_v = 0.0f;
+}
+
+void pad_ctrl_align_finish(pad_ctrl_state_t *state)
+{
+    state->offset_counts = pad_mod_cpr(-state->shaft_counts_mod);
+}
+
+void pad_ctrl_clear_fault(pad_ctrl_state_t *state) { state->fault = 0U; }
 
 void pad_ctrl_step(pad_ctrl_state_t *state, uint32_t counts, float omega_ref_rad_s,
                    pad_ctrl_output_t *out)
@@ -81,9 +112,20 @@ void pad_ctrl_step(pad_ctrl_state_t *state, uint32_t counts, float omega_ref_rad
     uint32_t e_counts;
     float omega_meas, err, p, integ, v_q, angle, adv, s, co, v_x, v_y;
 
-    /* 1. speed from counts: backward difference, wrap-safe */
+    /* 1. speed from counts: backward difference, wrap-safe; a jump larger than one
+       electric turn or a non-finite reference latches the fault: outputs 0 */
     delta = pad_count_delta(counts, state->last_counts);
     state->last_counts = counts;
+    if (delta > PAD_MAX_DELTA_COUNTS || delta < -PAD_MAX_DELTA_COUNTS ||
+        !(omega_ref_rad_s - omega_ref_rad_s == 0.0f)) {
+        state->fault = 1U;
+    }
+    if (state->fault != 0U) {
+        out->v_x_v = 0.0f;
+        out->v_y_v = 0.0f;
+        out->v_q_v = 0.0f;
+        return;
+    }
     omega_meas = (float)delta * PAD_SPEED_SCALE_RAD_S_PER_COUNT;
 
     /* 2. speed law with clamping anti-windup */
@@ -91,6 +133,7 @@ void pad_ctrl_step(pad_ctrl_state_t *state, uint32_t counts, float omega_ref_rad
     p = PAD_KP_V_S_PER_RAD * err;
     integ = state->integrator_v + PAD_KI_TS_V_S_PER_RAD * err;
     integ = pad_clampf(integ, -lim - p, lim - p);
+    integ = pad_clampf(integ, -lim, lim); /* the integrator itself bounded */
     state->integrator_v = integ;
     v_q = p + integ;
     v_q = pad_clampf(v_q, -lim, lim);
@@ -102,6 +145,10 @@ void pad_ctrl_step(pad_ctrl_state_t *state, uint32_t counts, float omega_ref_rad
         m -= PAD_ENCODER_COUNTS_PER_REV;
     }
     state->shaft_counts_mod = m;
+    m = m + state->offset_counts; /* the alignment's electric offset, both in [0, CPR) */
+    if (m >= PAD_ENCODER_COUNTS_PER_REV) {
+        m -= PAD_ENCODER_COUNTS_PER_REV;
+    }
     e_counts = ((uint32_t)m * (uint32_t)PAD_GEAR_RATIO) % (uint32_t)PAD_ENCODER_COUNTS_PER_REV;
     angle = (float)e_counts * PAD_ANGLE_SCALE_RAD_PER_COUNT;
     adv = omega_meas * PAD_ANGLE_ADVANCE_S;

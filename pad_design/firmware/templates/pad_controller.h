@@ -23,8 +23,10 @@ extern "C" {
 /** Controller state; initialise with pad_ctrl_init. */
 typedef struct {
     float integrator_v;        /**< integrator I [V] */
-    uint32_t last_counts;      /**< encoder counter at the previous step (32-bit, wraps) */
+    uint32_t last_counts;      /**< counter reading at the previous step */
     int32_t shaft_counts_mod;  /**< shaft position mod CPR, tracked through counter wraps */
+    int32_t offset_counts;     /**< electric offset [counts] set by the alignment */
+    uint16_t fault;            /**< 1: latched fault, outputs 0 until pad_ctrl_clear_fault */
 } pad_ctrl_state_t;
 
 /** Outputs of one step. */
@@ -35,10 +37,29 @@ typedef struct {
 } pad_ctrl_output_t;
 
 /**
- * Initialise the state with the encoder counter read now and an integrator value.
- * The counter value is taken as the signed position since power-up (int32 range).
+ * Initialise the state: the counter read now, the shaft position [counts] (the
+ * firmware's tracked position, not the raw counter: after a counter wrap they
+ * differ), and an integrator value. The offset is 0 and the fault clear.
  */
-void pad_ctrl_init(pad_ctrl_state_t *state, uint32_t counts, float integrator_v);
+void pad_ctrl_init(pad_ctrl_state_t *state, uint32_t counts, int32_t position_counts,
+                   float integrator_v);
+
+/**
+ * Alignment, step 1: the output for alignment sample n = 0 .. PAD_ALIGN_SAMPLES-1
+ * (an open-loop sweep of PAD_ALIGN_SWEEP_SAMPLES at the amplifier limit, then a hold
+ * at electric angle 0). Write it instead of pad_ctrl_step's output each sample.
+ */
+void pad_ctrl_align_output(uint32_t n, pad_ctrl_output_t *out);
+
+/**
+ * Alignment, step 2: after PAD_ALIGN_SAMPLES, re-initialise with pad_ctrl_init
+ * (counter now, tracked position) and call this: the offset that makes the position
+ * read electric zero. Verify it: a positive V_q must turn the shaft forward.
+ */
+void pad_ctrl_align_finish(pad_ctrl_state_t *state);
+
+/** Clear a latched fault (after the cause is understood). */
+void pad_ctrl_clear_fault(pad_ctrl_state_t *state);
 
 /**
  * One control period: encoder counter and shaft speed reference [rad/s] in,

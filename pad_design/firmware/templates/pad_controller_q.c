@@ -42,15 +42,25 @@ static int32_t pad_q_sat32(int64_t x)
     return (int32_t)pad_q_clamp(x, -(int64_t)0x7FFFFFFF - 1, (int64_t)0x7FFFFFFF);
 }
 
-/* now - last as a signed 32-bit difference (counter wrap), without
-   implementation-defined unsigned-to-signed conversion */
+/* the shaft's count increment from two counter readings: the counter's modulus
+   (PAD_COUNTER_MODULUS > 0: it counts 0 .. MODULUS-1) or width (16 or 32 bits, free
+   running), times PAD_ENCODER_DIRECTION; no implementation-defined conversion */
 static int32_t pad_q_count_delta(uint32_t now, uint32_t last)
 {
+    int32_t s;
+#if PAD_COUNTER_MODULUS > 0
+    uint32_t d = (now >= last) ? (now - last) : (now + (uint32_t)PAD_COUNTER_MODULUS - last);
+    s = (d >= ((uint32_t)PAD_COUNTER_MODULUS + 1UL) / 2UL)
+            ? (int32_t)d - (int32_t)PAD_COUNTER_MODULUS
+            : (int32_t)d;
+#elif PAD_COUNTER_BITS == 16
+    uint32_t d = (now - last) & 0xFFFFUL;
+    s = (d <= 0x7FFFUL) ? (int32_t)d : (int32_t)d - (int32_t)0x10000L;
+#else
     uint32_t d = now - last;
-    if (d <= 0x7FFFFFFFUL) {
-        return (int32_t)d;
-    }
-    return -(int32_t)(~d) - 1;
+    s = (d <= 0x7FFFFFFFUL) ? (int32_t)d : -(int32_t)(~d) - 1;
+#endif
+    return (PAD_ENCODER_DIRECTION > 0) ? s : -s;
 }
 
 /* x mod CPR in [0, CPR) for any int32 x */
@@ -93,12 +103,33 @@ void pad_sincos_q30(uint32_t turns, int32_t *sin_out, int32_t *cos_out)
     }
 }
 
-void pad_ctrl_q_init(pad_ctrl_q_state_t *state, uint32_t counts, int32_t integrator_q)
+void pad_ctrl_q_init(pad_ctrl_q_state_t *state, uint32_t counts, int32_t position_counts,
+                     int32_t integrator_q)
 {
     state->integrator_q = integrator_q;
     state->last_counts = counts;
-    state->shaft_counts_mod = pad_q_mod_cpr(pad_q_count_delta(counts, 0UL));
+    state->shaft_counts_mod = pad_q_mod_cpr(position_counts);
+    state->offset_counts = 0;
+    state->fault = 0U;
 }
+
+void pad_ctrl_q_align_output(uint32_t n, pad_ctrl_q_output_t *out)
+{
+    /* the open-loop sweep at the amplifier limit (binary angle, wraps), then angle 0 */
+    uint32_t turns = (n < (uint32_t)PAD_ALIGN_SWEEP_SAMPLES) ? n * PAD_ALIGN_STEP_TURNS : 0UL;
+    int32_t s, co;
+    pad_sincos_q30(turns, &s, &co);
+    out->v_x_q = (int32_t)pad_q_round_shift((int64_t)co * PAD_V_LIMIT_V_Q, 30);
+    out->v_y_q = (int32_t)pad_q_round_shift((int64_t)s * PAD_V_LIMIT_V_Q, 30);
+    out->v_q_q = 0;
+}
+
+void pad_ctrl_q_align_finish(pad_ctrl_q_state_t *state)
+{
+    state->offset_counts = pad_q_mod_cpr(-state->shaft_counts_mod);
+}
+
+void pad_ctrl_q_clear_fault(pad_ctrl_q_state_t *state) { state->fault = 0U; }
 
 void pad_ctrl_q_step(pad_ctrl_q_state_t *state, uint32_t counts, int32_t omega_ref_q,
                      pad_ctrl_q_output_t *out)
@@ -116,6 +147,15 @@ void pad_ctrl_q_step(pad_ctrl_q_state_t *state, uint32_t counts, int32_t omega_r
     /* 1. speed error from counts: backward difference, wrap-safe; QN rad/s */
     delta = pad_q_count_delta(counts, state->last_counts);
     state->last_counts = counts;
+    if (delta > PAD_MAX_DELTA_COUNTS || delta < -PAD_MAX_DELTA_COUNTS) {
+        state->fault = 1U; /* an implausible jump: outputs 0 until cleared */
+    }
+    if (state->fault != 0U) {
+        out->v_x_q = 0;
+        out->v_y_q = 0;
+        out->v_q_q = 0;
+        return;
+    }
     err = pad_q_sat32((int64_t)omega_ref_q - (int64_t)delta * PAD_SPEED_SCALE_RAD_S_PER_COUNT_Q);
 
     /* 2. speed law with clamping anti-windup; QN V */
@@ -124,6 +164,7 @@ void pad_ctrl_q_step(pad_ctrl_q_state_t *state, uint32_t counts, int32_t omega_r
             pad_q_round_shift((int64_t)PAD_KI_TS_V_S_PER_RAD_Q * err, PAD_GAINS_Q_BITS);
     integ = pad_q_clamp(integ, pad_q_clamp(-lim - p, i32_min, i32_max),
                         pad_q_clamp(lim - p, i32_min, i32_max));
+    integ = pad_q_clamp(integ, -lim, lim); /* the integrator itself bounded */
     state->integrator_q = (int32_t)integ;
     v_q = pad_q_clamp((int64_t)p + integ, -lim, lim);
 
@@ -135,6 +176,10 @@ void pad_ctrl_q_step(pad_ctrl_q_state_t *state, uint32_t counts, int32_t omega_r
         m -= PAD_ENCODER_COUNTS_PER_REV;
     }
     state->shaft_counts_mod = m;
+    m = m + state->offset_counts; /* the alignment's electric offset, both in [0, CPR) */
+    if (m >= PAD_ENCODER_COUNTS_PER_REV) {
+        m -= PAD_ENCODER_COUNTS_PER_REV;
+    }
     e_counts = ((uint32_t)m * (uint32_t)PAD_GEAR_RATIO) % (uint32_t)PAD_ENCODER_COUNTS_PER_REV;
     a = 2 * (int64_t)e_counts + PAD_GEAR_RATIO;
 #if PAD_ANGLE_COMPENSATION

@@ -26,8 +26,10 @@ extern "C" {
 /** Controller state; initialise with pad_ctrl_q_init. */
 typedef struct {
     int32_t integrator_q;      /**< integrator I [V, QN] */
-    uint32_t last_counts;      /**< encoder counter at the previous step (32-bit, wraps) */
+    uint32_t last_counts;      /**< counter reading at the previous step */
     int32_t shaft_counts_mod;  /**< shaft position mod CPR, tracked through counter wraps */
+    int32_t offset_counts;     /**< electric offset [counts] set by the alignment */
+    uint16_t fault;            /**< 1: latched fault, outputs 0 until pad_ctrl_q_clear_fault */
 } pad_ctrl_q_state_t;
 
 /** Outputs of one step, in QN volts. */
@@ -38,11 +40,21 @@ typedef struct {
 } pad_ctrl_q_output_t;
 
 /**
- * Initialise the state with the encoder counter read now and an integrator
- * value [V, QN]. The counter value is taken as the signed position since
- * power-up (int32 range).
+ * Initialise the state: the counter read now, the shaft position [counts] (the
+ * firmware's tracked position, not the raw counter), and an integrator value
+ * [V, QN]. The offset is 0 and the fault clear.
  */
-void pad_ctrl_q_init(pad_ctrl_q_state_t *state, uint32_t counts, int32_t integrator_q);
+void pad_ctrl_q_init(pad_ctrl_q_state_t *state, uint32_t counts, int32_t position_counts,
+                     int32_t integrator_q);
+
+/** Alignment, step 1: the output for alignment sample n (as pad_ctrl_align_output). */
+void pad_ctrl_q_align_output(uint32_t n, pad_ctrl_q_output_t *out);
+
+/** Alignment, step 2: the shaft is still at electric angle 0; store the offset. */
+void pad_ctrl_q_align_finish(pad_ctrl_q_state_t *state);
+
+/** Clear a latched fault. */
+void pad_ctrl_q_clear_fault(pad_ctrl_q_state_t *state);
 
 /**
  * One control period: encoder counter and shaft speed reference [rad/s, QN]

@@ -1,0 +1,330 @@
+"""The electric angle on a real rig, faults, and counters other than free-running 32-bit.
+
+Every case runs through the Python step (float and fixed point) and the generated C
+(the harness, compiled with gcc), and the two agree bit for bit; the physics of the
+alignment is checked in the simulator.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import replace
+from pathlib import Path
+
+import numpy as np
+import pytest
+from firmware_support import (
+    C_FLAGS,
+    FIRMWARE,
+    GCC,
+    HARNESS_C,
+    c_outputs,
+    controllers,
+    header_inputs,
+    python_outputs,
+    run,
+)
+
+from pad_design.firmware.header import render_header
+from pad_design.firmware.reference import reference_sources
+from pad_design.params import preset
+from pad_design.simulation.drive import AlignmentDrive, VectorDrive, tuned_controller
+from pad_design.simulation.integrate import simulate
+from pad_design.simulation.model import PadModel
+
+P = preset()
+BASE = controllers(P)["default"]
+PI = controllers(P)["fig7"]
+CPR, K = BASE.counts_per_rev, BASE.gear_ratio
+
+
+def _harness(directory: Path, ctl, q_bits: int | None = None) -> Path:
+    """Header, reference C and the harness for ``ctl``; the firmware defines its settings."""
+    inputs = replace(header_inputs(ctl, P), max_quantisation_error=1.0)
+    (directory / "pad_gains.h").write_text(render_header(inputs, q_bits))
+    for name, text in reference_sources(q_bits).items():
+        (directory / name).write_text(text)
+    firmware = [f for f in FIRMWARE if "COUNTER_BITS" not in f]
+    firmware.append(f"-DPAD_FIRMWARE_COUNTER_BITS={ctl.counter_bits}")
+    src = "pad_controller.c" if q_bits is None else "pad_controller_q.c"
+    extra = [] if q_bits is None else [f"-DPAD_FIRMWARE_Q_BITS={q_bits}", "-DPAD_HARNESS_Q"]
+    exe = directory / "harness"
+    cmd = [GCC, *C_FLAGS, "-O2", "-ffp-contract=off", *firmware, *extra, "-I.", "-o", str(exe)]
+    res = run([*cmd, src, str(HARNESS_C), "-lm"], directory)
+    assert res.returncode == 0, res.stderr
+    return exe
+
+
+def _both(tmp_path, ctl, starts, counts, omega_ref, integ0=None):
+    """(Python, C) float outputs for the sequences."""
+    integ0 = np.zeros(len(starts), np.float32) if integ0 is None else integ0
+    py = python_outputs(
+        ctl, ctl.init_state(len(starts), starts, integ0), counts, omega_ref, np.float32
+    )
+    exe = _harness(tmp_path, ctl)
+    c = c_outputs(exe, tmp_path, starts, integ0, counts, omega_ref, "<f4")
+    return py, c
+
+
+def _ramp(n_seq=6, n_steps=600, speed=20, seed=1):
+    rng = np.random.default_rng(seed)
+    starts = rng.integers(0, CPR, n_seq).astype(np.int64)
+    steps = rng.integers(speed - 5, speed + 5, (n_seq, n_steps))
+    counts = starts[:, None] + np.cumsum(steps, axis=1)
+    ref = np.full((n_seq, n_steps), 2 * math.pi * speed / (CPR * BASE.ts_s), np.float32)
+    return starts, counts, ref
+
+
+def _bitwise_equal(a, b):
+    return np.array_equal(np.asarray(a).view(np.uint32), np.asarray(b).view(np.uint32))
+
+
+# ------------------------------------------------------------------------- faults
+@pytest.mark.parametrize("ctl", [BASE, PI], ids=["I", "PI"])
+def test_a_glitch_latches_the_fault_and_the_outputs_go_to_zero(tmp_path, ctl):
+    starts, counts, ref = _ramp()
+    counts[:, 300] += 10_000  # one corrupted reading, gone at the next sample
+    py, c = _both(tmp_path, ctl, starts, counts, ref)
+    assert _bitwise_equal(py, c)
+    assert np.all(py[:, 300:] == 0)  # latched: zero even after the glitch has gone
+    assert np.all(np.abs(py[:, 100:300, 0]) > 0)  # and it was running before
+
+
+def test_a_jump_within_one_electric_turn_is_not_a_fault():
+    starts, counts, ref = _ramp(n_seq=2)
+    jump = BASE.max_delta - (counts[:, 300] - counts[:, 299])
+    counts[:, 300:] += jump[:, None]  # the largest plausible increment, exactly
+    py = python_outputs(BASE, BASE.init_state(2, starts), counts, ref, np.float32)
+    assert BASE.max_delta == math.ceil(CPR / K) == 225
+    assert np.all(np.abs(py[:, 310:, 0]) > 0)
+
+
+def test_a_non_finite_reference_is_a_fault_in_python_and_in_c(tmp_path):
+    starts, counts, ref = _ramp(n_seq=3)
+    ref[0, 200] = np.nan
+    ref[1, 250] = np.inf
+    ref[2, 260] = -np.inf
+    py, c = _both(tmp_path, BASE, starts, counts, ref)
+    assert _bitwise_equal(py, c)
+    for i, n in enumerate((200, 250, 260)):
+        assert np.all(py[i, n:] == 0) and np.all(np.isfinite(py[i]))
+
+
+def test_the_pi_integrator_is_bounded_by_its_limit(tmp_path):
+    """A PI with a huge error: the integrator stays within ±V_q,lim (it passed ±355 V)."""
+    starts, counts, ref = _ramp(n_seq=4)
+    ref[:, 100:400] = 300.0  # far off: p alone exceeds the limit
+    ref[:, 400:] = -300.0
+    state = PI.init_state(4, starts)
+    lim = PI.constants["vq_limit"]
+    for n in range(counts.shape[1]):
+        PI.step(state, counts[:, n], ref[:, n])
+        assert np.all(np.abs(state.integrator_v) <= lim)
+    py, c = _both(tmp_path, PI, starts, counts, ref)
+    assert _bitwise_equal(py, c)
+
+
+def test_the_fixed_point_step_faults_on_the_same_glitch(tmp_path):
+    starts, counts, ref = _ramp(n_seq=4)
+    counts[:, 300] -= 20_000
+    fpc = BASE.fixed_point(24)
+    ref_q = fpc.to_q(ref)
+    integ0 = np.zeros(4, np.int64)
+    py = python_outputs(fpc, fpc.init_state(4, starts, integ0), counts, ref_q, np.int64)
+    exe = _harness(tmp_path, BASE, 24)
+    c = c_outputs(exe, tmp_path, starts, integ0, counts, ref_q, "<i4")
+    assert np.array_equal(py.astype(np.int32), c)
+    assert np.all(py[:, 300:] == 0) and np.all(np.abs(py[:, 100:300, 0]) > 0)
+
+
+# -------------------------------------------------------------- counters and re-init
+@pytest.mark.parametrize(
+    ("bits", "modulus"), [(16, 0), (32, CPR), (16, CPR)], ids=["16-bit", "modulo CPR", "both"]
+)
+def test_a_narrow_or_modular_counter_gives_the_free_running_outputs(tmp_path, bits, modulus):
+    """The counter as the hardware gives it (16-bit, or 0..CPR-1 as eQEP with QPOSMAX =
+    CPR - 1) drives the step exactly as the true position does."""
+    starts, counts, ref = _ramp(n_seq=6, n_steps=900, speed=60)
+    starts, counts = starts - 3 * CPR, counts - 3 * CPR  # through zero: negative positions
+    ctl = replace(BASE, counter_bits=bits, counter_modulus=modulus)
+    wrap = modulus or 2**bits
+    reg, reg0 = np.mod(counts, wrap), np.mod(starts, wrap)
+    # the firmware initialises with the register and the position it tracks
+    state = ctl.init_state(6, reg0, position=starts)
+    py = python_outputs(ctl, state, reg, ref, np.float32)
+    ref_py = python_outputs(BASE, BASE.init_state(6, starts), counts, ref, np.float32)
+    assert _bitwise_equal(py, ref_py)
+    assert (np.diff(reg, axis=1) < 0).any()  # the register did wrap
+    # and the C, which the harness initialises with the register as the position: the
+    # same as the Python step initialised so
+    exe = _harness(tmp_path, ctl)
+    c = c_outputs(exe, tmp_path, reg0, np.zeros(6, np.float32), reg, ref, "<f4")
+    py_c = python_outputs(ctl, ctl.init_state(6, reg0), reg, ref, np.float32)
+    assert _bitwise_equal(py_c, c)
+
+
+def test_a_16_bit_counter_read_as_32_bit_drives_v_q_into_its_limit():
+    """Why the width matters (the failure the option prevents)."""
+    starts, counts, ref = _ramp(n_seq=2, n_steps=3000, speed=60)
+    wrong = BASE  # 32-bit arithmetic on a 16-bit register
+    py = python_outputs(wrong, wrong.init_state(2, starts), np.mod(counts, 2**16), ref, np.float32)
+    assert np.all(py[:, -1] == 0)  # the first 16-bit wrap looks like a 65 536-count jump
+
+
+def test_re_initialising_after_the_counter_passed_2_31_keeps_the_angle(tmp_path):
+    """Init with the tracked position, not the raw counter: no angle error after a wrap."""
+    starts, counts, ref = _ramp(n_seq=4, n_steps=800, speed=40)
+    shift = 2**31 - counts[:, 250]  # the counter register passes +2^31 at step 250
+    reg, reg0 = np.mod(counts + shift[:, None], 2**32), np.mod(starts + shift, 2**32)
+    assert np.all((reg[:, 0] < 2**31) & (reg[:, 499] >= 2**31))
+    first = python_outputs(BASE, BASE.init_state(4, starts), counts, ref, np.float32)
+    # the firmware: init from (register, tracked position), re-init at step 500 likewise
+    state = BASE.init_state(4, reg0, position=starts)
+    part1 = python_outputs(BASE, state, reg[:, :500], ref[:, :500], np.float32)
+    tracked = state.position.copy()
+    state2 = BASE.init_state(4, reg[:, 499], integrator_v=state.integrator_v, position=tracked)
+    part2 = python_outputs(BASE, state2, reg[:, 500:], ref[:, 500:], np.float32)
+    assert _bitwise_equal(np.concatenate([part1, part2], axis=1), first)
+    # the raw register taken as the position (the old init) is off by degrees
+    wrong = BASE.init_state(4, reg[:, 499], integrator_v=state.integrator_v)
+    err = np.mod((wrong.position - tracked) * K, CPR) * 360.0 / CPR
+    assert np.all(np.minimum(err, 360 - err) > 10)
+
+
+def test_a_reversed_encoder_with_direction_minus_one_is_the_forward_one(tmp_path):
+    starts, counts, ref = _ramp(n_seq=4)
+    rev = replace(BASE, encoder_direction=-1)
+    py_rev = python_outputs(
+        rev, rev.init_state(4, -starts, position=starts), -counts, ref, np.float32
+    )
+    py_fwd = python_outputs(BASE, BASE.init_state(4, starts), counts, ref, np.float32)
+    assert _bitwise_equal(py_rev, py_fwd)
+    exe = _harness(tmp_path, rev)
+    # the harness takes the register as the position: give it starts that read the same
+    c = c_outputs(
+        exe,
+        tmp_path,
+        np.mod(-starts, CPR),
+        np.zeros(4, np.float32),
+        -counts + (np.mod(-starts, CPR) + starts)[:, None],
+        ref,
+        "<f4",
+    )
+    py_c = python_outputs(
+        rev,
+        rev.init_state(4, np.mod(-starts, CPR), position=np.mod(-starts, CPR)),
+        -counts + (np.mod(-starts, CPR) + starts)[:, None],
+        ref,
+        np.float32,
+    )
+    assert _bitwise_equal(py_c, c)
+
+
+# ----------------------------------------------------------------- the alignment
+#: counter zeros: none; one 179° of electric error away (Z·k mod CPR ≈ CPR/2); one 7° away
+ZEROS = (0, 112, -31_007)
+
+
+@pytest.mark.parametrize("zero", ZEROS, ids=[str(z) for z in ZEROS])
+def test_the_alignment_finds_the_electric_zero_and_vector_control_then_tracks(zero):
+    """An encoder that powers up anywhere: the alignment sweep, then the counter read
+    and the offset stored; vector control then tracks. Without the offset it does not."""
+    ctl = tuned_controller(P, 13.0)[0]
+    theta0 = np.array([0.3, 1.1, 2.9, 4.4])  # the shaft, anywhere (electric angles all round)
+    n = theta0.size
+    hold = simulate(
+        PadModel(P, n),
+        AlignmentDrive(ctl),
+        ctl.alignment_samples * ctl.ts_s,
+        theta0_rad=theta0,
+    )
+    theta = hold.final_state[4]
+    assert np.all(np.abs(hold.final_state[5]) < 1e-2)  # the shaft is still
+    alpha = np.mod(K * theta + math.pi, 2 * math.pi) - math.pi
+    assert np.all(np.abs(alpha) < 0.1)  # the rotor's d axis is at electric zero
+    assert np.ptp(np.mod(K * theta0, 2 * math.pi)) > 3  # from starts all round
+    counter = np.floor(theta * CPR / (2 * math.pi)).astype(np.int64) + zero
+    offset = ctl.alignment_offset(counter)  # the position since power-up is the counter
+    ref = 2 * math.pi * 100.0 / K
+    mean = {}
+    for name, off in (("aligned", offset), ("unaligned", 0)):
+        drive = VectorDrive(
+            ctl, lambda t: ref * min(t / 0.05, 1.0), encoder_zero_counts=zero, offset_counts=off
+        )
+        res = simulate(PadModel(P, n), drive, 0.3, theta0_rad=theta)
+        late = res.t_s > 0.15
+        mean[name] = np.mean(res["omega"][late], axis=0)
+        if name == "aligned":
+            assert np.all(res.teeth_slipped_abs == 0)
+    assert np.allclose(mean["aligned"], ref, rtol=0.03)  # tracks
+    error_deg = (zero * K % CPR) * 360 / CPR
+    if 90 < error_deg < 270:  # the torque reversed: without the offset it cannot track
+        assert np.all(np.abs(mean["unaligned"] - ref) > 0.3 * ref)
+
+
+def test_the_alignment_output_is_the_same_in_python_and_c(tmp_path):
+    exe_src = r"""
+#include <stdio.h>
+#include "pad_controller.h"
+#include "pad_gains.h"
+int main(void)
+{
+    pad_ctrl_output_t o;
+    uint32_t n;
+    for (n = 0; n < (uint32_t)PAD_ALIGN_SAMPLES; n += 7) {
+        pad_ctrl_align_output(n, &o);
+        fwrite(&o.v_x_v, sizeof o.v_x_v, 1, stdout);
+        fwrite(&o.v_y_v, sizeof o.v_y_v, 1, stdout);
+    }
+    return 0;
+}
+"""
+    _harness(tmp_path, BASE)  # writes the header and the sources
+    (tmp_path / "align.c").write_text(exe_src)
+    cmd = [GCC, *C_FLAGS, "-ffp-contract=off", *FIRMWARE, "-I.", "-o", "align"]
+    res = run([*cmd, "align.c", "pad_controller.c", "-lm"], tmp_path)
+    assert res.returncode == 0, res.stderr
+    import subprocess
+
+    out = subprocess.run([str(tmp_path / "align")], capture_output=True, check=True).stdout
+    c = np.frombuffer(out, "<f4").reshape(-1, 2)
+    n = np.arange(0, BASE.alignment_samples, 7)
+    v_x, v_y = BASE.alignment_output(n)
+    assert _bitwise_equal(np.stack([v_x, v_y], axis=1), c)
+    # the sweep turns twice and ends at electric angle 0, at the amplifier limit
+    assert np.allclose(np.hypot(v_x, v_y), BASE.v_limit_v, rtol=1e-6)
+    assert v_x[-1] == np.float32(BASE.v_limit_v) and v_y[-1] == 0
+
+
+def test_the_fixed_point_alignment_output_is_the_same_in_python_and_c(tmp_path):
+    src = r"""
+#include <stdio.h>
+#include "pad_controller_q.h"
+#include "pad_gains.h"
+int main(void)
+{
+    pad_ctrl_q_output_t o;
+    uint32_t n;
+    for (n = 0; n < (uint32_t)PAD_ALIGN_SAMPLES; n += 7) {
+        pad_ctrl_q_align_output(n, &o);
+        fwrite(&o.v_x_q, sizeof o.v_x_q, 1, stdout);
+        fwrite(&o.v_y_q, sizeof o.v_y_q, 1, stdout);
+    }
+    return 0;
+}
+"""
+    _harness(tmp_path, BASE, 24)
+    (tmp_path / "align.c").write_text(src)
+    cmd = [GCC, *C_FLAGS, *FIRMWARE, "-DPAD_FIRMWARE_Q_BITS=24", "-I.", "-o", "align"]
+    res = run([*cmd, "align.c", "pad_controller_q.c"], tmp_path)
+    assert res.returncode == 0, res.stderr
+    import subprocess
+
+    out = subprocess.run([str(tmp_path / "align")], capture_output=True, check=True).stdout
+    c = np.frombuffer(out, "<i4").reshape(-1, 2)
+    fpc = BASE.fixed_point(24)
+    v_x, v_y = fpc.alignment_output(np.arange(0, BASE.alignment_samples, 7))
+    assert np.array_equal(np.stack([v_x, v_y], axis=1).astype(np.int32), c)
+    float_x, float_y = BASE.alignment_output(np.arange(0, BASE.alignment_samples, 7))
+    assert np.max(np.abs(v_x * fpc.lsb - float_x)) < 1e-5 * BASE.v_limit_v
+    assert np.max(np.abs(v_y * fpc.lsb - float_y)) < 1e-5 * BASE.v_limit_v
