@@ -20,6 +20,7 @@ __all__ = [
     "atomic_write_text",
     "check_writable",
     "json_number",
+    "json_safe",
     "output_path",
     "save_figure",
 ]
@@ -28,6 +29,17 @@ __all__ = [
 def json_number(x: float | None) -> float | None:
     """A number for JSON: NaN and ±inf become ``None`` (null), the one rule of every output."""
     return float(x) if x is not None and math.isfinite(x) else None
+
+
+def json_safe(data: Any) -> Any:
+    """``data`` with every float passed through :func:`json_number` (dicts, lists, tuples)."""
+    if isinstance(data, dict):
+        return {k: json_safe(v) for k, v in data.items()}
+    if isinstance(data, list | tuple):
+        return [json_safe(v) for v in data]
+    if isinstance(data, float):
+        return json_number(data)
+    return data
 
 
 def output_path(path: str | os.PathLike[str], what: str = "output") -> Path:

@@ -532,7 +532,7 @@ MUTANTS: tuple[Mutant, ...] = (
     Mutant(
         "firmware",
         P + "firmware/header.py",
-        "    body = \"\".join(line for line in text.splitlines(keepends=True) if not line.startswith(define))",
+        '    body = "".join(line for line in text.splitlines(keepends=True) if not line.startswith(define))',
         '    body = "".join(line for line in text.splitlines(keepends=True) if not line.startswith("#define"))',
         T_FW,
         "CRC skips every #define",

@@ -213,26 +213,14 @@ def write_json(args: argparse.Namespace, data: object) -> None:
     import json
     import sys
 
-    from pad_design.io import atomic_write_text
+    from pad_design.io import atomic_write_text, json_safe
 
-    text = json.dumps(_json_safe(data), indent=2, allow_nan=False) + "\n"
+    text = json.dumps(json_safe(data), indent=2, allow_nan=False) + "\n"
     if args.json == "-":
         sys.stdout.write(text)
         return
     atomic_write_text(args.json, text)
     say(args, f"wrote {args.json}")
-
-
-def _json_safe(data: object) -> object:
-    from pad_design.io import json_number
-
-    if isinstance(data, dict):
-        return {k: _json_safe(v) for k, v in data.items()}
-    if isinstance(data, list | tuple):
-        return [_json_safe(v) for v in data]
-    if isinstance(data, float):
-        return json_number(data)
-    return data
 
 
 def say(args: argparse.Namespace, text: str) -> None:

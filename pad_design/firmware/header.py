@@ -37,7 +37,7 @@ import numpy as np
 from pad_design import __version__
 from pad_design.controller import SpeedController
 from pad_design.errors import InputError
-from pad_design.io import atomic_write_text, json_number
+from pad_design.io import atomic_write_text, json_safe
 from pad_design.params import PadParams
 from pad_design.qformat import (
     DEFAULT_MAX_QUANTISATION_ERROR,
@@ -768,14 +768,4 @@ def render_header_files(
         return text, None
     data = header_json(inputs, q_bits)
     data["crc32"] = f"0x{crc32_of_header(text, prefix):08X}"
-    return text, json.dumps(_null_non_finite(data), indent=2, sort_keys=True) + "\n"
-
-
-def _null_non_finite(data: Any) -> Any:
-    if isinstance(data, dict):
-        return {k: _null_non_finite(v) for k, v in data.items()}
-    if isinstance(data, list | tuple):
-        return [_null_non_finite(v) for v in data]
-    if isinstance(data, float):
-        return json_number(data)
-    return data
+    return text, json.dumps(json_safe(data), indent=2, sort_keys=True) + "\n"
