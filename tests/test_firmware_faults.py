@@ -69,7 +69,7 @@ def _both(tmp_path, ctl, starts, counts, omega_ref, integ0=None):
 def _ramp(n_seq=6, n_steps=600, speed=20, seed=1):
     rng = np.random.default_rng(seed)
     starts = rng.integers(0, CPR, n_seq).astype(np.int64)
-    steps = rng.integers(speed - 5, speed + 5, (n_seq, n_steps))
+    steps = rng.integers(speed - 5, speed + 5, (n_seq, n_steps))  # counts per sample
     counts = starts[:, None] + np.cumsum(steps, axis=1)
     ref = np.full((n_seq, n_steps), 2 * math.pi * speed / (CPR * BASE.ts_s), np.float32)
     return starts, counts, ref
@@ -138,13 +138,16 @@ def test_the_fixed_point_step_faults_on_the_same_glitch(tmp_path):
 
 
 # -------------------------------------------------------------- counters and re-init
+@pytest.mark.parametrize("speed", [60, -60], ids=["forward", "backward"])
 @pytest.mark.parametrize(
     ("bits", "modulus"), [(16, 0), (32, CPR), (16, CPR)], ids=["16-bit", "modulo CPR", "both"]
 )
-def test_a_narrow_or_modular_counter_gives_the_free_running_outputs(tmp_path, bits, modulus):
+def test_a_narrow_or_modular_counter_gives_the_free_running_outputs(
+    tmp_path, bits, modulus, speed
+):
     """The counter as the hardware gives it (16-bit, or 0..CPR-1 as eQEP with QPOSMAX =
-    CPR - 1) drives the step exactly as the true position does."""
-    starts, counts, ref = _ramp(n_seq=6, n_steps=900, speed=60)
+    CPR - 1) drives the step exactly as the true position does, either way round."""
+    starts, counts, ref = _ramp(n_seq=6, n_steps=900, speed=speed)
     starts, counts = starts - 3 * CPR, counts - 3 * CPR  # through zero: negative positions
     ctl = replace(BASE, counter_bits=bits, counter_modulus=modulus)
     wrap = modulus or 2**bits
@@ -256,6 +259,12 @@ def test_the_alignment_finds_the_electric_zero_and_vector_control_then_tracks(ze
         mean[name] = np.mean(res["omega"][late], axis=0)
         if name == "aligned":
             assert np.all(res.teeth_slipped_abs == 0)
+            # the controller's angle is the rotor's, within a count, after the run too
+            theta_end = res.final_state[4]
+            count_end = np.floor(theta_end * CPR / (2 * math.pi)).astype(np.int64) + zero
+            e_counts = np.mod(np.mod(count_end + offset, CPR) * K, CPR)
+            err = np.mod(e_counts * 2 * math.pi / CPR - K * theta_end + math.pi, 2 * math.pi)
+            assert np.all(np.abs(err - math.pi) < 1.5 * 2 * math.pi * K / CPR)
     assert np.allclose(mean["aligned"], ref, rtol=0.03)  # tracks
     error_deg = (zero * K % CPR) * 360 / CPR
     if 90 < error_deg < 270:  # the torque reversed: without the offset it cannot track

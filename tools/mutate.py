@@ -94,7 +94,9 @@ T_UNITS = (
     "tests/test_params.py",
     "tests/test_cli_tune.py",
     "tests/test_cli_simulate.py",
+    "tests/test_hostile_input.py",
 )
+T_FAULTS = ("tests/test_firmware_faults.py", "tests/test_firmware_integrity.py")
 T_PARAMS = (
     "tests/test_params.py",
     "tests/test_preset_consistency.py",
@@ -703,6 +705,55 @@ MUTANTS: tuple[Mutant, ...] = (
         "    return sp.Matrix([[sp.cos(angle), sp.sin(angle)], [-sp.sin(angle), sp.cos(angle)]])",
         T_DERIV,
         "the derivation uses the printed (12)",
+    ),
+    # ---- faults, counters, alignment, Q accuracy, verified-only headers (issue 13)
+    Mutant(
+        "faults",
+        P + "controller/float_step.py",
+        "return fault | (np.abs(delta) > max_delta) | ~np.isfinite(omega_ref)",
+        "return fault | ~np.isfinite(omega_ref)",
+        T_FAULTS,
+        "no plausibility check on the count jump",
+    ),
+    Mutant(
+        "faults",
+        P + "controller/float_step.py",
+        "    integ_new = np.minimum(np.maximum(integ_new, -vq_lim), vq_lim)\n",
+        "",
+        T_FAULTS,
+        "the PI integrator unbounded",
+    ),
+    Mutant(
+        "faults",
+        P + "controller/float_step.py",
+        "        d = np.where(d >= (counter_modulus + 1) // 2, d - counter_modulus, d)",
+        "        d = np.where(d >= counter_modulus, d - counter_modulus, d)",
+        T_FAULTS,
+        "a modular counter's backward step read as a long forward one",
+    ),
+    Mutant(
+        "faults",
+        P + "controller/speed_controller.py",
+        "return np.mod(-np.asarray(position, np.int64), self.counts_per_rev)",
+        "return np.mod(np.asarray(position, np.int64), self.counts_per_rev)",
+        T_FAULTS,
+        "the alignment offset with the wrong sign",
+    ),
+    Mutant(
+        "faults",
+        P + "qformat.py",
+        "        if abs(qv.rel_error) > max_rel_error:",
+        "        if abs(qv.rel_error) > 10 * max_rel_error:",
+        T_FAULTS,
+        "Q formats accepted ten times less accurate than the bound",
+    ),
+    Mutant(
+        "faults",
+        P + "firmware/header.py",
+        "    if not inputs.verified and not allow_unverified:",
+        "    if False:",
+        T_FAULTS,
+        "headers written for unverified gains",
     ),
 )
 
