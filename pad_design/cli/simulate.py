@@ -137,12 +137,17 @@ def run(args: argparse.Namespace) -> int:
     if bar is not None:
         bar(1.0)
     rep = pullout_report(res, 0, target_speed_rad_s=ref, load=load)
+    from pad_design.simulation.cost import voltage_cost
+
+    # the cost after the start-up ramps, while the drive does what it was asked
+    cost = voltage_cost(res, params, 0, start_s=min(max(ramp, load_ramp), 0.5 * duration))
     say(
         args,
         f"{args.mode} drive, {f_e:g} Hz electric ({ref:.4g} rad/s), load {label}, "
         f"{res.duration_s:g} s",
     )
     say(args, rep.format())
+    say(args, cost.format())
     if args.csv:
         names = list(res.channels)
         rows = [
@@ -151,7 +156,15 @@ def run(args: argparse.Namespace) -> int:
         write_csv(args.csv, ["t_s", *names], rows)
         say(args, f"wrote {args.csv}")
     if args.json:
-        write_json(args, {"command_line": command_line(args), "label": label, **rep.to_dict()})
+        write_json(
+            args,
+            {
+                "command_line": command_line(args),
+                "label": label,
+                **rep.to_dict(),
+                "voltage_cost": cost.to_dict(),
+            },
+        )
     if args.plot:
         from pad_design.io import save_figure
 
