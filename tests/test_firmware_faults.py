@@ -271,32 +271,41 @@ def test_the_alignment_finds_the_electric_zero_and_vector_control_then_tracks(ze
         assert np.all(np.abs(mean["unaligned"] - ref) > 0.3 * ref)
 
 
-def test_the_alignment_output_is_the_same_in_python_and_c(tmp_path):
-    exe_src = r"""
+ALIGN_C = r"""
 #include <stdio.h>
-#include "pad_controller.h"
+#include "pad_controller@Q@.h"
 #include "pad_gains.h"
 int main(void)
 {
-    pad_ctrl_output_t o;
+    pad_ctrl@Q@_output_t o;
     uint32_t n;
     for (n = 0; n < (uint32_t)PAD_ALIGN_SAMPLES; n += 7) {
-        pad_ctrl_align_output(n, &o);
-        fwrite(&o.v_x_v, sizeof o.v_x_v, 1, stdout);
-        fwrite(&o.v_y_v, sizeof o.v_y_v, 1, stdout);
+        pad_ctrl@Q@_align_output(n, &o);
+        fwrite(&o.v_x_@U@, sizeof o.v_x_@U@, 1, stdout);
+        fwrite(&o.v_y_@U@, sizeof o.v_y_@U@, 1, stdout);
     }
     return 0;
 }
 """
-    _harness(tmp_path, BASE)  # writes the header and the sources
-    (tmp_path / "align.c").write_text(exe_src)
-    cmd = [GCC, *C_FLAGS, "-ffp-contract=off", *FIRMWARE, "-I.", "-o", "align"]
-    res = run([*cmd, "align.c", "pad_controller.c", "-lm"], tmp_path)
-    assert res.returncode == 0, res.stderr
+
+
+def _c_alignment(tmp_path, q_bits):
+    """Every 7th alignment output of the generated C, float32 or Q24 int32."""
     import subprocess
 
+    _harness(tmp_path, BASE, q_bits)  # writes the header and the sources
+    q, unit = ("", "v") if q_bits is None else ("_q", "q")
+    (tmp_path / "align.c").write_text(ALIGN_C.replace("@Q@", q).replace("@U@", unit))
+    extra = [] if q_bits is None else [f"-DPAD_FIRMWARE_Q_BITS={q_bits}"]
+    cmd = [GCC, *C_FLAGS, "-ffp-contract=off", *FIRMWARE, *extra, "-I.", "-o", "align"]
+    res = run([*cmd, "align.c", f"pad_controller{q}.c", "-lm"], tmp_path)
+    assert res.returncode == 0, res.stderr
     out = subprocess.run([str(tmp_path / "align")], capture_output=True, check=True).stdout
-    c = np.frombuffer(out, "<f4").reshape(-1, 2)
+    return np.frombuffer(out, "<f4" if q_bits is None else "<i4").reshape(-1, 2)
+
+
+def test_the_alignment_output_is_the_same_in_python_and_c(tmp_path):
+    c = _c_alignment(tmp_path, None)
     n = np.arange(0, BASE.alignment_samples, 7)
     v_x, v_y = BASE.alignment_output(n)
     assert _bitwise_equal(np.stack([v_x, v_y], axis=1), c)
@@ -306,34 +315,11 @@ int main(void)
 
 
 def test_the_fixed_point_alignment_output_is_the_same_in_python_and_c(tmp_path):
-    src = r"""
-#include <stdio.h>
-#include "pad_controller_q.h"
-#include "pad_gains.h"
-int main(void)
-{
-    pad_ctrl_q_output_t o;
-    uint32_t n;
-    for (n = 0; n < (uint32_t)PAD_ALIGN_SAMPLES; n += 7) {
-        pad_ctrl_q_align_output(n, &o);
-        fwrite(&o.v_x_q, sizeof o.v_x_q, 1, stdout);
-        fwrite(&o.v_y_q, sizeof o.v_y_q, 1, stdout);
-    }
-    return 0;
-}
-"""
-    _harness(tmp_path, BASE, 24)
-    (tmp_path / "align.c").write_text(src)
-    cmd = [GCC, *C_FLAGS, *FIRMWARE, "-DPAD_FIRMWARE_Q_BITS=24", "-I.", "-o", "align"]
-    res = run([*cmd, "align.c", "pad_controller_q.c"], tmp_path)
-    assert res.returncode == 0, res.stderr
-    import subprocess
-
-    out = subprocess.run([str(tmp_path / "align")], capture_output=True, check=True).stdout
-    c = np.frombuffer(out, "<i4").reshape(-1, 2)
+    c = _c_alignment(tmp_path, 24)
     fpc = BASE.fixed_point(24)
-    v_x, v_y = fpc.alignment_output(np.arange(0, BASE.alignment_samples, 7))
+    n = np.arange(0, BASE.alignment_samples, 7)
+    v_x, v_y = fpc.alignment_output(n)
     assert np.array_equal(np.stack([v_x, v_y], axis=1).astype(np.int32), c)
-    float_x, float_y = BASE.alignment_output(np.arange(0, BASE.alignment_samples, 7))
+    float_x, float_y = BASE.alignment_output(n)
     assert np.max(np.abs(v_x * fpc.lsb - float_x)) < 1e-5 * BASE.v_limit_v
     assert np.max(np.abs(v_y * fpc.lsb - float_y)) < 1e-5 * BASE.v_limit_v

@@ -55,12 +55,15 @@ def reference_sources(q_bits: int | None = None) -> dict[str, str]:
         consts = "\n".join(
             f"#define {name} {c_integer(v)}" for name, v in sincos_q30_constants().items()
         )
+    templates = resources.files("pad_design.firmware").joinpath("templates")
+    # the counter arithmetic is one snippet, in both controllers under their own name
+    delta = templates.joinpath("count_delta.c.in").read_text("utf-8").rstrip("\n")
+    delta = delta.replace("@NAME@", "pad_count_delta" if q_bits is None else "pad_q_count_delta")
     out = {}
     for name in names:
-        text = (
-            resources.files("pad_design.firmware").joinpath("templates", name).read_text("utf-8")
-        )
-        out[name] = text.replace("@VERSION@", __version__).replace(key, consts)
+        text = templates.joinpath(name).read_text("utf-8")
+        text = text.replace("@VERSION@", __version__).replace(key, consts)
+        out[name] = text.replace("@COUNT_DELTA@", delta)
     return out
 
 

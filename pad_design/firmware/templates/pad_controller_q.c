@@ -42,26 +42,7 @@ static int32_t pad_q_sat32(int64_t x)
     return (int32_t)pad_q_clamp(x, -(int64_t)0x7FFFFFFF - 1, (int64_t)0x7FFFFFFF);
 }
 
-/* the shaft's count increment from two counter readings: the counter's modulus
-   (PAD_COUNTER_MODULUS > 0: it counts 0 .. MODULUS-1) or width (16 or 32 bits, free
-   running), times PAD_ENCODER_DIRECTION; no implementation-defined conversion */
-static int32_t pad_q_count_delta(uint32_t now, uint32_t last)
-{
-    int32_t s;
-#if PAD_COUNTER_MODULUS > 0
-    uint32_t d = (now >= last) ? (now - last) : (now + (uint32_t)PAD_COUNTER_MODULUS - last);
-    s = (d >= ((uint32_t)PAD_COUNTER_MODULUS + 1UL) / 2UL)
-            ? (int32_t)d - (int32_t)PAD_COUNTER_MODULUS
-            : (int32_t)d;
-#elif PAD_COUNTER_BITS == 16
-    uint32_t d = (now - last) & 0xFFFFUL;
-    s = (d <= 0x7FFFUL) ? (int32_t)d : (int32_t)d - (int32_t)0x10000L;
-#else
-    uint32_t d = now - last;
-    s = (d <= 0x7FFFFFFFUL) ? (int32_t)d : -(int32_t)(~d) - 1;
-#endif
-    return (PAD_ENCODER_DIRECTION > 0) ? s : -s;
-}
+@COUNT_DELTA@
 
 /* x mod CPR in [0, CPR) for any int32 x */
 static int32_t pad_q_mod_cpr(int32_t x)
