@@ -126,3 +126,36 @@ def test_simulate_reports_the_cost_in_text_and_json(capsys):
     assert main(["simulate", "--duration", "0.3s"]) == 0
     out = capsys.readouterr().out
     assert "voltage rms / peak" in out and "reactive" in out
+
+
+def test_a_pullout_map_carries_each_points_cost_as_a_single_run_measures_it(tmp_path, capsys):
+    from pad_design.cli.main import main
+    from pad_design.simulation.sweep import pullout_map
+
+    loads = [("none", P.load)]
+    plain = pullout_map(P, [30.0, 45.0], [50.0], loads, duration_s=0.3)
+    costed = pullout_map(P, [30.0, 45.0], [50.0], loads, duration_s=0.3, cost=True)
+    for a, b in zip(plain, costed, strict=True):
+        assert a.cost is None and b.cost is not None
+        assert np.array_equal(a.theta_rad, b.theta_rad)  # the kept traces as before
+        # the same verdicts (with cost the report reads the full-rate record: the final
+        # speed agrees to the decimated record's resolution)
+        assert a.report.passed == b.report.passed
+        assert a.report.teeth_slipped == b.report.teeth_slipped
+        assert a.report.final_speed_rad_s == pytest.approx(b.report.final_speed_rad_s, rel=1e-3)
+    single = simulate(
+        PadModel(P), OpenLoopDrive(45.0, frequency_ramp(50.0, 0.0, 0.1), TS, K, 50.0), 0.3
+    )
+    ref = voltage_cost(single, P, start_s=0.1)
+    assert costed[1].cost.v_rms_v == pytest.approx(ref.v_rms_v, rel=1e-12)
+    assert costed[1].cost.reactive_power_var == pytest.approx(ref.reactive_power_var, rel=1e-12)
+    assert costed[0].cost.v_rms_v[0] < costed[1].cost.v_rms_v[0]  # 30 V against 45 V
+    csv_path = tmp_path / "m.csv"
+    argv = ["pullout-map", "--voltages", "90Vpp", "--frequencies", "50Hz", "--loads", "0mNm"]
+    assert main([*argv, "--duration", "0.3s", "--cost", "--csv", str(csv_path), "--quiet"]) == 0
+    import csv
+
+    with csv_path.open(newline="") as fh:
+        row = next(csv.DictReader(fh))
+    assert float(row["v_rms_x_v"]) == pytest.approx(45.0 / math.sqrt(2), rel=0.01)
+    assert float(row["reactive_power_var"]) > 0

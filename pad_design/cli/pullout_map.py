@@ -29,6 +29,12 @@ def register(sub: argparse._SubParsersAction) -> None:
     )
     add_common(p)
     p.add_argument("--csv", metavar="FILE", help="write one row per point")
+    p.add_argument(
+        "--cost",
+        action="store_true",
+        help="also report each point's voltage cost (RMS V and I, reactive power) in the "
+        "CSV/JSON (records every sample: more memory)",
+    )
     add_output_options(p, "write delta_alpha.png and stall_map.png into DIR")
     p.set_defaults(run=run)
 
@@ -109,6 +115,7 @@ def run(args: argparse.Namespace) -> int:
         duration_s=duration,
         controller=controller,
         progress=progress_bar(args, "pullout-map"),
+        cost=args.cost,
         on_start=lambda: announce_compile(args),
     )
     say(

@@ -12,6 +12,7 @@ import numpy as np
 
 from pad_design.errors import InputError
 from pad_design.params import Load, PadParams
+from pad_design.simulation.cost import VoltageCost, voltage_cost
 from pad_design.simulation.drive import OpenLoopDrive, VectorDrive, frequency_ramp
 from pad_design.simulation.integrate import simulate
 from pad_design.simulation.model import PadModel
@@ -40,9 +41,25 @@ class MapPoint:
     report: PulloutReport
     theta_rad: np.ndarray
     delta_alpha_rad: np.ndarray
+    cost: VoltageCost | None = None
+    """What the voltage cost after the ramp (with ``pullout_map(..., cost=True)``)."""
 
     def __iter__(self):  # unpacks as (point, report, θ, Δα)
         return iter((self.point, self.report, self.theta_rad, self.delta_alpha_rad))
+
+
+def _cost_fields(cost: VoltageCost) -> dict[str, float]:
+    """The cost as flat record fields (CSV columns)."""
+    return {
+        "v_rms_x_v": cost.v_rms_v[0],
+        "v_rms_y_v": cost.v_rms_v[1],
+        "i_rms_x_a": cost.i_rms_a[0],
+        "i_rms_y_a": cost.i_rms_a[1],
+        "apparent_power_va": cost.apparent_power_va,
+        "reactive_power_var": cost.reactive_power_var,
+        "active_power_w": cost.active_power_w,
+        "mechanical_power_w": cost.mechanical_power_w,
+    }
 
 
 class PulloutMap(list):
@@ -62,6 +79,7 @@ class PulloutMap(list):
                 "frequency_hz": m.point.frequency_hz,
                 "load": m.point.load_label,
                 **m.report.to_dict(),
+                **(_cost_fields(m.cost) if m.cost is not None else {}),
             }
             for m in self
         ]
@@ -149,6 +167,7 @@ def pullout_map(
     progress: Callable[[float], None] | None = None,
     record_every: int = 8,
     on_start: Callable[[], None] | None = None,
+    cost: bool = False,
 ) -> PulloutMap:
     """Simulate every combination and return a :class:`MapPoint` per point.
 
@@ -159,7 +178,9 @@ def pullout_map(
     ``progress``, when given, is called with the fraction done (0 to 1) as the
     batches advance (the CLI drives a tqdm bar with it; the library prints nothing);
     ``on_start`` is passed to the first batch's
-    :func:`~pad_design.simulation.integrate.simulate`.
+    :func:`~pad_design.simulation.integrate.simulate`. With ``cost`` each point also
+    carries its :class:`~pad_design.simulation.cost.VoltageCost` after the ramp (the
+    batch is then recorded at every sample; the kept traces stay decimated).
 
     Examples
     --------
@@ -210,20 +231,31 @@ def pullout_map(
         def tick(n, n_total, done=done, size=size):
             progress((done + size * n / n_total) / len(points))
 
+        every = 1 if cost else record_every
         res = simulate(
             model,
             drive,
             duration_s,
-            record_every=record_every,
+            record_every=every,
             on_sample=tick if progress is not None else None,
             on_start=on_start if done == 0 else None,
         )
+        keep = slice(None, None, record_every // every if record_every else None)
         for j, i in enumerate(idx):
             rep = pullout_report(
                 res, j, target_speed_rad_s=2 * math.pi * f[j] / k, load=points[i].load
             )
+            spent = (
+                voltage_cost(res, params.replace(load=points[i].load), j, start_s=ramp_s)
+                if cost
+                else None
+            )
             out[i] = MapPoint(
-                points[i], rep, res["theta"][:, j].copy(), res["delta_alpha"][:, j].copy()
+                points[i],
+                rep,
+                res["theta"][keep, j].copy(),
+                res["delta_alpha"][keep, j].copy(),
+                spent,
             )
         done += len(members)
     if progress is not None:
