@@ -224,15 +224,17 @@ def test_a_reversed_encoder_with_direction_minus_one_is_the_forward_one(tmp_path
 
 
 # ----------------------------------------------------------------- the alignment
-#: counter zeros: none; one 179° of electric error away (Z·k mod CPR ≈ CPR/2); one 7° away
-ZEROS = (0, 112, -31_007)
+#: counter zeros and directions: none; 179° of electric error (Z·k mod CPR ≈ CPR/2);
+#: 90° (where an offset of the wrong sign, 2kZ, is 180° off); 7°; and a reversed encoder
+ZEROS = ((0, 1), (112, 1), (56, 1), (-31_007, 1), (56, -1), (112, -1))
 
 
-@pytest.mark.parametrize("zero", ZEROS, ids=[str(z) for z in ZEROS])
-def test_the_alignment_finds_the_electric_zero_and_vector_control_then_tracks(zero):
-    """An encoder that powers up anywhere: the alignment sweep, then the counter read
-    and the offset stored; vector control then tracks. Without the offset it does not."""
-    ctl = tuned_controller(P, 13.0)[0]
+@pytest.mark.parametrize(("zero", "direction"), ZEROS, ids=[f"{z}_{d:+d}" for z, d in ZEROS])
+def test_the_alignment_finds_the_electric_zero_and_vector_control_then_tracks(zero, direction):
+    """An encoder that powers up anywhere (and may count down): the alignment sweep, then
+    the counter read and the offset stored; vector control then tracks, and its angle is
+    the rotor's. Without the offset it does not, where the error is over 90°."""
+    ctl = replace(tuned_controller(P, 13.0)[0], encoder_direction=direction)
     theta0 = np.array([0.3, 1.1, 2.9, 4.4])  # the shaft, anywhere (electric angles all round)
     n = theta0.size
     hold = simulate(
@@ -246,8 +248,9 @@ def test_the_alignment_finds_the_electric_zero_and_vector_control_then_tracks(ze
     alpha = np.mod(K * theta + math.pi, 2 * math.pi) - math.pi
     assert np.all(np.abs(alpha) < 0.1)  # the rotor's d axis is at electric zero
     assert np.ptp(np.mod(K * theta0, 2 * math.pi)) > 3  # from starts all round
-    counter = np.floor(theta * CPR / (2 * math.pi)).astype(np.int64) + zero
-    offset = ctl.alignment_offset(counter)  # the position since power-up is the counter
+    counter = np.floor(theta * CPR / (2 * math.pi)).astype(np.int64) * direction + zero
+    # the firmware's position since power-up: the counter times the direction
+    offset = ctl.alignment_offset(counter * direction)
     ref = 2 * math.pi * 100.0 / K
     mean = {}
     for name, off in (("aligned", offset), ("unaligned", 0)):
@@ -261,13 +264,15 @@ def test_the_alignment_finds_the_electric_zero_and_vector_control_then_tracks(ze
             assert np.all(res.teeth_slipped_abs == 0)
             # the controller's angle is the rotor's, within a count, after the run too
             theta_end = res.final_state[4]
-            count_end = np.floor(theta_end * CPR / (2 * math.pi)).astype(np.int64) + zero
-            e_counts = np.mod(np.mod(count_end + offset, CPR) * K, CPR)
+            count_end = (
+                np.floor(theta_end * CPR / (2 * math.pi)).astype(np.int64) * direction + zero
+            )
+            e_counts = np.mod(np.mod(count_end * direction + offset, CPR) * K, CPR)
             err = np.mod(e_counts * 2 * math.pi / CPR - K * theta_end + math.pi, 2 * math.pi)
             assert np.all(np.abs(err - math.pi) < 1.5 * 2 * math.pi * K / CPR)
     assert np.allclose(mean["aligned"], ref, rtol=0.03)  # tracks
-    error_deg = (zero * K % CPR) * 360 / CPR
-    if 90 < error_deg < 270:  # the torque reversed: without the offset it cannot track
+    error_deg = (zero * direction * K % CPR) * 360 / CPR
+    if 135 < error_deg < 225:  # the torque reversed: without the offset it cannot track
         assert np.all(np.abs(mean["unaligned"] - ref) > 0.3 * ref)
 
 

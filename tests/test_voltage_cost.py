@@ -46,7 +46,15 @@ def test_an_open_loop_run_costs_what_the_capacitor_and_the_coupling_say(amp_v, f
     # no load: the mechanical power is 0; the apparent power is V·I summed
     assert cost.mechanical_power_w == pytest.approx(0.0, abs=1e-9)
     assert cost.apparent_power_va == pytest.approx(amp_v * i_amp, rel=0.02)
-    assert cost.reactive_power_var <= cost.apparent_power_va
+    # the active power, per channel: the capacitive steps C·A²(1 − cos ωT_s)/(2T_s) and
+    # the coupling A·Nρ[cos(ωT_s − Δα) − cos Δα]/(2T_s) (≈ A·Nρ·ω·sin Δα/2, the power
+    # the ring converts)
+    step = m.capacitance_f * amp_v**2 * (1 - math.cos(w * TS)) / (2 * TS)
+    nrho = m.force_factor_n_per_v * m.orbit_radius_m
+    coupling = amp_v * nrho * (math.cos(w * TS - da) - math.cos(da)) / (2 * TS)
+    assert coupling > 0  # the drive leads the rotor (Δα > 0): it delivers power
+    assert cost.active_power_w == pytest.approx(2 * (step + coupling), rel=0.02)
+    assert cost.reactive_power_var < cost.apparent_power_va
 
 
 def test_vector_control_needs_less_voltage_and_current_than_open_loop_for_the_lever():
