@@ -87,8 +87,9 @@ def test_vector_control_needs_less_voltage_and_current_than_open_loop_for_the_le
         assert res.teeth_slipped_abs[0] == 0
         assert res["theta"][-1, 0] > 1.7 * math.pi  # past the lever's worst angle
         # about the same speed: vector control dips at the lever's peak torque, and its
-        # mean over the window is 10-12 % below the open loop's synchronous speed
-        assert 0.85 * w_open < np.mean(res["omega"][late, 0]) <= 1.001 * w_open
+        # mean over the window is about 11 % below the open loop's synchronous speed
+        ratio = np.mean(res["omega"][late, 0]) / w_open
+        assert ratio == pytest.approx(1.0, abs=1e-3) if res is open_res else 0.86 < ratio < 0.92
     c_open = voltage_cost(open_res, LEVER, start_s=0.6)
     c7, c13 = (voltage_cost(runs[bw], LEVER, start_s=0.6) for bw in (7.0, 13.0))
     # the figures docs/validation.md states
