@@ -36,6 +36,7 @@ __all__ = [
     "PadParams",
     "ParameterError",
     "load_params",
+    "max_counts_per_sample",
     "preset",
 ]
 
@@ -420,12 +421,12 @@ def _validate_section(section: str, obj: Any) -> None:
             _checked(where, value, float(value), spec)
 
 
-def max_counts_per_sample(p: PadParams) -> int:
+def max_counts_per_sample(counts_per_rev: int, gear_ratio: float) -> int:
     """The largest plausible count increment in one sample: one electric turn, CPR/k.
 
     Twice the Nyquist limit of the sampled electric angle (f_e ≤ f_s/2 is half a
     turn per sample); a larger jump is a corrupted reading (a fault)."""
-    return math.ceil(p.drive.counts_per_rev / p.motor.gear_ratio)
+    return math.ceil(counts_per_rev / gear_ratio)
 
 
 def _validate_cross(p: PadParams) -> None:
@@ -442,10 +443,11 @@ def _validate_cross(p: PadParams) -> None:
             f"2^counter_bits = {2**d.counter_bits}"
         )
     wrap = d.counter_modulus or 2**d.counter_bits
-    if wrap < 4 * max_counts_per_sample(p):
+    per_sample = max_counts_per_sample(d.counts_per_rev, p.motor.gear_ratio)
+    if wrap < 4 * per_sample:
         raise ParameterError(
             f"drive.counter_modulus/counter_bits: the counter wraps every {wrap} counts, less "
-            f"than 4 x the {max_counts_per_sample(p)} counts a sample may bring; the count "
+            f"than 4 x the {per_sample} counts a sample may bring; the count "
             "difference would be ambiguous"
         )
     if d.vd_setpoint_v > d.voltage_limit_v:

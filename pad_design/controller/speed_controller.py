@@ -20,7 +20,7 @@ from pad_design.controller.float_step import (
     speed_law_f32,
     step_f32,
 )
-from pad_design.params import PadParams
+from pad_design.params import PadParams, max_counts_per_sample
 
 if TYPE_CHECKING:  # fixed_step refers back to SpeedController (annotation only)
     from pad_design.controller.fixed_step import FixedPointController
@@ -253,7 +253,7 @@ class SpeedController:
     @property
     def max_delta(self) -> int:
         """The fault threshold on |Δcounts| per sample (default one electric turn)."""
-        return self.max_delta_counts or math.ceil(self.counts_per_rev / self.gear_ratio)
+        return self.max_delta_counts or max_counts_per_sample(self.counts_per_rev, self.gear_ratio)
 
     @property
     def align_sweep_samples(self) -> int:
@@ -285,11 +285,15 @@ class SpeedController:
         runs synchronous there) and stops at electric angle 0, and the rotor's d
         axis follows it there. Then :meth:`alignment_offset`.
         """
-        n = np.asarray(n, np.int64)
-        psi = np.where(n < self.align_sweep_samples, n.astype(F32) * self.align_step_rad, F32(0))
-        s, c = sincos_core_f32(np.asarray(psi, F32))
+        s, c = sincos_core_f32(self.alignment_angle(n))
         amp = F32(self.v_limit_v)
         return amp * c, amp * s
+
+    def alignment_angle(self, n: np.ndarray | int) -> np.ndarray:
+        """The electric angle of the alignment's voltage at sample ``n`` (float32 rad)."""
+        n = np.asarray(n, np.int64)
+        psi = np.where(n < self.align_sweep_samples, n.astype(F32) * self.align_step_rad, F32(0))
+        return np.asarray(psi, F32)
 
     def alignment_offset(self, position: np.ndarray | int) -> np.ndarray:
         """The electric offset (counts) after the alignment: the tracked ``position``

@@ -307,8 +307,7 @@ class AlignmentDrive:
     def sample(self, n: int, t_s: float, theta_rad: np.ndarray) -> DriveSample:
         """The alignment output of sample n, the same for every member."""
         v_x, v_y = self.controller.alignment_output(n)
-        c = self.controller
-        psi = float(n) * float(c.align_step_rad) if n < c.align_sweep_samples else 0.0
+        psi = float(self.controller.alignment_angle(n))
         ones = np.ones(self.batch)
         return DriveSample(
             float(v_x) * ones,
