@@ -24,6 +24,7 @@ from __future__ import annotations
 import argparse
 import math
 import time
+from dataclasses import replace
 
 import numpy as np
 from scipy.optimize import brentq
@@ -40,6 +41,7 @@ from pad_design.simulation.drive import (
 )
 from pad_design.simulation.integrate import simulate
 from pad_design.simulation.model import PadModel
+from pad_design.simulation.report import pullout_report
 
 LEVER = Load(
     torque_nm=0.0,
@@ -126,7 +128,7 @@ def calibrate(p: PadParams, rounds: int = 2) -> PadParams:
 
 def claims(p: PadParams) -> None:
     """Evaluate and print the paper's claims for ``p``."""
-    k, ts = p.motor.gear_ratio, p.drive.sample_time_s
+    k = p.motor.gear_ratio
     m = p.motor
     print(f"\nclaims for ρ {m.orbit_radius_m * 1e6:.2f} µm, N {m.force_factor_n_per_v:.4f} N/V")
     # Fig. 8 open loop, 20 Hz
@@ -153,35 +155,88 @@ def claims(p: PadParams) -> None:
         f"{closed_loop_margin(p) * 1e3:.1f} mN"
     )
     # Fig. 7: 500 Hz, the lever, V_d = 50 V, V_q limited (channel strategy)
-    pc = lever_p.replace(drive={"limit_strategy": "channel", "vd_setpoint_v": 50.0})
-    ctrl, _ = tuned_controller(pc, 13.0, controller="pi")
-    ref = 2 * math.pi * 500 / k
-    res = simulate(
-        PadModel(p, 1, loads=LEVER),
-        VectorDrive(ctrl, lambda t: ref * min(t / 0.5, 1.0)),
-        4.0,
-        record_every=4,
-    )
-    t, th = res.t_s, res["theta"][:, 0]
-    late = t > 1.0
-    speed = np.gradient(th, t)[late]
+    fig7 = fig7_under_lever(p, LEVER)
     print(
-        f"  Fig. 7: slips {res.teeth_slipped_abs[0]}, losses {res.contact_losses[0]}, "
-        f"Δα [{res.delta_alpha_min_rad[0]:.2f}, {res.delta_alpha_max_rad[0]:.2f}] rad, "
-        f"speed {speed.min():.2f}..{speed.max():.2f} rad/s (target {ref:.2f}), mean "
-        f"{(th[-1] - th[late][0]) / (t[-1] - t[late][0]):.2f}, "
-        f"in limit {res.time_in_limit_s[0]:.2f} s"
+        f"  Fig. 7: slips {fig7['slips']}, losses {fig7['losses']}, Δα within ±"
+        f"{fig7['delta_alpha_rad']:.2f} rad, speed {fig7['min']:.2f}..{fig7['max']:.2f} of the "
+        f"reference (never reverses: {fig7['min'] > 0}), each turn's peak "
+        f"{fig7['turn_peak_min']:.3f}..{fig7['turn_peak_max']:.3f}, in limit "
+        f"{fig7['in_limit']:.0%} of the run"
     )
     # conclusion: open loop at full load does not start above ≈ 67 rpm (200 Hz electric)
-    f = np.array([20.0, 100.0, 200.0, 300.0])
+    f = np.array([20.0, 50.0, 100.0, 200.0, 250.0, 300.0])
     for how, sched in (
         ("step", frequency_step(f, 0.005)),
         ("0.5 s ramp", frequency_ramp(f, 0.0, 0.5)),
     ):
-        drive = OpenLoopDrive(np.full(f.size, 50.0), sched, ts, k, 50.0)
-        res = simulate(PadModel(p, f.size, loads=LEVER), drive, 2.5, record_every=0)
-        starts = {int(x): bool(s == 0) for x, s in zip(f, res.teeth_slipped_abs, strict=True)}
+        starts = open_loop_starts(p, LEVER, f, sched)
         print(f"  open loop 100 Vpp at full load, {how}: starts {starts}")
+    # the lever's inertia, at the same m g L: which claims it decides
+    print("  the lever's geometry at m g L = 14.7 mN·m (length, mass, inertia):")
+    mgl = LEVER.lever_mass_kg * LEVER.lever_length_m
+    for length in (0.05, 0.02, 0.01, 0.005, 0.003):
+        lever = replace(LEVER, lever_mass_kg=mgl / length, lever_length_m=length)
+        starts = open_loop_starts(p, lever, f, frequency_step(f, 0.005))
+        top = max((x for x, ok in starts.items() if ok), default=0)
+        r7 = fig7_under_lever(p, lever)
+        # Fig. 7 holds: no slip, the shaft never stops, and in every turn the speed comes
+        # back to 168 rpm and is held there ("recovers and maintains the expected value"),
+        # not thrown past it by the lever's assisting half
+        ok7 = (
+            r7["slips"] == 0
+            and r7["min"] > 0.02
+            and r7["turn_peak_min"] > 0.985
+            and r7["turn_peak_max"] < 1.1
+        )
+        print(
+            f"    {length * 100:4.1f} cm, {mgl / length * 1e3:5.0f} g, "
+            f"J {lever.total_inertia_kgm2:.1e} kg·m²: open loop starts from a step up to "
+            f"{top:g} Hz; Fig. 7 {'holds' if ok7 else 'fails'} (speed "
+            f"{r7['min']:.2f}..{r7['max']:.2f} of the reference, each turn's peak from "
+            f"{r7['turn_peak_min']:.3f}, slips {r7['slips']})"
+        )
+
+
+def open_loop_starts(p: PadParams, lever: Load, f_hz: np.ndarray, schedule) -> dict[int, bool]:
+    """Which frequencies the open loop at 100 Vpp starts under ``lever`` (3 s: tracks it)."""
+    k, ts = p.motor.gear_ratio, p.drive.sample_time_s
+    drive = OpenLoopDrive(np.full(f_hz.size, 50.0), schedule, ts, k, 50.0)
+    res = simulate(PadModel(p, f_hz.size, loads=lever), drive, 3.0, record_every=8)
+    return {
+        int(x): pullout_report(res, i, target_speed_rad_s=2 * math.pi * x / k).passed
+        for i, x in enumerate(f_hz)
+    }
+
+
+def fig7_under_lever(p: PadParams, lever: Load) -> dict[str, float]:
+    """Fig. 7 with the lever: 500 Hz, V_d = 50 V, ``channel`` limit, a 13 Hz PI, 4 s."""
+    k, ts = p.motor.gear_ratio, p.drive.sample_time_s
+    lp = p.replace(
+        load={"lever_mass_kg": lever.lever_mass_kg, "lever_length_m": lever.lever_length_m},
+        drive={"limit_strategy": "channel", "vd_setpoint_v": 50.0},
+    )
+    ctrl, _ = tuned_controller(lp, 13.0, controller="pi")
+    ref = 2 * math.pi * 500 / k
+    res = simulate(
+        PadModel(p, 1, loads=lever), VectorDrive(ctrl, lambda t: ref * min(t / 0.5, 1.0)), 4.0
+    )
+    t, th = res.t_s, res["theta"][:, 0]
+    n = round(1 / (500 * ts))  # one electric period: the mean speed an encoder shows
+    w = (th[n:] - th[:-n]) / (n * ts) / ref
+    tw = t[: w.size]
+    after = tw > 1.0
+    turns = np.floor((th[: w.size] - th[np.searchsorted(tw, 1.0)]) / (2 * math.pi))
+    peaks = [w[after & (turns == m)].max() for m in np.unique(turns[after]) if m < turns[-1]]
+    return {
+        "slips": int(res.teeth_slipped_abs[0]),
+        "losses": int(res.contact_losses[0]),
+        "delta_alpha_rad": float(np.max(np.abs(res["delta_alpha"][t > 1.0, 0]))),
+        "min": float(w[after].min()),
+        "max": float(w[after].max()),
+        "turn_peak_min": float(min(peaks)) if peaks else math.nan,
+        "turn_peak_max": float(max(peaks)) if peaks else math.nan,
+        "in_limit": float(res.time_in_limit_s[0] / res.duration_s),
+    }
 
 
 def main() -> None:

@@ -11,6 +11,9 @@ import numpy
 __all__ = [
     "charges",
     "dq_to_xy",
+    "engaged_normal_force",
+    "engaged_shaft_acceleration",
+    "engaged_tooth_torque",
     "normal_force",
     "normal_force_dq",
     "normal_force_hold",
@@ -51,6 +54,21 @@ def shaft_acceleration_dq(omega, theta, v_d, v_q, torque, k, rho, m_t, j_r, k_x,
 def tooth_torque(omega, theta, v_x, v_y, omega_dot, k, rho, m_t, k_x, k_y, n, d):
     """Gear multiplier λ_g (N·m): the torque the mesh transmits about the ring's orbit; the tangential tooth force is λ_g / ρ and the shaft receives −k λ_g."""
     return d*k*omega*rho**2 + k*m_t*omega_dot*rho**2 - 1/2*k_x*rho**2*numpy.sin(2*k*theta) + (1/2)*k_y*rho**2*numpy.sin(2*k*theta) + n*rho*v_x*numpy.sin(k*theta) - n*rho*v_y*numpy.cos(k*theta)
+
+
+def engaged_normal_force(omega, alpha, kappa, kappa_p, v_x, v_y, rho, m_t, k_x, k_y, n):
+    """F_N (N) of the engaged ring for a mesh α = A(θ) with κ = A'(θ), κ' = A''(θ): eq. (6a) with a transmission error (α = kθ, κ = k gives :func:`normal_force`)."""
+    return k_x*rho*numpy.sin(alpha)**2 - k_x*rho - k_y*rho*numpy.sin(alpha)**2 + kappa**2*m_t*omega**2*rho + n*v_x*numpy.cos(alpha) + n*v_y*numpy.sin(alpha)
+
+
+def engaged_shaft_acceleration(omega, alpha, kappa, kappa_p, v_x, v_y, torque, rho, m_t, j_r, k_x, k_y, n, d):
+    """dΩ/dt (rad/s²) of the engaged model for a mesh α = A(θ): eq. (6b) with a transmission error; T is the external shaft torque (N·m)."""
+    return (-d*kappa**2*omega*rho**2 + (1/2)*k_x*kappa*rho**2*numpy.sin(2*alpha) - 1/2*k_y*kappa*rho**2*numpy.sin(2*alpha) - kappa*kappa_p*m_t*omega**2*rho**2 - kappa*n*rho*v_x*numpy.sin(alpha) + kappa*n*rho*v_y*numpy.cos(alpha) + torque)/(j_r + kappa**2*m_t*rho**2)
+
+
+def engaged_tooth_torque(omega, alpha, kappa, kappa_p, v_x, v_y, omega_dot, rho, m_t, k_x, k_y, n, d):
+    """Gear multiplier λ_g (N·m) for a mesh α = A(θ); the shaft receives −κ λ_g."""
+    return d*kappa*omega*rho**2 - 1/2*k_x*rho**2*numpy.sin(2*alpha) + (1/2)*k_y*rho**2*numpy.sin(2*alpha) + kappa*m_t*omega_dot*rho**2 + kappa_p*m_t*omega**2*rho**2 + n*rho*v_x*numpy.sin(alpha) - n*rho*v_y*numpy.cos(alpha)
 
 
 def charges(theta, v_x, v_y, k, rho, n, c):

@@ -19,6 +19,9 @@ applied from n + d:
   δ_c = 2πk/CPR (electric), f_n ∈ [0, 1); the advance uses Ω_meas from two such
   readings: the angle error is ``δ_c(½ − (1 + a) f_n + a f_{n−1})`` ∈
   [−(a + ½)δ_c, (a + ½)δ_c];
+* the mesh: the ring sits at A(θ) = kθ + ε sin(kθ + φ_ε), not at kθ
+  (:func:`pad_design.model.gear_angle`), so ψ measured from the ring is wider by ±ε,
+  and the centrifugal term M_T κ²Ω²ρ has κ as low as k(1 − ε);
 * the stiffness: the worst of K_x, K_y (the (13a) term at α = 0 and α = π/2).
 
 The radial constraint is unilateral: the ring leaves the gear where F_N would
@@ -62,11 +65,16 @@ DEFAULT_CONTACT_MARGIN_N = 0.02
 
 
 def psi_interval(
-    params: PadParams, omega_e_rad_s: float, *, encoder_error: bool = True
+    params: PadParams,
+    omega_e_rad_s: float,
+    *,
+    encoder_error: bool = True,
+    mesh_error: bool = True,
 ) -> tuple[float, float]:
-    """The range (ψ_min, ψ_max) in electric rad of the held vector's angle ahead of the rotor.
+    """The range (ψ_min, ψ_max) in electric rad of the held vector's angle ahead of the ring.
 
-    See the module docstring; ``encoder_error=False`` gives the hold alone.
+    See the module docstring; ``encoder_error=False`` leaves out the encoder's band and
+    ``mesh_error=False`` the transmission error (both False: the hold alone).
     """
     d = params.drive
     ts, delay, m = d.sample_time_s, d.delay_samples, d.output_updates
@@ -82,6 +90,9 @@ def psi_interval(
         count = 2 * math.pi * params.motor.gear_ratio / d.counts_per_rev
         lo -= (adv + 0.5) * count
         hi += (adv + 0.5) * count
+    if mesh_error:
+        lo -= params.motor.transmission_error_rad
+        hi += params.motor.transmission_error_rad
     return lo, hi
 
 
@@ -93,6 +104,7 @@ def hold_margins(
     load_torque_nm: float = 0.0,
     *,
     encoder_error: bool = True,
+    mesh_error: bool = True,
 ) -> tuple[float, float]:
     """(F_N,min, engagement margin min) in N over one hold at the worst angle.
 
@@ -109,17 +121,21 @@ def hold_margins(
         Commanded V_d, V_q (V).
     load_torque_nm
         Load on the shaft (N·m); not used by the rigid-teeth criterion.
-    encoder_error
-        Include the encoder's one-count error band (default) or the hold alone.
+    encoder_error, mesh_error
+        Include the encoder's one-count error band and the transmission error
+        (default), or leave them out (both False: the hold alone).
     """
     del load_torque_nm  # the rigid-teeth criterion is F_N alone (module docstring)
     m = params.motor
     k = m.gear_ratio
-    lo, hi = psi_interval(params, omega_e_rad_s, encoder_error=encoder_error)
+    lo, hi = psi_interval(
+        params, omega_e_rad_s, encoder_error=encoder_error, mesh_error=mesh_error
+    )
     psi = np.array([lo, hi, lo, hi])
     theta = np.array([0.0, 0.0, 0.5 * math.pi, 0.5 * math.pi]) / k  # the K_x and K_y angles
+    slowest = 1.0 - m.transmission_error_rad if mesh_error else 1.0  # κ = k(1 − ε) at worst
     f_n = eq.normal_force_hold(
-        omega_e_rad_s / k,
+        omega_e_rad_s / k * slowest,
         theta,
         vd_v,
         vq_v,
@@ -143,6 +159,7 @@ def smallest_vd(
     load_torque_nm: float = 0.0,
     *,
     encoder_error: bool = True,
+    mesh_error: bool = True,
 ) -> float:
     """The smallest V_d (V) whose engagement margin over a hold is ≥ ``margin_n`` (inf if none).
 
@@ -154,7 +171,13 @@ def smallest_vd(
     def excess(vd: float) -> float:
         return (
             hold_margins(
-                params, omega_e_rad_s, vd, vq_v, load_torque_nm, encoder_error=encoder_error
+                params,
+                omega_e_rad_s,
+                vd,
+                vq_v,
+                load_torque_nm,
+                encoder_error=encoder_error,
+                mesh_error=mesh_error,
             )[1]
             - margin_n
         )

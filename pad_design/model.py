@@ -17,6 +17,7 @@ from pad_design.params import STANDARD_GRAVITY_M_S2, Load, Motor, PadParams
 
 __all__ = [
     "RigidCoefficients",
+    "gear_angle",
     "load_torque",
     "normal_force_dq",
     "rigid_coefficients",
@@ -97,6 +98,36 @@ def load_torque(load: Load, theta: np.ndarray | float, omega: np.ndarray | float
         * np.cos(theta - load.lever_zero_angle_rad)
     )
     return load.torque_nm + lever
+
+
+def gear_angle(theta, k, error_rad, phase_rad):
+    """The ring's orbit angle α = A(θ) imposed by the mesh, and its derivatives.
+
+    A(θ) = kθ + ε sin(kθ + φ_ε): perfect gearing plus a transmission error with
+    the period of one tooth (one electric period), the paper's "gearing profile"
+    (sec. IV-B, Fig. 4: a speed ripple at the electric period). The engaged
+    equations take α, κ = A'(θ) and κ' = A''(θ)
+    (:func:`pad_design.symbolic.derivation.transmission_error_equations`).
+
+    Parameters
+    ----------
+    theta
+        Shaft angle θ (rad).
+    k
+        Gear ratio.
+    error_rad, phase_rad
+        Amplitude ε and phase φ_ε of the transmission error (electric rad).
+
+    Returns
+    -------
+    tuple
+        (α in rad, κ dimensionless, κ' per rad).
+    """
+    x = k * theta + phase_rad
+    alpha = k * theta + error_rad * np.sin(x)
+    kappa = k * (1.0 + error_rad * np.cos(x))
+    kappa_p = -k * k * error_rad * np.sin(x)
+    return alpha, kappa, kappa_p
 
 
 def normal_force_dq(params: PadParams, omega, theta, v_d, v_q):

@@ -103,6 +103,17 @@ class Motor:
         "torque", 0.0, 1.0, "shaft-referred Coulomb friction torque", lo_open=False
     )
     rated_torque_nm: float = _q("torque", 0.0, 1.0, "rated torque of the motor")
+    transmission_error_rad: float = _q(
+        "angle",
+        0.0,
+        0.5,
+        "amplitude ε of the gearing's transmission error A(θ) − kθ = ε sin(kθ + φ_ε), "
+        "electric rad: a speed ripple ≈ ε at the electric period",
+        lo_open=False,
+    )
+    transmission_error_phase_rad: float = _q(
+        "angle", -1e3, 1e3, "phase φ_ε of the transmission error", lo_open=False
+    )
 
     @property
     def total_mass_kg(self) -> float:

@@ -10,7 +10,8 @@ path (notes §6). The engaged plant is the linearisation of the derived model
 generated :func:`pad_design._equations.normal_force_sensitivities` (the
 centrifugal term of (13a)). The resonances enter through K_s = M_T ω_r² in F_N
 and the x/y asymmetry (a 2ω_e stiffness k²ρ²(K_x − K_y)cos 2α, bounded by a
-small-gain index in :mod:`pad_design.verification`); the rotor-removed ring is
+small-gain index in :mod:`pad_design.verification`, with the gearing's transmission
+error, :func:`mesh_stiffness_nm_per_rad`); the rotor-removed ring is
 its own plant, :func:`free_ring_plant`.
 
 The sampled form of the same plant, as the drive samples it, is
@@ -27,7 +28,7 @@ from typing import TYPE_CHECKING
 import numpy as np
 
 from pad_design import _equations as eq
-from pad_design.model import rigid_coefficients
+from pad_design.model import gear_angle, rigid_coefficients
 from pad_design.params import PadParams
 
 if TYPE_CHECKING:  # python-control imports matplotlib: only when a system is asked for
@@ -41,6 +42,7 @@ __all__ = [
     "dq_plant_matrices",
     "free_ring_plant",
     "free_ring_plant_matrices",
+    "mesh_stiffness_nm_per_rad",
     "system_name",
 ]
 
@@ -205,3 +207,45 @@ def asymmetry_stiffness_nm_per_rad(params: PadParams) -> float:
 
     h = 1e-4 / k
     return abs(torque(h) - torque(-h)) / (2 * h)
+
+
+def mesh_stiffness_nm_per_rad(
+    params: PadParams, vd_v: float, vq_v: float, omega_e_rad_s: float = 0.0
+) -> float:
+    """|∂T/∂θ| amplitude of the torque ripple of the gearing's transmission error (N·m/rad).
+
+    With the mesh α = A(θ) = kθ + ε sin(kθ + φ_ε) (:func:`pad_design.model.gear_angle`)
+    the vector the controller places at kθ is off the ring's angle by ε sin(kθ + φ_ε),
+    and the gear ratio κ = A'(θ) ripples: the engaged torque
+    κNρ(V_q cos e − V_d sin e) − M_T κκ'ρ²Ω² varies over each tooth, a stiffness of
+    amplitude ≈ kGε√(V_d² + V_q²) at the electric period. Read here from the generated
+    :func:`pad_design._equations.engaged_shaft_acceleration` (symmetric axes, the
+    asymmetry is :func:`asymmetry_stiffness_nm_per_rad`) over one electric period.
+
+    Parameters
+    ----------
+    params
+        Parameter set (``motor.transmission_error_rad``, ``_phase_rad``).
+    vd_v, vq_v
+        The operating point's V_d and V_q (V), in the controller's frame at kθ.
+    omega_e_rad_s
+        Electric speed (rad/s) of the operating point (the κκ'Ω² term).
+    """
+    m = params.motor
+    k, rho, m_t = m.gear_ratio, m.orbit_radius_m, m.total_mass_kg
+    eps, phase = m.transmission_error_rad, m.transmission_error_phase_rad
+    if eps == 0.0:
+        return 0.0
+    k_s = m.stiffness_mean_n_per_m
+
+    def torque(theta: np.ndarray) -> np.ndarray:
+        alpha, kappa, kappa_p = gear_angle(theta, k, eps, phase)
+        v_x, v_y = eq.dq_to_xy(vd_v, vq_v, k * theta)
+        j_r = 1.0 - m_t * kappa**2 * rho**2  # J_eq = 1: the generated Ω̇ is the torque
+        omega = omega_e_rad_s / k
+        args = (omega, alpha, kappa, kappa_p, v_x, v_y, 0.0, rho, m_t, j_r, k_s, k_s)
+        return eq.engaged_shaft_acceleration(*args, m.force_factor_n_per_v, 0.0)
+
+    theta = (np.linspace(0.0, 2 * np.pi, 256, endpoint=False) - phase) / k
+    h = 1e-5 / k
+    return float(np.max(np.abs(torque(theta + h) - torque(theta - h))) / (2 * h))

@@ -50,10 +50,13 @@ def report_table(result: TuningResult) -> str:
         f"discrete loop at {result.design_speed_hz:g} Hz electric)",
         f"  plant     J {result.rigid.inertia_kgm2:.4g} kg·m², B {result.rigid.damping_nms:.4g} "
         f"N·m·s, mechanical pole {_hz(result.rigid.mechanical_pole_rad_s):.4g} Hz; x/y "
-        f"asymmetry stiffness {result.asymmetry_stiffness_nm_per_rad:.3g} N·m/rad at 2α",
+        f"asymmetry stiffness {result.asymmetry_stiffness_nm_per_rad:.3g} N·m/rad at 2α, "
+        f"mesh (transmission error) stiffness up to "
+        f"{max((p.mesh_stiffness_nm_per_rad for p in result.points), default=0.0):.3g} "
+        "N·m/rad at α",
         "",
         " f_e(Hz)  fc(Hz)  PM(deg)  GM(dB) at(Hz)    Ms   BW(Hz)  DM(ms)  settle(ms)  "
-        "OS(%)  Vq_pk(V)  dip(rad/s)  γ_asym  ok",
+        "OS(%)  Vq_pk(V)  dip(rad/s)  γ_per   ok",
     ]
     for p in result.points:
         m = p.margins
@@ -67,7 +70,7 @@ def report_table(result: TuningResult) -> str:
             f"{_fmt(s.overshoot_pct if s else math.nan, '5.2g'):>5}  "
             f"{_fmt(s.peak_vq_v if s else math.nan, '8.3g'):>8}  "
             f"{_fmt(ld.peak_dip_rad_s if ld else math.nan, '10.3g'):>10}  "
-            f"{p.asymmetry_index:6.3g}  {'yes' if p.passed else 'NO'}"
+            f"{p.periodic_index:6.3g}  {'yes' if p.passed else 'NO'}"
         )
     lines += _contact_table(result)
     c1 = 2 * math.pi / (c.counts_per_rev * c.ts_s)
@@ -154,7 +157,8 @@ def report_json(result: TuningResult) -> dict[str, Any]:
             "closed_loop_bandwidth_hz": _num(_hz(mg.bandwidth_w_rad_s)),
             "stable": p.stable,
             "pole_radius_max": p.pole_radius_max,
-            "asymmetry_small_gain_index": p.asymmetry_index,
+            "periodic_small_gain_index": p.periodic_index,
+            "mesh_stiffness_nm_per_rad": p.mesh_stiffness_nm_per_rad,
             "gain_crossings": [
                 {"f_hz": x.f_hz, "phase_margin_deg": x.margin} for x in mg.gain_crossings
             ],

@@ -9,13 +9,15 @@ sampled plant's matrices together with the one controller implementation
 :meth:`pad_design.controller.SpeedController.speed_law` (ideal, unquantised
 speed measurement from θ differences).
 
-The x/y bender asymmetry K_x ≠ K_y is not part of the LTI loop: in the engaged
-model (13b) it is a torque ``kρ²(K_x − K_y) sin(2α)/2``, i.e. a stiffness
-``k²ρ²(K_x − K_y) cos(2α)`` modulated at 2ω_e. Each point reports its
-small-gain index ``γ = max_ν |M(e^{jνT_s})| · k²ρ²|K_x − K_y|`` with
+Two periodic terms are not part of the LTI loop. The x/y bender asymmetry K_x ≠ K_y
+is, in the engaged model (13b), a torque ``kρ²(K_x − K_y) sin(2α)/2``, i.e. a
+stiffness ``k²ρ²(K_x − K_y) cos(2α)`` modulated at 2ω_e; the gearing's transmission
+error is a stiffness of amplitude ≈ kGε|V| modulated at ω_e
+(:func:`pad_design.plant.mesh_stiffness_nm_per_rad`). Each point reports its
+small-gain index ``γ = max_ν |M(e^{jνT_s})| · (k_asym + k_mesh)`` with
 ``M = P_θT / (1 + L)`` the closed loop from a shaft torque to θ. γ < 1 means
-the asymmetry cannot destabilise the loop (small-gain theorem; the modulation
-by cos 2α does not increase the L2 gain).
+the periodic stiffnesses cannot destabilise the loop (small-gain theorem; a
+modulation does not increase the L2 gain, and the two add at most).
 
 The operating point of each grid speed is the one the drive holds there: the
 controller's V_d and the parameter set's constant load (see
@@ -35,7 +37,7 @@ from pad_design.controller import SpeedController
 from pad_design.loop import DiscreteLoop
 from pad_design.margins import LoopMargins, frequency_grid, loop_margins
 from pad_design.params import PadParams
-from pad_design.plant import asymmetry_stiffness_nm_per_rad
+from pad_design.plant import asymmetry_stiffness_nm_per_rad, mesh_stiffness_nm_per_rad
 from pad_design.sampled_plant import sampled_plant_matrices
 
 __all__ = [
@@ -102,7 +104,10 @@ class SpeedPoint:
     margins: LoopMargins
     stable: bool
     pole_radius_max: float
-    asymmetry_index: float
+    periodic_index: float
+    """Small-gain index γ of the asymmetry and mesh stiffnesses (module docstring)."""
+    mesh_stiffness_nm_per_rad: float = 0.0
+    """Amplitude of the transmission error's stiffness at this operating point."""
     steady_vq_v: float = math.nan
     """V_q the drive needs to hold this speed against the load and losses."""
     step: StepMetrics | None = None
@@ -294,10 +299,12 @@ def verify(
         margins = loop_margins(loop.response, grid, nyquist=True)
         poles = loop.closed_loop_poles()
         radius = float(np.abs(poles).max())
-        # asymmetry small-gain index (module docstring)
+        # small-gain index of the periodic stiffnesses (module docstring)
+        op = plant.operating
+        mesh = mesh_stiffness_nm_per_rad(params, op.vd_v, op.vq_v, op.omega_e_rad_s)
         m_resp = plant.response("theta", "t_load", grid) / (1 + lw)
-        gamma = float(np.max(np.abs(m_resp)) * asym)
-        point = SpeedPoint(float(f_e), margins, radius < 1.0, radius, gamma)
+        gamma = float(np.max(np.abs(m_resp)) * (asym + mesh))
+        point = SpeedPoint(float(f_e), margins, radius < 1.0, radius, gamma, mesh)
         point.steady_vq_v = plant.operating.vq_v
         point.vq_limit_v = controller.vq_limit_v
         points.append(point)

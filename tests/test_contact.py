@@ -9,6 +9,7 @@ import pytest
 from pad_design import _equations as eq
 from pad_design.contact import hold_margins, psi_interval, smallest_vd
 from pad_design.controller import SpeedController
+from pad_design.model import gear_angle
 from pad_design.params import preset
 
 P = preset()
@@ -18,8 +19,9 @@ TS = P.drive.sample_time_s
 
 
 def _psi_by_monte_carlo(p, omega_e, n=2_000, seed=1):
-    """ψ = α̂ − kθ(t) over the holds at one exact speed, from the controller's own angle
-    (SpeedController.electric_angle) on random shaft angles, counts = floor."""
+    """ψ = α̂ − A(θ(t)) over the holds at one exact speed, from the controller's own angle
+    (SpeedController.electric_angle) on random shaft angles, counts = floor, and the ring's
+    angle through the mesh (pad_design.model.gear_angle)."""
     rng = np.random.default_rng(seed)
     ctl = SpeedController.from_params(p, 1.0)
     m, d = p.drive.output_updates, p.drive.delay_samples
@@ -31,11 +33,13 @@ def _psi_by_monte_carlo(p, omega_e, n=2_000, seed=1):
     alpha = ctl.electric_angle(counts, omega_meas).astype(float)  # the step's own angle
     step = (counts - last) * 2 * np.pi * K / CPR
     lo, hi = np.inf, -np.inf
+    mesh = (p.motor.transmission_error_rad, p.motor.transmission_error_phase_rad)
     for j in range(m):  # each update over its share of the hold, d periods later
         a_j = alpha + step * ((j + 0.5) / m - 0.5)
         for tau in np.linspace(0, TS / m, 9):
             t = d * TS + j * TS / m + tau
-            psi = np.angle(np.exp(1j * (a_j - K * (theta_n + omega * t))))
+            ring = gear_angle(theta_n + omega * t, K, *mesh)[0]  # the ring's angle A(θ)
+            psi = np.angle(np.exp(1j * (a_j - ring)))
             lo, hi = min(lo, psi.min()), max(hi, psi.max())
     return lo, hi
 
@@ -58,32 +62,40 @@ def test_psi_interval_bounds_the_controllers_angle_and_is_reached_near_the_speed
     assert min(slack_lo) < 0.1 * count and min(slack_hi) < 0.1 * count  # ... and is reached
 
 
-def test_hold_minimum_is_the_minimum_over_every_angle():
-    """The worst angle of (13a) with K_x ≠ K_y, against a dense θ grid of the derived F_N."""
-    m = P.motor
+@pytest.mark.parametrize("mesh_rad", (0.0, 0.01, 0.05))
+def test_hold_minimum_is_the_minimum_over_every_angle(mesh_rad):
+    """The worst angle of (13a) with K_x ≠ K_y and the mesh's transmission error, against a
+    dense grid over the tooth phase θ and the controller's ψ of the engaged F_N derived with
+    α = A(θ) (another generated function): a bound, and within 0.1 % of K_s ρ of the dense
+    minimum once its one conservatism is allowed for: it takes the centrifugal term at
+    κ = k(1 − ε), which the mesh does not reach together with its largest angle error
+    (at most 2ε M_T ρ ω_e² lower)."""
+    p = P.replace(motor={"transmission_error_rad": mesh_rad})
+    m = p.motor
     w_e = 2 * np.pi * 200.0
-    lo, hi = psi_interval(P, w_e)
+    lo, hi = psi_interval(p, w_e, mesh_error=False)  # the controller's ψ from kθ
     theta = np.linspace(0, 2 * np.pi / K, 721)
+    alpha, kappa, kappa_p = gear_angle(theta, K, mesh_rad, m.transmission_error_phase_rad)
+    args = (m.orbit_radius_m, m.total_mass_kg, m.stiffness_x_n_per_m, m.stiffness_y_n_per_m)
     for vq in (-30.0, 0.0, 30.0):
         dense = min(
             np.min(
-                eq.normal_force_hold(
+                eq.engaged_normal_force(
                     w_e / K,
-                    theta,
-                    10.0,
-                    vq,
-                    psi,
-                    K,
-                    m.orbit_radius_m,
-                    m.total_mass_kg,
-                    m.stiffness_x_n_per_m,
-                    m.stiffness_y_n_per_m,
+                    alpha,
+                    kappa,
+                    kappa_p,
+                    *eq.dq_to_xy(10.0, vq, K * theta + psi),
+                    *args,
                     m.force_factor_n_per_v,
                 )
             )
             for psi in np.linspace(lo, hi, 41)
         )
-        assert hold_margins(P, w_e, 10.0, vq)[0] == pytest.approx(dense, abs=1e-9)
+        bound = hold_margins(p, w_e, 10.0, vq)[0]
+        assert bound <= dense + 1e-9
+        conservatism = 2 * mesh_rad * m.total_mass_kg * m.orbit_radius_m * w_e**2
+        assert dense - bound < conservatism + 1e-3 * m.stiffness_mean_n_per_m * m.orbit_radius_m
 
 
 def test_smallest_vd_is_the_root_of_the_margin():
@@ -142,8 +154,10 @@ def test_the_hold_normal_force_is_13a_on_the_held_vector_seen_from_the_rotor():
 
 
 def test_the_reported_tooth_force_balances_the_shaft_on_its_own():
-    """The mesh torque λ = F_t ρ on the shaft alone: J_r Ω̇ = −k λ + T_load + T_loss, with Ω̇
+    """The mesh torque λ = F_t ρ on the shaft alone: J_r Ω̇ = −κ λ + T_load + T_loss (κ = A'(θ),
+    k(1 + ε cos(kθ + φ_ε)) with the transmission error), with Ω̇
     the engaged model's own acceleration (tooth_torque and (13b), two derived results)."""
+    from pad_design.model import gear_angle
     from pad_design.params import Load
     from pad_design.simulation.model import PadModel
 
@@ -157,5 +171,7 @@ def test_the_reported_tooth_force_balances_the_shaft_on_its_own():
     cf = model.contact_forces(x, v_x, v_y, mode)
     omega = x[5]
     t_loss = -P.motor.viscous_nms * omega - P.motor.coulomb_nm * np.tanh(omega / 0.05)
-    lam = (load.torque_nm + t_loss - P.motor.shaft_inertia_kgm2 * out[5]) / K
+    m = P.motor
+    kappa = gear_angle(x[4], K, m.transmission_error_rad, m.transmission_error_phase_rad)[1]
+    lam = (load.torque_nm + t_loss - P.motor.shaft_inertia_kgm2 * out[5]) / kappa
     np.testing.assert_allclose(cf["f_t"], lam / P.motor.orbit_radius_m, rtol=1e-9)

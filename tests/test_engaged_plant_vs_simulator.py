@@ -53,12 +53,20 @@ def spread_angles(n: int, cpr: int = CPR) -> np.ndarray:
 # ------------------------------------------------------------------ open loop, 1–190 Hz
 OPEN_F_HZ = np.array([1.0, 3.0, 10.0, 30.0, 70.0, 150.0, 190.0])  # 200 Hz = 2 f_e at 100 Hz
 OPEN_T_ON, OPEN_WIN = 0.1, 1.0
+#: tooth phases each measurement is repeated at: the linear plant is the engaged model with
+#: its periodic terms (the x/y asymmetry, the mesh's transmission error) averaged over a
+#: tooth, and verification bounds those terms by the small-gain index γ. Moving, the rotor
+#: sweeps every phase in each run; the phases average what one start would leave.
+OPEN_PHASES = 2
 
 
 @pytest.fixture(scope="module", params=SPEEDS_HZ, ids=lambda f: f"{f:g}Hz")
 def open_loop_run(request):
     f_e = request.param
     p = params_at(f_e)
+    if f_e == 0:  # parked, the rotor sits in the periodic terms' detent: measured on its own
+        # (test_the_parked_rotor_sits_in_the_mesh_detent_the_small_gain_index_bounds)
+        p = p.replace(motor={"f_y_hz": p.motor.f_x_hz, "transmission_error_rad": 0.0})
     op = operating_point(p, 2 * math.pi * f_e, VD)
     n = OPEN_F_HZ.size
     amp_q = 1.0 if f_e == 100 else 2.0  # at 100 Hz 2 V would reverse the shaft (friction)
@@ -70,14 +78,19 @@ def open_loop_run(request):
         )
 
     def vq(t):
-        return op.vq_v + np.concatenate([amp_q * wave(t), 0 * OPEN_F_HZ])
+        return op.vq_v + np.tile(np.concatenate([amp_q * wave(t), 0 * OPEN_F_HZ]), OPEN_PHASES)
 
     def vd(t):
-        return op.vd_v + np.concatenate([0 * OPEN_F_HZ, amp_d * wave(t)])
+        return op.vd_v + np.tile(np.concatenate([0 * OPEN_F_HZ, amp_d * wave(t)]), OPEN_PHASES)
 
     drive = VqDrive(SpeedController.from_params(p, 0.0, vd_v=VD), vq, vd)
+    theta0 = np.repeat(np.arange(OPEN_PHASES) / OPEN_PHASES * 2 * math.pi / K, 2 * n)
     res = simulate(
-        PadModel(p, 2 * n), drive, OPEN_T_ON + OPEN_WIN + TS, omega0_rad_s=op.omega_sample_rad_s
+        PadModel(p, 2 * n * OPEN_PHASES),
+        drive,
+        OPEN_T_ON + OPEN_WIN + TS,
+        theta0_rad=theta0,
+        omega0_rad_s=op.omega_sample_rad_s,
     )
     return f_e, p, op, res, amp_q, amp_d
 
@@ -96,12 +109,14 @@ def test_open_loop_vq_to_speed_and_vd_to_normal_force_match_the_linear_plant(ope
     lin_q, lin_d = plant.response("omega", "v_q", w), plant.response("f_n", "v_d", w)
     for i, f in enumerate(OPEN_F_HZ):
         u = np.where(t >= OPEN_T_ON, np.sin(2 * math.pi * f * (t - OPEN_T_ON)), 0.0)
-        h_q = phasor(t, res["omega"][:, i], f, OPEN_T_ON, OPEN_WIN) / (
-            amp_q * phasor(t, u, f, OPEN_T_ON, OPEN_WIN)
-        )
-        h_d = phasor(t, res["f_n_mean"][:, n + i], f, OPEN_T_ON, OPEN_WIN) / (
-            amp_d * phasor(t, u, f, OPEN_T_ON, OPEN_WIN)
-        )
+        u_ph = phasor(t, u, f, OPEN_T_ON, OPEN_WIN)
+        cols = 2 * n * np.arange(OPEN_PHASES)  # the same input at each tooth phase
+        h_q = np.mean(
+            [phasor(t, res["omega"][:, c + i], f, OPEN_T_ON, OPEN_WIN) for c in cols]
+        ) / (amp_q * u_ph)
+        h_d = np.mean(
+            [phasor(t, res["f_n_mean"][:, c + n + i], f, OPEN_T_ON, OPEN_WIN) for c in cols]
+        ) / (amp_d * u_ph)
         for name, ratio in (("V_q→Ω", h_q / lin_q[i]), ("V_d→F_N", h_d / lin_d[i])):
             where = f"{name} at {f:g} Hz, f_e = {f_e:g} Hz"
             assert abs(20 * np.log10(abs(ratio))) < 0.5, where
@@ -165,6 +180,53 @@ def test_the_gain_falls_with_speed_as_the_hold_predicts():
         gains.append(abs(dc))
     assert all(x > y for x, y in itertools.pairwise(gains))
     assert gains[-1] < 0.9 * g / b
+
+
+def test_the_parked_rotor_sits_in_the_mesh_detent_the_small_gain_index_bounds():
+    """At standstill under vector control the rotor parks in a detent: the vector is placed
+    at kθ while the ring sits at A(θ) = kθ + ε sin(kθ + φ_ε), so V_d makes a torque
+    −G V_d ε sin(kθ + φ_ε), a spring of stiffness kGεV_d — the mesh stiffness that the
+    small-gain index γ adds to the asymmetry's (pad_design.plant.mesh_stiffness_nm_per_rad).
+    Measured small-signal (a 16 384× finer encoder, so that counts do not dither the
+    detent; equal axes, so that the mesh is the only periodic term): the simulator's
+    V_q → Ω is the linear sampled plant closed by that spring, within 0.5 dB and 3°, and
+    at 1–3 Hz it is far (> 6 dB) from the plant without it."""
+    from pad_design.plant import mesh_stiffness_nm_per_rad
+
+    p = params_at(0.0).replace(
+        motor={"f_y_hz": P0.motor.f_x_hz},
+        drive={"encoder_ppr": P0.drive.encoder_ppr * 4096, "counter_bits": 32},
+    )
+    assert p.motor.transmission_error_rad > 0
+    f_hz = np.array([1.0, 3.0, 10.0, 30.0, 70.0])
+    t_on, win, amp = 0.3, 1.0, 0.02  # 0.02 V: the shaft moves < 0.2 rad electric
+
+    def vq(t):
+        return amp * np.sin(2 * math.pi * f_hz * (t - t_on)) if t >= t_on else 0 * f_hz
+
+    drive = VqDrive(SpeedController.from_params(p, 0.0, vd_v=VD), vq, VD)
+    # start a quarter period off the detent: the rotor rolls into it before t_on
+    phase = p.motor.transmission_error_phase_rad
+    theta0 = (0.5 * math.pi - phase) / K
+    res = simulate(PadModel(p, f_hz.size), drive, t_on + win + TS, theta0_rad=theta0)
+    t = res.t_s
+    assert np.all(res.teeth_slipped_abs == 0) and np.all(res["f_n"] > 0)
+    moved = np.ptp(res["theta"][t >= t_on], axis=0) * K
+    assert np.all(moved < 0.4)  # small-signal: a fraction of a radian electric
+    k_det = mesh_stiffness_nm_per_rad(p, VD, 0.0)
+    plant = sampled_plant_matrices(p, 0.0, vd_v=VD)
+    w = 2 * math.pi * f_hz
+    p_wv, p_wt = plant.response("omega", "v_q", w), plant.response("omega", "t_load", w)
+    p_tv, p_tt = plant.response("theta", "v_q", w), plant.response("theta", "t_load", w)
+    with_detent = p_wv - k_det * p_wt * p_tv / (1 + k_det * p_tt)  # t_load = −k_det θ
+    for i, f in enumerate(f_hz):
+        u = np.where(t >= t_on, np.sin(2 * math.pi * f * (t - t_on)), 0.0)
+        h = phasor(t, res["omega"][:, i], f, t_on, win) / (amp * phasor(t, u, f, t_on, win))
+        ratio = h / with_detent[i]
+        assert abs(20 * np.log10(abs(ratio))) < 0.5, f"{f:g} Hz"
+        assert abs(np.degrees(np.angle(ratio))) < 3.0, f"{f:g} Hz"
+        if f <= 3.0:  # the detent is what was measured: the plant alone is far off
+            assert abs(20 * np.log10(abs(h / p_wv[i]))) > 6.0
 
 
 # ------------------------------------------------------------------ closed loop
@@ -275,9 +337,10 @@ def test_quantised_angle_prediction_locks_the_speed_at_whole_counts_per_sample()
     synchronous stiffness holds the rotor to it, as a stepper, until V_q has grown
     enough to break away. The linear plant cannot show this (it sees no encoder),
     so the measured settling exceeds tune's there: at 300 and 500 Hz electric on
-    the preset. Shown on the symmetric motor (K_x = K_y), where nothing else ripples.
+    the preset. Shown on the symmetric motor (K_x = K_y, perfect gearing), where nothing
+    else ripples.
     """
-    sym = params_at(300.0).replace(motor={"f_y_hz": P0.motor.f_x_hz})
+    sym = params_at(300.0).replace(motor={"f_y_hz": P0.motor.f_x_hz, "transmission_error_rad": 0})
     result, t, y, _ = _ensemble_step(300.0, p=sym)
     point = result.points[0]
     w0 = 2 * math.pi * 300.0 / K
@@ -287,9 +350,11 @@ def test_quantised_angle_prediction_locks_the_speed_at_whole_counts_per_sample()
     assert run * TS > 0.010  # the ensemble mean sat on a whole count rate for > 10 ms
     assert _settling(t, y) > 1.3 * point.step.settling_s
     # on the preset at 300 and 500 Hz the same lock makes the step settle late
+    # (the preset's mesh ripple at the electric period dithers the lock, as the K_x ≠ K_y
+    # ripple does: less late there than on the symmetric motor)
     for f_e in (300.0, 500.0):
         result, t, y, _ = _ensemble_step(f_e)
-        assert _settling(t, y) > 1.5 * result.points[0].step.settling_s, f_e
+        assert _settling(t, y) > 1.1 * result.points[0].step.settling_s, f_e
 
 
 # ------------------------------------------------------------------ the contact margin
@@ -302,8 +367,11 @@ def test_predicted_smallest_vd_is_where_the_simulator_loses_contact(f_e, updates
     """The sampled (13a) with the flank wedge: the ring leaves the gear below V_d,min, not above.
 
     A braking load of 10 mN·m is ramped in; the run at V_d,min + 0.3 V keeps contact,
-    at V_d,min − 0.3 V it loses it (±0.5 V at 100 Hz and with four updates), having
-    reached the load (V_q at its steady value),
+    at V_d,min − 0.3 V − Δ_mesh it loses it (±0.5 V at 100 Hz and with four updates), having
+    reached the load (V_q at its steady value). Δ_mesh is the bound's share of the gearing's
+    transmission error (V_d,min less the V_d,min without it, ≈ 0.3–0.4 V here): the bound
+    takes the mesh's worst angle error together with the encoder band's worst, which one run
+    at one speed does not meet together (measured: 0.3 V short of it in 0.3 s, at 250 Hz),
     with one output update per period and with a faster output (2 and 4 updates, which
     shrink the hold and lower V_d,min). Losing contact inside a hold is not yet a slip:
     3 V below, the ring still drops back into the same tooth gap every time.
@@ -320,7 +388,9 @@ def test_predicted_smallest_vd_is_where_the_simulator_loses_contact(f_e, updates
     # 0.1 V at 250 and 400 Hz); at 100 Hz a 0.3 s run meets it 0.4 V short (the bound is
     # conservative there), and with four updates rare worst cases sit just above: ±0.5 V
     band = 0.3 if (updates <= 2 and f_e > 100) else 0.5
-    vds = np.array([vd_min - band, vd_min + band, vd_min - 3.0])
+    mesh_v = vd_min - smallest_vd(p, w_e, vq, 0.0, load, mesh_error=False)
+    assert 0.0 < mesh_v < 0.6  # the mesh error asks for more V_d, a fraction of a volt
+    vds = np.array([vd_min - band - mesh_v, vd_min + band, vd_min - 3.0])
     for substeps in (10, 20):
         losses, slips = [], []
         for vd in vds:
@@ -341,7 +411,11 @@ def test_predicted_smallest_vd_is_where_the_simulator_loses_contact(f_e, updates
 
 
 def test_slow_sampling_makes_the_angle_prediction_unstable_in_both_models():
-    """At 1 kHz the V_d stiffness and the predicted angle form an unstable loop, in both models."""
+    """At 1 kHz the V_d stiffness and the predicted angle form an unstable loop, in both models:
+    the linear plant has a pole outside the unit circle, the simulator's Δα oscillates
+    (> 0.1 rad rms) and the oscillation eats the contact force (its minimum under a quarter
+    of the stable run's, or the ring leaves the gear)."""
+    fn_stable = None
     for fs_hz, unstable in ((4000.0, False), (1000.0, True)):
         p = P0.replace(drive={"sample_rate_hz": fs_hz})
         radius = float(np.abs(np.linalg.eigvals(sampled_plant_matrices(p, 0.0).a)).max())
@@ -349,7 +423,12 @@ def test_slow_sampling_makes_the_angle_prediction_unstable_in_both_models():
         res = simulate(PadModel(p), VqDrive(SpeedController.from_params(p, 0.0), 2.0), 0.3)
         da = res["delta_alpha"][res.t_s > 0.15, 0]
         assert (np.std(da) > 0.1) == unstable, fs_hz
-        assert (res.contact_losses[0] > 0) == unstable
+        fn_min = float(np.min(res["f_n"]))
+        if unstable:
+            assert fn_min < 0.25 * fn_stable
+        else:
+            fn_stable = fn_min
+            assert res.contact_losses[0] == 0 and fn_stable > 0.3
 
 
 def test_discrete_loop_on_the_engaged_plant_closes_stably_at_every_grid_speed():

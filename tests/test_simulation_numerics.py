@@ -119,7 +119,9 @@ def test_energy_balance_through_separations_and_impacts_converges():
 def test_pull_out_verdicts_do_not_depend_on_the_step():
     """The open-loop stall under the lever at 20 Hz at 10, 20 and 40 substeps.
 
-    The stall threshold (on a 0.5 Vpp grid from 82 to 88 Vpp) moves by at most 1 Vpp and
+    The stall threshold (on a 0.5 Vpp grid from 82 to 88 Vpp: the amplitude above which every
+    run carries the lever, with a band of mixed verdicts under 2 Vpp below it) moves by at
+    most 1 Vpp and
     60, 70, 80 Vpp stall at every step, before the shaft has passed the lever's worst
     angle by a quarter turn. The stall *angle* does not converge: near pull-out F_N grazes
     zero in every hold and the rigid contact chatters (tens of thousands of separations
@@ -138,8 +140,10 @@ def test_pull_out_verdicts_do_not_depend_on_the_step():
         )
         stalls = res.teeth_slipped_abs > 0
         assert stalls[:3].all() and stalls[3] and not stalls[-1]  # the threshold is inside
-        carried = np.flatnonzero(~stalls)
-        assert np.all(~stalls[carried[0] :])  # one threshold: all above it carry the lever
-        thresholds.append(v_pp[carried[0]])
+        carried, stalled = np.flatnonzero(~stalls), np.flatnonzero(stalls)
+        # one threshold, above which every amplitude carries the lever; below it a band of
+        # mixed verdicts narrower than 2 Vpp (the grazing contact's chaos near pull-out)
+        assert v_pp[stalled[-1]] - v_pp[carried[0]] < 2.0
+        thresholds.append(v_pp[stalled[-1] + 1])
         assert np.all(res.theta_first_slip_rad[:3] < 0.5 * math.pi + 0.5 * math.pi)
     assert max(thresholds) - min(thresholds) <= 1.0

@@ -5,6 +5,7 @@ import math
 import numpy as np
 import pytest
 
+from pad_design.model import rigid_coefficients
 from pad_design.params import Load, preset
 from pad_design.simulation.drive import (
     OpenLoopDrive,
@@ -49,38 +50,60 @@ def test_rigid_model_reproduced_on_closed_loop_step():
     assert rms < 0.01
 
 
-def test_open_loop_frequency_steps_run_synchronous_with_the_asymmetry_ripple():
-    """Fig. 4 (no load): steps to 20 and 100 Hz stay synchronous. The speed ripple of this
-    model is the x/y asymmetry's torque ½kρ²(K_x − K_y) sin 2α at 2f on the rotor held by
-    the synchronous stiffness k G V: amplitude 2ω_e ΔT / |K_sync − J(2ω_e)² + jB·2ω_e|.
-    (The paper's ripple at the electric period comes from the gearing's eccentricity,
-    which the model does not have.)"""
+def _ripple_lines(res, f_hz, index, t_from_s=0.05):
+    """(mean speed, spectrum amplitude at f, at 2f, strongest line's frequency) after t_from."""
+    t, late = res.t_s, res.t_s > t_from_s
+    th = res["theta"][late, index]
+    mean_speed = (th[-1] - th[0]) / (t[late][-1] - t[late][0])
+    x = res["omega"][late, index] - np.mean(res["omega"][late, index])
+    n = x.size
+    spec = np.abs(np.fft.rfft(x * np.hanning(n))) * 4 / n  # Hann: amplitude of a line
+    freqs = np.fft.rfftfreq(n, TS)
+    at = [spec[np.argmin(np.abs(freqs - h * f_hz))] for h in (1, 2)]
+    return mean_speed, at[0], at[1], freqs[np.argmax(spec)]
+
+
+def test_open_loop_frequency_steps_run_synchronous_with_a_gearing_ripple_at_the_electric_period():
+    """Fig. 4 (no load, 100 V): steps to 20 and 100 Hz stay synchronous, and the speed ripples
+    at the electric period: the gearing's transmission error A(θ) − kθ = ε sin(kθ + φ_ε)
+    modulates the synchronous torque G V sin(ψ − A(θ)): the rotor, held by the synchronous
+    stiffness K_sync = k G V, is driven by G V ε at ω_e, a speed ripple of amplitude
+    ω_e G V ε / |K_sync − J ω_e² + jB ω_e| (≈ ε Ω: the paper's "gearing profile"). With
+    perfect gearing (ε = 0) the only ripple is the x/y asymmetry's torque ½kρ²(K_x − K_y)
+    sin 2α at 2f, with amplitude 2ω_e ΔT / |K_sync − J(2ω_e)² + jB·2ω_e| — the two closed
+    forms, each checked with the other term absent."""
     from pad_design.model import rigid_coefficients
 
     f_hz = np.array([20.0, 100.0])
-    drive = OpenLoopDrive(50.0, frequency_step(f_hz, 0.005), TS, K, P.drive.voltage_limit_v)
-    res = simulate(PadModel(P, 2), drive, 0.1)
-    t, w = res.t_s, res["omega"]
+    perfect = P.replace(motor={"transmission_error_rad": 0.0})
+    symmetric = P.replace(motor={"f_y_hz": P.motor.f_x_hz})
+    runs = {}
+    for name, p in (("preset", P), ("perfect", perfect), ("symmetric", symmetric)):
+        drive = OpenLoopDrive(50.0, frequency_step(f_hz, 0.005), TS, K, p.drive.voltage_limit_v)
+        runs[name] = simulate(PadModel(p, 2), drive, 0.25)
+    m, rc = P.motor, rigid_coefficients(P)
+    assert m.transmission_error_rad > 0  # the preset has the gearing error
+    g, j, b = rc.torque_constant_nm_per_v, rc.inertia_kgm2, rc.damping_nms
+    k_sync = K * g * 50.0
+    d_torque = 0.5 * K * m.orbit_radius_m**2 * abs(m.stiffness_x_n_per_m - m.stiffness_y_n_per_m)
     for i, f in enumerate(f_hz):
-        assert res.teeth_slipped_abs[i] == 0
         sync = 2 * math.pi * f / K
-        late = t > 0.05  # 1 electric period at 20 Hz, 5 at 100 Hz
-        th = res["theta"][late, i]
-        mean_speed = (th[-1] - th[0]) / (t[late][-1] - t[late][0])
-        assert mean_speed == pytest.approx(sync, rel=0.02)
-        # the ripple's strongest line is at 2f, with the amplitude of the closed form
-        x = w[late, i] - np.mean(w[late, i])
-        spec = np.abs(np.fft.rfft(x))
-        freqs = np.fft.rfftfreq(x.size, TS)
-        assert freqs[np.argmax(spec)] == pytest.approx(2 * f, rel=0.1)
-        m, rc = P.motor, rigid_coefficients(P)
-        d_torque = (
-            0.5 * K * m.orbit_radius_m**2 * abs(m.stiffness_x_n_per_m - m.stiffness_y_n_per_m)
-        )
-        k_sync = K * rc.torque_constant_nm_per_v * 50.0
-        w2 = 2 * 2 * math.pi * f
-        amp = w2 * d_torque / abs(k_sync - rc.inertia_kgm2 * w2**2 + 1j * rc.damping_nms * w2)
-        assert np.std(x) * math.sqrt(2) == pytest.approx(amp, rel=0.15)
+        w1, w2 = 2 * math.pi * f, 2 * 2 * math.pi * f
+        gear = w1 * g * 50.0 * m.transmission_error_rad / abs(k_sync - j * w1**2 + 1j * b * w1)
+        asym = w2 * d_torque / abs(k_sync - j * w2**2 + 1j * b * w2)
+        for name, res in runs.items():
+            assert res.teeth_slipped_abs[i] == 0 and res.contact_losses[i] == 0, name
+            mean_speed, line_f, line_2f, strongest = _ripple_lines(res, f, i)
+            assert mean_speed == pytest.approx(sync, rel=0.02)
+            if name == "preset":  # the paper's observation: the ripple is at the electric period
+                assert strongest == pytest.approx(f, rel=0.05)
+                assert line_f > 1.5 * line_2f
+            if name == "symmetric":  # the transmission error alone: its closed form
+                assert line_f == pytest.approx(gear, rel=0.1)
+                assert line_2f < 0.05 * line_f
+            if name == "perfect":  # the asymmetry alone: its closed form
+                assert line_2f == pytest.approx(asym, rel=0.15)
+                assert line_f < 0.05 * line_2f
 
 
 def window_mean_speed(t_s, theta, n=PERIOD_100HZ):
@@ -109,19 +132,29 @@ def test_vector_step_follows_the_reference_and_settles_as_tuned():
 
     ctrl, settling_tuned_s = tuned_controller(P, 13.0)
     ref = 2 * math.pi * 0.56  # 0.56 rev/s: 100 Hz electric (Fig. 6)
-    res = simulate(PadModel(P), VectorDrive(ctrl, ref), 0.25)
-    rep = pullout_report(res)
-    assert rep.passed and rep.teeth_slipped == 0
-    t, w = window_mean_speed(res.t_s, res["theta"][:, 0])
+    # eight starts spread over a tooth and over a count: with the preset's encoder one run's
+    # settling depends on where its counts lock (1.0–3.4× here), their mean speed does not
+    n = 8
+    cpr = P.drive.counts_per_rev
+    theta0 = (np.floor(np.arange(n) / n * cpr / K) + (np.arange(n) + 0.5) / n) * 2 * math.pi / cpr
+    res = simulate(PadModel(P, n), VectorDrive(ctrl, ref), 0.25, theta0_rad=theta0)
+    for i in range(n):
+        rep = pullout_report(res, index=i)
+        assert rep.passed and rep.teeth_slipped == 0
+    runs = [window_mean_speed(res.t_s, res["theta"][:, i] - theta0[i]) for i in range(n)]
+    t, w = runs[0][0], np.mean([w for _, w in runs], axis=0)
     settling_s = settling_time(t, w, ref)
-    assert settling_s == pytest.approx(settling_tuned_s, rel=0.2)
+    # the count locks make the preset settle later than the linear loop (docs/tuning.md),
+    # never earlier: within 30 % (with a finer encoder within 10 %,
+    # test_engaged_plant_vs_simulator.py::test_tune_settling_is_the_simulators)
+    assert settling_tuned_s * 0.95 <= settling_s <= settling_tuned_s * 1.3
     assert np.mean(w[t > 0.15]) == pytest.approx(ref, rel=0.005)
     # like with like: the tuning's linear step response through the same window
     loop = DiscreteLoop(sampled_plant_matrices(P, 0.0), ctrl)
     lin = simulate_steps([loop], ctrl, 0.25, ref)
     theta_lin = np.concatenate([[0.0], np.cumsum(lin["omega_rad_s"][0]) * TS])
     t_l, w_l = window_mean_speed(np.arange(theta_lin.size) * TS, theta_lin)
-    assert settling_s == pytest.approx(settling_time(t_l, w_l, ref), rel=0.2)
+    assert settling_time(t_l, w_l, ref) * 0.95 <= settling_s <= settling_time(t_l, w_l, ref) * 1.3
 
 
 #: the Fig. 7 load: full (rated) load braking until T_EASE, then a third of it
@@ -158,6 +191,93 @@ def test_500hz_full_load_saturates_vq_without_a_slip_and_recovers():
     assert rep.passed
 
 
+def test_500hz_under_the_lever_saturates_while_it_brakes_and_reaches_168_rpm_as_it_eases():
+    """Fig. 7 and the abstract with the paper's own load, the lever (full load: 14.7 mN·m at
+    its peak): reference 500 Hz electric (168 rpm, 2.5 × the rated speed), V_d = 50 V, V_q
+    limited per channel (``channel``), a PI at 13 Hz. Over 4 s, six lever turns: no tooth
+    slips, the ring never leaves the gear, Δα bounded, the shaft never reverses, V_q at its
+    limit while the lever brakes (the speed falls below 80 % of the reference in every turn:
+    with 50 V of V_d the saturated torque is below the lever's peak), and in every turn the
+    speed comes back to within 1.5 % of 168 rpm as the lever eases — the paper's "saturated
+    when the load is braking, but as soon as the load torque diminishes the controller
+    recovers"."""
+    params = P.replace(load=LEVER, drive={"limit_strategy": "channel", "vd_setpoint_v": 50.0})
+    ctrl, _ = tuned_controller(params, 13.0, controller="pi")
+    ref = 2 * math.pi * 500 / K
+    res = simulate(PadModel(params), VectorDrive(ctrl, lambda t: ref * min(t / 0.5, 1.0)), 4.0)
+    rep = pullout_report(res, load=LEVER)
+    assert rep.teeth_slipped == 0 and res.contact_losses[0] == 0
+    assert rep.lever_peak_reached
+    t, w = window_mean_speed(res.t_s, res["theta"][:, 0], n=round(1 / (500 * TS)))
+    th = res["theta"][:, 0]
+    after = t > 1.0
+    assert np.all(w[after] > 0.5 * ref)  # never reverses, never near a stop
+    assert np.all(np.abs(res["delta_alpha"][res.t_s > 1.0, 0]) < math.pi / 2)
+    assert 0.3 < res.time_in_limit_s[0] / res.duration_s < 0.8
+    # turn by turn after the ramp: down while the lever brakes, back to 168 rpm as it eases
+    turns = np.floor((th[: w.size] - th[np.searchsorted(t, 1.0)]) / (2 * math.pi))
+    whole = [n for n in np.unique(turns[after]) if 0 <= n < turns[-1]]
+    assert len(whole) >= 4
+    for n in whole:
+        sel = after & (turns == n)
+        assert w[sel].min() < 0.8 * ref and w[sel].max() > 0.985 * ref, n
+
+
+def test_open_loop_at_full_load_does_not_start_above_67_rpm_from_a_frequency_step():
+    """The conclusion: at full load (the lever) the open loop "would not start above 67 rpm"
+    (200 Hz electric), where vector control runs 168 rpm (the test above). From a frequency
+    step at 100 Vpp (Fig. 4's start: contact first, then the frequency) it does not start at
+    250, 300 and 400 Hz, while 20 Hz starts; with the 5 cm lever's inertia the step's pull-in
+    limit lies between 20 and 50 Hz, and it falls roughly as 1/√J (docs/validation.md, the
+    lever scan of benchmarks/calibrate_preset.py). Started by a
+    0.5 s frequency ramp instead, the same open loop runs at 300 Hz: the paper's figure is
+    a statement about its start."""
+    f_hz = np.array([20.0, 250.0, 300.0, 400.0])
+    step = OpenLoopDrive(np.full(f_hz.size, 50.0), frequency_step(f_hz, 0.005), TS, K, 50.0)
+    res = simulate(PadModel(P, f_hz.size, loads=LEVER), step, 3.0, record_every=8)
+    reports = [
+        pullout_report(res, i, target_speed_rad_s=2 * math.pi * f / K, load=LEVER)
+        for i, f in enumerate(f_hz)
+    ]
+    assert reports[0].passed and reports[0].lever_peak_reached  # 20 Hz carries the lever
+    for rep in reports[1:]:
+        # not started: the shaft stays put, the ring leaving and re-entering its tooth gap
+        # (thousands of contact losses, with or without a net tooth slipped)
+        assert rep.stalled and not rep.passed and rep.contact_losses > 1000
+    ramp = OpenLoopDrive(50.0, frequency_ramp(300.0, 0.0, 0.5), TS, K, 50.0)
+    res = simulate(PadModel(P, loads=LEVER), ramp, 2.0, record_every=8)
+    rep = pullout_report(res, target_speed_rad_s=2 * math.pi * 300.0 / K, load=LEVER)
+    assert rep.passed and res.final_state[4, 0] > _lever_peak() + math.pi
+
+
+def test_the_lever_that_starts_the_open_loop_at_67_rpm_cannot_hold_168_rpm_in_fig7():
+    """Two claims that pick the lever's inertia (the paper gives only m g L): an open loop
+    that starts from a step up to 67 rpm (200 Hz electric) needs J ≈ 7.5e-6 kg·m² (300 g at
+    5 mm), where Fig. 7's lever, no longer a flywheel, throws the shaft to twice 168 rpm in
+    its assisting half; the 5 cm lever holds Fig. 7 (every turn back to 168 rpm, held) but
+    its open loop starts from a step only at 20 Hz. The functions are the calibration
+    script's own (benchmarks/calibrate_preset.py prints the whole scan)."""
+    import importlib.util
+    import pathlib
+    from dataclasses import replace
+
+    path = pathlib.Path(__file__).resolve().parents[1] / "benchmarks" / "calibrate_preset.py"
+    spec = importlib.util.spec_from_file_location("calibrate_preset", path)
+    cal = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(cal)
+    f_hz = np.array([20.0, 100.0, 200.0])
+    mgl = LEVER.lever_mass_kg * LEVER.lever_length_m
+    short = replace(LEVER, lever_mass_kg=mgl / 0.005, lever_length_m=0.005)
+    paper = cal.open_loop_starts(P, LEVER, f_hz, frequency_step(f_hz, 0.005))
+    small = cal.open_loop_starts(P, short, f_hz, frequency_step(f_hz, 0.005))
+    assert paper == {20: True, 100: False, 200: False}
+    assert small[200]
+    fig7_paper, fig7_small = cal.fig7_under_lever(P, LEVER), cal.fig7_under_lever(P, short)
+    assert fig7_paper["slips"] == 0 and fig7_paper["min"] > 0.5
+    assert 0.985 < fig7_paper["turn_peak_min"] and fig7_paper["turn_peak_max"] < 1.1
+    assert fig7_small["turn_peak_min"] > 1.5  # thrown far past 168 rpm every turn
+
+
 def _lever_peak(theta0: float = 0.0) -> float:
     from pad_design.simulation.report import lever_peak_angle_rad
 
@@ -168,8 +288,9 @@ def _lever_peak(theta0: float = 0.0) -> float:
 def test_open_loop_under_the_lever_stalls_below_90vpp_at_an_angle_growing_with_voltage(f_hz):
     """Fig. 8 open loop: 60, 70, 80 Vpp stall; 90 and 100 Vpp carry the lever past its peak.
 
-    The paper's stall angle growing with the voltage is not asserted: it is chaotic in
-    this model (see the test of the verdicts against the step size).
+    The stalls come before the quasi-static pull-out angle, which grows with the voltage
+    (:func:`quasi_static_stall_angle_rad`); where below it is chaotic in this model (see
+    the test of the verdicts against the step size), so the angle itself is not asserted.
 
     At 20 Hz the frequency is stepped (the lever's inertia follows a 20 Hz step); at
     100 Hz it is ramped in 0.5 s (a step to 100 Hz cannot start that inertia at any
@@ -188,8 +309,31 @@ def test_open_loop_under_the_lever_stalls_below_90vpp_at_an_angle_growing_with_v
     # the carried runs went through the lever's peak torque (θ = π/2 here) and beyond
     assert np.all(res["theta"][-1, 3:] > _lever_peak() + 0.5 * math.pi)
     assert np.all(stall[:3] < _lever_peak() + 0.5 * math.pi)  # the others stalled under it
-    # (the stall *angle* is not asserted: near pull-out the rigid contact chatters and the
-    # first slip's angle varies by ±0.2 rad with the step; docs/validation.md)
+    # and before the quasi-static pull-out angle (the closed form that grows with V), give or
+    # take how far the shaft's kinetic energy ½JΩ² carries it against the lever's torque
+    # slope m g L cos θ_s (0.06 rad at 20 Hz, 0.3 rad at 100 Hz)
+    theta_s = quasi_static_stall_angle_rad(v_pp[:3] / 2)
+    mgl = LEVER.lever_mass_kg * 9.80665 * LEVER.lever_length_m
+    j = rigid_coefficients(P).inertia_kgm2 + LEVER.total_inertia_kgm2
+    carry = (2 * math.pi * f_hz / K) * np.sqrt(j / (mgl * np.maximum(np.cos(theta_s), 1e-3)))
+    assert np.all(stall[:3] < theta_s + carry + 0.02)
+    # (the stall angle itself is not asserted: near pull-out the rigid contact chatters and
+    # the first slip's angle varies by ±0.2 rad with the step; docs/validation.md)
+
+
+def quasi_static_stall_angle_rad(v_amp_v: np.ndarray) -> np.ndarray:
+    """The lever angle at which the open loop's largest steady torque meets the lever's:
+    G V sin δ_c = m g L sin θ (lever zero at π/2), with δ_c the load angle at which the ring
+    leaves the gear, N V cos δ_c = K_s ρ (F_N of (13a) at standstill), or π/2 when the torque
+    peak comes first; π/2 when the motor out-pulls the lever. Roughly linear in V over
+    60–80 Vpp: the paper's "stall angle following roughly a linear relationship"."""
+    m = P.motor
+    g = rigid_coefficients(P).torque_constant_nm_per_v
+    v = np.asarray(v_amp_v, float)
+    preload_v = m.stiffness_mean_n_per_m * m.orbit_radius_m / m.force_factor_n_per_v
+    sin_dc = np.sqrt(1.0 - np.minimum(preload_v / v, 1.0) ** 2)
+    mgl = LEVER.lever_mass_kg * 9.80665 * LEVER.lever_length_m
+    return np.arcsin(np.minimum(g * v * sin_dc / mgl, 1.0))
 
 
 def test_vector_control_at_vd_10v_carries_the_lever_through_its_peak_torque():

@@ -194,19 +194,27 @@ def test_the_report_says_when_the_encoder_is_coarser_than_the_settling_band():
     assert fine.encoder_resolves_settling and "coarser" not in fine.table()
 
 
-def test_asymmetry_index_is_the_detent_stiffness_over_the_loops_stiffness():
-    """γ = max|P_θT/(1 + L)|·k²ρ²|K_x − K_y|: at low frequency |P_θT/(1 + L)| = 1/(G Ki)
-    (the integral loop is a position spring), so γ ≥ the ratio of the two stiffnesses,
-    and not much more (the loop hardly peaks); 0 for equal axes."""
+def test_periodic_index_is_the_detent_stiffness_over_the_loops_stiffness():
+    """γ = max|P_θT/(1 + L)|·(k²ρ²|K_x − K_y| + k_mesh): at low frequency
+    |P_θT/(1 + L)| = 1/(G Ki) (the integral loop is a position spring), so γ ≥ the ratio of
+    the stiffnesses, and not much more (the loop hardly peaks); the mesh stiffness is its
+    closed form kGε|V| at standstill; 0 for equal axes and perfect gearing."""
     from pad_design.plant import asymmetry_stiffness_nm_per_rad
 
     r = tune(P, 13.0, speeds_hz=(0.0, 300.0))
     g = rigid_coefficients(P).torque_constant_nm_per_v
-    ratio = asymmetry_stiffness_nm_per_rad(P) / (g * r.controller.ki_v_per_rad)
+    eps = P.motor.transmission_error_rad
     for p in r.points:
-        assert ratio * (1 - 1e-6) <= p.asymmetry_index <= 1.2 * ratio
-    sym = P.replace(motor={"f_y_hz": P.motor.f_x_hz})
-    assert all(p.asymmetry_index == pytest.approx(0.0, abs=1e-9) for p in tune(sym, 13.0).points)
+        ratio = (asymmetry_stiffness_nm_per_rad(P) + p.mesh_stiffness_nm_per_rad) / (
+            g * r.controller.ki_v_per_rad
+        )
+        assert ratio * (1 - 1e-6) <= p.periodic_index <= 1.2 * ratio
+        if p.f_e_hz == 0.0:
+            v = math.hypot(r.controller.vd_v, p.steady_vq_v)
+            k = P.motor.gear_ratio
+            assert p.mesh_stiffness_nm_per_rad == pytest.approx(k * g * eps * v, rel=0.02)
+    sym = P.replace(motor={"f_y_hz": P.motor.f_x_hz, "transmission_error_rad": 0.0})
+    assert all(p.periodic_index == pytest.approx(0.0, abs=1e-9) for p in tune(sym, 13.0).points)
 
 
 def test_the_verified_step_is_the_papers_fig6_step():
@@ -249,10 +257,10 @@ def test_the_tutorials_rig_fails_as_it_says_and_passes_as_it_says(tmp_path):
     assert not any(p.stable for p in failing.points)  # I-only with the lever: unstable
     assert all(-1.0 < p.margins.pm_deg < 0.0 for p in failing.points)  # PM ≈ −0.3°
     at = {c.f_e_hz: c for c in failing.contact}
-    assert at[500.0].vq_load_v == pytest.approx(51.0, abs=0.6)  # the page's "about 51 V"
+    assert at[500.0].vq_load_v == pytest.approx(49.0, abs=0.6)  # the page's "about 49 V"
     assert not at[500.0].carries_load  # above the V_q limit
-    assert at[200.0].carries_load and at[200.0].vd_min_v == pytest.approx(13.7, abs=0.05)
-    assert not at[200.0].passed  # 10 V < 13.7 V
+    assert at[200.0].carries_load and at[200.0].vd_min_v == pytest.approx(13.6, abs=0.05)
+    assert not at[200.0].passed  # 10 V < 13.6 V
     # the same rig with PI at 13 Hz and V_d 14 V up to 200 Hz: V_q saturates in the step
     rig = load_params(tmp_path / "b.toml")
     fast = tune(rig, 13.0, controller="pi", speeds_hz=(0.0, 100.0, 200.0))

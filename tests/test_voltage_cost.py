@@ -63,8 +63,8 @@ def test_vector_control_needs_less_voltage_and_current_than_open_loop_for_the_le
     reactive power than the open loop at the smallest amplitude that carries the lever
     (90 Vpp, Fig. 8). All runs carry the lever through its peak torque.
 
-    By how much (docs/validation.md): about a fifth less RMS voltage and a quarter
-    less reactive power with a 7 Hz PI, at a mean speed 11 % lower (it dips at the
+    By how much (docs/validation.md): about a quarter less RMS voltage and nearly a third
+    less reactive power with a 7 Hz PI, at a mean speed 8–12 % lower (it dips at the
     lever's peak torque); with a 13 Hz PI the encoder's count chatter (one count steps
     V_q by Kp·0.63 rad/s ≈ 11 V) raises the RMS current above the open loop's, though
     the voltage is as low.
@@ -87,21 +87,21 @@ def test_vector_control_needs_less_voltage_and_current_than_open_loop_for_the_le
         assert res.teeth_slipped_abs[0] == 0
         assert res["theta"][-1, 0] > 1.7 * math.pi  # past the lever's worst angle
         # about the same speed: vector control dips at the lever's peak torque, and its
-        # mean over the window is about 11 % below the open loop's synchronous speed
+        # mean over the window is 8–12 % below the open loop's synchronous speed
         ratio = np.mean(res["omega"][late, 0]) / w_open
-        assert ratio == pytest.approx(1.0, abs=1e-3) if res is open_res else 0.86 < ratio < 0.92
+        assert ratio == pytest.approx(1.0, abs=1e-3) if res is open_res else 0.86 < ratio < 0.93
     c_open = voltage_cost(open_res, LEVER, start_s=0.6)
     c7, c13 = (voltage_cost(runs[bw], LEVER, start_s=0.6) for bw in (7.0, 13.0))
     # the figures docs/validation.md states
     assert c_open.v_rms_v[0] == pytest.approx(31.8, rel=0.01)
     assert c_open.i_rms_a[0] == pytest.approx(20.6e-3, rel=0.02)
     assert c_open.reactive_power_var == pytest.approx(1.31, rel=0.02)
-    assert c7.v_rms_v[0] == pytest.approx(25.1, rel=0.03)
-    assert c7.i_rms_a[0] == pytest.approx(19.3e-3, rel=0.05)
-    assert c7.reactive_power_var == pytest.approx(0.96, rel=0.05)
-    assert c13.v_rms_v[0] == pytest.approx(24.2, rel=0.03)
-    assert c13.i_rms_a[0] == pytest.approx(26.2e-3, rel=0.05)
-    assert c13.reactive_power_var == pytest.approx(1.26, rel=0.05)
+    assert c7.v_rms_v[0] == pytest.approx(24.4, rel=0.03)
+    assert c7.i_rms_a[0] == pytest.approx(18.7e-3, rel=0.05)
+    assert c7.reactive_power_var == pytest.approx(0.91, rel=0.05)
+    assert c13.v_rms_v[0] == pytest.approx(23.4, rel=0.03)
+    assert c13.i_rms_a[0] == pytest.approx(24.9e-3, rel=0.05)
+    assert c13.reactive_power_var == pytest.approx(1.16, rel=0.05)
     # the ordering the paper reports, with the 7 Hz PI
     assert max(c7.v_rms_v) < 0.85 * min(c_open.v_rms_v)
     assert max(c7.i_rms_a) < min(c_open.i_rms_a)

@@ -281,10 +281,10 @@ MUTANTS: tuple[Mutant, ...] = (
     Mutant(
         "verification",
         P + "verification.py",
+        "        gamma = float(np.max(np.abs(m_resp)) * (asym + mesh))",
         "        gamma = float(np.max(np.abs(m_resp)) * asym)",
-        "        gamma = float(np.max(np.abs(m_resp)) / asym)",
         T_TUNE,
-        "small-gain index inverted",
+        "small-gain index without the mesh's stiffness",
     ),
     Mutant(
         "verification",
@@ -400,7 +400,47 @@ MUTANTS: tuple[Mutant, ...] = (
         T_SIM,
         "lever torque phase",
     ),
+    Mutant(
+        "model",
+        P + "model.py",
+        "    kappa = k * (1.0 + error_rad * np.cos(x))",
+        "    kappa = k * (1.0 - error_rad * np.cos(x))",
+        (*T_SIM, "tests/test_contact.py", "tests/test_tuning.py"),
+        "mesh: the ratio κ = A'(θ) with the wrong sign of its ripple",
+    ),
+    Mutant(
+        "model",
+        P + "model.py",
+        "    kappa_p = -k * k * error_rad * np.sin(x)",
+        "    kappa_p = 0.0 * x",
+        (*T_SIM, "tests/test_contact.py"),
+        "mesh: the κ' = A''(θ) term dropped",
+    ),
+    Mutant(
+        "contact",
+        P + "contact.py",
+        "        lo -= params.motor.transmission_error_rad\n",
+        "        lo -= 0.0 * params.motor.transmission_error_rad\n",
+        T_CONTACT,
+        "contact margin without the mesh's angle error on one side",
+    ),
     # ---- simulator kernel
+    Mutant(
+        "kernel",
+        P + "simulation/kernel.py",
+        "    k = _gear_angle(p, x[4])[1]  # κ",
+        "    k = p[P_K]  # κ",
+        T_SIM,
+        "impact: momentum along the mesh with k instead of κ",
+    ),
+    Mutant(
+        "kernel",
+        P + "simulation/kernel.py",
+        "    w, wd = kappa * omega, kappa * omega_dot + kappa_p * omega * omega",
+        "    w, wd = kappa * omega, kappa * omega_dot",
+        T_SIM,
+        "engaged ring acceleration without the κ'Ω² term",
+    ),
     Mutant(
         "kernel",
         P + "simulation/kernel.py",
@@ -444,8 +484,8 @@ MUTANTS: tuple[Mutant, ...] = (
     Mutant(
         "kernel",
         P + "simulation/kernel.py",
-        "        out[8] = p[P_D_MEAN] * (rho * w) ** 2 - t_loss * omega",
-        "        out[8] = 2 * p[P_D_MEAN] * (rho * w) ** 2 - t_loss * omega",
+        "        out[8] = d * (rho * w) ** 2 - t_loss * omega",
+        "        out[8] = 2 * d * (rho * w) ** 2 - t_loss * omega",
         T_SIM,
         "ring damping counted twice in the energy",
     ),
@@ -608,8 +648,8 @@ MUTANTS: tuple[Mutant, ...] = (
     Mutant(
         "preset",
         P + "data/pad7344.toml",
-        "force_factor_n_per_v = { value = 0.1146,",
-        "force_factor_n_per_v = { value = 0.1040,",
+        "force_factor_n_per_v = { value = 0.1203,",
+        "force_factor_n_per_v = { value = 0.1092,",
         (
             *T_PARAMS,
             "tests/test_simulation_validation.py",

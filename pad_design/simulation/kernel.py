@@ -68,6 +68,8 @@ from pad_design.simulation.layout import (
     P_OMEGA_S,
     P_RHO,
     P_T_COUL,
+    P_TE_AMP,
+    P_TE_PHASE,
     R_COUNT,
     R_FN_MEAN,
     R_FN_MIN,
@@ -131,11 +133,11 @@ _CACHE_DIR = _cache_dir()
 
 # the generated equations and the load model, compiled as they are (no copy)
 _ring_acceleration = _jit(eq.ring_acceleration)
-_shaft_acceleration_dq = _jit(eq.shaft_acceleration_dq)
-_normal_force_dq = _jit(eq.normal_force_dq)
-_tooth_torque = _jit(eq.tooth_torque)
-_xy_to_dq = _jit(eq.xy_to_dq)
+_engaged_shaft_acceleration = _jit(eq.engaged_shaft_acceleration)
+_engaged_normal_force = _jit(eq.engaged_normal_force)
+_engaged_tooth_torque = _jit(eq.engaged_tooth_torque)
 _load_torque = _jit(rigid.load_torque)
+_gear_angle_of = _jit(rigid.gear_angle)
 
 #: a Load-like record that :func:`pad_design.model.load_torque` reads inside the kernel
 _LoadRecord = namedtuple(
@@ -158,37 +160,31 @@ def _shaft_torques(p, pm, b, theta, omega):
 
 
 @_jit
-def _engaged(p, pm, b, x, v_x, v_y, out):
-    """dx/dt of an engaged member (rigid model (13)); returns (F_N, F_t) of the state.
+def _gear_angle(p, theta):
+    """(α, κ, κ') of the mesh at shaft angle θ: :func:`pad_design.model.gear_angle`."""
+    return _gear_angle_of(theta, p[P_K], p[P_TE_AMP], p[P_TE_PHASE])
 
-    The ring rows of ``out`` are its locked motion u = ρ(cos kθ, sin kθ)
-    differentiated; the caller re-projects them after each step.
+
+@_jit
+def _engaged(p, pm, b, x, v_x, v_y, out):
+    """dx/dt of an engaged member (rigid model (13), mesh α = A(θ)); returns (F_N, F_t).
+
+    The ring rows of ``out`` are its locked motion u = ρ(cos α, sin α) differentiated;
+    the caller re-projects them after each step.
     """
-    k, rho, m_t = p[P_K], p[P_RHO], p[P_M_T]
+    rho, m_t = p[P_RHO], p[P_M_T]
     theta, omega = x[4], x[5]
     t_load, t_loss = _shaft_torques(p, pm, b, theta, omega)
-    v_d, v_q = _xy_to_dq(v_x, v_y, k * theta)
-    omega_dot = _shaft_acceleration_dq(
-        omega,
-        theta,
-        v_d,
-        v_q,
-        t_load + t_loss,
-        k,
-        rho,
-        m_t,
-        pm[M_J_SHAFT, b],
-        p[P_K_X],
-        p[P_K_Y],
-        p[P_N],
-        p[P_D_MEAN],
+    alpha, kappa, kappa_p = _gear_angle(p, theta)
+    k_x, k_y, n, d = p[P_K_X], p[P_K_Y], p[P_N], p[P_D_MEAN]
+    a, kp = alpha, kappa_p
+    omega_dot = _engaged_shaft_acceleration(
+        omega, a, kappa, kp, v_x, v_y, t_load + t_loss, rho, m_t, pm[M_J_SHAFT, b], k_x, k_y, n, d
     )
-    f_n = _normal_force_dq(omega, theta, v_d, v_q, k, rho, m_t, p[P_K_X], p[P_K_Y], p[P_N])
-    lam = _tooth_torque(
-        omega, theta, v_x, v_y, omega_dot, k, rho, m_t, p[P_K_X], p[P_K_Y], p[P_N], p[P_D_MEAN]
-    )
-    c, s = math.cos(k * theta), math.sin(k * theta)
-    w, wd = k * omega, k * omega_dot
+    f_n = _engaged_normal_force(omega, a, kappa, kp, v_x, v_y, rho, m_t, k_x, k_y, n)
+    lam = _engaged_tooth_torque(omega, a, kappa, kp, v_x, v_y, omega_dot, rho, m_t, k_x, k_y, n, d)
+    c, s = math.cos(alpha), math.sin(alpha)
+    w, wd = kappa * omega, kappa * omega_dot + kappa_p * omega * omega
     out[0] = -rho * w * s
     out[1] = rho * w * c
     out[2] = rho * (-w * w * c - wd * s)
@@ -196,9 +192,9 @@ def _engaged(p, pm, b, x, v_x, v_y, out):
     out[4] = omega
     out[5] = omega_dot
     if x.shape[0] > 6:  # work integrals for the energy balance
-        out[6] = p[P_N] * (v_x * out[0] + v_y * out[1])  # electromechanical power N V·u̇
+        out[6] = n * (v_x * out[0] + v_y * out[1])  # electromechanical power N V·u̇
         out[7] = t_load * omega
-        out[8] = p[P_D_MEAN] * (rho * w) ** 2 - t_loss * omega
+        out[8] = d * (rho * w) ** 2 - t_loss * omega
     return f_n, lam / rho
 
 
@@ -246,10 +242,11 @@ def _deriv(engaged, p, pm, b, x, v_x, v_y, out):
 
 @_jit
 def _project(p, x):
-    """Put the ring of an engaged state on its orbit: u = ρ(cos kθ, sin kθ), u̇ = ρkΩ(−sin, cos)."""
-    k, rho = p[P_K], p[P_RHO]
-    c, s = math.cos(k * x[4]), math.sin(k * x[4])
-    w = k * x[5]
+    """Put the ring of an engaged state on its orbit: u = ρ(cos α, sin α), u̇ = ρκΩ(−sin, cos)."""
+    rho = p[P_RHO]
+    alpha, kappa, _ = _gear_angle(p, x[4])
+    c, s = math.cos(alpha), math.sin(alpha)
+    w = kappa * x[5]
     x[0], x[1] = rho * c, rho * s
     x[2], x[3] = -rho * w * s, rho * w * c
 
@@ -298,8 +295,8 @@ def _margin(p, f_n, f_t):
 
 @_jit
 def _track(p, x, summary, b):
-    """Accumulate the unwrapped angle of the free ring relative to kθ (electric rad)."""
-    e = _wrap(math.atan2(x[1], x[0]) - p[P_K] * x[4])
+    """Accumulate the unwrapped angle of the free ring relative to the mesh A(θ) (electric rad)."""
+    e = _wrap(math.atan2(x[1], x[0]) - _gear_angle(p, x[4])[0])
     summary[S_REL_ANGLE, b] += _wrap(e - summary[S_LAST_E, b])
     summary[S_LAST_E, b] = e
 
@@ -310,10 +307,12 @@ def _engage(p, pm, b, x, summary, counts):
 
     The teeth slipped are the nearest whole number of 2π in the relative angle
     gathered in flight. The momentum along the constraint (the θ coordinate
-    with φ = kθ) is conserved: ``(J + M_T k²ρ²) Ω⁺ = J Ω⁻ + k M_T (u_x u̇_y − u_y u̇_x)``.
+    with α = A(θ), κ = A'(θ)) is conserved:
+    ``(J + M_T κ²ρ²) Ω⁺ = J Ω⁻ + κ M_T (u_x u̇_y − u_y u̇_x)``.
     Returns the kinetic energy the impact dissipates (J).
     """
-    k, rho, m_t = p[P_K], p[P_RHO], p[P_M_T]
+    rho, m_t = p[P_RHO], p[P_M_T]
+    k = _gear_angle(p, x[4])[1]  # κ
     j = pm[M_J_SHAFT, b]
     teeth = round(summary[S_REL_ANGLE, b] / (2.0 * math.pi))
     if teeth != 0:

@@ -47,6 +47,7 @@ from types import SimpleNamespace
 
 import numpy as np
 
+from pad_design import model as rigid
 from pad_design.errors import InputError
 from pad_design.model import load_torque
 from pad_design.params import Load, PadParams
@@ -177,7 +178,7 @@ class PadModel:
         omega0_rad_s: np.ndarray | float = 0.0,
         v_d0_v: np.ndarray | float = 0.0,
     ) -> np.ndarray:
-        """Ring on its orbit at α = kθ₀ (engaged), shaft at θ₀, Ω₀; the rotor-removed ring at rest.
+        """Ring on its orbit at α = A(θ₀) (engaged), shaft at θ₀, Ω₀; free ring at rest.
 
         ``v_d0_v`` is not used (kept for the drives' interface: the voltage held
         before t = 0 sets the contact force, not a position, in the rigid contact).
@@ -188,9 +189,13 @@ class PadModel:
         x[4] = th
         x[5] = omega0_rad_s
         if self.contact.enabled:
-            w = self.k * x[5]
-            x[0] = self.rho * np.cos(self.k * th)
-            x[1] = self.rho * np.sin(self.k * th)
+            m = self.params.motor
+            alpha, kappa, _ = rigid.gear_angle(
+                th, self.k, m.transmission_error_rad, m.transmission_error_phase_rad
+            )
+            w = kappa * x[5]
+            x[0] = self.rho * np.cos(alpha)
+            x[1] = self.rho * np.sin(alpha)
             x[2] = -w * x[1]
             x[3] = w * x[0]
         return x
@@ -210,6 +215,8 @@ class PadModel:
         p[kn.P_OMEGA_S] = self.contact.coulomb_smoothing_rad_s
         p[kn.P_ENABLED] = 1.0 if self.contact.enabled else 0.0
         p[kn.P_D_MEAN] = m.damping_mean_ns_per_m
+        p[kn.P_TE_AMP] = m.transmission_error_rad
+        p[kn.P_TE_PHASE] = m.transmission_error_phase_rad
         return p
 
     def _member_array(self) -> np.ndarray:

@@ -139,6 +139,22 @@ class PulloutReport:
         )
 
 
+def _whole_teeth_speed(t_s: np.ndarray, theta: np.ndarray, k: float, fallback: float) -> float:
+    """Mean speed over the last whole number of teeth in the window (the gearing's ripple
+    repeats every tooth, 2π/k of shaft angle), the start interpolated between records, so
+    that the figure does not depend on where the window cuts the ripple or on the record
+    rate; ``fallback`` when the window holds no whole tooth or the shaft turned back."""
+    travel = np.abs(theta[-1] - theta)  # angle still to go, decreasing to 0 if monotonic
+    if np.any(np.diff(travel) > 0):
+        return fallback
+    teeth = math.floor(travel[0] * k / (2 * math.pi))
+    if teeth < 1:
+        return fallback
+    angle = teeth * 2 * math.pi / k
+    t_start = float(np.interp(-angle, -travel, t_s))  # travel decreases: interp on its negative
+    return float(np.sign(theta[-1] - theta[0]) * angle / (t_s[-1] - t_start))
+
+
 def pullout_report(
     result: SimulationResult,
     index: int = 0,
@@ -149,8 +165,9 @@ def pullout_report(
 
     ``target_speed_rad_s`` defaults to the drive's speed reference at the end
     (vector mode); pass the synchronous speed 2π f / k for the open loop. The
-    final speed is the mean over the last tenth of the run, from the recorded
-    shaft angle (needs ``record_every`` ≥ 1), else from the final state; with a
+    final speed is the mean over the last whole teeth within the last tenth of the run
+    (the gearing ripple repeats every tooth), from the recorded shaft angle (needs
+    ``record_every`` ≥ 1), else from the final state; with a
     lever ``load`` and more than a turn run, the mean over the last whole turn (the
     lever's torque repeats every turn). With a lever, the report also says whether
     the shaft passed the lever's angle of largest braking torque, and warns when it
@@ -174,6 +191,7 @@ def pullout_report(
         th = result["theta"][sel, index]
         span = t[sel][-1] - t[sel][0]
         final = float((th[-1] - th[0]) / span) if span > 0 else float(result["omega"][-1, index])
+        final = _whole_teeth_speed(t[sel], th, k, final)
     else:
         omega_row = 5 if result.final_state.shape[0] >= 6 else 1
         final = float(result.final_state[omega_row, index])

@@ -22,6 +22,7 @@ from pad_design.symbolic.derivation import (
     free_ring_equations,
     hold_normal_force,
     symmetric,
+    transmission_error_equations,
 )
 
 __all__ = ["GeneratedFunction", "generate_module", "generated_functions"]
@@ -33,6 +34,8 @@ ARG_NAMES = {
     "theta": "theta",
     "alpha": "alpha",
     "psi": "psi",
+    "kappa": "kappa",
+    "kappa_p": "kappa_p",
     "T": "torque",
     "V_x": "v_x",
     "V_y": "v_y",
@@ -83,6 +86,8 @@ def generated_functions() -> tuple[GeneratedFunction, ...]:
     d = derive("alpha=k*theta")
     dq = dq_equations()
     ring = free_ring_equations()
+    te = transmission_error_equations()
+    geared = ("alpha", "kappa", "kappa_p", "V_x", "V_y")
     rot = dq_rotation(S.al)
     inv = rot.T
     xy = rot * sp.Matrix([S.Vd, S.Vq])
@@ -142,6 +147,26 @@ def generated_functions() -> tuple[GeneratedFunction, ...]:
             (d.tooth_torque,),
             "Gear multiplier λ_g (N·m): the torque the mesh transmits about the ring's orbit; "
             "the tangential tooth force is λ_g / ρ and the shaft receives −k λ_g.",
+        ),
+        GeneratedFunction(
+            "engaged_normal_force",
+            ("Omega", *geared, "rho", "M_T", "K_x", "K_y", "N"),
+            (te["normal_force"],),
+            "F_N (N) of the engaged ring for a mesh α = A(θ) with κ = A'(θ), κ' = A''(θ): "
+            "eq. (6a) with a transmission error (α = kθ, κ = k gives :func:`normal_force`).",
+        ),
+        GeneratedFunction(
+            "engaged_shaft_acceleration",
+            ("Omega", *geared, "T", "rho", "M_T", "J_r", "K_x", "K_y", "N", "d"),
+            (te["omega_dot"],),
+            "dΩ/dt (rad/s²) of the engaged model for a mesh α = A(θ): eq. (6b) with a "
+            "transmission error; T is the external shaft torque (N·m).",
+        ),
+        GeneratedFunction(
+            "engaged_tooth_torque",
+            ("Omega", *geared, "Omegadot", "rho", "M_T", "K_x", "K_y", "N", "d"),
+            (te["tooth_torque"],),
+            "Gear multiplier λ_g (N·m) for a mesh α = A(θ); the shaft receives −κ λ_g.",
         ),
         GeneratedFunction(
             "charges",

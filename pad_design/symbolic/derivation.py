@@ -41,6 +41,7 @@ __all__ = [
     "symmetric",
     "to_dq",
     "torque_from_phase",
+    "transmission_error_equations",
 ]
 
 
@@ -70,6 +71,8 @@ class _Symbols:
         self.Vx, self.Vy, self.Vd, self.Vq = sp.symbols("V_x V_y V_d V_q", real=True)
         self.V, self.phi = sp.symbols("V phi", real=True)
         self.psi = sp.Symbol("psi", real=True)  # applied angle minus rotor angle in a hold
+        # a gearing with a transmission error, α = A(θ): κ = A'(θ), κ' = A''(θ)
+        self.kappa, self.kappa_p = sp.symbols("kappa kappa_p", real=True)
         # Cartesian ring coordinates for the free (unconstrained) ring
         self.u_x = sp.Function("u_x", real=True)(self.t)
         self.u_y = sp.Function("u_y", real=True)(self.t)
@@ -274,6 +277,63 @@ def derive(convention: str = "alpha=k*theta") -> Derivation:
         charges=charges,
         electric_angle=al,
     )
+
+
+@cache
+def transmission_error_equations() -> dict[str, sp.Expr]:
+    """The engaged equations for a gear mesh with a transmission error, α = A(θ).
+
+    The constraint (4) generalised: the ring's orbit angle is a function A(θ) of the
+    shaft angle, A = kθ for perfect gearing. A tooth-profile or eccentricity error
+    makes A(θ) − kθ periodic in the shaft angle: the paper's speed ripple at the
+    electric period (Fig. 4, Fig. 6). On the constraint α̇ = κΩ and α̈ = κΩ̇ + κ'Ω²,
+    with κ = A'(θ), κ' = A''(θ), and ∂g/∂θ = −κ for g = α − A(θ).
+
+    Returns
+    -------
+    dict
+        ``normal_force`` (F_N, N), ``omega_dot`` (Ω̇, rad/s²) and ``tooth_torque``
+        (λ_g, N·m, given Ω̇), in the plain symbols ``alpha`` (the ring's angle A(θ)),
+        ``kappa``, ``kappa_p``, ``Omega``, ``Omegadot``, ``V_x``, ``V_y``, ``T``. With
+        κ = k, κ' = 0 and α = kθ they are the functions of :func:`derive`.
+    """
+    s = S
+    L = sum(lagrangian_terms().values())
+    R = rayleigh()
+    mult = {s.r: s.lam_r, s.alpha: s.lam_g, s.theta: -s.kappa * s.lam_g}
+    el = {
+        name: _euler_lagrange(L, R, q, s.T if q == s.theta else 0, mult[q])
+        for name, q in (("r", s.r), ("alpha", s.alpha), ("theta", s.theta))
+    }
+    subs_order = (
+        {
+            sp.diff(s.r, s.t, 2): 0,
+            sp.diff(s.alpha, s.t, 2): s.kappa * s.Omega_dot + s.kappa_p * s.Omega**2,
+            sp.diff(s.theta, s.t, 2): s.Omega_dot,
+        },
+        {
+            sp.diff(s.r, s.t): 0,
+            sp.diff(s.alpha, s.t): s.kappa * s.Omega,
+            sp.diff(s.theta, s.t): s.Omega,
+        },
+        {s.r: s.rho, s.alpha: s.al, s.theta: s.th, s.V_x: s.Vx, s.V_y: s.Vy},
+    )
+
+    def constrained(expr: sp.Expr) -> sp.Expr:
+        expr = expr.doit()
+        for step in subs_order:  # highest derivatives first
+            expr = expr.subs(step)
+        return sp.expand(expr.subs(s.M, s.M_T - s.M_s))
+
+    eq_r, eq_a, eq_t = (constrained(el[n]) for n in ("r", "alpha", "theta"))
+    lam_r = sp.solve(eq_r, s.lam_r)[0]
+    lam_g = sp.solve(eq_a, s.lam_g)[0]
+    omega_dot = sp.solve(sp.expand(eq_t.subs(s.lam_g, lam_g)), s.Omega_dot)[0]
+    return {
+        "normal_force": sp.expand(-lam_r),
+        "omega_dot": sp.simplify(omega_dot),
+        "tooth_torque": sp.expand(lam_g),
+    }
 
 
 def symmetric(expr: sp.Expr) -> sp.Expr:

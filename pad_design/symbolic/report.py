@@ -17,6 +17,7 @@ from pad_design.symbolic.derivation import (
     rayleigh,
     symmetric,
     torque_from_phase,
+    transmission_error_equations,
 )
 from pad_design.symbolic.misprints import other_remarks, printed_forms, term_checks
 
@@ -52,6 +53,7 @@ def _equations(fmt: str) -> list[tuple[str, str, sp.Expr, sp.Expr | None]]:
     s = S
     dA = derive("alpha=k*theta")
     dq = dq_equations()
+    te = transmission_error_equations()
     pf = printed_forms()
     lag = lagrangian_terms()
     Jeq_p = pf["(6b) J_eq"]
@@ -118,6 +120,14 @@ def _equations(fmt: str) -> list[tuple[str, str, sp.Expr, sp.Expr | None]]:
         ),
         ("(13a)", "Normal force in the d, q frame", dq["normal_force_symmetric"], pf["(13a) F_N"]),
         ("(13b)", "Shaft equation in the d, q frame", sh13, sh13_p),
+        (
+            "(4')",
+            "Gear mesh with a transmission error: alpha = A(theta), kappa = A', kappa_p = A''",
+            sp.Symbol("alpha") - s.k * s.th - sp.Symbol("epsilon") * sp.sin(s.k * s.th + s.phi),
+            None,
+        ),
+        ("(6a'')", "Normal force on the mesh A(theta)", te["normal_force"], None),
+        ("(6b'')", "Shaft acceleration on the mesh A(theta)", te["omega_dot"], None),
     ]
 
 

@@ -6,12 +6,12 @@
  * Written by pad-design 0.1.0; regenerate it with the command below.
  *
  * command:        pad-design tune --bandwidth 13Hz --header pad_gains.h
- * parameter set:  pad7344, SHA-256 b9ab2d661af5f068116f4fb35022eca33745665225f789b95734e16a8ba1128c
+ * parameter set:  pad7344, SHA-256 5e16d40cb8956ad81e16517217ae955d9776a8250f4920cd3e6051775758364f
  * target:         bandwidth 13 Hz, fs 4000 Hz, Ts 0.00025 s
  * discretisation: plant ZOH at Ts with 1 sample(s) delay, at 0 Hz electric; integrator backward Euler
- * achieved:       crossover 13 Hz, PM 78.061712 deg, GM 32.1902732 dB at 188.959402 Hz,
- *                 Ms 1.14785779, settling time 0.03775 s
- * verified:       PASS over 0-500 Hz electric (6 points); worst 0 Hz: PM 78.1 deg, GM 32.2 dB, Ms 1.15
+ * achieved:       crossover 13 Hz, PM 77.9997111 deg, GM 32.2394348 dB at 188.976283 Hz,
+ *                 Ms 1.14844944, settling time 0.0375 s
+ * verified:       PASS over 0-500 Hz electric (6 points); worst 0 Hz: PM 78.0 deg, GM 32.2 dB, Ms 1.15
  *
  * Types for a TI C2000 (C28x): int is 16 bits there, so counts and Q values are
  * int32_t/uint32_t (L literals); double may be 64-bit, so every float constant has
@@ -30,13 +30,13 @@
 /** pad-design version that wrote this */
 #define PAD_GAINS_TOOL_VERSION "0.1.0"
 /** SHA-256 of the canonical parameter set (PadParams.sha256()) */
-#define PAD_GAINS_PARAMS_SHA256 "b9ab2d661af5f068116f4fb35022eca33745665225f789b95734e16a8ba1128c"
+#define PAD_GAINS_PARAMS_SHA256 "5e16d40cb8956ad81e16517217ae955d9776a8250f4920cd3e6051775758364f"
 /** number format of the loop constants */
 #define PAD_GAINS_FORMAT "float"
 /** 1: every criterion held at every grid speed; 0: written with --allow-unverified */
 #define PAD_GAINS_VERIFIED 1
 /** CRC-32 (zlib) of this file without this line; report it over telemetry */
-#define PAD_GAINS_CRC32 0x3F589D92UL
+#define PAD_GAINS_CRC32 0xDE406FDFUL
 
 /* ---- loop rate, and the firmware's own (build fails on a mismatch) ----- */
 
@@ -62,24 +62,24 @@
 /** achieved gain crossover of the discrete loop [Hz] */
 #define PAD_CROSSOVER_HZ 13.0f
 /** phase margin [deg] */
-#define PAD_PHASE_MARGIN_DEG 78.0617142f
+#define PAD_PHASE_MARGIN_DEG 77.9997101f
 /** gain margin [dB] */
-#define PAD_GAIN_MARGIN_DB 32.1902733f
+#define PAD_GAIN_MARGIN_DB 32.2394333f
 /** frequency of the gain margin (phase crossover) [Hz] */
-#define PAD_GAIN_MARGIN_FREQ_HZ 188.959396f
+#define PAD_GAIN_MARGIN_FREQ_HZ 188.976288f
 /** peak sensitivity Ms = max |1/(1+L)| [1] */
-#define PAD_SENSITIVITY_PEAK 1.14785779f
+#define PAD_SENSITIVITY_PEAK 1.14844942f
 /** settling time of the speed step response [s] */
-#define PAD_SETTLING_TIME_S 0.0377499983f
+#define PAD_SETTLING_TIME_S 0.0375000015f
 
 /* ---- speed controller (paper sec. IV-B): V_q = Kp*e + I, e = Omega_ref - Omega_meas --- */
 
 /** continuous integral gain Ki: V_q = Ki * integral(e dt) [V/rad] */
-#define PAD_KI_V_PER_RAD 35.212822f
+#define PAD_KI_V_PER_RAD 34.11763f
 /** proportional gain Kp: V_q = Kp*e + I (0 for the integral-only controller) [V*s/rad] */
 #define PAD_KP_V_S_PER_RAD 0.0f
 /** per-sample integral gain Ki*Ts, what the loop uses: I[n] = I[n-1] + Ki*Ts*e[n] [V*s/rad] */
-#define PAD_KI_TS_V_S_PER_RAD 0.00880320463f
+#define PAD_KI_TS_V_S_PER_RAD 0.00852940697f
 /** integrator form: backward Euler, I[n] = I[n-1] + Ki*Ts*e[n], C(z) = Kp + Ki*Ts*z/(z-1) */
 #define PAD_INTEGRATOR_FORM_BACKWARD_EULER 1
 /** anti-windup: I clamped to [-VQ_LIMIT - Kp*e, VQ_LIMIT - Kp*e] every sample */
@@ -157,6 +157,6 @@
 /** the float loop constants in this order, as a float initialiser */
 #define PAD_GAINS_F32_CONSTANTS { PAD_KI_TS_V_S_PER_RAD, PAD_KP_V_S_PER_RAD, PAD_VD_V, PAD_VQ_LIMIT_V, PAD_V_LIMIT_V, PAD_SPEED_SCALE_RAD_S_PER_COUNT, PAD_ANGLE_SCALE_RAD_PER_COUNT, PAD_ANGLE_ADVANCE_S, PAD_ANGLE_OFFSET_RAD }
 /** CRC-32 (IEEE 802.3, as zlib) of PAD_GAINS_F32_CONSTANTS as little-endian IEEE-754 float32 bytes: check it on the target against what is in flash */
-#define PAD_GAINS_F32_CONSTANTS_CRC32 0xF0290DDAUL
+#define PAD_GAINS_F32_CONSTANTS_CRC32 0xC5B246DBUL
 
 #endif /* PAD_GAINS_H */
