@@ -141,3 +141,61 @@ def test_numeric_charges_are_7a_7b():
     q_x, q_y = eq.charges(theta, v_x, v_y, k, rho, n, c)
     np.testing.assert_allclose(q_x, n * rho * np.cos(k * theta) + c * v_x, rtol=1e-13)
     np.testing.assert_allclose(q_y, n * rho * np.sin(k * theta) + c * v_y, rtol=1e-13)
+
+
+def test_the_mesh_with_a_transmission_error_reduces_to_the_perfect_gear():
+    """transmission_error_equations (α = A(θ), κ = A', κ' = A'') at A = kθ: F_N, Ω̇ and the
+    tooth torque are derive()'s, symbolically; and the reduced Lagrangian L(θ, θ̇) with
+    α = A(θ), r = ρ gives the same Ω̇ (inertia J_r + M_T κ²ρ², the κκ'Ω² term)."""
+    import sympy as sp
+
+    from pad_design.symbolic.derivation import (
+        S,
+        derive,
+        lagrangian_terms,
+        rayleigh,
+        transmission_error_equations,
+    )
+
+    te, d = transmission_error_equations(), derive()
+    at_k = {S.kappa: S.k, S.kappa_p: 0, S.al: S.k * S.th}
+    for name, ref in (
+        ("normal_force", d.normal_force),
+        ("omega_dot", d.omega_dot),
+        ("tooth_torque", d.tooth_torque),
+    ):
+        assert sp.simplify(te[name].subs(at_k) - ref) == 0, name
+    # an independent route: Lagrange on θ alone, with α = A(θ) = kθ + ε sin(kθ)
+    eps = sp.Symbol("epsilon", real=True)
+    a_of = S.k * S.theta + eps * sp.sin(S.k * S.theta)
+    on = {S.r: S.rho, S.alpha: a_of}
+    lag = sum(lagrangian_terms().values()).subs(on).doit()
+    ray = rayleigh().subs(on).doit()
+    thd = sp.diff(S.theta, S.t)
+    el = sp.diff(sp.diff(lag, thd), S.t) - sp.diff(lag, S.theta) + sp.diff(ray, thd) - S.T
+    el = el.subs({sp.diff(S.theta, S.t, 2): S.Omega_dot}).subs({thd: S.Omega})
+    el = el.subs({S.theta: S.th, S.V_x: S.Vx, S.V_y: S.Vy}).subs(S.M, S.M_T - S.M_s)
+    omega_dot = sp.solve(sp.expand(el), S.Omega_dot)[0]
+    kappa = sp.diff(a_of, S.theta).subs(S.theta, S.th)
+    kappa_p = sp.diff(a_of, S.theta, 2).subs(S.theta, S.th)
+    generic = te["omega_dot"].subs(
+        {S.kappa: kappa, S.kappa_p: kappa_p, S.al: a_of.subs(S.theta, S.th)}
+    )
+    point = {
+        S.th: 0.37,
+        eps: 0.05,
+        S.k: 178,
+        S.rho: 1.7e-5,
+        S.M_T: 1.2e-3,
+        S.M_s: 8e-4,
+        S.J_r: 2.5e-7,
+        S.K_x: 2.4e4,
+        S.K_y: 2.6e4,
+        S.N: 0.12,
+        S.d: 0.2,
+        S.Omega: 3.0,
+        S.Vx: 7.0,
+        S.Vy: -4.0,
+        S.T: 1e-3,
+    }
+    assert float(omega_dot.subs(point)) == pytest.approx(float(generic.subs(point)), rel=1e-12)

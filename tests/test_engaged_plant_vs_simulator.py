@@ -190,7 +190,10 @@ def test_the_parked_rotor_sits_in_the_mesh_detent_the_small_gain_index_bounds():
     Measured small-signal (a 16 384× finer encoder, so that counts do not dither the
     detent; equal axes, so that the mesh is the only periodic term): the simulator's
     V_q → Ω is the linear sampled plant closed by that spring, within 0.5 dB and 3°, and
-    at 1–3 Hz it is far (> 6 dB) from the plant without it."""
+    at 1–3 Hz it is far (> 6 dB) from the plant without it. The rotor parks where the
+    spring is stable, kθ + φ_ε ≡ 0 (a sign error in the mesh would park it at π).
+    (Coulomb friction is off here, as at every standstill point of these tests: with the
+    preset's 0.3 mN·m, far above G V_d ε ≈ 37 µN·m, a real rotor sticks where it stops.)"""
     from pad_design.plant import mesh_stiffness_nm_per_rad
 
     p = params_at(0.0).replace(
@@ -213,6 +216,8 @@ def test_the_parked_rotor_sits_in_the_mesh_detent_the_small_gain_index_bounds():
     assert np.all(res.teeth_slipped_abs == 0) and np.all(res["f_n"] > 0)
     moved = np.ptp(res["theta"][t >= t_on], axis=0) * K
     assert np.all(moved < 0.4)  # small-signal: a fraction of a radian electric
+    parked = np.angle(np.exp(1j * (K * res["theta"][np.searchsorted(t, t_on), :] + phase)))
+    assert np.all(np.abs(parked) < 0.05)  # rolled from a quarter period into the stable point
     k_det = mesh_stiffness_nm_per_rad(p, VD, 0.0)
     plant = sampled_plant_matrices(p, 0.0, vd_v=VD)
     w = 2 * math.pi * f_hz

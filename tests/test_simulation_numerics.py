@@ -123,20 +123,26 @@ def test_pull_out_verdicts_do_not_depend_on_the_step():
     run carries the lever, with a band of mixed verdicts under 2 Vpp below it) moves by at
     most 1 Vpp and
     60, 70, 80 Vpp stall at every step, before the shaft has passed the lever's worst
-    angle by a quarter turn. The stall *angle* does not converge: near pull-out F_N grazes
-    zero in every hold and the rigid contact chatters (tens of thousands of separations
-    per run), so the first slip's timing is chaotic (docs/validation.md).
+    angle by a quarter turn. The stall angle — where the shaft stops — converges (within
+    0.06 rad). The *first slip's* angle does not: near pull-out F_N grazes zero in every
+    hold and the rigid contact chatters (thousands of separations per run), so when the
+    first tooth goes is chaotic (docs/validation.md).
     """
     from pad_design.simulation.drive import frequency_step
+    from pad_design.simulation.report import pullout_report
 
     lever = _lever(0.03)
     v_pp = np.concatenate([[60.0, 70.0, 80.0], np.arange(82.0, 88.01, 0.5)])
     duration = 1.7 * math.pi / (2 * math.pi * 20.0 / K)
-    thresholds = []
+    thresholds, stall_angles = [], []
     for substeps in (10, 20, 40):
         drive = OpenLoopDrive(v_pp / 2, frequency_step(20.0, 0.005), TS, K, 50.0)
         res = simulate(
-            PadModel(P, v_pp.size, loads=lever), drive, duration, substeps=substeps, record_every=0
+            PadModel(P, v_pp.size, loads=lever), drive, duration, substeps=substeps, record_every=8
+        )
+        sync = 2 * math.pi * 20.0 / K
+        stall_angles.append(
+            [pullout_report(res, i, sync, load=lever).stall_angle_rad for i in range(3)]
         )
         stalls = res.teeth_slipped_abs > 0
         assert stalls[:3].all() and stalls[3] and not stalls[-1]  # the threshold is inside
@@ -147,3 +153,48 @@ def test_pull_out_verdicts_do_not_depend_on_the_step():
         thresholds.append(v_pp[stalled[-1] + 1])
         assert np.all(res.theta_first_slip_rad[:3] < 0.5 * math.pi + 0.5 * math.pi)
     assert max(thresholds) - min(thresholds) <= 1.0
+    # the stall angle, where the shaft stops (Fig. 8), converges: within 0.06 rad
+    angles = np.array(stall_angles)
+    assert np.all(np.isfinite(angles)) and np.all(np.ptp(angles, axis=0) < 0.06)
+
+
+def test_the_closed_loop_verdicts_under_the_lever_do_not_depend_on_the_step():
+    """The paper's two vector-control runs at 10 and 20 substeps: Fig. 8's (V_d = 10 V,
+    100 Hz, 3 s) and Fig. 7's (V_d = 50 V, 500 Hz, ``channel``, 4 s). The verdicts are the
+    same (no slip, no contact loss), and what the tests and docs state from them moves
+    little: the smallest F_N by < 2 % of K_s ρ, Fig. 7's slowest speed and each turn's
+    return towards 168 rpm by < 0.5 % of the reference."""
+    from pad_design.simulation.drive import tuned_controller
+
+    lever = _lever(0.03)
+    k_s_rho = P.motor.stiffness_mean_n_per_m * P.motor.orbit_radius_m
+    runs = {}
+    for name, f_hz, drive_set, duration in (
+        ("fig8", 100.0, {}, 3.0),
+        ("fig7", 500.0, {"limit_strategy": "channel", "vd_setpoint_v": 50.0}, 4.0),
+    ):
+        params = P.replace(load={"lever_mass_kg": 0.03}, drive=drive_set)
+        ctrl, _ = tuned_controller(params, 13.0, controller="pi")
+        ref = 2 * math.pi * f_hz / K
+        ramp = 0.2 if name == "fig8" else 0.5
+        for substeps in (10, 20):
+            res = simulate(
+                PadModel(P, loads=lever),
+                VectorDrive(ctrl, lambda t, r=ref, s=ramp: r * min(t / s, 1.0)),
+                duration,
+                substeps=substeps,
+                record_every=4,
+            )
+            assert res.teeth_slipped_abs[0] == 0 and res.contact_losses[0] == 0, (name, substeps)
+            t, om = res.t_s, res["omega"][:, 0] / ref
+            after = t > 1.0
+            runs[name, substeps] = (
+                float(res.min_normal_force_n[0]),
+                om[after].min(),
+                om[after].max(),
+            )
+    for name in ("fig8", "fig7"):
+        (fn10, lo10, hi10), (fn20, lo20, hi20) = runs[name, 10], runs[name, 20]
+        assert abs(fn10 - fn20) < 0.02 * k_s_rho, name
+        if name == "fig7":
+            assert abs(lo10 - lo20) < 0.005 and abs(hi10 - hi20) < 0.005

@@ -51,11 +51,14 @@ def test_rigid_model_reproduced_on_closed_loop_step():
 
 
 def _ripple_lines(res, f_hz, index, t_from_s=0.05):
-    """(mean speed, spectrum amplitude at f, at 2f, strongest line's frequency) after t_from."""
+    """(mean speed, spectrum amplitude at f, at 2f, strongest line's frequency) after t_from,
+    of the speed from θ differences (what the encoder sees: the *sampled* Ω carries the
+    held vector's step at each sample, 6 % on the ripple here)."""
     t, late = res.t_s, res.t_s > t_from_s
     th = res["theta"][late, index]
     mean_speed = (th[-1] - th[0]) / (t[late][-1] - t[late][0])
-    x = res["omega"][late, index] - np.mean(res["omega"][late, index])
+    w = np.diff(th) / TS
+    x = w - np.mean(w)
     n = x.size
     spec = np.abs(np.fft.rfft(x * np.hanning(n))) * 4 / n  # Hann: amplitude of a line
     freqs = np.fft.rfftfreq(n, TS)
@@ -99,8 +102,19 @@ def test_open_loop_frequency_steps_run_synchronous_with_a_gearing_ripple_at_the_
                 assert strongest == pytest.approx(f, rel=0.05)
                 assert line_f > 1.5 * line_2f
             if name == "symmetric":  # the transmission error alone: its closed form
-                assert line_f == pytest.approx(gear, rel=0.1)
+                assert line_f == pytest.approx(gear, rel=0.03)
                 assert line_2f < 0.05 * line_f
+                # and its phase on the tooth: Ω ≈ Ω_sync (1 − ε H cos(kθ + φ_ε)), H the
+                # synchronous spring's gain, so the cos term is negative and the sin term
+                # small (a sign error between α and κ in the mesh would flip it)
+                th = res["theta"][res.t_s > 0.05, i]
+                w = np.diff(th) / TS
+                x = K * 0.5 * (th[1:] + th[:-1]) + m.transmission_error_phase_rad
+                basis = np.column_stack([np.cos(x), np.sin(x), np.ones_like(x)])
+                (a, b_sin, _), *_ = np.linalg.lstsq(basis, w, rcond=None)
+                h = k_sync / (k_sync - j * w1**2)
+                assert a == pytest.approx(-m.transmission_error_rad * sync * h, rel=0.03)
+                assert abs(b_sin) < 0.1 * abs(a)
             if name == "perfect":  # the asymmetry alone: its closed form
                 assert line_2f == pytest.approx(asym, rel=0.15)
                 assert line_f < 0.05 * line_2f
@@ -288,9 +302,12 @@ def _lever_peak(theta0: float = 0.0) -> float:
 def test_open_loop_under_the_lever_stalls_below_90vpp_at_an_angle_growing_with_voltage(f_hz):
     """Fig. 8 open loop: 60, 70, 80 Vpp stall; 90 and 100 Vpp carry the lever past its peak.
 
-    The stalls come before the quasi-static pull-out angle, which grows with the voltage
-    (:func:`quasi_static_stall_angle_rad`); where below it is chaotic in this model (see
-    the test of the verdicts against the step size), so the angle itself is not asserted.
+    The stall angle (where the shaft stops, ``PulloutReport.stall_angle_rad``) grows with
+    the voltage, roughly linearly (the two slopes within a factor 2.5), as the paper says,
+    and the motor stalls at or before the quasi-static pull-out angle
+    (:func:`quasi_static_stall_angle_rad`, the same growth), within 0.1 rad of it at 60
+    and 70 Vpp at 100 Hz. The first slip's angle is chaotic (see the test of the verdicts
+    against the step size).
 
     At 20 Hz the frequency is stepped (the lever's inertia follows a 20 Hz step); at
     100 Hz it is ramped in 0.5 s (a step to 100 Hz cannot start that inertia at any
@@ -317,8 +334,17 @@ def test_open_loop_under_the_lever_stalls_below_90vpp_at_an_angle_growing_with_v
     j = rigid_coefficients(P).inertia_kgm2 + LEVER.total_inertia_kgm2
     carry = (2 * math.pi * f_hz / K) * np.sqrt(j / (mgl * np.maximum(np.cos(theta_s), 1e-3)))
     assert np.all(stall[:3] < theta_s + carry + 0.02)
-    # (the stall angle itself is not asserted: near pull-out the rigid contact chatters and
-    # the first slip's angle varies by ±0.2 rad with the step; docs/validation.md)
+    # the stall angle, where the shaft stopped: grows with V, roughly linearly
+    sync = 2 * math.pi * f_hz / K
+    stopped = np.array(
+        [pullout_report(res, i, sync, load=LEVER).stall_angle_rad for i in range(3)]
+    )
+    assert np.all(np.isfinite(stopped)) and np.all(np.diff(stopped) > 0)
+    slopes = np.diff(stopped)
+    assert slopes.max() < 2.5 * slopes.min()
+    assert np.all(stopped < theta_s + carry + 0.02) and np.all(stopped >= stall[:3] - 1e-9)
+    if f_hz == 100.0:  # a smooth start: the quasi-static angle itself
+        assert np.all(np.abs(stopped[:2] - theta_s[:2]) < 0.1)
 
 
 def quasi_static_stall_angle_rad(v_amp_v: np.ndarray) -> np.ndarray:

@@ -411,6 +411,14 @@ MUTANTS: tuple[Mutant, ...] = (
     Mutant(
         "model",
         P + "model.py",
+        "    alpha = k * theta + error_rad * np.sin(x)",
+        "    alpha = k * theta - error_rad * np.sin(x)",
+        (*T_SIM, "tests/test_contact.py", "tests/test_engaged_plant_vs_simulator.py"),
+        "mesh: the angle error's sign against its ratio κ (A ≠ ∫κ)",
+    ),
+    Mutant(
+        "model",
+        P + "model.py",
         "    kappa_p = -k * k * error_rad * np.sin(x)",
         "    kappa_p = 0.0 * x",
         (*T_SIM, "tests/test_contact.py"),

@@ -26,7 +26,7 @@ import numpy as np
 
 from pad_design import _equations as eq
 from pad_design.errors import InputError
-from pad_design.model import load_torque
+from pad_design.model import gear_angle, load_torque
 from pad_design.params import PadParams
 
 __all__ = ["VoltageCost", "voltage_cost"]
@@ -111,8 +111,18 @@ def voltage_cost(result, params: PadParams, index: int = 0, start_s: float = 0.0
     m = params.motor
     theta = result["theta"][sel, index]
     v_x, v_y = result["v_x"][sel, index], result["v_y"][sel, index]
+    # the engaged ring sits at the mesh angle α = A(θ); (7a)/(7b) take θ with α = kθ
+    alpha = gear_angle(
+        theta, m.gear_ratio, m.transmission_error_rad, m.transmission_error_phase_rad
+    )[0]
     q_x, q_y = eq.charges(
-        theta, v_x, v_y, m.gear_ratio, m.orbit_radius_m, m.force_factor_n_per_v, m.capacitance_f
+        alpha / m.gear_ratio,
+        v_x,
+        v_y,
+        m.gear_ratio,
+        m.orbit_radius_m,
+        m.force_factor_n_per_v,
+        m.capacitance_f,
     )
     ts = result.ts_s
     i_x, i_y = np.diff(q_x) / ts, np.diff(q_y) / ts

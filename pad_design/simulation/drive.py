@@ -272,7 +272,7 @@ class OpenLoopDrive:
         self.initial_vd_v = amplitude_v
 
     def start(self, theta0_rad: np.ndarray) -> None:
-        """Reset the phase to the ring position kθ₀."""
+        """Reset the phase to kθ₀ (the ring sits at A(θ₀), ε sin(kθ₀ + φ_ε) from it)."""
         self.batch = theta0_rad.shape[0]
         self.psi = self.k * np.asarray(theta0_rad, float).copy()
         self.amp = np.broadcast_to(np.asarray(self.amplitude, float), (self.batch,))

@@ -13,12 +13,13 @@ plus a mode per member (1 engaged, 0 free), held by the stepper.
 Every equation is *derived* (:mod:`pad_design._equations`); what is written
 here is which one applies:
 
-* **engaged** (the paper's constraints (4), r = ρ and α = kθ): the shaft follows
-  ``shaft_acceleration_dq`` (13b) with the load inertia in J_r, the ring rides
-  on its orbit (rows 0–3 are its locked motion), the normal force is the
-  multiplier ``normal_force_dq`` (13a) and the tangential tooth force is
-  ``tooth_torque``/ρ. This is exactly the model that
-  :mod:`pad_design.plant` linearises.
+* **engaged** (the constraints (4) with the mesh's transmission error, r = ρ and
+  α = A(θ) = kθ + ε sin(kθ + φ_ε), :func:`pad_design.model.gear_angle`): the shaft
+  follows ``engaged_shaft_acceleration`` ((6b) derived for A(θ)) with the load inertia
+  in J_r, the ring rides on its orbit (rows 0–3 are its locked motion), the normal
+  force is the multiplier ``engaged_normal_force`` and the tangential tooth force is
+  ``engaged_tooth_torque``/ρ. With ε = 0 these are (13a), (13b); the model that
+  :mod:`pad_design.plant` linearises is this one with the mesh averaged over a tooth.
 * **separation**: the radial constraint is unilateral: the ring leaves the gear
   when the multiplier F_N of (13a) would turn negative; the crossing is located
   inside the RK4 step (linear in F_N) and the step continues free. (A flank
@@ -26,11 +27,11 @@ here is which one applies:
   without one a "separation" at 0 < F_N would send the ring into the gear.)
 * **free**: the ring follows ``ring_acceleration`` (Lagrangian (3) without
   constraint) and the shaft only its load and losses; the ring's angle
-  relative to kθ is tracked, unwrapped.
+  relative to the mesh angle A(θ) is tracked, unwrapped.
 * **re-engagement**: when the ring reaches r = ρ again (located in the step),
   it drops into the nearest tooth gap — the teeth slipped are the nearest
   whole number of 2π of the relative angle — in a plastic impact that keeps
-  the momentum along the constraint (the θ coordinate with φ = kθ).
+  the momentum along the constraint (the θ coordinate with α = A(θ)).
 
 No penalty stiffness, no numerical contact parameter. The pull-out verdicts and
 the stall threshold converge with the step (tested over 10–40 substeps); near

@@ -59,7 +59,13 @@ class PulloutReport:
     final_speed_rad_s, target_speed_rad_s
         Mean speed over the last tenth of the run, and the commanded speed.
     first_slip_angle_rad
-        Shaft angle at the first tooth skip (NaN: none), the stall angle of Fig. 8.
+        Shaft angle at the first tooth skip (NaN: none). Near open-loop pull-out the contact
+        grazes and this angle is chaotic (it moves with the step size).
+    stall_angle_rad
+        When the shaft stopped (stalled or slipped, and first fell back by more than a
+        tooth): the furthest angle it had reached then, in the direction of the target —
+        Fig. 8's stall angle, which converges with the step (NaN otherwise, or no recorded
+        θ).
     passed
         No pull-out and the speed tracked.
     reasons
@@ -89,6 +95,7 @@ class PulloutReport:
     passed: bool
     reasons: tuple[str, ...]
     warnings: tuple[str, ...] = ()
+    stall_angle_rad: float = math.nan
 
     def to_dict(self) -> dict:
         """Plain values (for CSV/JSON)."""
@@ -130,7 +137,12 @@ class PulloutReport:
                 f"tracking             {track}",
                 f"final speed          {self.final_speed_rad_s:.4g} rad/s "
                 f"(target {self.target_speed_rad_s:.4g} rad/s)",
-                f"stalled              {'yes' if self.stalled else 'no'}",
+                "stalled              "
+                + (
+                    f"yes, the shaft stopped at θ = {self.stall_angle_rad:.3f} rad"
+                    if math.isfinite(self.stall_angle_rad)
+                    else ("yes" if self.stalled else "no")
+                ),
                 f"time in limit        {self.time_in_limit_s * 1e3:.1f} ms of "
                 f"{self.duration_s * 1e3:.1f} ms",
                 *(f"warning              {w}" for w in self.warnings),
@@ -238,6 +250,14 @@ def pullout_report(
         reasons.append(f"stalled (below {STALL_SPEED_FRACTION:.0%} of the target)")
     da_lo = float(result.delta_alpha_min_rad[index])
     da_hi = float(result.delta_alpha_max_rad[index])
+    stall_angle = math.nan
+    if (stalled or slipped) and result.t_s.size:  # stopped, and fell back from there
+        forward = -1.0 if math.isfinite(target_speed_rad_s) and target_speed_rad_s < 0 else 1.0
+        ahead = forward * result["theta"][:, index]
+        furthest = np.maximum.accumulate(ahead)
+        fell = np.flatnonzero(furthest - ahead > 2 * math.pi / k)  # back by more than a tooth
+        if fell.size:
+            stall_angle = forward * float(furthest[fell[0]])
     return PulloutReport(
         mode=result.mode,
         min_normal_force_n=min_fn,
@@ -259,4 +279,5 @@ def pullout_report(
         passed=not slipped and tracking,
         reasons=tuple(reasons),
         warnings=warnings,
+        stall_angle_rad=stall_angle,
     )
