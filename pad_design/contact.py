@@ -282,7 +282,8 @@ def contact_margins(
     params
         Parameter set (the load, the sampling, the encoder).
     controller
-        Supplies V_d and the V_q limit.
+        Supplies V_d (its set-point, or its schedule's value at each speed and V_q) and
+        the V_q limit.
     speeds_hz
         Electric speeds (Hz).
     margin_n
@@ -294,8 +295,13 @@ def contact_margins(
     out = []
     for f_e in speeds_hz:
         w = 2 * math.pi * f_e
-        vd, lim = controller.vd_v, controller.vq_limit_v
-        vq = operating_point(params, w, vd, load).vq_v
+        k = params.motor.gear_ratio
+        lim = controller.vq_limit_v
+        vq = operating_point(params, w, controller.vd_v, load).vq_v
+        vd = controller.vd_at(w / k, vq)
+        if vd != controller.vd_v:  # a schedule: the orbit at the V_d it applies
+            vq = operating_point(params, w, vd, load).vq_v
+            vd = controller.vd_at(w / k, vq)
         fn_min, margin = hold_margins(params, w, vd, vq, load)
         out.append(
             ContactPoint(
@@ -305,7 +311,10 @@ def contact_margins(
                 fn_min_load_n=fn_min,
                 margin_load_n=margin,
                 vq_limit_v=lim,
-                margin_limit_n=min(hold_margins(params, w, vd, s * lim, load)[1] for s in (1, -1)),
+                margin_limit_n=min(
+                    hold_margins(params, w, controller.vd_at(w / k, lim), s * lim, load)[1]
+                    for s in (1, -1)
+                ),
                 vd_v=vd,
                 vd_min_v=smallest_vd(params, w, vq, margin_n, load),
                 margin_n=float(margin_n),

@@ -41,6 +41,12 @@ from pad_design.params import PadParams
 from pad_design.plant import asymmetry_stiffness_nm_per_rad
 from pad_design.sampled_plant import sampled_plant_matrices
 from pad_design.units import as_real
+from pad_design.vd_schedule import (
+    VdScheduleCheck,
+    design_vd_schedule,
+    verify_vd_schedule,
+    with_vd_schedule,
+)
 from pad_design.verification import (
     DEFAULT_SPEEDS_HZ,
     SETTLING_BAND,
@@ -196,6 +202,7 @@ class TuningResult:
     contact: list[ContactPoint] = field(default_factory=list)
     contact_rated: list[ContactPoint] = field(default_factory=list)
     command_line: str | None = None
+    vd_schedule_check: VdScheduleCheck | None = None
     rigid: RigidCoefficients = field(init=False)
 
     def __post_init__(self) -> None:
@@ -208,14 +215,26 @@ class TuningResult:
 
     @property
     def passed(self) -> bool:
-        """True when every grid point is stable, meets every criterion and keeps contact."""
-        return all(p.passed for p in self.points) and all(c.passed for c in self.contact)
+        """True when every grid point is stable, meets every criterion and keeps contact
+        (and a V_d schedule, if designed, keeps it wherever the constant V_d does)."""
+        schedule_ok = self.vd_schedule_check is None or self.vd_schedule_check.passed
+        return (
+            all(p.passed for p in self.points) and all(c.passed for c in self.contact)
+        ) and schedule_ok
 
     @property
     def failures(self) -> list[str]:
         """Every failed criterion, naming the speed and frequency (or the load)."""
         out = [f for p in self.points for f in p.failures]
-        return out + [c.failure() for c in self.contact if not c.passed]
+        out += [c.failure() for c in self.contact if not c.passed]
+        chk = self.vd_schedule_check
+        if chk is not None and not chk.passed:
+            out.append(
+                f"V_d schedule: engagement margin {chk.worst_margin_n * 1e3:.3g} mN at "
+                f"{chk.worst_speed_hz:.4g} Hz electric, |V_q| {chk.worst_vq_v:.3g} V "
+                f"(asked {chk.margin_n * 1e3:.3g} mN)"
+            )
+        return out
 
     @property
     def count_ripple_v(self) -> float:
@@ -356,6 +375,7 @@ def tune(
     design_speed_hz: float = 0.0,
     command_line: str | None = None,
     contact_margin_n: float = DEFAULT_CONTACT_MARGIN_N,
+    vd_schedule: bool = False,
 ) -> TuningResult:
     """Tune the speed controller for a crossover and verify it over a speed grid.
 
@@ -379,6 +399,12 @@ def tune(
         Contact margin F_N,min (N) the set V_d must keep over every
         sample hold at every grid speed under the design load
         (:func:`pad_design.contact.design_load_torque_nm`).
+    vd_schedule
+        Also design a V_d schedule (:func:`pad_design.vd_schedule.design_vd_schedule`:
+        the smallest V_d that keeps ``contact_margin_n`` at each speed and |V_q| up to
+        the grid's top speed, never above the set-point), give it to the controller,
+        verify the loop and the contact with the V_d it applies, and check the table on
+        a dense grid (:attr:`TuningResult.vd_schedule_check`).
 
     Returns
     -------
@@ -415,6 +441,13 @@ def tune(
         raise InputError(f"criteria must be a Criteria, got {criteria!r}")
     _check_criteria(criteria)
     ctrl = design_controller(params, bandwidth_hz, controller, design_speed_hz)
+    check = None
+    if vd_schedule:
+        top = max(speeds)
+        ctrl = with_vd_schedule(
+            ctrl, design_vd_schedule(params, ctrl, max(top, 1.0), contact_margin_n)
+        )
+        check = verify_vd_schedule(params, ctrl, max(top, 1.0), contact_margin_n)
     margins_at_design = design_margins(params, ctrl, design_speed_hz)
     points = verify(params, ctrl, speeds, criteria)
     contact = contact_margins(params, ctrl, speeds, contact_margin_n)
@@ -437,6 +470,7 @@ def tune(
         contact,
         contact_rated,
         command_line,
+        check,
     )
 
 

@@ -73,6 +73,7 @@ def report_table(result: TuningResult) -> str:
             f"{p.periodic_index:6.3g}  {'yes' if p.passed else 'NO'}"
         )
     lines += _contact_table(result)
+    lines += _schedule_table(result)
     c1 = 2 * math.pi / (c.counts_per_rev * c.ts_s)
     lines.append(
         f"encoder: one count per sample is {c1:.4g} rad/s of speed; it steps V_q by "
@@ -107,19 +108,25 @@ def _contact_table(result: TuningResult) -> list[str]:
         return []
     c0 = result.contact[0]
     rated = result.contact_rated
+    scheduled = result.controller.vd_schedule is not None
     lines = [
         "",
         f"contact over one sample hold (sampled (13a), margin F_N,min ≥ "
-        f"{c0.margin_n:g} N), V_d {c0.vd_v:g} V, design load "
-        f"{c0.load_torque_nm * 1e3:.3g} mN·m"
+        f"{c0.margin_n:g} N), "
+        + ("V_d from the schedule (below)" if scheduled else f"V_d {c0.vd_v:g} V")
+        + f", design load {c0.load_torque_nm * 1e3:.3g} mN·m"
         + (f", rated {rated[0].load_torque_nm * 1e3:.3g} mN·m" if rated else ""),
-        " f_e(Hz)  Vq_load(V)  FNmin(N)  margin(N)  margin@Vq_lim(N)  Vd_min(V)"
+        " f_e(Hz)"
+        + ("  Vd(V)" if scheduled else "")
+        + "  Vq_load(V)  FNmin(N)  margin(N)  margin@Vq_lim(N)  Vd_min(V)"
         + ("  Vd_min_rated(V)" if rated else "")
         + "  ok",
     ]
     for i, cp in enumerate(result.contact):
         row = (
-            f" {cp.f_e_hz:7.4g}  {cp.vq_load_v:10.3g}  {cp.fn_min_load_n:8.3g}  "
+            f" {cp.f_e_hz:7.4g}"
+            + (f"  {cp.vd_v:5.2f}" if scheduled else "")
+            + f"  {cp.vq_load_v:10.3g}  {cp.fn_min_load_n:8.3g}  "
             f"{cp.margin_load_n:9.3g}  {cp.margin_limit_n:16.3g}  "
             f"{_fmt(cp.vd_min_v, '9.3g', 'none'):>9}"
         )
@@ -229,9 +236,59 @@ def report_json(result: TuningResult) -> dict[str, Any]:
         "encoder_resolves_settling_band": result.encoder_resolves_settling,
         "contact": [_contact_json(cp) for cp in result.contact],
         "contact_rated_load": [_contact_json(cp) for cp in result.contact_rated],
+        "vd_schedule": _schedule_json(result),
         "points": [point(p) for p in result.points],
         "params": result.params.to_dict(),
     }
+
+
+def _schedule_json(result: TuningResult) -> dict[str, Any] | None:
+    """The V_d schedule (its grid and table) and its dense check, or None."""
+    sch, chk = result.controller.vd_schedule, result.vd_schedule_check
+    if sch is None:
+        return None
+    scale = float(result.controller.constants["speed_scale"])
+    return {
+        "speed_step_counts_per_sample": sch.speed_step_counts,
+        "speed_nodes_rad_s": [float(x) for x in sch.speeds_rad_s(scale)],
+        "vq_nodes_v": [float(x) for x in sch.vq_nodes_v()],
+        "vd_table_v": [list(row) for row in sch.table_v],
+        "check": None
+        if chk is None
+        else {
+            "passed": chk.passed,
+            "margin_n": chk.margin_n,
+            "worst_margin_n": _num(chk.worst_margin_n),
+            "worst_speed_electric_hz": _num(chk.worst_speed_hz),
+            "worst_vq_v": _num(chk.worst_vq_v),
+            "points_the_constant_vd_misses": len(chk.capped_short),
+            "largest_saving_v": chk.largest_saving_v,
+        },
+    }
+
+
+def _schedule_table(result: TuningResult) -> list[str]:
+    """The V_d schedule as printed under the contact table."""
+    sch, chk = result.controller.vd_schedule, result.vd_schedule_check
+    if sch is None:
+        return []
+    scale = float(result.controller.constants["speed_scale"])
+    k = result.controller.gear_ratio
+    lines = [
+        f"V_d schedule (V), smallest V_d for the contact margin, at most the set-point "
+        f"{result.controller.vd_v:g} V; |V_q| (V) across, electric speed (Hz) down:",
+        " f_e(Hz) " + "".join(f"{v:6.0f}" for v in sch.vq_nodes_v()),
+    ]
+    for w, row in zip(sch.speeds_rad_s(scale), sch.table_v, strict=True):
+        lines.append(f" {k * w / (2 * math.pi):7.4g} " + "".join(f"{v:6.2f}" for v in row))
+    if chk is not None:
+        lines.append(
+            f"  checked at every count rate and 33 |V_q| to the limit: smallest margin "
+            f"{chk.worst_margin_n * 1e3:.3g} mN (asked {chk.margin_n * 1e3:.3g}) where the "
+            f"constant V_d keeps it; {len(chk.capped_short)} points the constant misses too; "
+            f"up to {chk.largest_saving_v:.3g} V less V_d — " + ("PASS" if chk.passed else "FAIL")
+        )
+    return lines
 
 
 def _contact_json(cp: ContactPoint) -> dict[str, Any]:

@@ -38,7 +38,7 @@ from pad_design.loop import DiscreteLoop
 from pad_design.margins import LoopMargins, frequency_grid, loop_margins
 from pad_design.params import PadParams
 from pad_design.plant import asymmetry_stiffness_nm_per_rad, mesh_stiffness_nm_per_rad
-from pad_design.sampled_plant import sampled_plant_matrices
+from pad_design.sampled_plant import operating_point, sampled_plant_matrices
 
 __all__ = [
     "DEFAULT_SPEEDS_HZ",
@@ -293,7 +293,11 @@ def verify(
     loops: list[DiscreteLoop] = []
     for f_e in speeds_hz:
         grid = loop_grid(params, f_e)
-        plant = sampled_plant_matrices(params, 2 * np.pi * f_e, vd_v=controller.vd_v)
+        w_e = 2 * np.pi * f_e
+        vd = controller.vd_v
+        if controller.vd_schedule is not None:  # the V_d the step applies at this point
+            vd = controller.vd_at(w_e / k, operating_point(params, w_e, vd).vq_v)
+        plant = sampled_plant_matrices(params, w_e, vd_v=vd)
         loop = DiscreteLoop(plant, controller)
         lw = loop.response(grid)
         margins = loop_margins(loop.response, grid, nyquist=True)

@@ -52,7 +52,8 @@ def run(cmd: list[str], cwd: Path) -> subprocess.CompletedProcess:
 
 
 def controllers(params):
-    """The default integral controller, and a PI with channel limits at V_d = 50 V (Fig. 7)."""
+    """The default integral controller, a PI with channel limits at V_d = 50 V (Fig. 7), and
+    the default with a V_d schedule (designed up to 500 Hz electric)."""
     default = SpeedController.from_params(params, ki_v_per_rad=35.0)
     fig7 = SpeedController.from_params(
         params.replace(drive={"limit_strategy": "channel", "angle_compensation": False}),
@@ -60,7 +61,12 @@ def controllers(params):
         kp_v_s_per_rad=0.4,
         vd_v=50.0,
     )
-    return {"default": default, "fig7": fig7}
+    from dataclasses import replace
+
+    from pad_design.vd_schedule import design_vd_schedule
+
+    schedule = replace(default, vd_schedule=design_vd_schedule(params, default, 500.0))
+    return {"default": default, "fig7": fig7, "schedule": schedule}
 
 
 def sequences(rng: np.random.Generator, n_seq: int, n_steps: int):

@@ -18,7 +18,10 @@ LAYERS = (
     ("foundation", ("errors", "units", "io", "qformat", "margins", "lti", "params", "data")),
     ("symbolic model", ("symbolic", "_equations", "model")),
     ("plant and controller", ("controller", "plant", "sampled_plant", "loop", "contact")),
-    ("tuning and verification", ("verification", "tuning", "tuning_report", "plotting.loop")),
+    (
+        "tuning and verification",
+        ("verification", "tuning", "tuning_report", "vd_schedule", "plotting.loop"),
+    ),
     ("simulation", ("simulation", "plotting.pullout", "plotting")),
     ("firmware", ("firmware",)),
     ("command line", ("cli",)),

@@ -67,7 +67,7 @@ def preset_params():
     return preset()
 
 
-@pytest.fixture(scope="module", params=["default", "fig7"])
+@pytest.fixture(scope="module", params=["default", "fig7", "schedule"])
 def build(request, tmp_path_factory, preset_params):
     """Sources for one controller, and the harness built with and without -ffp-contract=off."""
     ctl = controllers(preset_params)[request.param]
@@ -123,6 +123,17 @@ def test_c_controller_equals_python_step_bit_for_bit(build):
     assert N_SEQ * N_STEPS >= 100_000
     if ctl.limit_strategy == "channel":
         assert (np.abs(py[:, :, :2]) == ctl.constants["v_limit"]).mean() > 0.01
+    if ctl.vd_schedule is not None:  # the table is read: V_d varies, unlike the constant's
+        from dataclasses import replace
+
+        plain = replace(ctl, vd_schedule=None)
+        const = python_outputs(
+            plain, plain.init_state(len(starts), starts, integ0), counts, omega_ref, np.float32
+        )
+        moved = np.hypot(*(py[:, :, :2] - const[:, :, :2]).transpose(2, 0, 1)) > 1e-3
+        # (most steps sit at |V_q|'s limit, where the table is the set-point, or after a
+        # glitch latched the fault: outputs 0)
+        assert moved.mean() > 0.05
 
     for flags, exe in exes.items():
         c_out = c_outputs(exe, d, starts, integ0, counts, omega_ref, "<f4")

@@ -83,6 +83,13 @@ def register(sub: argparse._SubParsersAction) -> None:
         help="contact margin F_N,min the set V_d must keep over every sample "
         "hold at every grid speed under the parameters' load (default 20mN)",
     )
+    p.add_argument(
+        "--vd-schedule",
+        action="store_true",
+        help="design a V_d schedule (the smallest V_d that keeps the contact margin at "
+        "each speed and |V_q|, at most the set-point), verify the loop and the contact "
+        "with it, and put its table in the header",
+    )
     add_output_options(p, "write bode.png, nyquist.png and steps.png into DIR")
     add_header_options(p)  # --header, --format, --header-json, --reference-c
     p.set_defaults(run=run)
@@ -158,6 +165,7 @@ def run(args: argparse.Namespace) -> int:
         criteria,
         command_line=command_line,
         contact_margin_n=contact_margin_n,
+        vd_schedule=args.vd_schedule,
     )
 
     # ---- print

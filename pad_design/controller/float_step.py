@@ -24,6 +24,7 @@ __all__ = [
     "sincos_f32",
     "speed_law_f32",
     "step_f32",
+    "vd_schedule_f32",
 ]
 
 F32 = np.float32
@@ -88,6 +89,31 @@ def fault_f32(fault, delta, omega_ref, max_delta):
     return fault | (np.abs(delta) > max_delta) | ~np.isfinite(omega_ref)
 
 
+def vd_schedule_f32(delta, v_q, table, n_vq, speed_shift, vq_scale):
+    """Step 2b: V_d from the schedule (:class:`~.vd_schedule.VdSchedule`), bilinear.
+
+    The speed node is |Δcounts| >> ``speed_shift`` (the step 2^shift counts per sample)
+    and the V_q node floor(|V_q|·``vq_scale``), with V_q this sample's (limited)
+    output; past the last node the edge value holds. ``table`` is float32,
+    speed-major, ``n_vq`` V_q nodes per speed. The scalings are powers of two, so
+    every fraction is exact.
+    """
+    n_s = table.size // n_vq
+    a = np.abs(delta)
+    node = np.int64(1) << np.int64(speed_shift)
+    i_s = np.minimum(a >> np.int64(speed_shift), n_s - 2)
+    f_s = np.minimum((a - i_s * node).astype(F32) * (F32(1.0) / F32(node)), F32(1.0))
+    x = np.abs(v_q) * vq_scale
+    i_q = np.minimum(np.floor(x), F32(n_vq - 2)).astype(np.int64)
+    f_q = np.minimum(x - i_q.astype(F32), F32(1.0))
+    base = i_s * n_vq + i_q
+    t00, t01 = table[base], table[base + 1]
+    t10, t11 = table[base + n_vq], table[base + n_vq + 1]
+    lo = t00 + (t01 - t00) * f_q
+    hi = t10 + (t11 - t10) * f_q
+    return lo + (hi - lo) * f_s
+
+
 def speed_law_f32(integ, omega_meas, omega_ref, ki_ts, kp, vq_lim):
     """Step 2: (V_q, new integrator) with clamping anti-windup.
 
@@ -138,12 +164,18 @@ def step_f32(
     counter_modulus,
     direction,
     max_delta,
+    vd_table,
+    vd_n_vq,
+    vd_speed_shift,
+    vd_vq_scale,
 ):
     """One period: returns (V_x, V_y, V_q, new integrator, new position, new fault).
 
     ``position`` is the shaft position mod CPR tracked through the increments,
     ``offset`` the alignment's electric offset (counts), ``fault`` the latched
-    fault flag: once set, every output is 0 and the integrator holds.
+    fault flag: once set, every output is 0 and the integrator holds. With
+    ``vd_speed_shift`` ≥ 0, V_d comes from the schedule ``vd_table``
+    (:func:`vd_schedule_f32`) instead of ``vd``.
     """
     delta = count_delta(last_counts, counts, counter_bits, counter_modulus, direction)
     fault_new = fault_f32(fault, delta, omega_ref, max_delta)
@@ -151,14 +183,18 @@ def step_f32(
     omega_meas = measure_f32(delta, speed_scale)
     ref = np.where(fault_new, F32(0.0), omega_ref)
     v_q, integ_new = speed_law_f32(integ, omega_meas, ref, ki_ts, kp, vq_lim)
+    if vd_speed_shift >= 0:
+        vd_now = vd_schedule_f32(delta, v_q, vd_table, vd_n_vq, vd_speed_shift, vd_vq_scale)
+    else:
+        vd_now = vd + np.zeros(delta.shape, F32)
     integ_new = np.where(fault_new, integ, integ_new)
     position_new = (position + delta) % cpr
     alpha = electric_angle_f32(
         position_new + offset, omega_meas, cpr, k, angle_scale, advance_s, angle_offset
     )
     s, c = sincos_core_f32(alpha)
-    v_x = c * vd - s * v_q
-    v_y = s * vd + c * v_q
+    v_x = c * vd_now - s * v_q
+    v_y = s * vd_now + c * v_q
     zero = F32(0.0)
     return (
         np.where(fault_new, zero, np.minimum(np.maximum(v_x, -v_lim), v_lim)),

@@ -20,6 +20,7 @@ from pad_design.controller.float_step import (
     speed_law_f32,
     step_f32,
 )
+from pad_design.controller.vd_schedule import VdSchedule
 from pad_design.params import PadParams, max_counts_per_sample
 
 if TYPE_CHECKING:  # fixed_step refers back to SpeedController (annotation only)
@@ -81,6 +82,11 @@ class SpeedController:
     max_delta_counts
         The largest plausible count increment per sample; a larger one latches the
         fault (0: one electric turn, CPR/k).
+    vd_schedule
+        A V_d schedule (:class:`~.vd_schedule.VdSchedule`): each step takes V_d from it
+        at (|Ω_meas|, |V_q|) instead of ``vd_v``, V_q being the step's own limited output;
+        the V_q limit is then the one at the table's largest V_d, so that the two never
+        depend on each other within a step. None: V_d is ``vd_v``.
     align_frequency_hz, align_turns, align_hold_s
         The alignment (:meth:`alignment_output`): the voltage vector, at the
         amplifier limit, turns ``align_turns`` electric turns at
@@ -106,6 +112,7 @@ class SpeedController:
     align_frequency_hz: float = 10.0
     align_turns: int = 2
     align_hold_s: float = 0.1
+    vd_schedule: VdSchedule | None = None
 
     @classmethod
     def from_params(
@@ -143,8 +150,9 @@ class SpeedController:
     @cached_property
     def design_constants(self) -> dict[str, float]:
         """The same constants in float64 as designed (what Q formats are rounded from)."""
+        vd_top = self.vd_v if self.vd_schedule is None else self.vd_schedule.max_v
         vq_lim = (
-            math.sqrt(max(self.v_limit_v**2 - self.vd_v**2, 0.0))
+            math.sqrt(max(self.v_limit_v**2 - vd_top**2, 0.0))
             if self.limit_strategy == "circle"
             else self.v_limit_v
         )
@@ -164,6 +172,18 @@ class SpeedController:
             "advance_s": float(adv),
             "angle_offset": math.pi * self.gear_ratio / self.counts_per_rev,
         }
+
+    def vd_at(self, omega_rad_s: float, vq_v: float) -> float:
+        """The V_d (V) the step applies at shaft speed ``omega_rad_s`` and V_q ``vq_v``.
+
+        The set-point, or the schedule's value at the count rate the encoder reads at
+        that speed (the whole counts per sample below it: the table is read at the
+        measured, quantised speed).
+        """
+        if self.vd_schedule is None:
+            return float(self.vd_v)
+        counts = math.floor(abs(omega_rad_s) / float(self.constants["speed_scale"]) + 1e-9)
+        return float(self.vd_schedule.vd_v(counts, vq_v))
 
     @property
     def vq_limit_v(self) -> float:
@@ -248,7 +268,17 @@ class SpeedController:
             self.counter_modulus,
             self.encoder_direction,
             self.max_delta,
+            *self.schedule_constants,
         )
+
+    @cached_property
+    def schedule_constants(self) -> tuple:
+        """The V_d schedule's arguments of :func:`~.float_step.step_f32` (table, V_q nodes,
+        speed shift, V_q scale); the shift is −1 without a schedule."""
+        sch = self.vd_schedule
+        if sch is None:
+            return (np.zeros(4, F32), 2, -1, F32(0.0))
+        return (sch.flat_f32(), sch.shape[1], sch.speed_shift, F32(sch.vq_scale))
 
     @property
     def max_delta(self) -> int:
@@ -323,15 +353,16 @@ class SpeedController:
             The step function: :func:`~.float_step.step_f32` (numpy), or the
             same function compiled by :mod:`pad_design.simulation.kernel`.
         vd_v
-            V_d for this step, per member (default the set-point ``vd_v``); the
-            V_q limit stays the set-point's.
+            V_d for this step, per member (default the set-point ``vd_v``, or the
+            schedule's); the V_q limit stays the controller's.
         """
         counts = np.asarray(counts, np.int64)
         omega_ref = np.asarray(omega_ref, F32)
         constants = self.step_constants
         if vd_v is not None:  # a V_d per member and sample instead of the set-point
             vd = np.ascontiguousarray(np.broadcast_to(np.asarray(vd_v, F32), counts.shape))
-            constants = (*constants[:4], vd, *constants[5:])
+            off = (np.zeros(4, F32), 2, -1, F32(0.0))  # ... and not the schedule's
+            constants = (*constants[:4], vd, *constants[5:-4], *off)
         v_x, v_y, v_q, state.integrator_v, state.position, state.fault = impl(
             state.integrator_v,
             state.last_counts,

@@ -534,6 +534,8 @@ def render_header(
         ),
     )
 
+    _schedule_section(w, c, q_bits)
+
     w.section("encoder and electric angle (alpha = k*theta)")
     w.define(
         "PAD_GEAR_RATIO",
@@ -688,6 +690,59 @@ def render_header(
         text = _with_prefix(text, prefix)
     crc = crc32_of_header(text, prefix)
     return text.replace("0x@CRC@UL", f"0x{crc:08X}UL")
+
+
+def _schedule_section(w: _Writer, c: SpeedController, q_bits: int | None) -> None:
+    """The V_d schedule's grid and table (PAD_VD_SCHEDULE 0 without one)."""
+    sch = c.vd_schedule
+    w.section("V_d schedule: V_d = table(|delta counts|, |V_q|), bilinear (pad_controller.c)")
+    w.define(
+        "PAD_VD_SCHEDULE",
+        "0" if sch is None else "1",
+        "1: V_d from the table below at each step; 0: the constant PAD_VD_V",
+    )
+    w.raw(
+        "#if defined(PAD_FIRMWARE_VD_SCHEDULE) && (PAD_FIRMWARE_VD_SCHEDULE) != PAD_VD_SCHEDULE",
+        "#error \"pad_gains.h: PAD_FIRMWARE_VD_SCHEDULE disagrees with this header's V_d "
+        'schedule; regenerate it (pad-design tune --vd-schedule) or change the firmware"',
+        "#endif",
+    )
+    if sch is None:
+        return
+    if q_bits is not None:
+        raise InputError(
+            "the V_d schedule has no fixed-point form yet: write its header with "
+            "--format float, or tune without --vd-schedule for a Q header"
+        )
+    n_s, n_q = sch.shape
+    w.define("PAD_VD_SCHEDULE_SPEED_NODES", f"{n_s}L", "speed nodes of the table")
+    w.define("PAD_VD_SCHEDULE_VQ_NODES", f"{n_q}L", "|V_q| nodes of the table")
+    w.define(
+        "PAD_VD_SCHEDULE_SPEED_SHIFT",
+        f"{sch.speed_shift}L",
+        f"speed node step 2^shift = {sch.speed_step_counts} counts per sample",
+    )
+    w.define(
+        "PAD_VD_SCHEDULE_VQ_SCALE",
+        format_f32(np.float32(sch.vq_scale)),
+        f"1 / the |V_q| node step of {sch.vq_step_v:g} V [1/V]",
+    )
+    w.define(
+        "PAD_VD_SCHEDULE_TABLE_V",
+        "{ " + ", ".join(format_f32(v) for v in sch.flat_f32()) + " }",
+        "V_d [V] at (speed node i, |V_q| node j), row i after row i - 1 (float initialiser)",
+    )
+    w.define(
+        "PAD_VD_SCHEDULE_TABLE_CRC32",
+        f"0x{constants_crc32(list(sch.flat_f32())):08X}UL",
+        "CRC-32 (IEEE 802.3, as zlib) of the table as little-endian float32 bytes",
+    )
+    w.raw(
+        "#if PAD_VD_SCHEDULE_SPEED_NODES < 2 || PAD_VD_SCHEDULE_VQ_NODES < 2 || "
+        "PAD_VD_SCHEDULE_SPEED_SHIFT < 0 || PAD_VD_SCHEDULE_SPEED_SHIFT > 15",
+        '#error "pad_gains.h: the V_d schedule\'s grid is malformed; regenerate the header"',
+        "#endif",
+    )
 
 
 def _with_prefix(text: str, prefix: str) -> str:

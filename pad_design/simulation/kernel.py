@@ -520,6 +520,7 @@ controller_step = _compile_family(
         "speed_law_f32",
         "electric_angle_f32",
         "sincos_core_f32",
+        "vd_schedule_f32",
         "step_f32",
     ),
 )["step_f32"]

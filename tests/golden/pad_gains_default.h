@@ -36,7 +36,7 @@
 /** 1: every criterion held at every grid speed; 0: written with --allow-unverified */
 #define PAD_GAINS_VERIFIED 1
 /** CRC-32 (zlib) of this file without this line; report it over telemetry */
-#define PAD_GAINS_CRC32 0xDE406FDFUL
+#define PAD_GAINS_CRC32 0xE8B8A666UL
 
 /* ---- loop rate, and the firmware's own (build fails on a mismatch) ----- */
 
@@ -97,6 +97,14 @@
 #define PAD_INTEGRATOR_LIMIT_V PAD_VQ_LIMIT_V
 /** limiting strategy: keep V_d, limit V_q to the circle */
 #define PAD_LIMIT_STRATEGY_CIRCLE 1
+
+/* ---- V_d schedule: V_d = table(|delta counts|, |V_q|), bilinear (pad_controller.c) --- */
+
+/** 1: V_d from the table below at each step; 0: the constant PAD_VD_V */
+#define PAD_VD_SCHEDULE 0
+#if defined(PAD_FIRMWARE_VD_SCHEDULE) && (PAD_FIRMWARE_VD_SCHEDULE) != PAD_VD_SCHEDULE
+#error "pad_gains.h: PAD_FIRMWARE_VD_SCHEDULE disagrees with this header's V_d schedule; regenerate it (pad-design tune --vd-schedule) or change the firmware"
+#endif
 
 /* ---- encoder and electric angle (alpha = k*theta) ---------------------- */
 

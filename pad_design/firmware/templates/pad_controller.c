@@ -8,7 +8,7 @@
  * -ffp-contract=off (TI cl2000: --fp_mode=strict). Needs PAD_FIRMWARE_LOOP_HZ
  * defined (see pad_gains.h).
  */
-#include <math.h> /* floorf */
+#include <math.h> /* floorf, fabsf */
 
 #include "pad_controller.h"
 #include "pad_gains.h"
@@ -29,6 +29,36 @@ static int32_t pad_mod_cpr(int32_t x)
     int32_t m = x % PAD_ENCODER_COUNTS_PER_REV;
     return (m < 0) ? (int32_t)(m + PAD_ENCODER_COUNTS_PER_REV) : m;
 }
+
+#if PAD_VD_SCHEDULE
+static const float pad_vd_table[PAD_VD_SCHEDULE_SPEED_NODES * PAD_VD_SCHEDULE_VQ_NODES] =
+    PAD_VD_SCHEDULE_TABLE_V;
+
+/* V_d from the schedule: bilinear on the node grid (speed 2^shift counts per sample,
+   |V_q| 1/PAD_VD_SCHEDULE_VQ_SCALE volts), the edge value past the last node */
+static float pad_vd_schedule(int32_t delta, float v_q)
+{
+    const int32_t node = (int32_t)1 << PAD_VD_SCHEDULE_SPEED_SHIFT;
+    int32_t a = (delta < 0) ? -delta : delta;
+    int32_t i_s = a >> PAD_VD_SCHEDULE_SPEED_SHIFT;
+    int32_t i_q, base;
+    float f_s, x, f_q, lo, hi;
+    if (i_s > PAD_VD_SCHEDULE_SPEED_NODES - 2) {
+        i_s = PAD_VD_SCHEDULE_SPEED_NODES - 2;
+    }
+    f_s = pad_minf((float)(a - i_s * node) * (1.0f / (float)node), 1.0f);
+    x = fabsf(v_q) * PAD_VD_SCHEDULE_VQ_SCALE;
+    i_q = (int32_t)pad_minf(floorf(x), (float)(PAD_VD_SCHEDULE_VQ_NODES - 2));
+    f_q = pad_minf(x - (float)i_q, 1.0f);
+    base = i_s * PAD_VD_SCHEDULE_VQ_NODES + i_q;
+    lo = pad_vd_table[base] + (pad_vd_table[base + 1] - pad_vd_table[base]) * f_q;
+    hi = pad_vd_table[base + PAD_VD_SCHEDULE_VQ_NODES] +
+         (pad_vd_table[base + PAD_VD_SCHEDULE_VQ_NODES + 1] -
+          pad_vd_table[base + PAD_VD_SCHEDULE_VQ_NODES]) *
+             f_q;
+    return lo + (hi - lo) * f_s;
+}
+#endif
 
 void pad_sincosf(float angle_rad, float *sin_out, float *cos_out)
 {
@@ -87,7 +117,7 @@ void pad_ctrl_step(pad_ctrl_state_t *state, uint32_t counts, float omega_ref_rad
 {
     const float lim = PAD_VQ_LIMIT_V;
     const float vlim = PAD_V_LIMIT_V;
-    const float v_d = PAD_VD_V;
+    float v_d = PAD_VD_V;
     int32_t delta;
     int32_t m;
     uint32_t e_counts;
@@ -118,6 +148,9 @@ void pad_ctrl_step(pad_ctrl_state_t *state, uint32_t counts, float omega_ref_rad
     state->integrator_v = integ;
     v_q = p + integ;
     v_q = pad_clampf(v_q, -lim, lim);
+#if PAD_VD_SCHEDULE
+    v_d = pad_vd_schedule(delta, v_q); /* 2b. V_d for this speed and torque demand */
+#endif
 
     /* 3. electric angle alpha = k*theta mod 2*pi in integers, then the advance */
     m = pad_mod_cpr(delta);
