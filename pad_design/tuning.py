@@ -188,6 +188,9 @@ class TuningResult:
         The same at the motor's rated torque (braking), for information.
     command_line
         The command line that produced this result (None from the API).
+    vd_schedule_check
+        With ``tune(..., vd_schedule=True)``: the V_d schedule against the contact margin
+        on a dense grid (:class:`pad_design.vd_schedule.VdScheduleCheck`); None otherwise.
     """
 
     params: PadParams

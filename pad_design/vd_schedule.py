@@ -4,8 +4,9 @@ The paper's reason for vector control is to avoid pull-out *and* to keep the app
 voltage — and with it the reactive current of the capacitive benders — low: "V_d is
 used to ensure the contact and should be minimal" (sec. III). The sampled contact
 margin (:mod:`pad_design.contact`) gives the smallest V_d for each speed and |V_q|;
-this module tabulates it on the controller's grid (:class:`~pad_design.controller.
-vd_schedule.VdSchedule`), capped at the constant set-point (the schedule never needs
+this module tabulates it on the controller's grid
+(:class:`~pad_design.controller.vd_schedule.VdSchedule`), capped at the constant
+set-point (the schedule never needs
 more than a constant V_d), and checks the table the step interpolates on a dense grid
 of every count rate and |V_q|.
 """

@@ -77,7 +77,12 @@ def _compile_q_harness(directory: Path, q_bits: int, extra: list[str]) -> Path:
     return exe
 
 
-CASES = {"default_q24": ("default", 24), "fig7_q24": ("fig7", 24), "default_q16": ("default", 16)}
+CASES = {
+    "default_q24": ("default", 24),
+    "fig7_q24": ("fig7", 24),
+    "default_q16": ("default", 16),
+    "schedule_q22": ("schedule", 22),
+}
 
 
 @pytest.fixture(scope="module", params=list(CASES))
@@ -127,6 +132,12 @@ def test_c_fixed_point_controller_matches_python_step(build_q):
     assert N_SEQ * N_STEPS >= 100_000
     if fpc.controller.limit_strategy == "channel":
         assert (np.abs(py[:, :, :2]) == fpc.ints["v_limit"]).mean() > 0.01
+    if fpc.controller.vd_schedule is not None:  # the schedule is read (V_d varies)
+        from dataclasses import replace
+
+        plain = replace(fpc.controller, vd_schedule=None).fixed_point(fpc.q_bits, 1.0)
+        const = _python_q_outputs(plain, *seqs)
+        assert (np.abs(py[:, :, :2] - const[:, :, :2]).max(axis=2) > 1000).mean() > 0.05
 
     for flags, exe in exes.items():
         c_out = _c_q_outputs(exe, d, *seqs)
@@ -367,3 +378,29 @@ def test_tune_writes_the_fixed_point_reference(tmp_path, monkeypatch):
         "pad_controller_q.c"
     ]
     assert "#define PAD_GAINS_Q_BITS 24L" in (tmp_path / "g.h").read_text()
+
+
+def test_the_fixed_point_schedule_is_the_float_one_within_its_rounding(preset_params):
+    """vd_schedule_q against the float32 vd_schedule_f32 at random (Δcounts, V_q): within one
+    LSB per rounding (three) plus the table's half-LSB quantisation, in Q22 and Q16; and
+    exactly the table's Q value at every node."""
+    from pad_design.controller.float_step import vd_schedule_f32
+
+    ctl = controllers(preset_params)["schedule"]
+    sch = ctl.vd_schedule
+    rng = np.random.default_rng(8)
+    for q_bits in (22, 16):
+        fpc = ctl.fixed_point(q_bits, 1.0)
+        delta = rng.integers(-60, 61, 20_000)
+        v_q = rng.uniform(-55, 55, 20_000).astype(F32)
+        v_q_q = fpc.to_q(v_q)
+        v_q = (v_q_q * fpc.lsb).astype(F32)  # both formats hold the same V_q
+        flat = sch.flat_f32()
+        f = vd_schedule_f32(delta, v_q, flat, sch.shape[1], sch.speed_shift, F32(sch.vq_scale))
+        q = fpc.vd_schedule_q(delta, v_q_q)
+        assert np.max(np.abs(q * fpc.lsb - f.astype(np.float64))) <= 4 * fpc.lsb + 1e-5
+        i, j = np.meshgrid(np.arange(sch.shape[0]), np.arange(sch.shape[1]), indexing="ij")
+        nodes = fpc.vd_schedule_q(
+            i.ravel() * sch.speed_step_counts, fpc.to_q(j.ravel() * sch.vq_step_v)
+        )
+        assert np.array_equal(nodes, fpc.vd_table_q)

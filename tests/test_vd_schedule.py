@@ -167,8 +167,8 @@ def test_tune_vd_schedule_reports_writes_json_and_a_header_that_compiles(tmp_pat
     assert sch["check"]["passed"] and len(sch["vd_table_v"]) == len(sch["speed_nodes_rad_s"])
     h = header.read_text()
     assert "#define PAD_VD_SCHEDULE 1" in h and "PAD_VD_SCHEDULE_TABLE_V" in h
-    # a Q header has no schedule yet: refused before anything is written
+    # and a Q header carries the table in Q22 too
     q = tmp_path / "q.h"
     argv = ["tune", "--bandwidth", "13Hz", "--vd-schedule", "--format", "q22", "--header", str(q)]
-    assert main(argv) == 2
-    assert "fixed-point" in capsys.readouterr().err and not q.exists()
+    assert main(argv) == 0
+    assert "PAD_VD_SCHEDULE_TABLE_V_Q" in q.read_text()

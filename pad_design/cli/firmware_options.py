@@ -101,11 +101,6 @@ def check_header_options(args: argparse.Namespace) -> int | None:
     from pad_design.qformat import parse_format
 
     q_bits = parse_format(args.format)
-    if q_bits is not None and getattr(args, "vd_schedule", False):
-        raise InputError(
-            f"--vd-schedule with --format {args.format}: the V_d schedule has no fixed-point "
-            "form yet; use --format float, or tune without --vd-schedule for a Q header"
-        )
     max_quantisation_error(args)
     check_prefix(args.prefix)
     if args.reference_c is not None and args.prefix != "PAD_":

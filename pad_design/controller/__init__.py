@@ -16,6 +16,8 @@ One step, at sample n (period T_s):
 2. speed law (paper sec. IV-B): ``I += Ki·T_s·(Ω_ref − Ω_meas)``,
    ``V_q = Kp·e + I`` (Kp = 0 for the paper's integral controller), with the
    integrator clamped so that V_q stays within its limit (anti-windup);
+   with a V_d schedule (:class:`~pad_design.controller.vd_schedule.VdSchedule`), V_d is then
+   read from its table at (|Δcounts|, |V_q|) (``vd_schedule_f32``);
 3. electric angle ``α = k θ mod 2π`` from counts, in integer arithmetic
    (CPR/k is not an integer: 224.7 counts per electric revolution), plus half
    a count (floor() quantisation reads θ half a count low on average, which

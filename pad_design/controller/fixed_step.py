@@ -77,6 +77,11 @@ def round_shift(x: np.ndarray, shift: int) -> np.ndarray:
     return (x + (np.int64(1) << np.int64(shift - 1))) >> np.int64(shift)
 
 
+def _round_shift0(x: np.ndarray, r: np.ndarray, shift: int) -> np.ndarray:
+    """``round_shift(x·r, shift)``, and ``x·r`` itself for a shift of 0."""
+    return x * r if shift == 0 else round_shift(x * r, shift)
+
+
 def _sat32(x: np.ndarray) -> np.ndarray:
     return np.minimum(np.maximum(x, INT32_MIN), INT32_MAX)
 
@@ -167,7 +172,9 @@ class FixedPointController:
        clamped to ±π (the advance term is 0 without angle compensation); then the binary angle
        ``round((a mod 2CPR)·2^32 / 2CPR)``;
     4. :func:`sincos_q30`, ``V_x = rs(cos·V_d − sin·V_q, 30)``,
-       ``V_y = rs(sin·V_d + cos·V_q, 30)``, each clamped to ±V_lim.
+       ``V_y = rs(sin·V_d + cos·V_q, 30)``, each clamped to ±V_lim; with a V_d schedule,
+       V_d is :meth:`vd_schedule_q` of (delta, V_q), the float step's bilinear table in
+       Q\\ *N* with its fractions as shifts.
 
     It differs from the float step by the quantisation of the constants
     (≤ ½ LSB each), the roundings (≤ ½ LSB per rounded product), the float
@@ -183,11 +190,14 @@ class FixedPointController:
     ints
         The integer constants by :attr:`SpeedController.constants` key
         (``ki_ts``, ``kp``, ``vd``, ``vq_limit``, ``v_limit``, ``speed_scale``, ...).
+    vd_table_q
+        The V_d schedule's table in Q\\ *N* (int64, speed-major), empty without one.
     """
 
     controller: SpeedController
     q_bits: int
     ints: dict[str, int] = field(repr=False)
+    vd_table_q: np.ndarray = field(default_factory=lambda: np.zeros(0, np.int64), repr=False)
 
     @classmethod
     def from_controller(
@@ -207,7 +217,43 @@ class FixedPointController:
                 "needs CPR < 2^30, CPR*k < 2^32 and k*(2*delay + 1) < 2^31"
             )
         q = quantised_constants(controller, q_bits, max_rel_error)
-        return cls(controller, int(q_bits), {key: v.integer for key, v in q.items()})
+        table = np.zeros(0, np.int64)
+        sch = controller.vd_schedule
+        if sch is not None:
+            shift = int(q_bits) + int(math.log2(sch.vq_step_v))
+            if not 1 <= shift <= 40:
+                raise InputError(
+                    f"V_d schedule: a V_q step of {sch.vq_step_v:g} V is 2^{shift} LSB in "
+                    f"Q{q_bits}; the fixed-point step needs 2^1 … 2^40"
+                )
+            table = round_half_away(sch.flat_f32().astype(np.float64) * 2.0**q_bits)
+            table = table.astype(np.int64)
+            if np.any(np.abs(table) > INT32_MAX):
+                raise InputError(f"V_d schedule: the table overflows Q{q_bits} (int32)")
+        return cls(controller, int(q_bits), {key: v.integer for key, v in q.items()}, table)
+
+    @property
+    def vq_shift(self) -> int:
+        """log2 of the schedule's V_q step in LSB of Q\\ *N* (N + log2 step)."""
+        return self.q_bits + int(math.log2(self.controller.vd_schedule.vq_step_v))
+
+    def vd_schedule_q(self, delta: np.ndarray, v_q: np.ndarray) -> np.ndarray:
+        """V_d in Q\\ *N* from the schedule at (|delta|, |V_q|): bilinear, the fractions
+        r/2^s brought back by :func:`round_shift` (the float step's table and grid)."""
+        sch = self.controller.vd_schedule
+        n_s, n_q = sch.shape
+        t = self.vd_table_q
+        s, sq = sch.speed_shift, self.vq_shift
+        a = np.abs(np.asarray(delta, np.int64))
+        i_s = np.minimum(a >> s, n_s - 2)
+        r_s = np.minimum(a - (i_s << s), np.int64(1) << s)
+        b = np.abs(np.asarray(v_q, np.int64))
+        i_q = np.minimum(b >> sq, n_q - 2)
+        r_q = np.minimum(b - (i_q << sq), np.int64(1) << sq)
+        base = i_s * n_q + i_q
+        lo = t[base] + round_shift((t[base + 1] - t[base]) * r_q, sq)
+        hi = t[base + n_q] + round_shift((t[base + n_q + 1] - t[base + n_q]) * r_q, sq)
+        return lo + (_round_shift0(hi - lo, r_s, s))
 
     @property
     def lsb(self) -> float:
@@ -305,7 +351,7 @@ class FixedPointController:
         # 3.-4. tracked position, exact electric angle, sin/cos in Q30, transform (12), limit
         state.position = np.mod(state.position + delta, c.counts_per_rev)
         s, co = sincos_q30(self.angle_turns_q32(state.position + state.offset, delta))
-        v_d = i["vd"]
+        v_d = i["vd"] if c.vd_schedule is None else self.vd_schedule_q(delta, v_q)
         v_x = round_shift(co * v_d - s * v_q, SINCOS_Q_BITS)
         v_y = round_shift(s * v_d + co * v_q, SINCOS_Q_BITS)
         v_x = np.minimum(np.maximum(v_x, -vlim), vlim)

@@ -83,8 +83,9 @@ class SpeedController:
         The largest plausible count increment per sample; a larger one latches the
         fault (0: one electric turn, CPR/k).
     vd_schedule
-        A V_d schedule (:class:`~.vd_schedule.VdSchedule`): each step takes V_d from it
-        at (|Ω_meas|, |V_q|) instead of ``vd_v``, V_q being the step's own limited output;
+        A V_d schedule (:class:`~pad_design.controller.vd_schedule.VdSchedule`): each
+        step takes V_d from it at (|Ω_meas|, |V_q|) instead of ``vd_v``, V_q being the
+        step's own limited output;
         the V_q limit is then the one at the table's largest V_d, so that the two never
         depend on each other within a step. None: V_d is ``vd_v``.
     align_frequency_hz, align_turns, align_hold_s

@@ -73,7 +73,7 @@ class VdSchedule:
 
     @property
     def speed_shift(self) -> int:
-        """log2 of the speed step: |Δ| >> shift is the speed node index."""
+        """The speed step's base-2 logarithm (|Δ| >> shift is the speed node index)."""
         return int(self.speed_step_counts).bit_length() - 1
 
     @property

@@ -241,6 +241,14 @@ def _summary(inputs: HeaderInputs, q_bits: int | None) -> dict[str, Any]:
             "angle_compensation": bool(c.angle_compensation),
         },
         "constants_f32": {k: float(v) for k, v in consts.items()},
+        "vd_schedule": None
+        if c.vd_schedule is None
+        else {
+            "speed_step_counts_per_sample": c.vd_schedule.speed_step_counts,
+            "vq_step_v": c.vd_schedule.vq_step_v,
+            "table_v": [[float(np.float32(v)) for v in row] for row in c.vd_schedule.table_v],
+            "table_crc32": f"0x{constants_crc32(list(c.vd_schedule.flat_f32())):08X}",
+        },
     }
     if q_bits is not None:
         q = quantised_constants(c, q_bits, inputs.max_quantisation_error)
@@ -709,11 +717,6 @@ def _schedule_section(w: _Writer, c: SpeedController, q_bits: int | None) -> Non
     )
     if sch is None:
         return
-    if q_bits is not None:
-        raise InputError(
-            "the V_d schedule has no fixed-point form yet: write its header with "
-            "--format float, or tune without --vd-schedule for a Q header"
-        )
     n_s, n_q = sch.shape
     w.define("PAD_VD_SCHEDULE_SPEED_NODES", f"{n_s}L", "speed nodes of the table")
     w.define("PAD_VD_SCHEDULE_VQ_NODES", f"{n_q}L", "|V_q| nodes of the table")
@@ -737,6 +740,23 @@ def _schedule_section(w: _Writer, c: SpeedController, q_bits: int | None) -> Non
         f"0x{constants_crc32(list(sch.flat_f32())):08X}UL",
         "CRC-32 (IEEE 802.3, as zlib) of the table as little-endian float32 bytes",
     )
+    if q_bits is not None:
+        fpc = c.fixed_point(q_bits, 1.0)
+        w.define(
+            "PAD_VD_SCHEDULE_VQ_SHIFT_Q",
+            f"{fpc.vq_shift}L",
+            f"|V_q| node step in Q{q_bits}: 2^shift LSB ({sch.vq_step_v:g} V)",
+        )
+        w.define(
+            "PAD_VD_SCHEDULE_TABLE_V_Q",
+            "{ " + ", ".join(c_integer(int(v)) for v in fpc.vd_table_q) + " }",
+            f"the table in Q{q_bits} (int32_t initialiser)",
+        )
+        w.define(
+            "PAD_VD_SCHEDULE_TABLE_Q_CRC32",
+            f"0x{constants_crc32([int(v) for v in fpc.vd_table_q], 'int32'):08X}UL",
+            "CRC-32 (IEEE 802.3) of the Q table as little-endian int32 bytes",
+        )
     w.raw(
         "#if PAD_VD_SCHEDULE_SPEED_NODES < 2 || PAD_VD_SCHEDULE_VQ_NODES < 2 || "
         "PAD_VD_SCHEDULE_SPEED_SHIFT < 0 || PAD_VD_SCHEDULE_SPEED_SHIFT > 15",

@@ -44,6 +44,42 @@ static int32_t pad_q_sat32(int64_t x)
 
 @COUNT_DELTA@
 
+#if PAD_VD_SCHEDULE
+static const int32_t pad_vd_table_q[PAD_VD_SCHEDULE_SPEED_NODES * PAD_VD_SCHEDULE_VQ_NODES] =
+    PAD_VD_SCHEDULE_TABLE_V_Q;
+
+/* V_d in QN from the schedule: bilinear on the node grid (speed 2^shift counts per sample,
+   |V_q| 2^PAD_VD_SCHEDULE_VQ_SHIFT_Q LSB), the fractions brought back by rounding shifts */
+static int64_t pad_q_vd_schedule(int32_t delta, int64_t v_q)
+{
+    const int32_t s = PAD_VD_SCHEDULE_SPEED_SHIFT;
+    const int32_t sq = PAD_VD_SCHEDULE_VQ_SHIFT_Q;
+    int64_t a = (delta < 0) ? -(int64_t)delta : (int64_t)delta;
+    int64_t b = (v_q < 0) ? -v_q : v_q;
+    int64_t i_s = a >> s;
+    int64_t i_q = b >> sq;
+    int64_t r_s, r_q, base, lo, hi, d;
+    if (i_s > PAD_VD_SCHEDULE_SPEED_NODES - 2) {
+        i_s = PAD_VD_SCHEDULE_SPEED_NODES - 2;
+    }
+    if (i_q > PAD_VD_SCHEDULE_VQ_NODES - 2) {
+        i_q = PAD_VD_SCHEDULE_VQ_NODES - 2;
+    }
+    r_s = pad_q_clamp(a - (i_s << s), 0, (int64_t)1 << s);
+    r_q = pad_q_clamp(b - (i_q << sq), 0, (int64_t)1 << sq);
+    base = i_s * PAD_VD_SCHEDULE_VQ_NODES + i_q;
+    lo = (int64_t)pad_vd_table_q[base] +
+         pad_q_round_shift(((int64_t)pad_vd_table_q[base + 1] - pad_vd_table_q[base]) * r_q, sq);
+    hi = (int64_t)pad_vd_table_q[base + PAD_VD_SCHEDULE_VQ_NODES] +
+         pad_q_round_shift(((int64_t)pad_vd_table_q[base + PAD_VD_SCHEDULE_VQ_NODES + 1] -
+                            pad_vd_table_q[base + PAD_VD_SCHEDULE_VQ_NODES]) *
+                               r_q,
+                           sq);
+    d = (hi - lo) * r_s;
+    return lo + ((s == 0) ? d : pad_q_round_shift(d, s));
+}
+#endif
+
 /* x mod CPR in [0, CPR) for any int32 x */
 static int32_t pad_q_mod_cpr(int32_t x)
 {
@@ -117,7 +153,7 @@ void pad_ctrl_q_step(pad_ctrl_q_state_t *state, uint32_t counts, int32_t omega_r
 {
     const int64_t lim = PAD_VQ_LIMIT_V_Q;
     const int64_t vlim = PAD_V_LIMIT_V_Q;
-    const int64_t v_d = PAD_VD_V_Q;
+    int64_t v_d = PAD_VD_V_Q;
     const int64_t cpr = PAD_ENCODER_COUNTS_PER_REV;
     const int64_t i32_min = -(int64_t)0x7FFFFFFF - 1;
     const int64_t i32_max = (int64_t)0x7FFFFFFF;
@@ -148,6 +184,9 @@ void pad_ctrl_q_step(pad_ctrl_q_state_t *state, uint32_t counts, int32_t omega_r
     integ = pad_q_clamp(integ, -lim, lim); /* the integrator itself bounded */
     state->integrator_q = (int32_t)integ;
     v_q = pad_q_clamp((int64_t)p + integ, -lim, lim);
+#if PAD_VD_SCHEDULE
+    v_d = pad_q_vd_schedule(delta, v_q); /* 2b. V_d for this speed and torque demand */
+#endif
 
     /* 3. electric angle exactly, in half counts of 2*pi/(2*CPR), at the middle of the count:
        a = 2*((theta mod CPR)*k mod CPR) + k + clamp(delta*k*(2d + 1), +-CPR) */
