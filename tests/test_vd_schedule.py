@@ -172,3 +172,50 @@ def test_tune_vd_schedule_reports_writes_json_and_a_header_that_compiles(tmp_pat
     argv = ["tune", "--bandwidth", "13Hz", "--vd-schedule", "--format", "q22", "--header", str(q)]
     assert main(argv) == 0
     assert "PAD_VD_SCHEDULE_TABLE_V_Q" in q.read_text()
+
+
+def test_a_map_over_speed_load_and_vd_strategy_keeps_contact_where_the_margin_says():
+    """Speed (100, 250, 400 Hz electric) × load (none, a 10 mN·m brake ramped in) × V_d
+    strategy (the 20 mN schedule, the constant 10 V, the zero-margin schedule 0.4 V up and
+    0.8 V down): wherever the sampled margin with the V_d the step applies (at the run's
+    steady V_q) is ≥ 20 mN the ring never leaves the gear, and wherever it is below
+    −50 mN (0.4 V of V_d under the boundary: more than one run misses of the encoder's
+    and the mesh's worst together, test_engaged_plant_vs_simulator.py) it does; both
+    kinds occur. No tooth slips anywhere: losing the gear inside a hold is not yet a slip.
+    (Contact is judged in the steady half of each run, where V_q is the one the margin is
+    computed at; a controller started at speed reads zero speed in its first sample and
+    applies the schedule's standstill V_d for one hold.)"""
+    ctrl = tuned_controller(P, 13.0, vd_v=10.0)[0]
+    s20 = design_vd_schedule(P, ctrl, 500.0, 0.02)
+    s0 = design_vd_schedule(P, ctrl, 500.0, 0.0)
+
+    def shifted(sch, dv):
+        table = tuple(tuple(max(v + dv, 0.0) for v in row) for row in sch.table_v)
+        return VdSchedule(sch.speed_step_counts, sch.vq_step_v, table)
+
+    f_hz = np.repeat([100.0, 250.0, 400.0], 2)
+    brake = np.tile([0.0, -10e-3], 3)
+    w = 2 * math.pi * f_hz / K
+    kept, lost = 0, 0
+    for sch in (s20, None, shifted(s0, 0.4), shifted(s0, -0.8)):
+        c = ctrl if sch is None else with_vd_schedule(ctrl, sch)
+        model = PadModel(P, f_hz.size, torque_fn=lambda t, th, om: brake * min(t / 0.1, 1.0))
+        res = simulate(model, VectorDrive(c, w), 0.3, omega0_rad_s=w)
+        assert np.all(res.teeth_slipped_abs == 0)
+        t = res.t_s
+        th = res["theta"][t > 0.15]
+        speed = (th[-1] - th[0]) / (t[t > 0.15][-1] - t[t > 0.15][0])
+        np.testing.assert_allclose(speed, w, rtol=0.02)  # at the speed of the map point
+        steady = t > 0.15  # the load ramped in (0.1 s), V_q at its steady value
+        left = np.any(res["f_n"][steady] <= 0, axis=0)  # the ring left the gear
+        vq = np.mean(res["v_q"][t > 0.2], axis=0)
+        for i in range(f_hz.size):
+            vd = c.vd_at(w[i], float(vq[i]))
+            margin = hold_margins(P, K * w[i], vd, float(vq[i]))[1]
+            if margin >= 0.02:
+                assert not left[i], (f_hz[i], brake[i], vd, margin)
+                kept += 1
+            elif margin < -0.05:
+                assert left[i], (f_hz[i], brake[i], vd, margin)
+                lost += 1
+    assert kept >= 10 and lost >= 4
