@@ -219,3 +219,37 @@ def test_a_map_over_speed_load_and_vd_strategy_keeps_contact_where_the_margin_sa
                 assert left[i], (f_hz[i], brake[i], vd, margin)
                 lost += 1
     assert kept >= 10 and lost >= 4
+
+
+def test_at_20hz_under_the_lever_vector_control_needs_less_voltage_and_the_schedule_no_more():
+    """The comparison at 20 Hz electric (the lever through its peak torque, 8 s): the open
+    loop at 90 Vpp (the smallest that carries it, Fig. 8) against vector control at
+    V_d = 10 V (PI at 7 Hz) and with the schedule: vector control applies a third less RMS
+    voltage, the schedule no more than the constant. Not the reactive power: at 20 Hz the
+    capacitive current is small and the PI's count chatter (Kp·one count ≈ volts of V_q
+    per sample) dominates it, so vector control draws more (docs/validation.md)."""
+    ref = 2 * math.pi * 20.0 / K
+    duration = 0.3 + 1.7 * math.pi / ref
+    pi7 = tuned_controller(LEVER, 7.0, vd_v=10.0, controller="pi")[0]
+    sched = with_vd_schedule(pi7, design_vd_schedule(LEVER, pi7, 200.0))
+    ts = P.drive.sample_time_s
+    from pad_design.simulation.drive import OpenLoopDrive, frequency_step
+
+    runs = {
+        "open": simulate(
+            PadModel(LEVER),
+            OpenLoopDrive(45.0, frequency_step(20.0, 0.005), ts, K, 50.0),
+            duration,
+        )
+    }
+    for name, ctrl in (("const", pi7), ("sched", sched)):
+        runs[name] = simulate(
+            PadModel(LEVER), VectorDrive(ctrl, lambda t: ref * min(t / 0.2, 1.0)), duration
+        )
+    cost = {}
+    for name, res in runs.items():
+        assert res.teeth_slipped_abs[0] == 0 and res["theta"][-1, 0] > 1.7 * math.pi
+        cost[name] = voltage_cost(res, LEVER, start_s=0.3)
+    o, c, s = cost["open"], cost["const"], cost["sched"]
+    assert max(c.v_rms_v) < 0.75 * min(o.v_rms_v) and max(s.v_rms_v) <= min(c.v_rms_v)
+    assert c.reactive_power_var > o.reactive_power_var  # the chatter's price at 20 Hz
