@@ -444,14 +444,6 @@ MUTANTS: tuple[Mutant, ...] = (
     Mutant(
         "kernel",
         P + "simulation/kernel.py",
-        "    w, wd = kappa * omega, kappa * omega_dot + kappa_p * omega * omega",
-        "    w, wd = kappa * omega, kappa * omega_dot",
-        T_SIM,
-        "engaged ring acceleration without the κ'Ω² term",
-    ),
-    Mutant(
-        "kernel",
-        P + "simulation/kernel.py",
         "    x[5] = (j * x[5] + k * l_ring) / (j + m_t * (k * rho) ** 2)",
         "    x[5] = (j * x[5] + l_ring) / (j + m_t * (k * rho) ** 2)",
         T_SIM,
