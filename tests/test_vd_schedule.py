@@ -253,3 +253,26 @@ def test_at_20hz_under_the_lever_vector_control_needs_less_voltage_and_the_sched
     o, c, s = cost["open"], cost["const"], cost["sched"]
     assert max(c.v_rms_v) < 0.75 * min(o.v_rms_v) and max(s.v_rms_v) <= min(c.v_rms_v)
     assert c.reactive_power_var > o.reactive_power_var  # the chatter's price at 20 Hz
+
+
+def test_simulate_with_the_schedule_reports_it_and_applies_less_voltage(capsys):
+    """`pad-design simulate --vd-schedule` (vector control, unloaded, 300 Hz): it passes, says
+    what the schedule spans, and its JSON cost is a third lower in RMS voltage than the same
+    run at the constant V_d; with --mode open the option is refused (exit 2, one line)."""
+    from pad_design.cli.main import main
+
+    runs = {}
+    for extra in ([], ["--vd-schedule"]):
+        argv = ["simulate", "--frequency", "300Hz", "--duration", "0.4s", "--json", "-", *extra]
+        assert main(argv) == 0
+        runs[bool(extra)] = json.loads(capsys.readouterr().out)
+    assert runs[False]["vd_schedule_v"] is None and runs[True]["vd_schedule_v"]
+    v_const = runs[False]["voltage_cost"]["v_rms_v"]
+    v_sched = runs[True]["voltage_cost"]["v_rms_v"]
+    assert max(v_sched) < 0.7 * min(v_const)
+    assert runs[True]["passed"] and runs[True]["teeth_slipped"] == 0
+    assert main(["simulate", "--frequency", "300Hz", "--vd-schedule", "--duration", "0.3s"]) == 0
+    assert "V_d schedule" in capsys.readouterr().out
+    assert main(["simulate", "--mode", "open", "--vd-schedule"]) == 2
+    err = capsys.readouterr().err
+    assert "--vd-schedule" in err and len(err.strip().splitlines()) == 1

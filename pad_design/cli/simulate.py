@@ -43,6 +43,12 @@ def register(sub: argparse._SubParsersAction) -> None:
     g.add_argument("--frequency", help="electric frequency (Hz)")
     p.add_argument("--voltage", help="open-loop amplitude (--mode open; default 100Vpp)")
     p.add_argument("--vd", help="V_d of vector control (--mode vector; default the parameters')")
+    p.add_argument(
+        "--vd-schedule",
+        action="store_true",
+        help="vector control with a V_d schedule (the smallest V_d that keeps the contact "
+        "margin at each speed and |V_q|, at most --vd), as tune --vd-schedule designs it",
+    )
     p.add_argument("--load", default="none", help=LOAD_HELP)
     p.add_argument("--ramp", default="0.1s", help="ramp time of the frequency/speed (0: step)")
     p.add_argument(
@@ -70,6 +76,8 @@ def run(args: argparse.Namespace) -> int:
         raise InputError("--voltage is the open-loop amplitude; with --mode vector give --vd")
     if args.mode == "open" and args.vd is not None:
         raise InputError("--vd is vector control's V_d; with --mode open give --voltage")
+    if args.mode == "open" and args.vd_schedule:
+        raise InputError("--vd-schedule is vector control's; it has no meaning with --mode open")
     check_outputs(
         args,
         ("--csv", args.csv),
@@ -101,6 +109,11 @@ def run(args: argparse.Namespace) -> int:
             )
         bw = parse_quantity(args.bandwidth, "frequency", name="--bandwidth", allow_zero=False)
         ctrl = controller_for(params, bw, vd)
+        if args.vd_schedule:  # covering the run's speed with room to spare
+            from pad_design.vd_schedule import design_vd_schedule, with_vd_schedule
+
+            top_hz = max(1.25 * abs(f_e), 100.0)
+            ctrl = with_vd_schedule(ctrl, design_vd_schedule(params, ctrl, top_hz))
         drive = VectorDrive(ctrl, (lambda t: ref * min(t / ramp, 1.0)) if ramp > 0 else ref)
     else:
         voltage = args.voltage or "100Vpp"
@@ -147,6 +160,13 @@ def run(args: argparse.Namespace) -> int:
         f"{res.duration_s:g} s",
     )
     say(args, rep.format())
+    sch = drive.controller.vd_schedule if args.mode == "vector" else None
+    if sch is not None:
+        say(
+            args,
+            f"V_d schedule          {min(map(min, sch.table_v)):.3g} to {sch.max_v:.3g} V "
+            f"over {sch.shape[0]} speed × {sch.shape[1]} |V_q| nodes (at most --vd)",
+        )
     say(args, cost.format())
     if args.csv:
         names = list(res.channels)
@@ -163,6 +183,7 @@ def run(args: argparse.Namespace) -> int:
                 "label": label,
                 **rep.to_dict(),
                 "voltage_cost": cost.to_dict(),
+                "vd_schedule_v": None if sch is None else [list(r) for r in sch.table_v],
             },
         )
     if args.plot:
