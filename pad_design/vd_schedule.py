@@ -161,7 +161,7 @@ def _short_points(params, controller, max_speed_hz, margin_n):
     sch = controller.vd_schedule
     out = []
     for counts, w_e, vq in _dense_grid(controller, max_speed_hz):
-        m = hold_margins(params, w_e, float(np.float32(sch.vd_v(counts, vq))), vq)[1]
+        m = hold_margins(params, w_e, float(sch.vd_v(counts, vq)), vq)[1]
         if m < margin_n and hold_margins(params, w_e, controller.vd_v, vq)[1] >= margin_n:
             out.append((counts, vq, margin_n - m))
     return out
@@ -224,12 +224,12 @@ def verify_vd_schedule(
         raise InputError("verify_vd_schedule: the controller has no V_d schedule")
     worst = (math.inf, math.nan, math.nan)
     short = []
-    for _counts, w_e, vq in _dense_grid(controller, max_speed_hz):
+    for counts, w_e, vq in _dense_grid(controller, max_speed_hz):
         f_e = w_e / (2 * math.pi)
         if hold_margins(params, w_e, controller.vd_v, vq)[1] < margin_n:
             short.append((f_e, vq))  # the constant V_d misses the margin here too
             continue
-        vd = float(np.float32(sch.vd_v(_counts, vq)))
+        vd = float(sch.vd_v(counts, vq))
         m = hold_margins(params, w_e, vd, vq)[1]
         if m < worst[0]:
             worst = (m, f_e, vq)

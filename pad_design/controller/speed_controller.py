@@ -28,6 +28,9 @@ if TYPE_CHECKING:  # fixed_step refers back to SpeedController (annotation only)
 
 __all__ = ["ControllerState", "SpeedController"]
 
+#: step_f32's schedule arguments when V_d is the set-point (the speed shift −1: no table)
+_NO_SCHEDULE = (np.zeros(4, F32), 2, -1, F32(0.0))
+
 
 @dataclass
 class ControllerState:
@@ -278,7 +281,7 @@ class SpeedController:
         speed shift, V_q scale); the shift is −1 without a schedule."""
         sch = self.vd_schedule
         if sch is None:
-            return (np.zeros(4, F32), 2, -1, F32(0.0))
+            return _NO_SCHEDULE
         return (sch.flat_f32(), sch.shape[1], sch.speed_shift, F32(sch.vq_scale))
 
     @property
@@ -362,8 +365,7 @@ class SpeedController:
         constants = self.step_constants
         if vd_v is not None:  # a V_d per member and sample instead of the set-point
             vd = np.ascontiguousarray(np.broadcast_to(np.asarray(vd_v, F32), counts.shape))
-            off = (np.zeros(4, F32), 2, -1, F32(0.0))  # ... and not the schedule's
-            constants = (*constants[:4], vd, *constants[5:-4], *off)
+            constants = (*constants[:4], vd, *constants[5:-4], *_NO_SCHEDULE)  # not the table
         v_x, v_y, v_q, state.integrator_v, state.position, state.fault = impl(
             state.integrator_v,
             state.last_counts,

@@ -100,14 +100,18 @@ class VdSchedule:
         return np.arange(self.shape[1]) * self.vq_step_v
 
     def vd_v(self, delta_counts: np.ndarray | float, vq_v: np.ndarray | float) -> np.ndarray:
-        """V_d in float64 (the design's value; the step computes it in float32)."""
-        t = np.asarray(self.table_v, float)
-        n_s, n_q = t.shape
-        x_s = np.clip(np.abs(np.asarray(delta_counts, float)) / self.speed_step_counts, 0, n_s - 1)
-        x_q = np.clip(np.abs(np.asarray(vq_v, float)) / self.vq_step_v, 0, n_q - 1)
-        i_s = np.minimum(np.floor(x_s).astype(int), n_s - 2)
-        i_q = np.minimum(np.floor(x_q).astype(int), n_q - 2)
-        f_s, f_q = x_s - i_s, x_q - i_q
-        lo = t[i_s, i_q] + (t[i_s, i_q + 1] - t[i_s, i_q]) * f_q
-        hi = t[i_s + 1, i_q] + (t[i_s + 1, i_q + 1] - t[i_s + 1, i_q]) * f_q
-        return lo + (hi - lo) * f_s
+        """V_d (V) at |Δcounts| and |V_q|, as the step computes it (the float32 arithmetic of
+        :func:`pad_design.controller.float_step.vd_schedule_f32`, returned as float64)."""
+        from pad_design.controller.float_step import vd_schedule_f32
+
+        delta = np.atleast_1d(np.asarray(delta_counts)).astype(np.int64)
+        v_q = np.atleast_1d(np.asarray(vq_v, np.float32))
+        out = vd_schedule_f32(
+            delta,
+            v_q,
+            self.flat_f32(),
+            self.shape[1],
+            self.speed_shift,
+            np.float32(self.vq_scale),
+        ).astype(float)
+        return out if np.ndim(delta_counts) or np.ndim(vq_v) else out[0]

@@ -177,12 +177,14 @@ def _engaged(p, pm, b, x, v_x, v_y, out):
     t_load, t_loss = _shaft_torques(p, pm, b, theta, omega)
     alpha, kappa, kappa_p = _gear_angle(p, theta)
     k_x, k_y, n, d = p[P_K_X], p[P_K_Y], p[P_N], p[P_D_MEAN]
-    a, kp = alpha, kappa_p
+    j_shaft = pm[M_J_SHAFT, b]
     omega_dot = _engaged_shaft_acceleration(
-        omega, a, kappa, kp, v_x, v_y, t_load + t_loss, rho, m_t, pm[M_J_SHAFT, b], k_x, k_y, n, d
+        omega, alpha, kappa, kappa_p, v_x, v_y, t_load + t_loss, rho, m_t, j_shaft, k_x, k_y, n, d
     )
-    f_n = _engaged_normal_force(omega, a, kappa, kp, v_x, v_y, rho, m_t, k_x, k_y, n)
-    lam = _engaged_tooth_torque(omega, a, kappa, kp, v_x, v_y, omega_dot, rho, m_t, k_x, k_y, n, d)
+    f_n = _engaged_normal_force(omega, alpha, kappa, kappa_p, v_x, v_y, rho, m_t, k_x, k_y, n)
+    lam = _engaged_tooth_torque(
+        omega, alpha, kappa, kappa_p, v_x, v_y, omega_dot, rho, m_t, k_x, k_y, n, d
+    )
     c, s = math.cos(alpha), math.sin(alpha)
     w, wd = kappa * omega, kappa * omega_dot + kappa_p * omega * omega
     out[0] = -rho * w * s
