@@ -46,6 +46,8 @@ API = {
     "SimulationResult": "pad_design.simulation.integrate",
     "pullout_report": "pad_design.simulation.report",
     "pullout_map": "pad_design.simulation.sweep",
+    "identify": "pad_design.identification.result",
+    "IdentificationResult": "pad_design.identification.result",
     "HeaderInputs": "pad_design.firmware.header",
     "write_header": "pad_design.firmware.header",
     "write_reference_sources": "pad_design.firmware.reference",

@@ -23,6 +23,7 @@ LAYERS = (
         ("verification", "tuning", "tuning_report", "vd_schedule", "plotting.loop"),
     ),
     ("simulation", ("simulation", "plotting.pullout", "plotting")),
+    ("identification", ("identification", "plotting.identification")),
     ("firmware", ("firmware",)),
     ("command line", ("cli",)),
 )

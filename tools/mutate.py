@@ -468,8 +468,8 @@ MUTANTS: tuple[Mutant, ...] = (
     Mutant(
         "kernel",
         P + "simulation/kernel.py",
-        "    t_loss = -p[P_B_VISC] * omega - p[P_T_COUL] * math.tanh(omega / p[P_OMEGA_S])",
-        "    t_loss = -p[P_B_VISC] * omega + p[P_T_COUL] * math.tanh(omega / p[P_OMEGA_S])",
+        "    t_loss = -pm[M_B_VISC, b] * omega - pm[M_T_COUL, b] * math.tanh(omega / p[P_OMEGA_S])",
+        "    t_loss = -pm[M_B_VISC, b] * omega + pm[M_T_COUL, b] * math.tanh(omega / p[P_OMEGA_S])",
         T_SIM,
         "Coulomb friction drives the shaft",
     ),

@@ -28,6 +28,7 @@ __all__ = [
     "DriveSample",
     "OpenLoopDrive",
     "VectorDrive",
+    "VoltageDrive",
     "VqDrive",
     "frequency_ramp",
     "frequency_step",
@@ -92,6 +93,9 @@ class VectorDrive:
     offset_counts
         The controller's electric offset (counts), e.g. from
         :meth:`~pad_design.controller.SpeedController.alignment_offset`.
+    vd_v
+        V_d per member (constant, array or ``fn(t_s)``) instead of the controller's
+        set-point: a batch at several V_d with one controller (stall tests).
     """
 
     mode = "vector"
@@ -103,8 +107,10 @@ class VectorDrive:
         *,
         encoder_zero_counts: np.ndarray | int = 0,
         offset_counts: np.ndarray | int = 0,
+        vd_v: Schedule | None = None,
     ) -> None:
         self.controller = controller
+        self.vd_v = vd_v
         if not callable(speed_ref_rad_s) and not np.all(np.isfinite(speed_ref_rad_s)):
             raise InputError(f"speed_ref_rad_s = {speed_ref_rad_s!r} must be finite")
         self.encoder_zero_counts = np.asarray(encoder_zero_counts, np.int64)
@@ -141,7 +147,8 @@ class VectorDrive:
         alpha0 = self.controller.electric_angle(
             self.state.position + self.state.offset, np.zeros(batch, np.float32)
         )
-        v_x, v_y = eq.dq_to_xy(self.controller.vd_v, 0.0, alpha0.astype(float))
+        vd0 = self.controller.vd_v if self.vd_v is None else _evaluate(self.vd_v, 0.0, batch)
+        v_x, v_y = eq.dq_to_xy(vd0, 0.0, alpha0.astype(float))
         m = self.controller.output_updates
         if m > 1:
             v_x, v_y = np.tile(v_x, (m, 1)), np.tile(v_y, (m, 1))
@@ -164,6 +171,8 @@ class VectorDrive:
         clipped at the amplifier limit, held for T_s/m in turn.
         """
         ref = _evaluate(self.speed_ref, t_s, self.batch)
+        if self.vd_v is not None:
+            self._vd_now = _evaluate(self.vd_v, t_s, self.batch)
         counts = self.counts(theta_rad)
         last = self.state.last_counts
         v_x, v_y, v_q = self.controller.step(
@@ -214,22 +223,60 @@ class VqDrive(VectorDrive):
         Commanded V_q: constant, per-member array or ``fn(t_s)``.
     vd_v
         Commanded V_d (default the controller's set-point): constant, array or ``fn(t_s)``.
+    encoder_zero_counts, offset_counts
+        As for :class:`VectorDrive`.
     """
 
     def __init__(
-        self, controller: SpeedController, vq_v: Schedule, vd_v: Schedule | None = None
+        self,
+        controller: SpeedController,
+        vq_v: Schedule,
+        vd_v: Schedule | None = None,
+        *,
+        encoder_zero_counts: np.ndarray | int = 0,
+        offset_counts: np.ndarray | int = 0,
     ) -> None:
         from dataclasses import replace
 
-        super().__init__(replace(controller, ki_v_per_rad=0.0, kp_v_s_per_rad=0.0), 0.0)
+        super().__init__(
+            replace(controller, ki_v_per_rad=0.0, kp_v_s_per_rad=0.0),
+            0.0,
+            encoder_zero_counts=encoder_zero_counts,
+            offset_counts=offset_counts,
+        )
         self.vq_v = vq_v
         self.vd_v = vd_v
+
+    def start(self, theta0_rad: np.ndarray) -> None:
+        """Reset for a run: the outputs queued for the first ``delay`` periods are the
+        commanded V_d, V_q of t = 0 along the measured electric angle (the drive was
+        already applying its first command, as in a log that starts mid-run)."""
+        super().start(theta0_rad)
+        if not self.queue:
+            return
+        vd = self.controller.vd_v if self.vd_v is None else _evaluate(self.vd_v, 0.0, self.batch)
+        vq = _evaluate(self.vq_v, 0.0, self.batch)
+        alpha0 = self.queue[0].angle_rad
+        v_x, v_y = eq.dq_to_xy(vd, vq, alpha0)
+        m = self.controller.output_updates
+        if m > 1:
+            v_x, v_y = np.tile(v_x, (m, 1)), np.tile(v_y, (m, 1))
+        lim = self.controller.v_limit_v
+        v_x = np.clip(np.asarray(v_x, float), -lim, lim)
+        v_y = np.clip(np.asarray(v_y, float), -lim, lim)
+        hold = DriveSample(
+            v_x,
+            v_y,
+            np.arctan2(v_y, v_x) if m == 1 else np.arctan2(v_y[0], v_x[0]),
+            np.zeros(self.batch, bool),
+            np.broadcast_to(vq, (self.batch,)).astype(float),
+        )
+        self.queue = deque([hold] * len(self.queue))
 
     def sample(self, n: int, t_s: float, theta_rad: np.ndarray) -> DriveSample:
         """Impose the commanded V_d, V_q for sample n and return the output applied now."""
         self.state.integrator_v = _evaluate(self.vq_v, t_s, self.batch).astype(np.float32)
-        self._vd_now = None if self.vd_v is None else _evaluate(self.vd_v, t_s, self.batch)
-        return super().sample(n, t_s, theta_rad)
+        return super().sample(n, t_s, theta_rad)  # which applies vd_v
 
 
 class OpenLoopDrive:
@@ -287,6 +334,46 @@ class OpenLoopDrive:
         v_y = np.clip(v_y, -self.v_limit_v, self.v_limit_v)
         self.psi += 2 * math.pi * self.ts_s * _evaluate(self.frequency, t_s, self.batch)
         return DriveSample(v_x, v_y, psi, in_limit, np.full(self.batch, np.nan))
+
+
+class VoltageDrive:
+    """Apply given stationary-frame voltages V_x(t), V_y(t), sampled and held (no feedback).
+
+    For the rotor-removed frequency-response test (an excitation on one channel) and
+    for replaying the voltages of a logged run. Each channel is clipped at ``v_limit_v``.
+
+    Parameters
+    ----------
+    v_x_v, v_y_v
+        Voltage per channel: constant, per-member array or ``fn(t_s)`` (V).
+    ts_s
+        Sample (hold) period of the output.
+    v_limit_v
+        Amplifier limit per channel (peak).
+    """
+
+    mode = "open"
+
+    def __init__(
+        self, v_x_v: Schedule, v_y_v: Schedule, ts_s: float, v_limit_v: float = math.inf
+    ) -> None:
+        if not (isinstance(ts_s, (int, float)) and ts_s > 0 and math.isfinite(ts_s)):
+            raise InputError(f"ts_s = {ts_s!r} s; it must be a finite number > 0")
+        self.v_x_v, self.v_y_v = v_x_v, v_y_v
+        self.ts_s = float(ts_s)
+        self.v_limit_v = v_limit_v
+        self.initial_vd_v = 0.0
+
+    def start(self, theta0_rad: np.ndarray) -> None:
+        """Reset for a run (the voltages depend on time only)."""
+        self.batch = theta0_rad.shape[0]
+
+    def sample(self, n: int, t_s: float, theta_rad: np.ndarray) -> DriveSample:
+        """The voltage held over period n."""
+        v_x = np.clip(_evaluate(self.v_x_v, t_s, self.batch), -self.v_limit_v, self.v_limit_v)
+        v_y = np.clip(_evaluate(self.v_y_v, t_s, self.batch), -self.v_limit_v, self.v_limit_v)
+        in_limit = (np.abs(v_x) >= self.v_limit_v) | (np.abs(v_y) >= self.v_limit_v)
+        return DriveSample(v_x, v_y, np.arctan2(v_y, v_x), in_limit, np.full(self.batch, np.nan))
 
 
 class AlignmentDrive:

@@ -47,14 +47,15 @@ from pad_design.simulation.layout import (
     C_NET_TEETH,
     KIND_FLEX,
     KIND_RIGID,
+    M_B_VISC,
     M_COUNT,
     M_J_SHAFT,
     M_LEVER_LENGTH,
     M_LEVER_MASS,
     M_LEVER_ZERO,
+    M_T_COUL,
     M_TORQUE,
     M_USER,
-    P_B_VISC,
     P_COUNT,
     P_D_MEAN,
     P_D_X,
@@ -67,7 +68,6 @@ from pad_design.simulation.layout import (
     P_N,
     P_OMEGA_S,
     P_RHO,
-    P_T_COUL,
     P_TE_AMP,
     P_TE_PHASE,
     R_COUNT,
@@ -155,7 +155,7 @@ def _shaft_torques(p, pm, b, theta, omega):
         pm[M_TORQUE, b], pm[M_LEVER_MASS, b], pm[M_LEVER_LENGTH, b], pm[M_LEVER_ZERO, b]
     )
     t_load = _load_torque(rec, theta, omega) + pm[M_USER, b]
-    t_loss = -p[P_B_VISC] * omega - p[P_T_COUL] * math.tanh(omega / p[P_OMEGA_S])
+    t_loss = -pm[M_B_VISC, b] * omega - pm[M_T_COUL, b] * math.tanh(omega / p[P_OMEGA_S])
     return t_load, t_loss
 
 

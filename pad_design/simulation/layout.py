@@ -14,12 +14,14 @@ import numpy as np
 
 # ---- indices into p (constants) ----
 P_K, P_RHO, P_M_T, P_K_X, P_K_Y, P_D_X, P_D_Y, P_N = 0, 1, 2, 3, 4, 5, 6, 7
-P_B_VISC, P_T_COUL, P_OMEGA_S, P_ENABLED, P_D_MEAN = 8, 9, 10, 11, 12
-P_TE_AMP, P_TE_PHASE = 13, 14  # the gearing's transmission error ε, φ_ε (electric rad)
-P_COUNT = 15
+P_OMEGA_S, P_ENABLED, P_D_MEAN = 8, 9, 10
+P_TE_AMP, P_TE_PHASE = 11, 12  # the gearing's transmission error ε, φ_ε (electric rad)
+P_COUNT = 13
 # ---- indices into pm (per member) ----
 M_J_SHAFT, M_TORQUE, M_LEVER_MASS, M_LEVER_LENGTH, M_LEVER_ZERO, M_USER = 0, 1, 2, 3, 4, 5
-M_COUNT = 6
+#: the shaft's viscous and Coulomb losses (per member, so that a fit varies them in one batch)
+M_B_VISC, M_T_COUL = 6, 7
+M_COUNT = 8
 #: model kinds: the switching PAD model, and the engaged model that never separates
 KIND_FLEX, KIND_RIGID = 0, 1
 #: rows of ``summary`` (float, per member, whole run)

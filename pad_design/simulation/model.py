@@ -212,7 +212,6 @@ class PadModel:
         m = self.params.motor
         p[kn.P_K], p[kn.P_RHO], p[kn.P_M_T], p[kn.P_N] = self.k, self.rho, self.m_t, self.n
         p[kn.P_K_X], p[kn.P_K_Y], p[kn.P_D_X], p[kn.P_D_Y] = self.k_x, self.k_y, self.d_x, self.d_y
-        p[kn.P_B_VISC], p[kn.P_T_COUL] = self.b_visc, self.t_coulomb
         p[kn.P_OMEGA_S] = self.contact.coulomb_smoothing_rad_s
         p[kn.P_ENABLED] = 1.0 if self.contact.enabled else 0.0
         p[kn.P_D_MEAN] = m.damping_mean_ns_per_m
@@ -229,7 +228,41 @@ class PadModel:
         pm[kn.M_LEVER_MASS] = la.lever_mass_kg
         pm[kn.M_LEVER_LENGTH] = la.lever_length_m
         pm[kn.M_LEVER_ZERO] = la.lever_zero_angle_rad
+        pm[kn.M_B_VISC] = self.b_visc
+        pm[kn.M_T_COUL] = self.t_coulomb
         return pm
+
+    def set_member_mechanics(
+        self,
+        *,
+        shaft_inertia_kgm2: np.ndarray | float | None = None,
+        viscous_nms: np.ndarray | float | None = None,
+        coulomb_nm: np.ndarray | float | None = None,
+    ) -> None:
+        """Give each member its own shaft inertia J_r, viscous loss B and Coulomb torque.
+
+        Used to integrate several candidate motors in one batch (the output-error
+        fit of :mod:`pad_design.identification`). ``shaft_inertia_kgm2`` replaces
+        J_r and adds the member's load inertia, like the constructor. Values are
+        in SI, scalars or ``(batch,)`` arrays.
+        """
+        rows = (
+            (kn.M_B_VISC, viscous_nms, "viscous_nms"),
+            (kn.M_T_COUL, coulomb_nm, "coulomb_nm"),
+            (kn.M_J_SHAFT, shaft_inertia_kgm2, "shaft_inertia_kgm2"),
+        )
+        for row, value, name in rows:
+            if value is None:
+                continue
+            arr = np.broadcast_to(np.asarray(value, float), (self.batch,))
+            if not (np.all(np.isfinite(arr)) and np.all(arr >= 0)):
+                raise InputError(f"{name} = {value!r} must be finite and ≥ 0")
+            if row == kn.M_J_SHAFT:
+                if not np.all(arr > 0):
+                    raise InputError(f"{name} = {value!r} must be > 0")
+                arr = arr + np.array([ld.total_inertia_kgm2 for ld in self.loads])
+                self.j_shaft = arr.copy()
+            self.pm[row] = arr
 
     def sample_user_torque(self, t_s: float, x: np.ndarray) -> None:
         """Evaluate the user load ``torque_fn(t, θ, Ω)`` now; it is held until the next call.
