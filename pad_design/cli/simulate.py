@@ -58,7 +58,12 @@ def register(sub: argparse._SubParsersAction) -> None:
         "brake does not hit a shaft that is still at V_q = 0",
     )
     add_common(p)
-    p.add_argument("--csv", metavar="FILE", help="write the recorded channels as CSV")
+    p.add_argument(
+        "--csv",
+        metavar="FILE",
+        help="write the recorded channels as CSV, with the encoder counts and V_d (the drive "
+        "log format identify reads)",
+    )
     add_output_options(p, "write run.png (speed, Δα in electric rad, F_N) into DIR")
     p.set_defaults(run=run)
 
@@ -168,12 +173,33 @@ def run(args: argparse.Namespace) -> int:
             f"over {sch.shape[0]} speed × {sch.shape[1]} |V_q| nodes (at most --vd)",
         )
     say(args, cost.format())
-    if args.csv:
+    if args.csv:  # the channels, and the counts and V_d a firmware log would carry
         names = list(res.channels)
+        d = params.drive
+        theta = res["theta"][:, 0]
+        counts = np.floor(theta * d.counts_per_rev / (2 * math.pi)).astype(np.int64)
+        counts = counts * d.encoder_direction
+        if args.mode != "vector":
+            v_d = np.full(theta.shape, math.nan)
+        elif sch is None:
+            v_d = np.full(theta.shape, drive.controller.vd_v)
+        else:  # the schedule at the shaft's speed and the V_q the step computed
+            v_d = np.array(
+                [
+                    drive.controller.vd_at(w, q)
+                    for w, q in zip(res["omega"][:, 0], res["v_q"][:, 0], strict=False)
+                ]
+            )
         rows = [
-            [f"{t:.6g}", *(f"{res[n][i, 0]:.9g}" for n in names)] for i, t in enumerate(res.t_s)
+            [
+                f"{t:.6g}",
+                *(f"{res[n][i, 0]:.9g}" for n in names),
+                int(counts[i]),
+                float(f"{v_d[i]:.9g}"),
+            ]
+            for i, t in enumerate(res.t_s)
         ]
-        write_csv(args.csv, ["t_s", *names], rows)
+        write_csv(args.csv, ["t_s", *names, "counts", "v_d"], rows)
         say(args, f"wrote {args.csv}")
     if args.json:
         write_json(

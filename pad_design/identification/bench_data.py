@@ -375,6 +375,17 @@ def read_log(
     for col in header:
         if col.lower() in ("theta_deg", "theta_rev"):
             raise BenchDataError(f"{name}: row 1, column {col!r}: give θ in rad as 'theta'")
+    if not (_first(header, "counts", "theta", "theta_rad")):
+        raise BenchDataError(
+            f"{name}: row 1: a log needs counts or theta (rad); found {', '.join(header)}"
+        )
+    has_dq = bool(_first(header, "v_d", "v_d_v") and _first(header, "v_q", "v_q_v"))
+    has_xy = bool(_first(header, "v_x", "v_x_v") and _first(header, "v_y", "v_y_v"))
+    if not (has_dq or has_xy):
+        raise BenchDataError(
+            f"{name}: row 1: a log needs v_d and v_q, or v_x and v_y (V); found "
+            f"{', '.join(header)}"
+        )
     _check_length(name, len(rows), MIN_LOG_SAMPLES, "the shaft dynamics")
     if "t_s" in header:
         t = _column(name, header, rows, "t_s")

@@ -238,6 +238,18 @@ def _fit(
         return np.concatenate([r.real, r.imag])
 
     sol = least_squares(residual, np.array(x0), method="lm", x_scale="jac", max_nfev=4000)
+    # again, weighted by the first fit's |H| rather than the noisy data's (whose errors
+    # would bias the weights, and with them the gain)
+    modes, tau, cap = unpack(sol.x)
+    weight = (
+        weight
+        * np.abs(h)
+        / np.maximum(
+            np.abs(modal_response(f, modes, tau, data.response, cap, data.hold_s)),
+            1e-3 * np.max(np.abs(h)),
+        )
+    )
+    sol = least_squares(residual, sol.x, method="lm", x_scale="jac", max_nfev=4000)
     res = sol.fun
     dof = max(res.size - sol.x.size, 1)
     s2 = float(res @ res) / dof

@@ -511,8 +511,9 @@ def _combine(
         )
         if not shaft.scale_known:
             notes.append(
-                "no log had a known load torque: the speed response fixes G/J_eq, B/J_eq and "
-                "T_c/J_eq only; J_eq is the base's and the others are scaled to it"
+                "no log had a known load torque: the steady speeds fix G/B and T_c/B, the "
+                "transients J_eq/B only weakly; J_eq is the base's and B, G, T_c are scaled "
+                "to it (give a log with a known load)"
             )
     # ---- the contact threshold and the fields that follow from ρ
     threshold = None
@@ -588,13 +589,16 @@ def _combine(
         mt_note = "; ".join(
             filter(None, [cond, "only M_T = M + M_s is determined: split as in the base"])
         )
-        put("motor", "actuator_mass_kg", share * mt_nom, share * mt_d, status, srcs, mt_note)
+        group("total_mass_kg", mt_nom, mt_d)
+        put(
+            "motor", "actuator_mass_kg", share * mt_nom, share * mt_d, "conditional", srcs, mt_note
+        )
         put(
             "motor",
             "ring_mass_kg",
             (1 - share) * mt_nom,
             (1 - share) * mt_d,
-            status,
+            "conditional",
             srcs,
             mt_note,
         )

@@ -10,9 +10,9 @@ electric angle by which that frame is off the ring's (the encoder offset).
 
 Two passes, as in System Identification practice:
 
-1. *equation error*: Ω and Ω̇ from the counts by a Savitzky–Golay filter
-   (:func:`scipy.signal.savgol_filter`), then linear least squares in
-   (J, B, T_c, G cos δ, G sin δ): a first guess;
+1. *equation error*: (13b) integrated from each log's start, with Ω from the counts by
+   a Savitzky–Golay filter (:func:`scipy.signal.savgol_filter`), then linear least
+   squares in (J, B, T_c, G cos δ, G sin δ): a first guess;
 2. *output error through the simulator*: every log is replayed through
    :class:`~pad_design.simulation.model.RigidModel` and the firmware's own output path
    (:class:`~pad_design.simulation.drive.VqDrive`: delay, angle advance, transform,
@@ -22,10 +22,14 @@ Two passes, as in System Identification practice:
    quantisation cannot bias). The Jacobian is one batched run of the simulator with a
    member per perturbed parameter.
 
-Intervals (95 %) come from the Jacobian, s²(JᵀJ)⁻¹, inflated for the residuals'
-lag-1 autocorrelation. Without a log of known load torque the speed response fixes
-only G/J, B/J and T_c/J: J_eq is then held at the base value and the four are
-reported as *not determined* (their ratios are).
+Intervals (95 %) combine the statistical part, the Jacobian's s²(JᵀJ)⁻¹ inflated for the
+residuals' autocorrelation (Newey–West), with the replay's own resolution
+(:data:`METHOD_RESOLUTION`, GUM "type B"): what the replay leaves out, chiefly the mesh's
+transmission error against the encoder's quantisation, moved J_eq, B and G by up to
+0.8 % and T_c by up to 8 µN·m on the synthetic motors of ``tests/test_identification.py``
+(one with twice the base's ε); the resolution is set a little above that, and δ is
+known only to the half count by which floor() lags. These are the limits of this
+method measured on those motors, not a guarantee for others.
 """
 
 from __future__ import annotations
@@ -46,6 +50,15 @@ Z95 = 1.959963984540054
 MAX_RELATIVE_RMS = 0.10
 #: the Coulomb smoothing of the simulator (ContactModel's default)
 _OMEGA_S = 0.05
+#: the replay's resolution (95 %), combined with the statistical interval: relative for
+#: J_eq, B and G, N·m for T_c, counts (electric angle of one count) for δ
+METHOD_RESOLUTION = {
+    "inertia_kgm2": 0.01,
+    "damping_nms": 0.01,
+    "torque_constant_nm_per_v": 0.006,
+    "coulomb_nm": 12e-6,
+    "offset_rad": 0.5,
+}
 #: the parameters of the output-error fit, in order
 NAMES = ("inertia_kgm2", "damping_nms", "torque_constant_nm_per_v", "coulomb_nm", "offset_rad")
 
@@ -119,6 +132,8 @@ def _values_from(x, free, fixed) -> dict:
     return out
 
 
+#: samples per window of the integrated equation error (the first guess)
+_EE_WINDOW = 16
 #: the replay's encoder resolution over the log's
 _FINE = 64
 #: T_c's internal coordinate is T_c / this (N·m), so that all coordinates are O(1)
@@ -197,27 +212,29 @@ def _windowed(t: np.ndarray, theta: np.ndarray, ends: np.ndarray) -> np.ndarray:
 
 
 def _equation_error(preps: list[_Prepared], params: PadParams, scale_known: bool):
-    """First guess (J, B, G, T_c, δ) by linear least squares on filtered derivatives."""
+    """First guess (J, B, G, T_c, δ) by linear least squares on the integrated equation.
+
+    (13b) integrated over windows of :data:`_EE_WINDOW` samples, J ΔΩ + B Δθ +
+    T_c ∫tanh(Ω/Ω_s) − G cos δ ∫V_q + G sin δ ∫V_d = ∫T_load, needs θ (the counts,
+    exact) and Ω only once smoothed: no second derivative of a quantised angle.
+    """
     from scipy.signal import savgol_filter
 
-    from pad_design.model import load_torque
+    from pad_design.model import load_torque, rigid_coefficients
     from pad_design.params import Load
 
     ts = params.drive.sample_time_s
     delay = params.drive.delay_samples
     k = params.motor.gear_ratio
-    rows, rhs = [], []
+    blocks, rhs = [], []
     for p in preps:
         grid = np.arange(p.n[-1] + 1)
         theta = np.interp(grid, p.n, p.theta)
-        win = min(61, (len(grid) // 4) * 2 + 1)
-        if win < 7:
-            continue
-        omega = savgol_filter(theta, win, 3, deriv=1, delta=ts)
-        accel = savgol_filter(theta, win, 3, deriv=2, delta=ts)
+        win = min(9, (len(grid) // 4) * 2 + 1)
+        omega = savgol_filter(theta, win, 2, deriv=1, delta=ts)
         if p.log.has_dq:
             v_d = np.concatenate([np.full(delay, p.v_d[0]), p.v_d])[: len(grid)]
-            v_q = np.concatenate([np.full(delay, 0.0), p.v_q])[: len(grid)]
+            v_q = np.concatenate([np.full(delay, p.v_q[0]), p.v_q])[: len(grid)]
         else:  # the applied V_x, V_y projected on the measured electric angle
             v_d = p.v_x * np.cos(k * theta) + p.v_y * np.sin(k * theta)
             v_q = -p.v_x * np.sin(k * theta) + p.v_y * np.cos(k * theta)
@@ -226,31 +243,44 @@ def _equation_error(preps: list[_Prepared], params: PadParams, scale_known: bool
             Load(ld.torque_nm, 0.0, ld.lever_mass_kg, ld.lever_length_m, ld.lever_zero_angle_rad),
             theta,
         ) * np.ones_like(theta)
-        inner = slice(win, len(grid) - win)
-        j_load = ld.total_inertia_kgm2
-        rows.append(
+
+        cum = {
+            name: np.concatenate([[0.0], np.cumsum(0.5 * (x[1:] + x[:-1])) * ts])
+            for name, x in (
+                ("tanh", np.tanh(omega / _OMEGA_S)),
+                ("v_q", v_q),
+                ("v_d", v_d),
+                ("load", t_load),
+            )
+        }
+        # over short windows (a few mechanical time constants), not from the start: the
+        # integrals' drift would otherwise swamp J's column
+        i0 = np.arange(win, len(grid) - _EE_WINDOW - win, _EE_WINDOW // 2)
+        i1 = i0 + _EE_WINDOW
+
+        def span(x):
+            return x[i1] - x[i0]
+
+        blocks.append(
             np.column_stack(
                 [
-                    accel[inner],
-                    omega[inner],
-                    np.tanh(omega[inner] / _OMEGA_S),
-                    -v_q[inner],
-                    v_d[inner],
+                    span(omega),
+                    span(theta),
+                    span(cum["tanh"]),
+                    -span(cum["v_q"]),
+                    span(cum["v_d"]),
                 ]
             )
         )
-        rhs.append(t_load[inner] - j_load * accel[inner])
-    a = np.vstack(rows)
+        rhs.append(span(cum["load"]) - ld.total_inertia_kgm2 * span(omega))
+    a = np.vstack(blocks)
     b = np.concatenate(rhs)
-    from pad_design.model import rigid_coefficients
-
     j_base = rigid_coefficients(params).inertia_kgm2 - params.load.total_inertia_kgm2
-    if not scale_known:
-        b = b - j_base * a[:, 0]
-        sol = np.linalg.lstsq(a[:, 1:], b, rcond=None)[0]
-        sol = np.concatenate([[j_base], sol])
-    else:
+    if scale_known:
         sol = np.linalg.lstsq(a, b, rcond=None)[0]
+    else:  # J is the base's; the others are fixed relative to it
+        sol = np.linalg.lstsq(a[:, 1:], b - j_base * a[:, 0], rcond=None)[0]
+        sol = np.concatenate([[j_base], sol])
     j, b_tot, t_c, a1, a2 = (float(v) for v in sol)
     return {
         "inertia_kgm2": j if j > 0 else j_base,
@@ -376,7 +406,7 @@ def fit_shaft(
     *,
     window: int = 8,
     substeps: int = 8,
-    max_iterations: int = 25,
+    max_iterations: int = 30,
 ) -> ShaftFit:
     """Identify the engaged shaft from drive logs (module docstring).
 
@@ -464,20 +494,49 @@ def fit_shaft(
         cache[x.tobytes()] = r[:, 0]
         return (r[:, 1:] - r[:, :1]) / steps
 
-    x0 = np.concatenate([coords(guess), [p.omega0 for p in preps]])
+    # two starts: the equation error's guess and the base motor's own shaft (the equation
+    # error is poorly conditioned when T_c and the offset's constant torque look alike);
+    # the output error begins from the one whose replay is closer to the logs
+    from pad_design.model import rigid_coefficients
+
+    rc = rigid_coefficients(params.replace(load=params.load.__class__(0.0, 0.0, 0.0, 0.05, 0.0)))
+    base_guess = dict(
+        guess,
+        inertia_kgm2=rc.inertia_kgm2 if scale_known else guess["inertia_kgm2"],
+        damping_nms=rc.damping_nms,
+        torque_constant_nm_per_v=rc.torque_constant_nm_per_v,
+        coulomb_nm=params.motor.coulomb_nm,
+    )
+    starts = [np.concatenate([coords(g), [p.omega0 for p in preps]]) for g in (guess, base_guess)]
+    first = residuals_of(np.column_stack(starts))
+    x0 = starts[int(np.argmin(np.sum(first**2, axis=0)))]
     if not np.all(np.isfinite(fun(x0))):
         raise InputError("the replay of the logs diverged from the first guess")
     lower = np.array(
         [0.0 if n == "coulomb_nm" else -np.inf for n in free] + [-np.inf] * len(preps)
     )
     sol = least_squares(
-        fun, x0, jac=jac, bounds=(lower, np.inf), method="trf", max_nfev=max_iterations
+        fun,
+        x0,
+        jac=jac,
+        bounds=(lower, np.inf),
+        method="trf",
+        x_scale="jac",
+        max_nfev=max_iterations,
     )
     res = sol.fun
     s2 = float(res @ res) / max(res.size - len(sol.x), 1)
     jm = jac(sol.x)
     inflation = _inflation(res, [len(m) for m in measured])
     cov = np.linalg.pinv(jm.T @ jm) * s2 * inflation
+    count_rad = 2 * math.pi * params.motor.gear_ratio / params.drive.counts_per_rev
+    for i, name in enumerate(free):  # the method's resolution, in the coordinates
+        res95 = METHOD_RESOLUTION[name]
+        if name == "coulomb_nm":
+            res95 = res95 / _TC_SCALE
+        elif name == "offset_rad":
+            res95 = res95 * count_rad
+        cov[i, i] += (res95 / Z95) ** 2
     cov = cov[:n_free, :n_free]  # the physical parameters (Ω₀ marginalised)
     values = _values_from(sol.x[:n_free], free, fixed)
     sd = np.sqrt(np.clip(np.diag(cov), 0.0, None))

@@ -179,7 +179,7 @@ def drive_logs(
 def stall_table(
     params: PadParams,
     *,
-    vd_values_v: tuple[float, ...] = tuple(np.round(np.arange(0.8, 3.21, 0.1), 2)),
+    vd_values_v: tuple[float, ...] | None = None,
     frequencies_hz: tuple[float, ...] = (100.0, 300.0),
     loads_nm: tuple[float, ...] = (5e-3,),
     duration_s: float = 0.4,
@@ -190,8 +190,14 @@ def stall_table(
     The integral controller at ``bandwidth_hz`` at every V_d of the grid, electric
     frequency and constant load (N·m, braking), simulated as
     :func:`~pad_design.identification.stall.simulate_tests` does (the same simulator the
-    fit uses, on the true motor). Returns the columns of a ``--stall`` file.
+    fit uses, on the true motor). The default V_d grid is 25 steps from 0.15 to 0.75 of
+    the motor's K_s ρ / N, where the simulated stalls begin (an operator lowers V_d
+    until the drive stalls). Returns the columns of a ``--stall`` file.
     """
+    if vd_values_v is None:
+        m = params.motor
+        c = m.stiffness_mean_n_per_m * m.orbit_radius_m / m.force_factor_n_per_v
+        vd_values_v = tuple(np.round(np.linspace(0.15, 0.75, 25) * c, 3))
     from pad_design.identification.bench_data import StallPoint
     from pad_design.identification.stall import simulate_tests
 
