@@ -25,9 +25,10 @@ Two passes, as in System Identification practice:
 Intervals (95 %) combine the statistical part, the Jacobian's s²(JᵀJ)⁻¹ inflated for the
 residuals' autocorrelation (Newey–West), with the replay's own resolution
 (:data:`METHOD_RESOLUTION`, GUM "type B"): what the replay leaves out, chiefly the mesh's
-transmission error against the encoder's quantisation, moved J_eq, B and G by up to
-0.8 % and T_c by up to 8 µN·m on the synthetic motors of ``tests/test_identification.py``
-(one with twice the base's ε); the resolution is set a little above that, and δ is
+transmission error against the encoder's quantisation and the x/y stiffness asymmetry
+(the replay's ring is massless), moved J_eq, B and G by up to 0.8 % and T_c by up to
+8 µN·m on the synthetic motors of ``tests/test_identification.py`` (one with twice the
+base's ε); the resolution is set a little above that, and δ is
 known only to the half count by which floor() lags. These are the limits of this
 method measured on those motors, not a guarantee for others.
 """
@@ -55,7 +56,7 @@ _OMEGA_S = 0.05
 METHOD_RESOLUTION = {
     "inertia_kgm2": 0.01,
     "damping_nms": 0.01,
-    "torque_constant_nm_per_v": 0.006,
+    "torque_constant_nm_per_v": 0.01,
     "coulomb_nm": 12e-6,
     "offset_rad": 0.5,
 }
@@ -258,7 +259,7 @@ def _equation_error(preps: list[_Prepared], params: PadParams, scale_known: bool
         i0 = np.arange(win, len(grid) - _EE_WINDOW - win, _EE_WINDOW // 2)
         i1 = i0 + _EE_WINDOW
 
-        def span(x):
+        def span(x, i0=i0, i1=i1):
             return x[i1] - x[i0]
 
         blocks.append(
