@@ -20,12 +20,11 @@ from pad_design.controller import SpeedController
 from pad_design.identification import synthetic
 from pad_design.identification.bench_data import (
     BenchDataError,
-    FrequencyResponse,
     read_frf,
     read_log,
     read_stall,
 )
-from pad_design.identification.frf import fit_mode, modal_response
+from pad_design.identification.frf import FrequencyResponse, fit_mode, modal_response
 from pad_design.identification.result import identify
 from pad_design.model import rigid_coefficients
 from pad_design.params import load_params, preset
@@ -83,6 +82,8 @@ MAX_WIDTH = {
     "motor.force_factor_n_per_v": 0.30,
     "motor.shaft_inertia_kgm2": 0.10,
     "motor.viscous_nms": 0.05,
+    "n_per_k_x_m_per_v": 0.01,
+    "n_per_k_y_m_per_v": 0.01,
     "total_mass_kg": 0.30,
     "inertia_eq_kgm2": 0.05,
     "damping_total_nms": 0.03,
@@ -298,6 +299,7 @@ BAD_LOGS = [
     (None, "not a finite number"),  # NaN
     ("t_s,counts,v_d,v_q\n0,0,1,2\n0.00025,1,1,2\n", "at least"),  # too short
     (None, "not a whole number"),  # counts with a fraction
+    (None, "does not follow"),  # a repeated time stamp
 ]
 
 
@@ -309,6 +311,8 @@ def test_bad_logs_are_one_line_naming_file_row_and_column(tmp_path, capsys, case
         lines[50] = lines[48]
     elif case == 3:
         lines[60] = lines[60].rsplit(",", 1)[0] + ",nan"
+    elif case == 6:
+        lines[50] = lines[49]
     elif case == 5:
         cells = lines[70].split(",")
         lines[70] = ",".join([cells[0], cells[1] + ".5", *cells[2:]])
@@ -321,7 +325,7 @@ def test_bad_logs_are_one_line_naming_file_row_and_column(tmp_path, capsys, case
     assert main(["identify", "--log", f"{path}@4mNm", "-o", str(out)]) == 2
     err = capsys.readouterr().err
     assert err.count("\n") == 1 and "bad.csv" in err and needle.strip("'") in err
-    if case in (2, 3, 5):
+    if case in (2, 3, 5, 6):
         assert "row" in err and "column" in err
     assert out.read_text() == "keep me"
 

@@ -15,6 +15,7 @@ def test_the_design_notebooks_are_all_there():
         "02_plant_and_tuning",
         "03_pullout",
         "04_firmware_header",
+        "05_identification",
     ]
 
 

@@ -55,6 +55,7 @@ T_PLANT = (
     "tests/test_engaged_plant_vs_simulator.py",
     "tests/test_tuning.py",
 )
+T_IDENT = ("tests/test_identification.py",)
 T_CONTACT = (
     "tests/test_contact.py",
     "tests/test_engaged_plant_vs_simulator.py",
@@ -346,8 +347,8 @@ MUTANTS: tuple[Mutant, ...] = (
     Mutant(
         "controller",
         P + "controller/speed_controller.py",
-        "math.sqrt(max(self.v_limit_v**2 - self.vd_v**2, 0.0))",
-        "math.sqrt(max(self.v_limit_v**2 + self.vd_v**2, 0.0))",
+        "math.sqrt(max(self.v_limit_v**2 - vd_top**2, 0.0))",
+        "math.sqrt(max(self.v_limit_v**2 + vd_top**2, 0.0))",
         T_CTRL,
         "circle limit with +V_d²",
     ),
@@ -794,6 +795,63 @@ MUTANTS: tuple[Mutant, ...] = (
         "    if False:",
         T_FAULTS,
         "headers written for unverified gains",
+    ),
+    # ---- identification
+    Mutant(
+        "identification",
+        P + "identification/frf.py",
+        "    hold = np.sinc(np.asarray(f_hz, float) * hold_s)  # the DAC's zero-order hold",
+        "    hold = 1.0",
+        T_IDENT,
+        "the DAC's zero-order hold left out of the modal model",
+    ),
+    Mutant(
+        "identification",
+        P + "identification/frf.py",
+        "        total = total * 1j * w",
+        "        total = total * w",
+        T_IDENT,
+        "a velocity response without its 90° lead",
+    ),
+    Mutant(
+        "identification",
+        P + "identification/shaft.py",
+        "            vq_true = gain * (v_q * c - v_d * s)",
+        "            vq_true = gain * (v_q * c + v_d * s)",
+        T_IDENT,
+        "the encoder offset turning the command the wrong way",
+    ),
+    Mutant(
+        "identification",
+        P + "identification/shaft.py",
+        "        cov[i, i] += (res95 / Z95) ** 2",
+        "        cov[i, i] += 0.0",
+        T_IDENT,
+        "the replay's resolution left out of the shaft's intervals",
+    ),
+    Mutant(
+        "identification",
+        P + "identification/result.py",
+        "        n_nom, n_d = g_nom / (k * rho_nom), g_d / (k * rho_use)",
+        "        n_nom, n_d = g_nom / rho_nom, g_d / rho_use",
+        T_IDENT,
+        "N from G = k N ρ without the gear ratio",
+    ),
+    Mutant(
+        "identification",
+        P + "identification/stall.py",
+        "    allowed = best + series",
+        "    allowed = best",
+        T_IDENT,
+        "the stall bracket without the test grid's resolution",
+    ),
+    Mutant(
+        "identification",
+        P + "identification/bench_data.py",
+        "    bad = np.flatnonzero(d <= 0)",
+        "    bad = np.flatnonzero(d < 0)",
+        T_IDENT,
+        "repeated time stamps accepted",
     ),
 )
 

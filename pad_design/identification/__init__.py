@@ -19,7 +19,7 @@ _NAMES = {
     "IdentifiedValue": "result",
     "BenchDataError": "bench_data",
     "DriveLog": "bench_data",
-    "FrequencyResponse": "bench_data",
+    "FrequencyResponse": "frf",
     "StallPoint": "bench_data",
     "read_frf": "bench_data",
     "read_log": "bench_data",

@@ -26,21 +26,18 @@ from pathlib import Path
 import numpy as np
 
 from pad_design.errors import InputError
+from pad_design.identification.frf import RESPONSES, FrequencyResponse, h1_estimate
 from pad_design.params import Load
 
 __all__ = [
-    "RESPONSES",
     "BenchDataError",
     "DriveLog",
-    "FrequencyResponse",
     "StallPoint",
     "read_frf",
     "read_log",
     "read_stall",
 ]
 
-#: response kinds of a rotor-removed test and their SI units
-RESPONSES = {"displacement": "m", "velocity": "m/s", "charge": "C"}
 #: a bench file larger than this is refused (a 60 s log at 4 kHz is about 10 MB)
 MAX_BENCH_BYTES = 256 * 2**20
 #: fewer rows than this cannot identify anything
@@ -55,36 +52,6 @@ _FREQ_WRONG_UNITS = ("frequency_khz", "frequency_rad_s", "omega_rad_s", "f_khz")
 
 class BenchDataError(InputError):
     """A bench file is unreadable, incomplete or inconsistent (exit code 2)."""
-
-
-@dataclass(frozen=True)
-class FrequencyResponse:
-    """A measured frequency response of one axis, rotor removed.
-
-    Attributes
-    ----------
-    f_hz
-        Frequencies (Hz), increasing.
-    h
-        Complex response per volt: m/V (displacement), m/s/V (velocity) or C/V (charge).
-    response
-        ``"displacement"``, ``"velocity"`` or ``"charge"``.
-    coherence
-        γ² per frequency (H1 from time series, or a ``coherence`` column), or None.
-    source
-        The file (or a description) it came from.
-    hold_s
-        The excitation's zero-order hold (s) when the FRF was estimated from sampled
-        time series (a DAC holds each sample): the fit includes its sinc(f·T) roll-off.
-        0 for a measured FRF.
-    """
-
-    f_hz: np.ndarray
-    h: np.ndarray
-    response: str
-    coherence: np.ndarray | None = None
-    source: str = "FRF"
-    hold_s: float = 0.0
 
 
 @dataclass(frozen=True)
@@ -272,8 +239,6 @@ def read_frf(path: str | Path, response: str = "displacement", axis: str = "x"):
     if "frequency_hz" in header:
         return _read_frf_table(name, header, rows, response)
     if "t_s" in header:
-        from pad_design.identification.frf import h1_estimate
-
         excitation = _first(header, f"v_{axis}_v", "v_x_v", "v_y_v", "v_v")
         if excitation is None or "response" not in header:
             raise BenchDataError(

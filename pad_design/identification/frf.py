@@ -24,9 +24,48 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from pad_design.identification.bench_data import RESPONSES, FrequencyResponse
+__all__ = [
+    "RESPONSES",
+    "FrequencyResponse",
+    "ModeFit",
+    "fit_mode",
+    "h1_estimate",
+    "modal_response",
+]
 
-__all__ = ["ModeFit", "fit_mode", "h1_estimate", "modal_response"]
+#: response kinds of a rotor-removed test and their SI units
+RESPONSES = {"displacement": "m", "velocity": "m/s", "charge": "C"}
+
+
+@dataclass(frozen=True)
+class FrequencyResponse:
+    """A measured frequency response of one axis, rotor removed.
+
+    Attributes
+    ----------
+    f_hz
+        Frequencies (Hz), increasing.
+    h
+        Complex response per volt: m/V (displacement), m/s/V (velocity) or C/V (charge).
+    response
+        ``"displacement"``, ``"velocity"`` or ``"charge"``.
+    coherence
+        γ² per frequency (H1 from time series, or a ``coherence`` column), or None.
+    source
+        The file (or a description) it came from.
+    hold_s
+        The excitation's zero-order hold (s) when the FRF was estimated from sampled
+        time series (a DAC holds each sample): the fit includes its sinc(f·T) roll-off.
+        0 for a measured FRF.
+    """
+
+    f_hz: np.ndarray
+    h: np.ndarray
+    response: str
+    coherence: np.ndarray | None = None
+    source: str = "FRF"
+    hold_s: float = 0.0
+
 
 #: a fit whose RMS error relative to |H| exceeds this over the half-power band is poor
 MAX_RELATIVE_RMS = 0.10

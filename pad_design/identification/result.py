@@ -28,13 +28,12 @@ import numpy as np
 from pad_design.errors import InputError
 from pad_design.identification.bench_data import (
     DriveLog,
-    FrequencyResponse,
     StallPoint,
     read_frf,
     read_log,
     read_stall,
 )
-from pad_design.identification.frf import ModeFit, fit_mode
+from pad_design.identification.frf import FrequencyResponse, ModeFit, fit_mode
 from pad_design.identification.shaft import ShaftFit, fit_shaft
 from pad_design.identification.stall import ThresholdFit, fit_threshold
 from pad_design.params import PadParams, field_specs, preset

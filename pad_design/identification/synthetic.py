@@ -24,7 +24,15 @@ import numpy as np
 from pad_design.io import atomic_write_text
 from pad_design.params import Load, PadParams
 
-__all__ = ["BenchSet", "drive_logs", "rotor_removed_test", "stall_table", "write_bench"]
+__all__ = [
+    "SCENARIOS",
+    "BenchSet",
+    "drive_logs",
+    "rotor_removed_test",
+    "stall_table",
+    "write_bench",
+    "write_columns",
+]
 
 
 def write_columns(path: str | Path, columns: dict[str, np.ndarray | list]) -> Path:
