@@ -132,6 +132,8 @@ def _truth(true, key: str) -> float:
         "contact_threshold_v": m.stiffness_mean_n_per_m
         * m.orbit_radius_m
         / m.force_factor_n_per_v,
+        "n_per_k_x_m_per_v": m.force_factor_n_per_v / m.stiffness_x_n_per_m,
+        "n_per_k_y_m_per_v": m.force_factor_n_per_v / m.stiffness_y_n_per_m,
     }.get(key) or getattr(getattr(true, key.split(".")[0]), key.split(".")[1])
 
 

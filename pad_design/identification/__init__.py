@@ -3,7 +3,7 @@
 Modules: :mod:`.bench_data` (the file formats, checked), :mod:`.frf` (H1 estimate and
 modal fit of the rotor-removed response), :mod:`.shaft` (J_eq, B, G, Coulomb and the
 encoder from drive logs, output error through the simulator), :mod:`.stall` (the
-contact threshold from stall tests), :mod:`.result` (:func:`identify`, the combination,
+contact threshold from stall tests), :mod:`.result` (:func:`.result.identify`, the combination,
 intervals and the TOML), :mod:`.synthetic` (bench data made by the simulator, to
 rehearse on a known motor).
 """

@@ -1,4 +1,4 @@
-"""Bench data: the files :func:`pad_design.identification.identify` reads, checked.
+"""Bench data: the files :func:`pad_design.identification.result.identify` reads, checked.
 
 Three kinds, documented in ``docs/identification.md``:
 
@@ -64,7 +64,7 @@ class DriveLog:
         Sample times (s), strictly increasing (dropped samples leave gaps).
     theta_rad
         Shaft angle in the encoder's count direction (rad): ``2π·counts/CPR`` or the
-        logged θ. The direction is identified (:attr:`IdentificationResult.direction`).
+        logged θ. The direction is identified (``drive.encoder_direction`` of the result).
     v_d_v, v_q_v
         The commanded rotating-frame voltages (V), in the encoder's frame; NaN
         where the log has only V_x, V_y.

@@ -81,7 +81,7 @@ class IdentificationResult:
         The measured groups: ``inertia_eq_kgm2``, ``damping_total_nms``,
         ``torque_constant_nm_per_v``, ``contact_threshold_v`` (K_s ρ/N),
         ``n_per_mt`` (N/M_T), ``offset_rad``, ``offset_counts`` … with intervals in
-        :attr:`derived_intervals`.
+        ``derived_intervals``.
     frf_x, frf_y, shaft, threshold
         The fits (None when their data were not given).
     problems
@@ -339,7 +339,7 @@ def identify(
     frf_x, frf_y
         Rotor-removed test of each axis: a file (FRF table or time series,
         :func:`~pad_design.identification.bench_data.read_frf`) or a
-        :class:`~pad_design.identification.bench_data.FrequencyResponse`.
+        :class:`~pad_design.identification.frf.FrequencyResponse`.
     logs
         Drive logs: files, ``(file, Load)`` pairs for runs with a known load, or
         :class:`~pad_design.identification.bench_data.DriveLog`.

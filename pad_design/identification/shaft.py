@@ -51,7 +51,7 @@ Z95 = 1.959963984540054
 MAX_RELATIVE_RMS = 0.10
 #: the Coulomb smoothing of the simulator (ContactModel's default)
 _OMEGA_S = 0.05
-#: the replay's resolution (95 %), combined with the statistical interval: relative for
+#: the replay's resolution at 95 %, combined with the statistical interval; relative for
 #: J_eq, B and G, N·m for T_c, counts (electric angle of one count) for δ
 METHOD_RESOLUTION = {
     "inertia_kgm2": 0.01,
