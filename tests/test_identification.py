@@ -379,3 +379,44 @@ def test_simulate_csv_is_a_log_identify_reads(tmp_path):
         assert np.all(np.diff(log.t_s) > 0) and log.v_x_v is not None
         if mode == "vector":
             assert np.all(log.v_d_v == P.drive.vd_setpoint_v)
+
+
+def test_an_open_loop_log_is_replayed_as_applied_and_says_how_little_it_knows():
+    """A frequency-step run of the open-loop generator under a known brake, logged as V_x, V_y
+    (no V_d, V_q): the replay through the simulator reproduces it, and the intervals contain
+    the truth while staying wide: locked to the frequency, the speed shows G, B and T_c only
+    in its transients (docs/identification.md)."""
+    from pad_design.identification.bench_data import DriveLog
+    from pad_design.identification.shaft import fit_shaft
+    from pad_design.params import Load
+    from pad_design.simulation.drive import OpenLoopDrive
+    from pad_design.simulation.integrate import simulate
+    from pad_design.simulation.model import PadModel
+
+    load = Load(-3e-3, 0.0, 0.0, 0.05, 0.0)
+
+    def f_hz(t):
+        return np.array([0.0 if t < 0.05 else (60.0 if t < 0.3 else 150.0)])
+
+    drive = OpenLoopDrive(40.0, f_hz, P.drive.sample_time_s, P.motor.gear_ratio, 50.0)
+    run = simulate(PadModel(P, loads=load), drive, 0.6)
+    cpr = P.drive.counts_per_rev
+    counts = np.floor(run["theta"][:, 0] * cpr / (2 * math.pi))
+    nan = np.full(counts.size, np.nan)
+    log = DriveLog(
+        run.t_s, counts * 2 * math.pi / cpr, nan, nan, run["v_x"][:, 0], run["v_y"][:, 0], load
+    )
+    assert not log.has_dq
+    fit = fit_shaft([log], P)
+    assert fit.passed and fit.relative_rms < 0.02
+    rc = rigid_coefficients(P)
+    for key, t in (
+        ("inertia_kgm2", rc.inertia_kgm2),
+        ("damping_nms", rc.damping_nms),
+        ("torque_constant_nm_per_v", rc.torque_constant_nm_per_v),
+        ("coulomb_nm", P.motor.coulomb_nm),
+    ):
+        lo, hi = fit.intervals[key]
+        assert lo <= t <= hi, key
+    lo, hi = fit.intervals["torque_constant_nm_per_v"]
+    assert (hi - lo) / rc.torque_constant_nm_per_v > 0.2  # wide: what one such log can tell
