@@ -26,10 +26,11 @@ Intervals (95 %) combine the statistical part, the Jacobian's s²(JᵀJ)⁻¹ in
 residuals' autocorrelation (Newey–West), with the replay's own resolution
 (:data:`METHOD_RESOLUTION`, GUM "type B"): what the replay leaves out, chiefly the mesh's
 transmission error against the encoder's quantisation and the x/y stiffness asymmetry
-(the replay's ring is massless), moved J_eq, B and G by up to 0.8 % and T_c by up to
-8 µN·m on the synthetic motors of ``tests/test_identification.py`` (one with twice the
-base's ε); the resolution is set a little above that, and δ is
-known only to the half count by which floor() lags. These are the limits of this
+(the replay's ring is massless), moves the estimates on the synthetic motors of
+``tests/test_identification.py`` (one with twice the base's ε, one with f_x, f_y 70 Hz
+apart) by nearly as much: without it their true values fall outside the statistical
+intervals (``tools/mutate.py``, mutant "the replay's resolution left out"). δ is known
+only to the half count by which floor() lags. These are the limits of this
 method measured on those motors, not a guarantee for others.
 """
 

@@ -44,7 +44,10 @@ MAX_MISMATCH_FRACTION = 0.10
 
 
 def stalled(report) -> bool:
-    """A bench's "stalled": a tooth slipped or the shaft stopped (a :class:`~pad_design.simulation.report.PulloutReport`)."""
+    """A bench's "stalled": a tooth slipped or the shaft stopped.
+
+    ``report`` is a :class:`~pad_design.simulation.report.PulloutReport`.
+    """
     return bool(report.pulled_out or report.stalled)
 
 
