@@ -420,3 +420,20 @@ def test_an_open_loop_log_is_replayed_as_applied_and_says_how_little_it_knows():
         assert lo <= t <= hi, key
     lo, hi = fit.intervals["torque_constant_nm_per_v"]
     assert (hi - lo) / rc.torque_constant_nm_per_v > 0.2  # wide: what one such log can tell
+
+
+def test_the_shaft_fit_does_not_depend_on_the_replay_substeps(identified):
+    """The output-error fit's values with 4 RK4 substeps per sample against the default 8
+    agree to well inside their intervals (the verdict is the physics', not the integrator's)."""
+    from pad_design.identification.bench_data import read_log
+    from pad_design.identification.shaft import fit_shaft
+
+    _, _, bench, result = identified["B"]
+    logs = [
+        read_log(path, counts_per_rev=P.drive.counts_per_rev, load=load)
+        for path, load in bench.logs.values()
+    ]
+    coarse = fit_shaft(logs, P, substeps=4)
+    for key, value in result.shaft.values.items():
+        lo, hi = result.shaft.intervals[key]
+        assert abs(coarse.values[key] - value) < 0.1 * (hi - lo), key
