@@ -48,6 +48,7 @@ API = {
     "pullout_map": "pad_design.simulation.sweep",
     "identify": "pad_design.identification.result",
     "IdentificationResult": "pad_design.identification.result",
+    "robustness_study": "pad_design.robustness",
     "HeaderInputs": "pad_design.firmware.header",
     "write_header": "pad_design.firmware.header",
     "write_reference_sources": "pad_design.firmware.reference",

@@ -17,7 +17,7 @@ from typing import Any
 
 from pad_design.errors import InputError
 
-__all__ = ["DIMENSIONS", "as_real", "format_quantity", "parse_quantity"]
+__all__ = ["DIMENSIONS", "as_real", "ascii_unit", "format_quantity", "parse_quantity"]
 
 _TWO_PI = 2.0 * math.pi
 
@@ -285,6 +285,19 @@ _SI_UNIT = {
 def si_unit(dimension: str) -> str:
     """Return the SI unit symbol used internally for ``dimension``."""
     return _SI_UNIT[dimension]
+
+
+def ascii_unit(dimension: str) -> str:
+    """The SI unit of ``dimension`` spelled in ASCII as :func:`parse_quantity` reads it
+    (``kg*m2``, ``N*m*s``; '' for dimensionless quantities and counts): for files."""
+    return {
+        "inertia": "kg*m2",
+        "rotary_damping": "N*m*s",
+        "torque": "N*m",
+        "force_factor": "N/V",
+        "dimensionless": "",
+        "counts": "",
+    }.get(dimension, _SI_UNIT[dimension])
 
 
 def format_quantity(value: float, dimension: str, digits: int = 6) -> str:

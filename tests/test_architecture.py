@@ -24,6 +24,7 @@ LAYERS = (
     ),
     ("simulation", ("simulation", "plotting.pullout", "plotting")),
     ("identification", ("identification", "plotting.identification")),
+    ("studies", ("robustness", "plotting.robustness")),
     ("firmware", ("firmware",)),
     ("command line", ("cli",)),
 )

@@ -37,7 +37,7 @@ from pad_design.identification.frf import FrequencyResponse, ModeFit, fit_mode
 from pad_design.identification.shaft import ShaftFit, fit_shaft
 from pad_design.identification.stall import ThresholdFit, fit_threshold
 from pad_design.params import PadParams, field_specs, preset
-from pad_design.units import si_unit
+from pad_design.units import ascii_unit, si_unit
 
 __all__ = ["IdentificationResult", "IdentifiedValue", "identify"]
 
@@ -198,7 +198,7 @@ class IdentificationResult:
                         f'{fname} = {{ value = {text}, source = "{source}", note = "{note}" }}'
                     )
                     continue
-                unit = _toml_unit(spec.get("dimension", "dimensionless"))
+                unit = ascii_unit(spec.get("dimension", "dimensionless"))
                 number = int(value) if spec.get("integer") else float(f"{value:.6g}")
                 out.append(
                     f'{fname} = {{ value = {number!r}, unit = "{unit}", source = "{source}", '
@@ -260,18 +260,6 @@ class IdentificationResult:
         from pad_design.plotting.identification import plot_result
 
         return plot_result(self, directory)
-
-
-def _toml_unit(dimension: str) -> str:
-    """The SI unit spelled as the parameter loader reads it."""
-    return {
-        "inertia": "kg*m2",
-        "rotary_damping": "N*m*s",
-        "torque": "N*m",
-        "force_factor": "N/V",
-        "dimensionless": "",
-        "counts": "",
-    }.get(dimension, si_unit(dimension))
 
 
 # ---------------------------------------------------------------------------- identify

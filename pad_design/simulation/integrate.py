@@ -163,8 +163,8 @@ RK4_STABLE_OMEGA_H = 2.0
 
 def _check_step_size(model, h_s: float, substeps: int) -> None:
     """Refuse an RK4 step too long for the free ring's bender mode (the stiffest)."""
-    m = model.params.motor
-    omega = 2 * math.pi * max(m.f_x_hz, m.f_y_hz)
+    motors = getattr(model, "motors", [model.params.motor])
+    omega = 2 * math.pi * max(max(m.f_x_hz, m.f_y_hz) for m in motors)
     if omega * h_s > RK4_STABLE_OMEGA_H:
         need = math.ceil(substeps * omega * h_s / RK4_STABLE_OMEGA_H)
         raise InputError(

@@ -14,7 +14,8 @@ momentum along the constraint conserved), the shaft losses, and the classical
 RK4 over one control period.
 
 Parameters reach the kernel as two float64 arrays: ``p`` (motor and contact
-constants, indexed by the ``P_*`` names) and ``pm`` (per-member values,
+constants, shape ``(batch, P_COUNT)``: a row per member, so that a batch may hold
+different motors; indexed by the ``P_*`` names) and ``pm`` (per-member values,
 shape ``(M_COUNT, batch)``, indexed by the ``M_*`` names). States are laid out
 ``(state, batch)`` as in :mod:`pad_design.simulation.model`.
 
@@ -402,8 +403,9 @@ def _advance_period(kind, x, v_x, v_y, h, substeps, p, pm, mode, work, summary, 
     its start. ``work`` (batch, 8, n_state) is scratch.
     """
     n_state, batch = x.shape
-    switching = kind == KIND_FLEX and p[P_ENABLED] != 0.0
+    switching = kind == KIND_FLEX and p[0, P_ENABLED] != 0.0
     for b in numba.prange(batch):
+        pb = p[b]  # this member's constants (a row: per-member motors in one batch)
         w = work[b]
         xb, xn = w[0], w[5]
         for i in range(n_state):
@@ -417,14 +419,14 @@ def _advance_period(kind, x, v_x, v_y, h, substeps, p, pm, mode, work, summary, 
         reuse, f_r, t_r = False, 0.0, 0.0
         for s in range(substeps):
             engaged, f_n0, reuse, f_r, t_r = _substep(
-                switching, p, pm, b, engaged, xb, vx, vy, h, w, summary, counts, reuse, f_r, t_r
+                switching, pb, pm, b, engaged, xb, vx, vy, h, w, summary, counts, reuse, f_r, t_r
             )
             fn_sum += 0.5 * f_n0 if s == 0 else f_n0
             fn_min = min(fn_min, f_n0)
             for i in range(n_state):
                 xb[i] = xn[i]
         if engaged and not reuse:
-            f_r = _deriv(True, p, pm, b, xb, vx, vy, w[7])[0]
+            f_r = _deriv(True, pb, pm, b, xb, vx, vy, w[7])[0]
         # switching, a negative multiplier means the ring leaves at once: no contact force
         f_end = (max(f_r, 0.0) if switching else f_r) if engaged else 0.0
         fn_min = min(fn_min, f_end)
@@ -471,7 +473,7 @@ def derivatives(p, pm, x, v_x, v_y, mode, out):
     for b in range(batch):
         for i in range(n_state):
             xb[i] = x[i, b]
-        _deriv(mode[b] == 1, p, pm, b, xb, v_x[b], v_y[b], ob)
+        _deriv(mode[b] == 1, p[b], pm, b, xb, v_x[b], v_y[b], ob)
         for i in range(n_state):
             out[i, b] = ob[i]
 
@@ -487,9 +489,9 @@ def contact_batch(p, pm, x, v_x, v_y, mode):
     for b in range(batch):
         for i in range(n_state):
             xb[i] = x[i, b]
-        f_n, f_t = _deriv(mode[b] == 1, p, pm, b, xb, v_x[b], v_y[b], ob)
+        f_n, f_t = _deriv(mode[b] == 1, p[b], pm, b, xb, v_x[b], v_y[b], ob)
         out[0, b] = math.hypot(xb[0], xb[1])
-        out[1, b], out[2, b], out[3, b] = f_n, f_t, _margin(p, f_n, f_t)
+        out[1, b], out[2, b], out[3, b] = f_n, f_t, _margin(p[b], f_n, f_t)
     return out
 
 
@@ -540,7 +542,7 @@ def warm_up() -> float:
     import time
 
     t0 = time.perf_counter()
-    p = np.ones(P_COUNT)
+    p = np.ones((2, P_COUNT))
     pm = np.ones((M_COUNT, 2))
     mode = np.ones(2, np.int64)
     for n_state in (6, 9):

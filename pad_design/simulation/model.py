@@ -51,7 +51,7 @@ import numpy as np
 from pad_design import model as rigid
 from pad_design.errors import InputError
 from pad_design.model import load_torque
-from pad_design.params import Load, PadParams
+from pad_design.params import Load, Motor, PadParams
 from pad_design.simulation import layout as kn
 
 __all__ = ["ContactModel", "LoadTorqueFn", "PadModel", "RigidModel"]
@@ -123,6 +123,10 @@ class PadModel:
     track_energy
         Integrate the work of the drive, of the load and of all dissipation
         (state rows 6–8) for the energy balance.
+    motors
+        One :class:`~pad_design.params.Motor` per member (default ``params.motor`` for
+        all): a batch of different motors under one drive (tolerance studies). Every
+        member needs the gear ratio of ``params``.
     """
 
     kind = kn.KIND_FLEX
@@ -135,6 +139,7 @@ class PadModel:
         contact: ContactModel | None = None,
         torque_fn: LoadTorqueFn | None = None,
         track_energy: bool = False,
+        motors: Sequence[Motor] | None = None,
     ) -> None:
         m = params.motor
         self.params = params
@@ -144,13 +149,26 @@ class PadModel:
         self.track_energy = track_energy
         self.n_state = N_STATE_ENERGY if track_energy else N_STATE
         self.k = float(m.gear_ratio)
-        self.rho = m.orbit_radius_m
-        self.m_t = m.total_mass_kg
-        self.k_x, self.k_y = m.stiffness_x_n_per_m, m.stiffness_y_n_per_m
-        self.d_x, self.d_y = m.damping_x_ns_per_m, m.damping_y_ns_per_m
-        self.n = m.force_factor_n_per_v
-        self.b_visc = m.viscous_nms
-        self.t_coulomb = m.coulomb_nm
+        if motors is None:
+            motors = [m] * self.batch
+        motors = list(motors)
+        if len(motors) != self.batch or not all(isinstance(x, Motor) for x in motors):
+            raise InputError(f"motors: expected {self.batch} Motor(s), one per member")
+        if any(x.gear_ratio != m.gear_ratio for x in motors):
+            raise InputError("motors: every member needs the gear ratio of params (the drive's)")
+        #: one Motor per member (a tolerance study integrates different motors together)
+        self.motors = motors
+
+        def per(name: str) -> np.ndarray:
+            return np.array([getattr(x, name) for x in motors], float)
+
+        self.rho = per("orbit_radius_m")
+        self.m_t = per("total_mass_kg")
+        self.k_x, self.k_y = per("stiffness_x_n_per_m"), per("stiffness_y_n_per_m")
+        self.d_x, self.d_y = per("damping_x_ns_per_m"), per("damping_y_ns_per_m")
+        self.n = per("force_factor_n_per_v")
+        self.b_visc = per("viscous_nms")
+        self.t_coulomb = per("coulomb_nm")
         members = _per_member(params.load if loads is None else loads, self.batch)
         self.loads = members
         # the members' loads as one Load-like record of (batch,) arrays, so that the one
@@ -167,7 +185,9 @@ class PadModel:
             }
         )
         #: shaft inertia J_r + load (the ring's inertia is in the ring's own DOF)
-        self.j_shaft = m.shaft_inertia_kgm2 + np.array([ld.total_inertia_kgm2 for ld in members])
+        self.j_shaft = per("shaft_inertia_kgm2") + np.array(
+            [ld.total_inertia_kgm2 for ld in members]
+        )
         #: the kernel's constants and per-member arrays
         self.p = self._constants()
         self.pm = self._member_array()
@@ -190,9 +210,11 @@ class PadModel:
         x[4] = th
         x[5] = omega0_rad_s
         if self.contact.enabled:
-            m = self.params.motor
             alpha, kappa, _ = rigid.gear_angle(
-                th, self.k, m.transmission_error_rad, m.transmission_error_phase_rad
+                th,
+                self.k,
+                np.array([x.transmission_error_rad for x in self.motors]),
+                np.array([x.transmission_error_phase_rad for x in self.motors]),
             )
             w = kappa * x[5]
             x[0] = self.rho * np.cos(alpha)
@@ -207,16 +229,22 @@ class PadModel:
 
     # ---------------------------------------------------------------- kernel data
     def _constants(self) -> np.ndarray:
-        """The constants array ``p`` of :mod:`pad_design.simulation.kernel`."""
-        p = np.zeros(kn.P_COUNT)
-        m = self.params.motor
-        p[kn.P_K], p[kn.P_RHO], p[kn.P_M_T], p[kn.P_N] = self.k, self.rho, self.m_t, self.n
-        p[kn.P_K_X], p[kn.P_K_Y], p[kn.P_D_X], p[kn.P_D_Y] = self.k_x, self.k_y, self.d_x, self.d_y
-        p[kn.P_OMEGA_S] = self.contact.coulomb_smoothing_rad_s
-        p[kn.P_ENABLED] = 1.0 if self.contact.enabled else 0.0
-        p[kn.P_D_MEAN] = m.damping_mean_ns_per_m
-        p[kn.P_TE_AMP] = m.transmission_error_rad
-        p[kn.P_TE_PHASE] = m.transmission_error_phase_rad
+        """The constants array ``p`` of :mod:`pad_design.simulation.kernel`: (batch, P_COUNT)."""
+        p = np.zeros((self.batch, kn.P_COUNT))
+        p[:, kn.P_K], p[:, kn.P_RHO], p[:, kn.P_M_T], p[:, kn.P_N] = (
+            self.k,
+            self.rho,
+            self.m_t,
+            self.n,
+        )
+        p[:, kn.P_K_X], p[:, kn.P_K_Y] = self.k_x, self.k_y
+        p[:, kn.P_D_X], p[:, kn.P_D_Y] = self.d_x, self.d_y
+        p[:, kn.P_OMEGA_S] = self.contact.coulomb_smoothing_rad_s
+        p[:, kn.P_ENABLED] = 1.0 if self.contact.enabled else 0.0
+        for i, x in enumerate(self.motors):
+            p[i, kn.P_D_MEAN] = x.damping_mean_ns_per_m
+            p[i, kn.P_TE_AMP] = x.transmission_error_rad
+            p[i, kn.P_TE_PHASE] = x.transmission_error_phase_rad
         return p
 
     def _member_array(self) -> np.ndarray:
