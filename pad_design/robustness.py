@@ -39,12 +39,16 @@ from pad_design.units import ascii_unit, parse_quantity
 
 __all__ = [
     "DEFAULT_WIDTH",
+    "LEVER",
     "SCENARIOS",
     "UNCERTAIN",
     "RobustnessResult",
+    "Scenario",
     "Tolerance",
     "default_tolerances",
+    "linear_checks",
     "parse_tolerance",
+    "provenance",
     "robustness_study",
     "sample_motors",
 ]
@@ -405,8 +409,15 @@ def _margin_of(key: str) -> str:
     )
 
 
-def _linear(params: PadParams, controller, speeds_hz) -> tuple[float, float, float, float, bool]:
-    """(PM°, GM dB, Ms, contact margin N, every grid point verified) of one motor."""
+def linear_checks(
+    params: PadParams, controller, speeds_hz: Sequence[float]
+) -> tuple[float, float, float, float, bool]:
+    """(PM°, GM dB, Ms, contact margin N, every grid point verified) of one motor.
+
+    The worst of each over ``speeds_hz`` (electric, Hz) for ``controller`` on ``params``:
+    :func:`pad_design.verification.verify` and
+    :func:`pad_design.contact.contact_margins` (F_N,min over a hold under the design load).
+    """
     from pad_design.contact import contact_margins
     from pad_design.verification import verify
 
@@ -510,7 +521,7 @@ def robustness_study(
     done = 0
     lin = np.zeros((samples, 5))
     for i, s in enumerate(sets):
-        lin[i] = _linear(s, controller, speeds)
+        lin[i] = linear_checks(s, controller, speeds)
         done += 1
         if progress is not None and i % 10 == 0:
             progress(done / steps)

@@ -16,6 +16,7 @@ def test_the_design_notebooks_are_all_there():
         "03_pullout",
         "04_firmware_header",
         "05_identification",
+        "06_robustness",
     ]
 
 

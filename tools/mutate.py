@@ -56,6 +56,7 @@ T_PLANT = (
     "tests/test_tuning.py",
 )
 T_IDENT = ("tests/test_identification.py",)
+T_ROBUST = ("tests/test_robustness.py",)
 T_CONTACT = (
     "tests/test_contact.py",
     "tests/test_engaged_plant_vs_simulator.py",
@@ -852,6 +853,31 @@ MUTANTS: tuple[Mutant, ...] = (
         "    bad = np.flatnonzero(d < 0)",
         T_IDENT,
         "repeated time stamps accepted",
+    ),
+    # ---- tolerance studies
+    Mutant(
+        "robustness",
+        P + "simulation/kernel.py",
+        "        pb = p[b]  # this member's constants (a row: per-member motors in one batch)",
+        "        pb = p[0]",
+        T_ROBUST,
+        "every member of a batch integrated with the first member's motor",
+    ),
+    Mutant(
+        "robustness",
+        P + "robustness.py",
+        '        w = DEFAULT_WIDTH.get(sources.get(name, "assumed"), DEFAULT_WIDTH["assumed"])',
+        '        w = DEFAULT_WIDTH["assumed"]',
+        T_ROBUST,
+        "every default tolerance as wide as an assumed value's",
+    ),
+    Mutant(
+        "robustness",
+        P + "robustness.py",
+        '    passed["all"] = np.logical_and.reduce([v for k, v in passed.items()])',
+        '    passed["all"] = np.logical_or.reduce([v for k, v in passed.items()])',
+        T_ROBUST,
+        "a motor counted good when any one criterion passes",
     ),
 )
 
