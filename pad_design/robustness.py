@@ -45,12 +45,14 @@ __all__ = [
     "RobustnessResult",
     "Scenario",
     "Tolerance",
+    "YieldTuning",
     "default_tolerances",
     "linear_checks",
     "parse_tolerance",
     "provenance",
     "robustness_study",
     "sample_motors",
+    "tune_for_yield",
 ]
 
 #: the motor fields a study varies (the gear ratio, the rating and the phase of the mesh
@@ -563,3 +565,78 @@ def robustness_study(
         scenarios=tuple(scenarios),
         reached=reached,
     )
+
+
+@dataclass(frozen=True)
+class YieldTuning:
+    """The largest bandwidth whose yield stays at or above a target (:func:`tune_for_yield`).
+
+    ``bandwidth_hz`` is NaN when even the lowest bandwidth tried misses the target;
+    ``tried`` lists every (bandwidth, yield) evaluated, on the same sample of motors.
+    """
+
+    target: float
+    bandwidth_hz: float
+    study: RobustnessResult | None
+    tried: tuple[tuple[float, float], ...]
+
+
+def tune_for_yield(
+    params: PadParams,
+    target: float,
+    *,
+    samples: int = 200,
+    tolerances: Sequence[Tolerance] | None = None,
+    low_hz: float = 2.0,
+    high_hz: float | None = None,
+    resolution_hz: float = 0.25,
+    method: str = "lhs",
+    seed: int = 0,
+    scenarios: Sequence[str] = (),
+    progress: Callable[[float], None] | None = None,
+) -> YieldTuning:
+    """The largest bandwidth in [``low_hz``, ``high_hz``] whose yield is ≥ ``target``.
+
+    Bisection to ``resolution_hz`` on the same sample of motors (same ``seed``), the yield
+    taken to fall as the bandwidth rises (the margins shrink); every bandwidth tried is
+    kept in :attr:`YieldTuning.tried`. ``scenarios`` default to none (the linear checks;
+    the nonlinear runs multiply the cost).
+    """
+    from pad_design.tuning import max_bandwidth_hz
+
+    if not 0 < target <= 1:
+        raise InputError(f"target yield {target!r}: a fraction in (0, 1]")
+    high_hz = max_bandwidth_hz(params) if high_hz is None else high_hz
+    if not 0 < low_hz < high_hz:
+        raise InputError(f"bandwidth range [{low_hz:g}, {high_hz:g}] Hz: need 0 < low < high")
+    tried: list[tuple[float, float]] = []
+    studies: dict[float, RobustnessResult] = {}
+
+    def yield_at(bw: float) -> float:
+        res = robustness_study(
+            params,
+            samples=samples,
+            tolerances=tolerances,
+            bandwidth_hz=bw,
+            method=method,
+            seed=seed,
+            scenarios=scenarios,
+        )
+        studies[bw] = res
+        tried.append((bw, res.yield_fraction))
+        if progress is not None:
+            progress(min(len(tried) / 10, 1.0))
+        return res.yield_fraction
+
+    if yield_at(low_hz) < target:
+        return YieldTuning(target, math.nan, studies[low_hz], tuple(tried))
+    if yield_at(high_hz) >= target:
+        return YieldTuning(target, high_hz, studies[high_hz], tuple(tried))
+    lo, hi = low_hz, high_hz
+    while hi - lo > resolution_hz:
+        mid = 0.5 * (lo + hi)
+        if yield_at(mid) >= target:
+            lo = mid
+        else:
+            hi = mid
+    return YieldTuning(target, lo, studies[lo], tuple(tried))

@@ -183,3 +183,27 @@ def test_robustness_cli_writes_every_output_and_the_worst_motors_load(tmp_path, 
     assert "not one of" in capsys.readouterr().err
     assert main(["robustness", "--samples", "1"]) == 2
     assert main(["robustness", "--scenarios", "lever_1hz"]) == 2
+
+
+def test_tune_for_yield_finds_the_edge_of_the_target_on_the_same_motors():
+    """The bandwidth returned meets the target yield and the next bandwidth tried above it,
+    within the resolution, does not (the bisection's own evaluations, the same motors)."""
+    from pad_design.robustness import tune_for_yield
+
+    tol = [Tolerance("shaft_inertia_kgm2", 1e-7, 1.2e-6), Tolerance("viscous_nms", 5e-5, 3e-4)]
+    found = tune_for_yield(P, 0.9, samples=16, tolerances=tol, low_hz=5.0, high_hz=60.0)
+    tried = dict(found.tried)
+    assert tried[found.bandwidth_hz] >= 0.9
+    above = min(bw for bw in tried if bw > found.bandwidth_hz)
+    assert tried[above] < 0.9 and above - found.bandwidth_hz <= 0.25
+    assert 5.0 < found.bandwidth_hz < 60.0
+    assert found.study.bandwidth_hz == found.bandwidth_hz
+
+
+def test_robustness_cli_target_yield(capsys):
+    args = ["robustness", "--samples", "8", "--scenarios", "none", "--only", "--tolerance"]
+    args += ["shaft_inertia_kgm2=1e-7kg*m2..1.2e-6kg*m2", "--target-yield", "90%"]
+    assert main([*args, "--bandwidth", "60Hz"]) == 0
+    out = capsys.readouterr().out
+    assert "largest bandwidth with a yield ≥ 90.0%" in out and "bandwidth" in out
+    assert main([*args[:-2], "--target-yield", "0"]) == 2

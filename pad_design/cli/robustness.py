@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import argparse
+import math
 
 from pad_design.cli._common import (
     add_output_options,
@@ -50,6 +51,11 @@ def register(sub: argparse._SubParsersAction) -> None:
         help="nonlinear scenarios to simulate, comma-separated, or 'none' (linear checks only)",
     )
     p.add_argument("--min-yield", help="exit 1 when the yield is below this (e.g. 95%%)")
+    p.add_argument(
+        "--target-yield",
+        help="find the largest --bandwidth (up to it) whose yield on the linear criteria is at "
+        "least this (e.g. 99%%), by bisection on the same motors, then run the study there",
+    )
     p.add_argument("--worst", default="5", help="how many worst motors to report (default 5)")
     p.add_argument("--worst-dir", metavar="DIR", help="write the worst motors as TOML files")
     p.add_argument("--csv", metavar="FILE", help="every motor's parameters, margins, verdicts")
@@ -64,6 +70,19 @@ def _count(text: str, name: str, lo: int) -> int:
         raise InputError(f"{name} {text!r}: a whole number ≥ {lo}") from None
     if value < lo:
         raise InputError(f"{name} {text!r}: a whole number ≥ {lo}")
+    return value
+
+
+def _fraction(text: str | None, name: str) -> float | None:
+    if text is None:
+        return None
+    t = text.strip()
+    try:
+        value = float(t[:-1]) / 100 if t.endswith("%") else float(t)
+    except ValueError:
+        raise InputError(f"{name} {text!r}: a fraction or a percentage") from None
+    if not 0 <= value <= 1:
+        raise InputError(f"{name} {text!r}: between 0 and 100 %")
     return value
 
 
@@ -90,17 +109,10 @@ def run(args: argparse.Namespace) -> int:
     for s in scenarios:
         if s not in known:
             raise InputError(f"--scenarios {s!r}: allowed {', '.join(known)} or none")
-    min_yield = None
-    if args.min_yield is not None:
-        text = args.min_yield.strip()
-        try:
-            min_yield = float(text[:-1]) / 100 if text.endswith("%") else float(text)
-        except ValueError:
-            raise InputError(
-                f"--min-yield {args.min_yield!r}: a fraction or a percentage"
-            ) from None
-        if not 0 <= min_yield <= 1:
-            raise InputError(f"--min-yield {args.min_yield!r}: between 0 and 100 %")
+    min_yield = _fraction(args.min_yield, "--min-yield")
+    target = _fraction(args.target_yield, "--target-yield")
+    if target == 0:
+        raise InputError("--target-yield 0: every bandwidth meets it; give a yield > 0")
     check_outputs(
         args,
         ("--csv", args.csv),
@@ -121,6 +133,26 @@ def run(args: argparse.Namespace) -> int:
         tolerances = given
     else:
         tolerances = [t for t in default_tolerances(params) if t.name not in names] + given
+    if target is not None:
+        from pad_design.robustness import tune_for_yield
+
+        found = tune_for_yield(
+            params,
+            target,
+            samples=samples,
+            tolerances=tolerances,
+            high_hz=bandwidth,
+            method=args.method,
+            seed=seed,
+            progress=progress_bar(args, "bandwidth search"),
+        )
+        for bw, y in sorted(found.tried):
+            say(args, f"  bandwidth {bw:8.3f} Hz: yield {y:6.1%} on the linear criteria")
+        if math.isnan(found.bandwidth_hz):
+            say(args, f"FAIL: no bandwidth down to 2 Hz reaches the target yield {target:.1%}")
+            return 1
+        bandwidth = found.bandwidth_hz
+        say(args, f"largest bandwidth with a yield ≥ {target:.1%}: {bandwidth:.3g} Hz")
     bar = progress_bar(args, "robustness")
     if scenarios:
         announce_compile(args)
