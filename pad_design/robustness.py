@@ -18,7 +18,7 @@ with the controller designed for the nominal set, by
 The yield is the fraction of motors meeting every criterion, with a Wilson 95 % interval
 (:func:`scipy.stats.binomtest`); the worst motors are written as parameter files; the
 sensitivity of each margin to each parameter is SALib's RBD-FAST first-order index
-(:func:`SALib.analyze.rbd_fast.analyze`): it works on the Latin-hypercube sample the study
+(``SALib.analyze.rbd_fast.analyze``): it works on the Latin-hypercube sample the study
 already has (no Saltelli design of (d + 2)·N runs), and SALib is the maintained library
 for it.
 """
@@ -599,7 +599,7 @@ def tune_for_yield(
 
     Bisection to ``resolution_hz`` on the same sample of motors (same ``seed``), the yield
     taken to fall as the bandwidth rises (the margins shrink); every bandwidth tried is
-    kept in :attr:`YieldTuning.tried`. ``scenarios`` default to none (the linear checks;
+    kept in ``YieldTuning.tried``. ``scenarios`` default to none (the linear checks;
     the nonlinear runs multiply the cost).
     """
     from pad_design.tuning import max_bandwidth_hz
