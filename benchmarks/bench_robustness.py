@@ -69,7 +69,8 @@ def main() -> None:
     res = robustness_study(p, samples=n, seed=0)
     wall = time.perf_counter() - t0
     print(f"robustness_study     {wall:8.2f} s for {n} motors ({wall / n * 1e3:.0f} ms per motor)")
-    print(f"  yield {res.yield_fraction:.1%}, 95 % interval {res.yield_interval()}")
+    lo, hi = res.yield_interval()
+    print(f"  yield {res.yield_fraction:.1%}, 95 % interval {lo:.1%} – {hi:.1%}")
 
 
 if __name__ == "__main__":
