@@ -437,3 +437,14 @@ def test_the_shaft_fit_does_not_depend_on_the_replay_substeps(identified):
     for key, value in result.shaft.values.items():
         lo, hi = result.shaft.intervals[key]
         assert abs(coarse.values[key] - value) < 0.1 * (hi - lo), key
+
+
+def test_a_log_without_time_takes_the_sample_rate_and_counts_take_the_resolution(tmp_path):
+    rows = "\n".join(f"{3 * i},10,20" for i in range(300))
+    path = _write(tmp_path / "no_time.csv", "counts,v_d,v_q\n" + rows + "\n")
+    with pytest.raises(BenchDataError, match="--sample-rate"):
+        read_log(path, counts_per_rev=40_000)
+    log = read_log(path, counts_per_rev=10_000, sample_rate_hz=2000.0)
+    assert log.t_s[1] == pytest.approx(1 / 2000) and log.t_s[-1] == pytest.approx(299 / 2000)
+    assert log.theta_rad[1] == pytest.approx(3 * 2 * math.pi / 10_000)
+    assert main(["identify", "--log", path, "--cpr", "40001"]) == 2
