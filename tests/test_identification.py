@@ -425,9 +425,8 @@ def test_an_open_loop_log_is_replayed_as_applied_and_says_how_little_it_knows():
 def test_the_shaft_fit_does_not_depend_on_the_replay_substeps(identified):
     """The output-error fit's values with 16 RK4 substeps per sample against the default 8
     stay inside each other's intervals, within half their width: the replay's step moves
-    the estimates by less than their stated uncertainty (not by nothing: about a third of
-    the interval for J_eq and G on this motor, which is why the intervals carry a method
-    resolution; see docs/identification.md)."""
+    the estimates by less than their stated uncertainty (not by nothing, which is one reason
+    the intervals carry a method resolution; see docs/identification.md)."""
     from pad_design.identification.bench_data import read_log
     from pad_design.identification.shaft import fit_shaft
 
