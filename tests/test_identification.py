@@ -246,9 +246,20 @@ def test_without_a_known_load_and_stall_tests_the_scale_and_radius_are_condition
 
 # ------------------------------------------------------------------ FRF, closed forms
 def _frf(modes, response="displacement", noise=0.01, seed=0, capacitance=0.0):
+    """A closed-form response written out here (not the fit's own model): displacement
+    Σ g ωn²/(ωn² − ω² + 2jζωnω), velocity jω times it, charge C + it; 20 µs of delay."""
     rng = np.random.default_rng(seed)
     f = np.linspace(100.0, 3000.0, 2900)
-    h = modal_response(f, modes, 2e-5, response, capacitance)
+    w = 2 * np.pi * f
+    h = sum(
+        g * (2 * np.pi * fn) ** 2 / ((2 * np.pi * fn) ** 2 - w**2 + 2j * z * 2 * np.pi * fn * w)
+        for fn, z, g in modes
+    )
+    h = h * np.exp(-1j * w * 2e-5)
+    if response == "velocity":
+        h = h * 1j * w
+    if response == "charge":
+        h = h + capacitance
     h = h * (1 + noise * (rng.normal(size=f.size) + 1j * rng.normal(size=f.size)))
     return FrequencyResponse(f, h, response, None, "closed form")
 
