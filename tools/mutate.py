@@ -833,8 +833,8 @@ MUTANTS: tuple[Mutant, ...] = (
     Mutant(
         "identification",
         P + "identification/result.py",
-        "        n_nom, n_d = g_nom / (k * rho_nom), g_d / (k * rho_use)",
-        "        n_nom, n_d = g_nom / rho_nom, g_d / rho_use",
+        "        n_nom = g_nom / eq.rigid_coefficients(k, rho_nom, 0.0, 0.0, 1.0, 0.0)[2]",
+        "        n_nom = g_nom / rho_nom",
         T_IDENT,
         "N from G = k N ρ without the gear ratio",
     ),

@@ -25,6 +25,7 @@ from typing import Any
 
 import numpy as np
 
+from pad_design import _equations as eq
 from pad_design.errors import InputError
 from pad_design.identification.bench_data import (
     DriveLog,
@@ -566,7 +567,9 @@ def _combine(
                 + list(stall_src)
             )
         )
-        n_nom, n_d = g_nom / (k * rho_nom), g_d / (k * rho_use)
+        # G = k N ρ (eq. (13b)) is linear in N: divide by the derivation's G at N = 1
+        n_nom = g_nom / eq.rigid_coefficients(k, rho_nom, 0.0, 0.0, 1.0, 0.0)[2]
+        n_d = g_d / eq.rigid_coefficients(k, rho_use, 0.0, 0.0, 1.0, 0.0)[2]
         mt_nom, mt_d = n_nom / a_nom, n_d / a_draw
         if not shaft.scale_known:
             status = "conditional"
@@ -589,16 +592,17 @@ def _combine(
             srcs,
             mt_note,
         )
-        jr_nom = j_nom - mt_nom * k**2 * rho_nom**2
-        jr_d = j_d - mt_d * k**2 * rho_use**2
+        # the ring's shares of J_eq and B, from the derivation (eq. (13b))
+        jr_nom = j_nom - eq.rigid_coefficients(k, rho_nom, mt_nom, 0.0, 1.0, 0.0)[0]
+        jr_d = j_d - eq.rigid_coefficients(k, rho_use, mt_d, 0.0, 1.0, 0.0)[0]
         zx, zy = fx.zeta, fy.zeta
         d_nom = 0.5 * (2 * zx * mt_nom * wx + 2 * zy * mt_nom * wy)
         d_d = 0.5 * (
             2 * modal["zeta_x"][1] * mt_d * 2 * math.pi * modal["f_x_hz"][1]
             + 2 * modal["zeta_y"][1] * mt_d * 2 * math.pi * modal["f_y_hz"][1]
         )
-        bv_nom = b_nom - k**2 * d_nom * rho_nom**2
-        bv_d = b_d - k**2 * d_d * rho_use**2
+        bv_nom = b_nom - eq.rigid_coefficients(k, rho_nom, mt_nom, 0.0, 1.0, d_nom)[1]
+        bv_d = b_d - eq.rigid_coefficients(k, rho_use, mt_d, 0.0, 1.0, d_d)[1]
         for fname, nom, dr in (
             ("shaft_inertia_kgm2", jr_nom, jr_d),
             ("viscous_nms", bv_nom, bv_d),

@@ -32,6 +32,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from pad_design import _equations as eq
 from pad_design.identification.bench_data import StallPoint
 from pad_design.params import PadParams
 
@@ -64,11 +65,13 @@ def candidate_motor(
     """
     m = base.motor
     k = m.gear_ratio
-    n = shaft["torque_constant_nm_per_v"] / (k * rho_m)
+    # G = k N ρ is linear in N: the derivation's G at N = 1 (eq. (13b)) gives N
+    n = shaft["torque_constant_nm_per_v"] / eq.rigid_coefficients(k, rho_m, 0.0, 0.0, 1.0, 0.0)[2]
     m_t = n / modes["n_per_mt"]
     share = m.actuator_mass_kg / m.total_mass_kg
     w_x, w_y = 2 * math.pi * modes["f_x_hz"], 2 * math.pi * modes["f_y_hz"]
     d_mean = 0.5 * (2 * modes["zeta_x"] * m_t * w_x + 2 * modes["zeta_y"] * m_t * w_y)
+    ring = eq.rigid_coefficients(k, rho_m, m_t, 0.0, n, d_mean)  # the ring's J and B shares
     return base.replace(
         motor={
             "orbit_radius_m": rho_m,
@@ -79,8 +82,8 @@ def candidate_motor(
             "f_y_hz": modes["f_y_hz"],
             "zeta_x": modes["zeta_x"],
             "zeta_y": modes["zeta_y"],
-            "shaft_inertia_kgm2": shaft["inertia_kgm2"] - m_t * k**2 * rho_m**2,
-            "viscous_nms": shaft["damping_nms"] - k**2 * d_mean * rho_m**2,
+            "shaft_inertia_kgm2": shaft["inertia_kgm2"] - ring[0],
+            "viscous_nms": shaft["damping_nms"] - ring[1],
             "coulomb_nm": max(shaft["coulomb_nm"], 0.0),
         }
     )
