@@ -72,6 +72,7 @@ def _split_log(text: str) -> tuple[str, str | None]:
 
 def run(args: argparse.Namespace) -> int:
     """Identify, print the table, write the TOML/JSON/plots; 1 when a fit is poor."""
+    from pad_design.identification.bench_data import NO_LOAD
     from pad_design.identification.result import identify
     from pad_design.params import load_params
     from pad_design.units import parse_quantity
@@ -105,7 +106,7 @@ def run(args: argparse.Namespace) -> int:
         if spec is None:
             runs.append(path)
         else:
-            _, load = parse_load(spec, base.load.__class__(0.0, 0.0, 0.0, 0.05, 0.0))
+            _, load = parse_load(spec, NO_LOAD)
             runs.append((path, load))
     result = identify(
         frf_x=args.frf_x,

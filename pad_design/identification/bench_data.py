@@ -20,7 +20,7 @@ from __future__ import annotations
 
 import csv
 import math
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
@@ -30,6 +30,7 @@ from pad_design.identification.frf import RESPONSES, FrequencyResponse, h1_estim
 from pad_design.params import Load
 
 __all__ = [
+    "NO_LOAD",
     "BenchDataError",
     "DriveLog",
     "StallPoint",
@@ -48,6 +49,10 @@ MIN_LOG_SAMPLES = 200
 #: columns whose unit is in the name; a spelling with another unit is refused by name
 _TIME_WRONG_UNITS = ("t_ms", "t_us", "time_ms", "time_us", "t_min")
 _FREQ_WRONG_UNITS = ("frequency_khz", "frequency_rad_s", "omega_rad_s", "f_khz")
+
+
+#: a run with no known load (no torque, no lever): the default of a log
+NO_LOAD = Load(0.0, 0.0, 0.0, 0.05, 0.0)
 
 
 class BenchDataError(InputError):
@@ -82,7 +87,7 @@ class DriveLog:
     v_q_v: np.ndarray
     v_x_v: np.ndarray | None = None
     v_y_v: np.ndarray | None = None
-    load: Load = field(default_factory=lambda: Load(0.0, 0.0, 0.0, 0.05, 0.0))
+    load: Load = NO_LOAD
     source: str = "log"
 
     @property
@@ -409,7 +414,7 @@ def read_log(
         v_q_v=v_q,
         v_x_v=v_x,
         v_y_v=v_y,
-        load=load if load is not None else Load(0.0, 0.0, 0.0, 0.05, 0.0),
+        load=load if load is not None else NO_LOAD,
         source=name,
     )
 

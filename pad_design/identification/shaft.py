@@ -42,7 +42,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from pad_design.errors import InputError
-from pad_design.identification.bench_data import DriveLog
+from pad_design.identification.bench_data import NO_LOAD, DriveLog
 from pad_design.params import PadParams
 
 __all__ = ["ShaftFit", "fit_shaft"]
@@ -223,7 +223,6 @@ def _equation_error(preps: list[_Prepared], params: PadParams, scale_known: bool
     from scipy.signal import savgol_filter
 
     from pad_design.model import load_torque, rigid_coefficients
-    from pad_design.params import Load
 
     ts = params.drive.sample_time_s
     delay = params.drive.delay_samples
@@ -241,10 +240,7 @@ def _equation_error(preps: list[_Prepared], params: PadParams, scale_known: bool
             v_d = p.v_x * np.cos(k * theta) + p.v_y * np.sin(k * theta)
             v_q = -p.v_x * np.sin(k * theta) + p.v_y * np.cos(k * theta)
         ld = p.log.load
-        t_load = load_torque(
-            Load(ld.torque_nm, 0.0, ld.lever_mass_kg, ld.lever_length_m, ld.lever_zero_angle_rad),
-            theta,
-        ) * np.ones_like(theta)
+        t_load = load_torque(ld, theta) * np.ones_like(theta)  # (the inertia is not a torque)
 
         cum = {
             name: np.concatenate([[0.0], np.cumsum(0.5 * (x[1:] + x[:-1])) * ts])
@@ -297,7 +293,6 @@ class _Replay:
     """Runs the logs through the simulator for a batch of candidate shafts."""
 
     def __init__(self, preps: list[_Prepared], params: PadParams, substeps: int) -> None:
-        from pad_design.params import Load
 
         self.preps = preps
         self.substeps = substeps
@@ -316,7 +311,7 @@ class _Replay:
                 "counter_modulus": 0,
                 "counter_bits": 32,
             },
-            load=Load(0.0, 0.0, 0.0, 0.05, 0.0),
+            load=NO_LOAD,
         )
         self.g_replay = m.gear_ratio * m.force_factor_n_per_v * m.orbit_radius_m
         self.ts = params.drive.sample_time_s
@@ -501,7 +496,7 @@ def fit_shaft(
     # the output error begins from the one whose replay is closer to the logs
     from pad_design.model import rigid_coefficients
 
-    rc = rigid_coefficients(params.replace(load=params.load.__class__(0.0, 0.0, 0.0, 0.05, 0.0)))
+    rc = rigid_coefficients(params.replace(load=NO_LOAD))
     base_guess = dict(
         guess,
         inertia_kgm2=rc.inertia_kgm2 if scale_known else guess["inertia_kgm2"],
