@@ -26,7 +26,7 @@ import numpy as np
 def compile_time_s() -> float:
     """Compile every kernel with an empty numba cache, in a fresh interpreter."""
     with tempfile.TemporaryDirectory() as cache:
-        code = "from pad_design.simulation import kernel; print(kernel.warm_up())"
+        code = "from pad_design.simulation import integrate; print(integrate.warm_up())"
         env = {**os.environ, "NUMBA_CACHE_DIR": cache}
         out = subprocess.run(
             [sys.executable, "-c", code], env=env, capture_output=True, text=True, check=True
@@ -36,14 +36,14 @@ def compile_time_s() -> float:
 
 def main() -> None:
     from pad_design.params import Load, preset
-    from pad_design.simulation import kernel
+    from pad_design.simulation import integrate
     from pad_design.simulation.drive import VectorDrive, tuned_controller
     from pad_design.simulation.integrate import simulate
     from pad_design.simulation.model import PadModel
     from pad_design.simulation.sweep import pullout_map
 
     print(f"JIT compile (empty cache)           {compile_time_s():8.2f} s")
-    print(f"kernel load from cache              {kernel.warm_up():8.3f} s")
+    print(f"kernel load from cache              {integrate.warm_up():8.3f} s")
 
     p = preset()
     k = p.motor.gear_ratio

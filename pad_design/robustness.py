@@ -440,7 +440,7 @@ def _scenario_runs(
     progress: Callable[[float], None] | None,
 ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """(passed, F_N minimum, lever peak reached) of every motor in one batched run."""
-    from pad_design.simulation.drive import VectorDrive, tuned_controller
+    from pad_design.simulation.drive import Ramp, VectorDrive, tuned_controller
     from pad_design.simulation.integrate import simulate
     from pad_design.simulation.model import PadModel
     from pad_design.simulation.report import pullout_report
@@ -455,7 +455,7 @@ def _scenario_runs(
     model = PadModel(nominal, len(sets), motors=[s.motor for s in sets])
     res = simulate(
         model,
-        VectorDrive(ctrl, lambda t: ref * min(t / scenario.ramp_s, 1.0)),
+        VectorDrive(ctrl, Ramp(ref, 0.0, scenario.ramp_s)),
         scenario.duration_s,
         record_every=8,
         on_sample=None if progress is None else (lambda n, total: progress(n / total)),
@@ -470,6 +470,48 @@ def _scenario_runs(
     return passed, res.min_normal_force_n.copy(), reached
 
 
+#: motors per chunk of a study: enough to fill a batch, small enough to share out
+STUDY_CHUNK = 250
+
+
+@dataclass(frozen=True)
+class _StudyChunk:
+    """Motors of a study that run together: their linear checks, then each scenario
+    as one compiled batch."""
+
+    params: PadParams
+    sets: list
+    controller: object
+    speeds_hz: tuple
+    bandwidth_hz: float
+    scenarios: tuple
+
+    def run(self, progress: Callable[[float], None] | None = None):
+        """(linear checks (n, 5), per scenario (passed, F_N minimum, lever peak reached))."""
+        n = len(self.sets)
+        steps = n + len(self.scenarios) * max(n // 4, 1)  # a scenario costs ~ n/4 checks
+        lin = np.zeros((n, 5))
+        for i, s in enumerate(self.sets):
+            lin[i] = linear_checks(s, self.controller, self.speeds_hz)
+            if progress is not None and i % 10 == 0:
+                progress(n * (i + 1) / steps)
+        runs = []
+        for j, scenario in enumerate(self.scenarios):
+            base = n + j * max(n // 4, 1)
+
+            def tick(f, base=base):
+                if progress is not None:
+                    progress(n * (base + f * max(n // 4, 1)) / steps)
+
+            runs.append(_scenario_runs(self.params, self.sets, self.bandwidth_hz, scenario, tick))
+        return lin, runs
+
+
+def _run_study_chunk(task: _StudyChunk):
+    """A chunk on a worker (module level: what Dask pickles by reference)."""
+    return task.run()
+
+
 def robustness_study(
     params: PadParams,
     *,
@@ -481,6 +523,8 @@ def robustness_study(
     scenarios: Sequence[str] = tuple(s.name for s in SCENARIOS),
     speeds_hz: Sequence[float] | None = None,
     progress: Callable[[float], None] | None = None,
+    scheduler=None,
+    chunk_size: int = STUDY_CHUNK,
 ) -> RobustnessResult:
     """Run a tolerance study of ``samples`` motors around ``params`` (module docstring).
 
@@ -503,6 +547,12 @@ def robustness_study(
         Electric speeds of the linear verification (default the tuner's grid).
     progress
         ``fn(fraction)`` as the study advances.
+    scheduler
+        A dask.distributed scheduler (address, ``LocalCluster`` or ``Client``): the
+        chunks of ``chunk_size`` motors (their linear checks and scenario batches) run
+        on its workers. The result is the same to the bit as without it.
+    chunk_size
+        Motors per chunk (each chunk's scenarios run as one compiled batch).
 
     Returns
     -------
@@ -516,17 +566,42 @@ def robustness_study(
     for name in scenarios:
         if name not in known:
             raise InputError(f"scenario {name!r}: allowed {', '.join(known)}")
+    from pad_design.simulation.distribute import chunks, client_for, map_chunks
+
+    pieces = chunks(range(samples), chunk_size)  # the chunk size checked before any run
+    client = client_for(scheduler) if scheduler is not None else None
     x, sets = sample_motors(params, tolerances, samples, method=method, seed=seed)
     controller = tune(params, bandwidth_hz=bandwidth_hz).controller
     speeds = tuple(DEFAULT_SPEEDS_HZ if speeds_hz is None else speeds_hz)
-    steps = samples + len(scenarios) * max(samples // 4, 1)
-    done = 0
-    lin = np.zeros((samples, 5))
-    for i, s in enumerate(sets):
-        lin[i] = linear_checks(s, controller, speeds)
-        done += 1
-        if progress is not None and i % 10 == 0:
-            progress(done / steps)
+    tasks = [
+        _StudyChunk(params, [sets[i] for i in piece], controller, speeds, bandwidth_hz,
+                    tuple(known[n] for n in scenarios))
+        for piece in pieces
+    ]  # fmt: skip
+    try:
+        if client is None:
+            done = 0
+
+            def tick(motors_done: float) -> None:
+                if progress is not None:
+                    progress((done + motors_done) / samples)
+
+            outputs = []
+            for task in tasks:
+                outputs.append(task.run(tick))
+                done += len(task.sets)
+        else:
+            sizes = np.cumsum([0] + [len(t.sets) for t in tasks])
+            outputs = map_chunks(
+                _run_study_chunk,
+                tasks,
+                scheduler=client,
+                progress=None if progress is None else lambda n: progress(sizes[n] / samples),
+            )
+    finally:
+        if client is not None and client is not scheduler:
+            client.close()
+    lin = np.concatenate([o[0] for o in outputs])
     margins = {
         "pm_deg": lin[:, 0],
         "gm_db": lin[:, 1],
@@ -540,16 +615,9 @@ def robustness_study(
         "contact": margins["contact_margin_n"] >= 0.02,
     }
     reached = {}
-    for name in scenarios:
-        base = done
-
-        def tick(f, base=base):
-            if progress is not None:
-                progress((base + f * max(samples // 4, 1)) / steps)
-
-        ok, fn_min, peak = _scenario_runs(params, sets, bandwidth_hz, known[name], tick)
+    for j, name in enumerate(scenarios):
+        ok, fn_min, peak = (np.concatenate([o[1][j][r] for o in outputs]) for r in range(3))
         passed[name], margins[f"{name}_min_fn_n"], reached[name] = ok, fn_min, peak
-        done += max(samples // 4, 1)
     passed["all"] = np.logical_and.reduce([v for k, v in passed.items()])
     if progress is not None:
         progress(1.0)

@@ -344,7 +344,7 @@ def test_sigterm_during_a_run_leaves_no_temporary_file(tmp_path):
             "--frequencies",
             "20Hz,40Hz,60Hz,80Hz",
             "--duration",
-            "20s",
+            "300s",
             "--json",
             str(out),
         ],

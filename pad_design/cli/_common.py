@@ -154,6 +154,30 @@ def add_output_options(p: argparse.ArgumentParser, plot_help: str) -> None:
     p.add_argument("--quiet", action="store_true", help="print nothing; use the exit code")
 
 
+def add_scale_options(p: argparse.ArgumentParser) -> None:
+    """``--scheduler ADDRESS`` and ``--parquet FILE``: studies on a Dask cluster, streamed."""
+    p.add_argument(
+        "--scheduler",
+        metavar="ADDRESS",
+        help="run the chunks on a dask.distributed cluster (e.g. tcp://10.0.0.5:8786; "
+        "needs pad-design[distributed]); the results are the same as here",
+    )
+    p.add_argument(
+        "--parquet",
+        metavar="FILE",
+        help="write every row to a Parquet file (pandas.read_parquet), streamed chunk by chunk",
+    )
+
+
+def scheduler_client(args: argparse.Namespace):
+    """Connect to ``--scheduler`` now (before any work), or None; a clear error if not."""
+    if getattr(args, "scheduler", None) is None:
+        return None
+    from pad_design.simulation.distribute import client_for
+
+    return client_for(args.scheduler)
+
+
 def check_outputs(
     args: argparse.Namespace,
     *files: tuple[str, str | None],

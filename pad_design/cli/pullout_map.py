@@ -6,7 +6,7 @@ import argparse
 import math
 import sys
 
-from pad_design.cli._common import LOAD_HELP, add_common, add_output_options
+from pad_design.cli._common import LOAD_HELP, add_common, add_output_options, add_scale_options
 
 
 def register(sub: argparse._SubParsersAction) -> None:
@@ -35,6 +35,7 @@ def register(sub: argparse._SubParsersAction) -> None:
         help="also report each point's voltage cost (RMS V and I, reactive power) in the "
         "CSV/JSON (records every sample: more memory)",
     )
+    add_scale_options(p)
     add_output_options(p, "write delta_alpha.png and stall_map.png into DIR")
     p.set_defaults(run=run)
 
@@ -61,6 +62,7 @@ def run(args: argparse.Namespace) -> int:
         parse_load,
         progress_bar,
         say,
+        scheduler_client,
         write_csv,
         write_json,
     )
@@ -72,6 +74,7 @@ def run(args: argparse.Namespace) -> int:
     check_outputs(
         args,
         ("--csv", args.csv),
+        ("--parquet", args.parquet),
         inputs=(("--params", args.params),),
         plot_names=("delta_alpha.png", "stall_map.png"),
     )
@@ -106,18 +109,28 @@ def run(args: argparse.Namespace) -> int:
             ctrl_by_load[vd] = controller_for(params.replace(load=heavy), bw, vd)
         return ctrl_by_load[vd]
 
-    rows = pullout_map(
-        params,
-        volts,
-        freqs,
-        loads,
-        modes,
-        duration_s=duration,
-        controller=controller,
-        progress=progress_bar(args, "pullout-map"),
-        cost=args.cost,
-        on_start=lambda: announce_compile(args),
-    )
+    client = scheduler_client(args)  # connected before any work
+    try:
+        rows = pullout_map(
+            params,
+            volts,
+            freqs,
+            loads,
+            modes,
+            duration_s=duration,
+            controller=controller,
+            progress=progress_bar(args, "pullout-map"),
+            cost=args.cost,
+            on_start=lambda: announce_compile(args),
+            keep_traces=args.plot is not None,
+            parquet=args.parquet,
+            scheduler=client,
+        )
+    finally:
+        if client is not None:
+            client.close()
+    if args.parquet:
+        say(args, f"wrote {args.parquet}")
     say(
         args,
         f"{'mode':6} {'V (pk)':>7} {'f_e Hz':>7} {'load':28} {'min F_N mN':>10} "

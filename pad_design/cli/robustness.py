@@ -7,12 +7,14 @@ import math
 
 from pad_design.cli._common import (
     add_output_options,
+    add_scale_options,
     announce_compile,
     check_outputs,
     command_line,
     make_dir,
     progress_bar,
     say,
+    scheduler_client,
     write_csv,
     write_json,
     write_text,
@@ -59,6 +61,7 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--worst", default="5", help="how many worst motors to report (default 5)")
     p.add_argument("--worst-dir", metavar="DIR", help="write the worst motors as TOML files")
     p.add_argument("--csv", metavar="FILE", help="every motor's parameters, margins, verdicts")
+    add_scale_options(p)
     add_output_options(p, "write margins.png and sensitivities.png into DIR")
     p.set_defaults(run=run)
 
@@ -116,6 +119,7 @@ def run(args: argparse.Namespace) -> int:
     check_outputs(
         args,
         ("--csv", args.csv),
+        ("--parquet", args.parquet),
         inputs=(("--params", args.params),),
         plot_names=("margins.png", "sensitivities.png"),
     )
@@ -154,18 +158,24 @@ def run(args: argparse.Namespace) -> int:
         bandwidth = found.bandwidth_hz
         say(args, f"largest bandwidth with a yield ≥ {target:.1%}: {bandwidth:.3g} Hz")
     bar = progress_bar(args, "robustness")
-    if scenarios:
+    client = scheduler_client(args)  # connected before any work
+    if scenarios and client is None:
         announce_compile(args)
-    result = robustness_study(
-        params,
-        samples=samples,
-        tolerances=tolerances,
-        bandwidth_hz=bandwidth,
-        method=args.method,
-        seed=seed,
-        scenarios=scenarios,
-        progress=bar,
-    )
+    try:
+        result = robustness_study(
+            params,
+            samples=samples,
+            tolerances=tolerances,
+            bandwidth_hz=bandwidth,
+            method=args.method,
+            seed=seed,
+            scenarios=scenarios,
+            progress=bar,
+            scheduler=client,
+        )
+    finally:
+        if client is not None:
+            client.close()
     say(args, result.table())
     try:
         sens = result.sensitivities()
@@ -186,6 +196,13 @@ def run(args: argparse.Namespace) -> int:
         header, rows = result.rows()
         write_csv(args.csv, header, rows)
         say(args, f"wrote {args.csv}")
+    if args.parquet:
+        from pad_design.simulation.columnar import ParquetSink
+
+        header, rows = result.rows()
+        with ParquetSink(args.parquet) as sink:
+            sink.write([dict(zip(header, row, strict=True)) for row in rows])
+        say(args, f"wrote {args.parquet}")
     if args.json:
         write_json(
             args,

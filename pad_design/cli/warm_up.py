@@ -19,7 +19,8 @@ def register(sub: argparse._SubParsersAction) -> None:
 
 def run(args: argparse.Namespace) -> int:
     """Compile and say how long it took."""
-    from pad_design.simulation.kernel import is_compiled, warm_up
+    from pad_design.simulation.integrate import warm_up
+    from pad_design.simulation.kernel import is_compiled
 
     cached = is_compiled()
     seconds = warm_up()

@@ -20,6 +20,7 @@ __all__ = [
     "electric_angle_f32",
     "fault_f32",
     "measure_f32",
+    "select",
     "sincos_core_f32",
     "sincos_f32",
     "speed_law_f32",
@@ -58,7 +59,15 @@ _PI = F32(math.pi)
 # These functions are THE controller arithmetic. SpeedController's methods call them
 # with numpy; the simulator compiles these same functions with numba
 # (pad_design.simulation.kernel), and the firmware's C mirrors them operation for
-# operation. Arguments are float32/int64 arrays of shape (batch,) and float32 scalars.
+# operation. Arguments are float32/int64 arrays of shape (batch,) and float32 scalars,
+# or (compiled, one batch member at a time) scalars: hence casts by the scalar type
+# (``F32(x)``, which casts arrays too) rather than ``.astype``, and every choice through
+# :func:`select`, which the compiled build replaces by a scalar ``a if c else b``.
+
+
+def select(condition, if_true, if_false):
+    """Elementwise ``if_true`` where ``condition`` else ``if_false`` (``np.where``)."""
+    return np.where(condition, if_true, if_false)
 
 
 def count_delta(last_counts, counts, counter_bits, counter_modulus, direction):
@@ -72,7 +81,7 @@ def count_delta(last_counts, counts, counter_bits, counter_modulus, direction):
     raw = counts - last_counts
     if counter_modulus > 0:
         d = raw % counter_modulus
-        d = np.where(d >= (counter_modulus + 1) // 2, d - counter_modulus, d)
+        d = select(d >= (counter_modulus + 1) // 2, d - counter_modulus, d)
     else:
         half = np.int64(1) << np.int64(counter_bits - 1)
         d = ((raw + half) % (half + half)) - half
@@ -81,12 +90,12 @@ def count_delta(last_counts, counts, counter_bits, counter_modulus, direction):
 
 def measure_f32(delta: np.ndarray, speed_scale: np.float32):
     """Step 1b: Ω_meas = Δcounts · speed_scale (the increment is an int32)."""
-    return delta.astype(np.int32).astype(F32) * speed_scale
+    return F32(np.int32(delta)) * speed_scale
 
 
 def fault_f32(fault, delta, omega_ref, max_delta):
     """Step 1c: the latched fault: an implausible count jump or a non-finite reference."""
-    return fault | (np.abs(delta) > max_delta) | ~np.isfinite(omega_ref)
+    return fault | (np.abs(delta) > max_delta) | np.logical_not(np.isfinite(omega_ref))
 
 
 def vd_schedule_f32(delta, v_q, table, n_vq, speed_shift, vq_scale):
@@ -102,10 +111,10 @@ def vd_schedule_f32(delta, v_q, table, n_vq, speed_shift, vq_scale):
     a = np.abs(delta)
     node = np.int64(1) << np.int64(speed_shift)
     i_s = np.minimum(a >> np.int64(speed_shift), n_s - 2)
-    f_s = np.minimum((a - i_s * node).astype(F32) * (F32(1.0) / F32(node)), F32(1.0))
+    f_s = np.minimum(F32(a - i_s * node) * (F32(1.0) / F32(node)), F32(1.0))
     x = np.abs(v_q) * vq_scale
-    i_q = np.minimum(np.floor(x), F32(n_vq - 2)).astype(np.int64)
-    f_q = np.minimum(x - i_q.astype(F32), F32(1.0))
+    i_q = np.int64(np.minimum(np.floor(x), F32(n_vq - 2)))
+    f_q = np.minimum(x - F32(i_q), F32(1.0))
     base = i_s * n_vq + i_q
     t00, t01 = table[base], table[base + 1]
     t10, t11 = table[base + n_vq], table[base + n_vq + 1]
@@ -138,7 +147,7 @@ def electric_angle_f32(position, omega_meas, cpr, k, angle_scale, advance_s, ang
     position plus the alignment offset), any integer."""
     e_counts = ((position % cpr) * k) % cpr
     adv = np.minimum(np.maximum(omega_meas * advance_s, -_PI), _PI)
-    return (e_counts.astype(F32) * angle_scale + adv) + angle_offset
+    return (F32(e_counts) * angle_scale + adv) + angle_offset
 
 
 def step_f32(
@@ -179,15 +188,15 @@ def step_f32(
     """
     delta = count_delta(last_counts, counts, counter_bits, counter_modulus, direction)
     fault_new = fault_f32(fault, delta, omega_ref, max_delta)
-    delta = np.where(fault_new, 0, delta)
+    delta = select(fault_new, 0, delta)
     omega_meas = measure_f32(delta, speed_scale)
-    ref = np.where(fault_new, F32(0.0), omega_ref)
+    ref = select(fault_new, F32(0.0), omega_ref)
     v_q, integ_new = speed_law_f32(integ, omega_meas, ref, ki_ts, kp, vq_lim)
     if vd_speed_shift >= 0:
         vd_now = vd_schedule_f32(delta, v_q, vd_table, vd_n_vq, vd_speed_shift, vd_vq_scale)
     else:
-        vd_now = vd + np.zeros(delta.shape, F32)
-    integ_new = np.where(fault_new, integ, integ_new)
+        vd_now = vd  # a scalar set-point, or V_d per member
+    integ_new = select(fault_new, integ, integ_new)
     position_new = (position + delta) % cpr
     alpha = electric_angle_f32(
         position_new + offset, omega_meas, cpr, k, angle_scale, advance_s, angle_offset
@@ -197,9 +206,9 @@ def step_f32(
     v_y = s * vd_now + c * v_q
     zero = F32(0.0)
     return (
-        np.where(fault_new, zero, np.minimum(np.maximum(v_x, -v_lim), v_lim)),
-        np.where(fault_new, zero, np.minimum(np.maximum(v_y, -v_lim), v_lim)),
-        np.where(fault_new, zero, v_q),
+        select(fault_new, zero, np.minimum(np.maximum(v_x, -v_lim), v_lim)),
+        select(fault_new, zero, np.minimum(np.maximum(v_y, -v_lim), v_lim)),
+        select(fault_new, zero, v_q),
         integ_new,
         position_new,
         fault_new,
@@ -222,9 +231,9 @@ def sincos_core_f32(x: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     z = r * r
     s = ((_S3 * z + _S2) * z + _S1) * z * r + r
     c = ((_C3 * z + _C2) * z + _C1) * z * z - _HALF * z + _ONE
-    q = n.astype(np.int64)
+    q = np.int64(n)
     # quadrant q: (sin, cos) = (s, c), (c, −s), (−s, −c), (−c, s); negation is exact
     odd = (q & 1) == 1
-    s1, c1 = np.where(odd, c, s), np.where(odd, -s, c)
+    s1, c1 = select(odd, c, s), select(odd, -s, c)
     upper = (q & 2) == 2
-    return np.where(upper, -s1, s1), np.where(upper, -c1, c1)
+    return select(upper, -s1, s1), select(upper, -c1, c1)

@@ -276,6 +276,12 @@ class SpeedController:
         )
 
     @cached_property
+    def vd_override_constants(self) -> tuple:
+        """:attr:`step_constants` for a V_d given with each step (its slot, index 4, is then
+        replaced by the value): the schedule's table is left out."""
+        return (*self.step_constants[:-4], *_NO_SCHEDULE)
+
+    @cached_property
     def schedule_constants(self) -> tuple:
         """The V_d schedule's arguments of :func:`~.float_step.step_f32` (table, V_q nodes,
         speed shift, V_q scale); the shift is −1 without a schedule."""
@@ -365,7 +371,7 @@ class SpeedController:
         constants = self.step_constants
         if vd_v is not None:  # a V_d per member and sample instead of the set-point
             vd = np.ascontiguousarray(np.broadcast_to(np.asarray(vd_v, F32), counts.shape))
-            constants = (*constants[:4], vd, *constants[5:-4], *_NO_SCHEDULE)  # not the table
+            constants = (*constants[:4], vd, *self.vd_override_constants[5:])
         v_x, v_y, v_q, state.integrator_v, state.position, state.fault = impl(
             state.integrator_v,
             state.last_counts,

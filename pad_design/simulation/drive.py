@@ -26,12 +26,16 @@ from pad_design.errors import InputError
 __all__ = [
     "AlignmentDrive",
     "DriveSample",
+    "KernelPlan",
     "OpenLoopDrive",
+    "Ramp",
+    "Step",
     "VectorDrive",
     "VoltageDrive",
     "VqDrive",
     "frequency_ramp",
     "frequency_step",
+    "tabulate",
     "tuned_controller",
 ]
 
@@ -46,22 +50,184 @@ def _evaluate(schedule: Schedule, t_s: float, batch: int) -> np.ndarray:
     return np.broadcast_to(np.asarray(value, float), (batch,))
 
 
+class Step:
+    """A value ``before`` until ``t_step_s``, then ``value`` (callable ``fn(t_s)``).
+
+    Tabulated exactly for the compiled loop (:meth:`tabulate`); see :func:`frequency_step`.
+    """
+
+    def __init__(self, value: float | np.ndarray, t_step_s: float, before: float = 0.0) -> None:
+        self.value = np.asarray(value, float)
+        self.t_step_s = float(t_step_s)
+        self.before = float(before)
+
+    def __call__(self, t_s: float) -> np.ndarray:
+        return self.value if t_s >= self.t_step_s else np.full_like(self.value, self.before)
+
+    def tabulate(self, ts_s: float, n_total: int, batch: int) -> tuple[np.ndarray, np.ndarray]:
+        """(table, scale) of the values at t = n·T_s (see :func:`tabulate`)."""
+        if self.before != 0.0:  # before + (value − before)·1 is not value to the bit
+            return _tabulate_calls(self, ts_s, n_total, batch)
+        after = np.array([n * ts_s >= self.t_step_s for n in range(n_total)], float)
+        return after[:, None], _per_member(self.value, batch)
+
+
+class Ramp:
+    """A value ramped linearly from 0 at ``t_start_s`` to ``value`` at ``t_end_s``, then held
+    (callable ``fn(t_s)``). Tabulated exactly for the compiled loop (:meth:`tabulate`)."""
+
+    def __init__(self, value: float | np.ndarray, t_start_s: float, t_end_s: float) -> None:
+        if not t_end_s > t_start_s:
+            raise InputError(f"ramp end {t_end_s:g} s must be after its start {t_start_s:g} s")
+        self.value = np.asarray(value, float)
+        self.t_start_s, self.t_end_s = float(t_start_s), float(t_end_s)
+
+    def _factor(self, t_s: float) -> float:
+        return min(max((t_s - self.t_start_s) / (self.t_end_s - self.t_start_s), 0.0), 1.0)
+
+    def __call__(self, t_s: float) -> np.ndarray:
+        return self.value * self._factor(t_s)
+
+    def tabulate(self, ts_s: float, n_total: int, batch: int) -> tuple[np.ndarray, np.ndarray]:
+        """(table, scale) of the values at t = n·T_s (see :func:`tabulate`)."""
+        factor = np.array([self._factor(n * ts_s) for n in range(n_total)])
+        return factor[:, None], _per_member(self.value, batch)
+
+
 def frequency_step(
     f_hz: float | np.ndarray, t_step_s: float, f0_hz: float = 0.0
 ) -> Callable[[float], np.ndarray]:
     """Electric frequency f0 until ``t_step_s``, then ``f_hz`` (the paper's Fig. 4 test)."""
-    f = np.asarray(f_hz, float)
-    return lambda t: f if t >= t_step_s else np.full_like(f, f0_hz)
+    return Step(f_hz, t_step_s, f0_hz)
 
 
 def frequency_ramp(
     f_hz: float | np.ndarray, t_start_s: float, t_end_s: float
 ) -> Callable[[float], np.ndarray]:
     """Electric frequency ramped linearly from 0 at ``t_start_s`` to ``f_hz`` at ``t_end_s``."""
-    if not t_end_s > t_start_s:
-        raise InputError(f"ramp end {t_end_s:g} s must be after its start {t_start_s:g} s")
-    f = np.asarray(f_hz, float)
-    return lambda t: f * min(max((t - t_start_s) / (t_end_s - t_start_s), 0.0), 1.0)
+    return Ramp(f_hz, t_start_s, t_end_s)
+
+
+def _per_member(value: float | np.ndarray, batch: int) -> np.ndarray:
+    return np.ascontiguousarray(np.broadcast_to(np.asarray(value, float), (batch,)))
+
+
+#: a schedule tabulated sample by sample may take at most this much memory
+MAX_TABLE_BYTES = 2**30
+
+
+def _tabulate_calls(schedule, ts_s: float, n_total: int, batch: int):
+    rows = [np.asarray(schedule(n * ts_s), float) for n in range(n_total)]
+    if all(r.ndim == 0 for r in rows):
+        return np.array(rows, float)[:, None], np.ones(batch)
+    if n_total * batch * 8 > MAX_TABLE_BYTES:
+        return None
+    return np.array([np.broadcast_to(r, (batch,)) for r in rows]), np.ones(batch)
+
+
+def tabulate(
+    schedule: Schedule, ts_s: float, n_total: int, batch: int
+) -> tuple[np.ndarray, np.ndarray] | None:
+    """A schedule's values at the samples t = n·T_s, n < ``n_total``, for the compiled loop.
+
+    Returns ``(table, scale)``: the value of member b at sample n is
+    ``scale[b] · table[min(n, rows − 1), b if the table has a column per member else 0]``,
+    equal to the bit to what the schedule returns. Constants take one row, :class:`Ramp`
+    and :class:`Step` one column; another callable is called once per sample (None when
+    that table would exceed ``MAX_TABLE_BYTES``: the run then steps in Python).
+    """
+    if hasattr(schedule, "tabulate"):
+        return schedule.tabulate(ts_s, n_total, batch)
+    if callable(schedule):
+        return _tabulate_calls(schedule, ts_s, n_total, batch)
+    value = np.asarray(schedule, float)
+    if value.ndim == 0:
+        return value.reshape(1, 1), np.ones(batch)
+    return _per_member(value, batch)[None, :].copy(), np.ones(batch)
+
+
+@dataclass
+class KernelPlan:
+    """A started drive in the terms of the compiled whole-trajectory loop
+    (:func:`pad_design.simulation.kernel.run_periods_parallel`); layout in
+    :mod:`pad_design.simulation.layout` (``DRIVE_*``, ``D_*``, ``CS_*``, ``Q_*``)."""
+
+    kind: int
+    constants: np.ndarray
+    step_constants: tuple
+    vd_step_constants: tuple
+    cstate: np.ndarray
+    integrator: np.ndarray
+    fault: np.ndarray
+    schedules: tuple
+    queue: np.ndarray
+    psi: np.ndarray
+
+    def write_back(self, drive, psi: np.ndarray) -> None:
+        """Leave ``drive`` as the per-period loop leaves it: the controller's state (or
+        the generator's phase ``psi``) at the end of the run."""
+        from pad_design.simulation import layout as lay
+
+        state = getattr(drive, "state", None)
+        if self.kind == lay.DRIVE_VECTOR and state is not None:
+            state.integrator_v, state.fault = self.integrator.copy(), self.fault.copy()
+            state.last_counts = self.cstate[lay.CS_LAST].copy()
+            state.position = self.cstate[lay.CS_POSITION].copy()
+        elif self.kind == lay.DRIVE_OPEN:
+            drive.psi = psi.copy()
+
+
+_UNUSED = (np.zeros((1, 1)), np.zeros(1))
+#: step constants of the types a controller's have, for drives without one (the compiled
+#: loop is typed once for every drive kind)
+_NO_STEP = (
+    *[np.float32(0.0)] * 9,
+    1,
+    1,
+    32,
+    0,
+    1,
+    1,
+    np.zeros(4, np.float32),
+    2,
+    -1,
+    np.float32(0.0),
+)
+
+
+def _plan(kind, batch, schedules, queue=(), *, v_limit=math.inf, vq_limit=math.inf,
+          cpr_over_2pi=0.0, two_pi_ts=0.0, use_vd=False, use_vq=False,
+          controller=None, state=None, zero=0, psi=None):  # fmt: skip
+    from pad_design.simulation import layout as lay
+
+    if any(s is None for s in schedules):
+        return None
+    dc = np.zeros(lay.D_COUNT)
+    dc[lay.D_CPR_OVER_2PI], dc[lay.D_V_LIMIT] = cpr_over_2pi, v_limit  # D_K: the model's
+    dc[lay.D_VQ_LIMIT], dc[lay.D_TWO_PI_TS] = vq_limit, two_pi_ts
+    dc[lay.D_USE_VD], dc[lay.D_USE_VQ] = float(use_vd), float(use_vq)
+    cstate = np.zeros((lay.CS_COUNT, batch), np.int64)
+    if state is not None:
+        cstate[lay.CS_LAST], cstate[lay.CS_POSITION] = state.last_counts, state.position
+        cstate[lay.CS_OFFSET] = state.offset
+        cstate[lay.CS_ZERO] = zero
+        cstate[lay.CS_DIRECTION] = controller.encoder_direction
+        sc, sc_vd = controller.step_constants, controller.vd_override_constants
+        integ, fault = state.integrator_v.copy(), state.fault.copy()
+    else:
+        sc = sc_vd = _NO_STEP
+        integ, fault = np.zeros(batch, np.float32), np.zeros(batch, bool)
+    q = np.zeros((lay.Q_COUNT, len(queue), batch))
+    for j, held in enumerate(queue):
+        q[lay.Q_V_X, j], q[lay.Q_V_Y, j], q[lay.Q_ANGLE, j] = held.v_x, held.v_y, held.angle_rad
+        q[lay.Q_LIMIT, j], q[lay.Q_V_Q, j] = held.in_limit, held.v_q_cmd
+    tables = []
+    for s in (*schedules, *([_UNUSED] * (3 - len(schedules)))):
+        tables += [np.ascontiguousarray(s[0], float), np.ascontiguousarray(s[1], float)]
+    return KernelPlan(
+        kind, dc, sc, sc_vd, cstate, integ, fault, tuple(tables), q,
+        np.zeros(batch) if psi is None else np.asarray(psi, float).copy(),
+    )  # fmt: skip
 
 
 @dataclass
@@ -205,6 +371,27 @@ class VectorDrive:
         self.queue.append(out)
         return self.queue.popleft()
 
+    def plan(self, n_total: int) -> KernelPlan | None:
+        """This started drive for the compiled loop over ``n_total`` samples (None: it steps
+        in Python, as with ``output_updates`` > 1)."""
+        from pad_design.simulation import layout as lay
+
+        ctl = self.controller
+        if ctl.output_updates > 1:
+            return None
+        b = self.batch
+        scheds = [tabulate(self.speed_ref, self.ts_s, n_total, b)]
+        scheds.append(_UNUSED if self.vd_v is None else tabulate(self.vd_v, self.ts_s, n_total, b))
+        vq = getattr(self, "vq_v", None)
+        scheds.append(_UNUSED if vq is None else tabulate(vq, self.ts_s, n_total, b))
+        c = ctl.constants
+        return _plan(
+            lay.DRIVE_VECTOR, b, scheds, self.queue, v_limit=float(c["v_limit"]),
+            vq_limit=float(c["vq_limit"]), cpr_over_2pi=self.cpr / (2 * math.pi),
+            use_vd=self.vd_v is not None, use_vq=vq is not None, controller=ctl,
+            state=self.state, zero=self.encoder_zero_counts,
+        )  # fmt: skip
+
 
 class VqDrive(VectorDrive):
     """Vector drive with the speed loop opened: V_d and a commanded V_q imposed at the rotor angle.
@@ -335,6 +522,17 @@ class OpenLoopDrive:
         self.psi += 2 * math.pi * self.ts_s * _evaluate(self.frequency, t_s, self.batch)
         return DriveSample(v_x, v_y, psi, in_limit, np.full(self.batch, np.nan))
 
+    def plan(self, n_total: int) -> KernelPlan:
+        """This started drive for the compiled loop over ``n_total`` samples."""
+        from pad_design.simulation import layout as lay
+
+        b = self.batch
+        return _plan(
+            lay.DRIVE_OPEN, b,
+            [tabulate(self.frequency, self.ts_s, n_total, b), tabulate(self.amp, self.ts_s, 1, b)],
+            v_limit=self.v_limit_v, two_pi_ts=2 * math.pi * self.ts_s, psi=self.psi,
+        )  # fmt: skip
+
 
 class VoltageDrive:
     """Apply given stationary-frame voltages V_x(t), V_y(t), sampled and held (no feedback).
@@ -374,6 +572,17 @@ class VoltageDrive:
         v_y = np.clip(_evaluate(self.v_y_v, t_s, self.batch), -self.v_limit_v, self.v_limit_v)
         in_limit = (np.abs(v_x) >= self.v_limit_v) | (np.abs(v_y) >= self.v_limit_v)
         return DriveSample(v_x, v_y, np.arctan2(v_y, v_x), in_limit, np.full(self.batch, np.nan))
+
+    def plan(self, n_total: int) -> KernelPlan:
+        """This started drive for the compiled loop over ``n_total`` samples."""
+        from pad_design.simulation import layout as lay
+
+        b = self.batch
+        return _plan(
+            lay.DRIVE_VOLTAGE, b,
+            [tabulate(v, self.ts_s, n_total, b) for v in (self.v_x_v, self.v_y_v)],
+            v_limit=self.v_limit_v,
+        )  # fmt: skip
 
 
 class AlignmentDrive:

@@ -26,7 +26,7 @@ from pad_design.simulation import kernel as _kernel
 from pad_design.simulation import layout
 from pad_design.units import as_real
 
-__all__ = ["PeriodStepper", "SimulationResult", "simulate"]
+__all__ = ["PeriodStepper", "SimulationResult", "simulate", "warm_up"]
 
 #: recorded channels: ``f_n`` is the minimum over each period and ``f_n_mean`` its mean (N);
 #: ``rel_angle`` the free ring's angle relative to kθ at the period's start (0 engaged)
@@ -189,6 +189,41 @@ def _check_finite(x: np.ndarray, n: int, ts: float, substeps: int) -> None:
         )
 
 
+#: with a progress callback, the compiled loop returns to Python this many times per run
+PROGRESS_CHUNKS = 20
+#: and at least every this many member-substeps (about a second on one core), so that a
+#: signal (Ctrl-C, SIGTERM) is handled within about a second whatever the run's length
+MAX_SUBSTEPS_PER_CALL = 2_000_000
+
+
+def _run_compiled(model, drive, plan, stepper, x, n_total, ts, record_every, recorded, on_sample):
+    """Run every period in the compiled loop (in chunks of periods when ``on_sample`` wants
+    progress); returns (Δα min, Δα max, periods in the limit) per member."""
+    batch = model.batch
+    plan.constants[layout.D_K] = model.k  # Δα = (angle of the voltage) − kθ, the model's k
+    envelope = np.empty((layout.E_COUNT, batch))
+    envelope[layout.E_DA_MIN], envelope[layout.E_DA_MAX] = np.inf, -np.inf
+    envelope[layout.E_PSI] = plan.psi
+    limit_steps = np.zeros(batch, np.int64)
+    run = _kernel.run_periods_parallel if batch > 1 else _kernel.run_periods_serial
+    chunk = n_total if on_sample is None else -(-n_total // PROGRESS_CHUNKS)
+    chunk = max(min(chunk, MAX_SUBSTEPS_PER_CALL // (batch * stepper.substeps)), 1)
+    for n0 in range(0, n_total, chunk):
+        n1 = min(n0 + chunk, n_total)
+        run(
+            model.kind, n0, n1, x, stepper.substeps, ts / stepper.substeps, model.p, model.pm,
+            stepper.mode, stepper.work, stepper.summary, stepper.counts, stepper.period,
+            plan.kind, plan.constants, plan.step_constants, plan.vd_step_constants,
+            plan.cstate, plan.integrator, plan.fault, plan.schedules, plan.queue, recorded,
+            envelope, limit_steps, record_every,
+        )  # fmt: skip
+        _check_finite(x, n1 - 1, ts, stepper.substeps)
+        if on_sample is not None:
+            on_sample(n1, n_total)
+    plan.write_back(drive, envelope[layout.E_PSI])
+    return envelope[layout.E_DA_MIN], envelope[layout.E_DA_MAX], limit_steps
+
+
 def simulate(
     model,
     drive,
@@ -271,11 +306,17 @@ def simulate(
             f"{record_bytes / 2**30:.3g} GiB (limit {MAX_RECORD_BYTES / 2**30:g} GiB); "
             "shorten the run or record less often"
         )
-    ch = {name: np.empty((n_rec, batch)) for name in CHANNELS}
+    recorded = np.empty((len(CHANNELS), n_rec, batch))
+    ch = dict(zip(CHANNELS, recorded, strict=True))
     if on_start is not None:
         on_start()
+    plan = drive.plan(n_total) if hasattr(drive, "plan") and model.torque_fn is None else None
+    if plan is not None:  # the whole run in compiled code
+        da_min, da_max, limit_steps = _run_compiled(
+            model, drive, plan, stepper, x, n_total, ts, record_every, recorded, on_sample
+        )
     vector = drive.mode == "vector"
-    for n in range(n_total):
+    for n in range(n_total if plan is None else 0):
         t = n * ts
         model.sample_user_torque(t, x)
         theta = x[4]
@@ -342,3 +383,27 @@ def simulate(
         final_state=x.copy(),
         omega_ref_rad_s=omega_ref,
     )
+
+
+def warm_up() -> float:
+    """Compile (or load from the cache) every kernel, the whole-trajectory loop included;
+    return the seconds it took (:func:`pad_design.simulation.kernel.warm_up`, then a
+    two-period run of each drive kind on one member and on two)."""
+    import time
+
+    from pad_design.controller import SpeedController
+    from pad_design.params import preset
+    from pad_design.simulation.drive import OpenLoopDrive, VectorDrive
+    from pad_design.simulation.model import PadModel
+
+    t0 = time.perf_counter()
+    _kernel.warm_up()
+    params = preset()
+    ctl = SpeedController.from_params(params)
+    for batch in (1, 2):  # the serial and the parallel build
+        for drive in (
+            VectorDrive(ctl, 1.0),
+            OpenLoopDrive(10.0, 1.0, ctl.ts_s, params.motor.gear_ratio),
+        ):
+            simulate(PadModel(params, batch), drive, 2 * ctl.ts_s)
+    return time.perf_counter() - t0

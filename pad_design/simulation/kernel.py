@@ -46,6 +46,23 @@ from pad_design.simulation.layout import (
     C_COUNT,
     C_LOSSES,
     C_NET_TEETH,
+    CS_DIRECTION,
+    CS_LAST,
+    CS_OFFSET,
+    CS_POSITION,
+    CS_ZERO,
+    D_CPR_OVER_2PI,
+    D_K,
+    D_TWO_PI_TS,
+    D_USE_VD,
+    D_USE_VQ,
+    D_V_LIMIT,
+    D_VQ_LIMIT,
+    DRIVE_OPEN,
+    DRIVE_VECTOR,
+    E_DA_MAX,
+    E_DA_MIN,
+    E_PSI,
     KIND_FLEX,
     KIND_RIGID,
     M_B_VISC,
@@ -71,6 +88,11 @@ from pad_design.simulation.layout import (
     P_RHO,
     P_TE_AMP,
     P_TE_PHASE,
+    Q_ANGLE,
+    Q_LIMIT,
+    Q_V_Q,
+    Q_V_X,
+    Q_V_Y,
     R_COUNT,
     R_FN_MEAN,
     R_FN_MIN,
@@ -132,6 +154,13 @@ def _jit(fn, **options):
 
 _CACHE_DIR = _cache_dir()
 
+
+def _inline(fn):
+    """:func:`_jit` inlined into its callers (numba IR inlining): the hot per-stage calls
+    would otherwise pay for their array arguments' reference counts at every call."""
+    return _jit(fn, inline="always")
+
+
 # the generated equations and the load model, compiled as they are (no copy)
 _ring_acceleration = _jit(eq.ring_acceleration)
 _engaged_shaft_acceleration = _jit(eq.engaged_shaft_acceleration)
@@ -149,7 +178,7 @@ _LoadRecord = namedtuple(
 _wrap = _jit(wrap_angle)
 
 
-@_jit
+@_inline
 def _shaft_torques(p, pm, b, theta, omega):
     """(load torque, loss torque) on the shaft of member b, N·m."""
     rec = _LoadRecord(
@@ -160,13 +189,13 @@ def _shaft_torques(p, pm, b, theta, omega):
     return t_load, t_loss
 
 
-@_jit
+@_inline
 def _gear_angle(p, theta):
     """(α, κ, κ') of the mesh at shaft angle θ: :func:`pad_design.model.gear_angle`."""
     return _gear_angle_of(theta, p[P_K], p[P_TE_AMP], p[P_TE_PHASE])
 
 
-@_jit
+@_inline
 def _engaged(p, pm, b, x, v_x, v_y, out):
     """dx/dt of an engaged member (rigid model (13), mesh α = A(θ)); returns (F_N, F_t).
 
@@ -201,7 +230,7 @@ def _engaged(p, pm, b, x, v_x, v_y, out):
     return f_n, lam / rho
 
 
-@_jit
+@_inline
 def _free(p, pm, b, x, v_x, v_y, out):
     """dx/dt of a member out of contact: the free ring (3) and the shaft with its load."""
     omega = x[5]
@@ -234,7 +263,7 @@ def _free(p, pm, b, x, v_x, v_y, out):
         out[8] = p[P_D_X] * x[2] ** 2 + p[P_D_Y] * x[3] ** 2 - t_loss * omega
 
 
-@_jit
+@_inline
 def _deriv(engaged, p, pm, b, x, v_x, v_y, out):
     """dx/dt of member b in its mode; returns (F_N, F_t) (zero out of contact)."""
     if engaged:
@@ -243,7 +272,7 @@ def _deriv(engaged, p, pm, b, x, v_x, v_y, out):
     return 0.0, 0.0
 
 
-@_jit
+@_inline
 def _project(p, x):
     """Put the ring of an engaged state on its orbit: u = ρ(cos α, sin α), u̇ = ρκΩ(−sin, cos)."""
     rho = p[P_RHO]
@@ -254,7 +283,7 @@ def _project(p, x):
     x[2], x[3] = -rho * w * s, rho * w * c
 
 
-@_jit
+@_inline
 def _rk4(engaged, p, pm, b, x, v_x, v_y, h, w, xn, reuse=False, f_n=0.0, f_t=0.0):
     """One RK4 step of size h from ``x`` into ``xn`` in one mode; returns (F_N, F_t) at x.
 
@@ -285,7 +314,7 @@ def _rk4(engaged, p, pm, b, x, v_x, v_y, h, w, xn, reuse=False, f_n=0.0, f_t=0.0
     return f_n, f_t
 
 
-@_jit
+@_inline
 def _margin(p, f_n, f_t):
     """Engagement margin (N): the unilateral radial constraint holds while F_N ≥ 0.
 
@@ -393,6 +422,40 @@ def _substep(switching, p, pm, b, engaged, xb, vx, vy, h, w, summary, counts, re
     return False, 0.0, False, 0.0, 0.0
 
 
+@_jit
+def _advance_member(switching, pb, pm, b, w, substeps, h, vx, vy, engaged, summary, counts, rec):
+    """RK4 over one control period for member b, its state in ``w[0]`` (updated in place).
+
+    Returns whether it is engaged at the end; ``rec`` (rows ``R_*``) receives the period's
+    F_N minimum and trapezoidal mean (0 while free), and the relative angle and ring
+    radius at its start.
+    """
+    xb, xn = w[0], w[5]
+    n_state = xb.shape[0]
+    rec[R_REL_ANGLE, b] = 0.0 if engaged else summary[S_REL_ANGLE, b]
+    rec[R_RADIUS, b] = math.hypot(xb[0], xb[1])
+    fn_min = math.inf
+    fn_sum = 0.0
+    reuse, f_r, t_r = False, 0.0, 0.0
+    for s in range(substeps):
+        engaged, f_n0, reuse, f_r, t_r = _substep(
+            switching, pb, pm, b, engaged, xb, vx, vy, h, w, summary, counts, reuse, f_r, t_r
+        )
+        fn_sum += 0.5 * f_n0 if s == 0 else f_n0
+        fn_min = min(fn_min, f_n0)
+        for i in range(n_state):
+            xb[i] = xn[i]
+    if engaged and not reuse:
+        f_r = _deriv(True, pb, pm, b, xb, vx, vy, w[7])[0]
+    # switching, a negative multiplier means the ring leaves at once: no contact force
+    f_end = (max(f_r, 0.0) if switching else f_r) if engaged else 0.0
+    fn_min = min(fn_min, f_end)
+    rec[R_FN_MIN, b] = fn_min
+    rec[R_FN_MEAN, b] = (fn_sum + 0.5 * f_end) / substeps
+    summary[S_MIN_FN, b] = min(summary[S_MIN_FN, b], fn_min)
+    return engaged
+
+
 def _advance_period(kind, x, v_x, v_y, h, substeps, p, pm, mode, work, summary, counts, rec):
     """RK4 over one control period for every member (``substeps`` steps of ``h``).
 
@@ -405,37 +468,145 @@ def _advance_period(kind, x, v_x, v_y, h, substeps, p, pm, mode, work, summary, 
     n_state, batch = x.shape
     switching = kind == KIND_FLEX and p[0, P_ENABLED] != 0.0
     for b in numba.prange(batch):
-        pb = p[b]  # this member's constants (a row: per-member motors in one batch)
         w = work[b]
-        xb, xn = w[0], w[5]
+        xb = w[0]
         for i in range(n_state):
             xb[i] = x[i, b]
-        vx, vy = v_x[b], v_y[b]
-        engaged = mode[b] == 1
-        rec[R_REL_ANGLE, b] = 0.0 if engaged else summary[S_REL_ANGLE, b]
-        rec[R_RADIUS, b] = math.hypot(xb[0], xb[1])
-        fn_min = math.inf
-        fn_sum = 0.0
-        reuse, f_r, t_r = False, 0.0, 0.0
-        for s in range(substeps):
-            engaged, f_n0, reuse, f_r, t_r = _substep(
-                switching, pb, pm, b, engaged, xb, vx, vy, h, w, summary, counts, reuse, f_r, t_r
-            )
-            fn_sum += 0.5 * f_n0 if s == 0 else f_n0
-            fn_min = min(fn_min, f_n0)
-            for i in range(n_state):
-                xb[i] = xn[i]
-        if engaged and not reuse:
-            f_r = _deriv(True, pb, pm, b, xb, vx, vy, w[7])[0]
-        # switching, a negative multiplier means the ring leaves at once: no contact force
-        f_end = (max(f_r, 0.0) if switching else f_r) if engaged else 0.0
-        fn_min = min(fn_min, f_end)
-        rec[R_FN_MIN, b] = fn_min
-        rec[R_FN_MEAN, b] = (fn_sum + 0.5 * f_end) / substeps
-        summary[S_MIN_FN, b] = min(summary[S_MIN_FN, b], fn_min)
+        engaged = _advance_member(
+            switching, p[b], pm, b, w, substeps, h, v_x[b], v_y[b], mode[b] == 1,
+            summary, counts, rec,
+        )  # fmt: skip
         mode[b] = 1 if engaged else 0
         for i in range(n_state):
             x[i, b] = xb[i]
+
+
+# ---- the whole trajectory: drive, controller step, RK4 and recording in one call ----------
+
+
+@_inline
+def _schedule(table, scale, n, b):
+    """A tabulated schedule at sample n for member b: ``scale[b] · table[n or last, b or 0]``."""
+    row = min(n, table.shape[0] - 1)
+    col = np.int64(b) if table.shape[1] > 1 else np.int64(0)  # (a prange index is unsigned)
+    return scale[b] * table[row, col]
+
+
+@_jit
+def _clip(v, lim):
+    """``np.clip(v, −lim, lim)``."""
+    return min(max(v, -lim), lim)
+
+
+@_inline
+def _step_one(b, integ, cstate, fault, counts, omega_ref, vd, c):
+    """:data:`step_member` for member b on the trajectory's state arrays; returns
+    (V_x, V_y, V_q) and updates the integrator, position and fault in place."""
+    v_x, v_y, v_q, integ[b], cstate[CS_POSITION, b], fault[b] = step_member(
+        integ[b], cstate[CS_LAST, b], cstate[CS_POSITION, b], cstate[CS_OFFSET, b], fault[b],
+        counts, omega_ref, c[0], c[1], c[2], c[3], vd, c[5], c[6], c[7], c[8], c[9], c[10],
+        c[11], c[12], c[13], c[14], c[15], c[16], c[17], c[18],
+    )  # fmt: skip
+    return v_x, v_y, v_q
+
+
+@_jit
+def _member_trajectory(
+    b, n0, n1, switching, pb, pm, w, substeps, h, mode, summary, counts, rec,
+    drive_kind, dc, sc, sc_vd, cstate, integ, fault, t0, s0, t1, s1, t2, s2, queue, channels,
+    envelope, limit_steps, record_every,
+):  # fmt: skip
+    """Periods n0 … n1 − 1 of member b: its drive's sample, the held voltage over the
+    period by RK4, the recorded channels (rows in the order of ``integrate.CHANNELS``)."""
+    k_gear, ts_cpr, v_lim, two_pi_ts = dc[D_K], dc[D_CPR_OVER_2PI], dc[D_V_LIMIT], dc[D_TWO_PI_TS]
+    delay = queue.shape[1]
+    sched = (t0, s0, t1, s1, t2, s2)
+    engaged = mode[b] == 1
+    for n in range(n0, n1):
+        theta, omega = w[0][4], w[0][5]
+        if drive_kind == DRIVE_VECTOR:
+            ref = np.float32(_schedule(sched[0], sched[1], n, b))
+            if dc[D_USE_VQ] != 0.0:  # VqDrive: the integrator holds the commanded V_q
+                integ[b] = np.float32(_schedule(sched[4], sched[5], n, b))
+            c_now = (
+                np.int64(math.floor(theta * ts_cpr)) * cstate[CS_DIRECTION, b] + cstate[CS_ZERO, b]
+            )
+            if dc[D_USE_VD] != 0.0:  # V_d per member and sample, not the set-point/schedule
+                vd = np.float32(_schedule(sched[2], sched[3], n, b))
+                out = _step_one(b, integ, cstate, fault, c_now, ref, vd, sc_vd)
+            else:
+                out = _step_one(b, integ, cstate, fault, c_now, ref, sc[4], sc)
+            v_x32, v_y32, v_q32 = out
+            cstate[CS_LAST, b] = c_now
+            limited = abs(v_q32) >= dc[D_VQ_LIMIT] or abs(v_x32) >= v_lim or abs(v_y32) >= v_lim
+            v_x, v_y, v_q = np.float64(v_x32), np.float64(v_y32), np.float64(v_q32)
+            angle = math.atan2(v_y, v_x)
+        elif drive_kind == DRIVE_OPEN:
+            psi = envelope[E_PSI, b]
+            amp = _schedule(sched[2], sched[3], n, b)
+            v_x, v_y = amp * math.cos(psi), amp * math.sin(psi)
+            limited = abs(v_x) > v_lim or abs(v_y) > v_lim
+            v_x, v_y = _clip(v_x, v_lim), _clip(v_y, v_lim)
+            envelope[E_PSI, b] = psi + two_pi_ts * _schedule(sched[0], sched[1], n, b)
+            angle, v_q = psi, math.nan
+        else:  # DRIVE_VOLTAGE
+            v_x = _clip(_schedule(sched[0], sched[1], n, b), v_lim)
+            v_y = _clip(_schedule(sched[2], sched[3], n, b), v_lim)
+            limited = abs(v_x) >= v_lim or abs(v_y) >= v_lim
+            angle, v_q = math.atan2(v_y, v_x), math.nan
+        if delay > 0:  # the output computed now is applied `delay` periods later
+            slot = n % delay
+            out_x, out_y = queue[Q_V_X, slot, b], queue[Q_V_Y, slot, b]
+            out_a, out_l, out_q = (
+                queue[Q_ANGLE, slot, b],
+                queue[Q_LIMIT, slot, b] != 0.0,
+                queue[Q_V_Q, slot, b],
+            )
+            queue[Q_V_X, slot, b], queue[Q_V_Y, slot, b], queue[Q_ANGLE, slot, b] = v_x, v_y, angle
+            queue[Q_LIMIT, slot, b], queue[Q_V_Q, slot, b] = 1.0 if limited else 0.0, v_q
+        else:
+            out_x, out_y, out_a, out_l, out_q = v_x, v_y, angle, limited, v_q
+        da = out_a - k_gear * theta
+        if drive_kind == DRIVE_VECTOR:
+            da = math.pi - np.mod(math.pi - da, 2 * math.pi)
+        envelope[E_DA_MIN, b] = min(envelope[E_DA_MIN, b], da)
+        envelope[E_DA_MAX, b] = max(envelope[E_DA_MAX, b], da)
+        if out_l:
+            limit_steps[b] += 1
+        keep = record_every > 0 and n % record_every == 0
+        j = n // record_every if record_every > 0 else 0
+        if keep:
+            channels[0, j, b], channels[1, j, b], channels[4, j, b] = theta, omega, da
+            channels[5, j, b], channels[6, j, b], channels[7, j, b] = out_x, out_y, out_q
+        engaged = _advance_member(
+            switching, pb, pm, b, w, substeps, h, out_x, out_y, engaged, summary, counts, rec
+        )
+        if keep:
+            channels[2, j, b], channels[3, j, b] = rec[R_FN_MIN, b], rec[R_FN_MEAN, b]
+            channels[8, j, b], channels[9, j, b] = rec[R_REL_ANGLE, b], rec[R_RADIUS, b]
+    mode[b] = 1 if engaged else 0
+
+
+def _run_periods(
+    kind, n0, n1, x, substeps, h, p, pm, mode, work, summary, counts, rec, drive_kind, dc,
+    sc, sc_vd, cstate, integ, fault, sched, queue, channels, envelope, limit_steps,
+    record_every,
+):  # fmt: skip
+    t0, s0, t1, s1, t2, s2 = sched  # (numba's parfors take no tuple of arrays inside)
+    """Periods n0 … n1 − 1 of every member, each member's whole stretch in one go (prange)."""
+    n_state, batch = x.shape
+    switching = kind == KIND_FLEX and p[0, P_ENABLED] != 0.0
+    for b in numba.prange(batch):
+        w = work[b]
+        for i in range(n_state):
+            w[0][i] = x[i, b]
+        _member_trajectory(
+            b, n0, n1, switching, p[b], pm, w, substeps, h, mode, summary, counts, rec,
+            drive_kind, dc, sc, sc_vd, cstate, integ, fault, t0, s0, t1, s1, t2, s2, queue,
+            channels, envelope, limit_steps, record_every,
+        )  # fmt: skip
+        for i in range(n_state):
+            x[i, b] = w[0][i]
 
 
 def _renamed(fn, name: str):
@@ -454,6 +625,11 @@ advance_serial = _jit(_renamed(_advance_period, "_advance_period_serial"))
 advance_parallel = _jit(_renamed(_advance_period, "_advance_period_parallel"), parallel=True)
 #: batches at least this large use the parallel build (threads cost ~µs per period)
 PARALLEL_MIN_BATCH = 16
+
+
+#: serial and parallel builds of the whole-trajectory loop
+run_periods_serial = _jit(_renamed(_run_periods, "_run_periods_serial"))
+run_periods_parallel = _jit(_renamed(_run_periods, "_run_periods_parallel"), parallel=True)
 
 
 def advance_period(kind, x, v_x, v_y, h, substeps, p, pm, mode, work, summary, counts, rec):
@@ -495,27 +671,34 @@ def contact_batch(p, pm, x, v_x, v_y, mode):
     return out
 
 
-def _compile_family(module, names: tuple[str, ...]):
+def _compile_family(module, names: tuple[str, ...], replace: dict | None = None, **options):
     """Compile functions of ``module`` that call one another, from their own source.
 
     Each function is re-created over a copy of the module's globals in which
     the functions named here are their compiled versions, so that numba
     resolves the calls between them; the source stays the one in ``module``.
+    ``replace`` substitutes other globals (compiled helpers) by name.
     Returns the compiled functions by name (callees first in ``names``).
     """
     import types
 
     namespace = dict(vars(module))
+    namespace.update(replace or {})
     for name in names:
         fn = getattr(module, name)
-        namespace[name] = _jit(types.FunctionType(fn.__code__, namespace, name))
+        namespace[name] = _jit(types.FunctionType(fn.__code__, namespace, name), **options)
     return {name: namespace[name] for name in names}
 
 
-#: SpeedController's float32 step (pad_design.controller.float_step.step_f32), compiled; pass it
-#: as ``impl`` to :meth:`~pad_design.controller.SpeedController.step`. Bit-identical to
-#: the numpy step (tests/test_simulation_numerics.py), hence to the firmware's C.
-controller_step = _compile_family(
+@_inline
+def _select_scalar(condition, if_true, if_false):
+    """:func:`pad_design.controller.float_step.select` for one member (scalars)."""
+    return if_true if condition else if_false
+
+
+#: SpeedController's float32 step (pad_design.controller.float_step.step_f32) compiled for
+#: one member at a time (scalars): the same source, with ``select`` a scalar choice.
+step_member = _compile_family(
     ctrl_module,
     (
         "count_delta",
@@ -527,7 +710,43 @@ controller_step = _compile_family(
         "vd_schedule_f32",
         "step_f32",
     ),
+    {"select": _select_scalar},
+    inline="always",
 )["step_f32"]
+
+
+@_jit
+def _step_batch(integ, last, position, offset, fault, counts, omega_ref, vd, constants):
+    """:data:`step_member` over a batch (arrays of shape (batch,); ``vd`` per member)."""
+    batch = counts.shape[0]
+    v_x = np.empty(batch, np.float32)
+    v_y = np.empty(batch, np.float32)
+    v_q = np.empty(batch, np.float32)
+    integ_new = np.empty(batch, np.float32)
+    position_new = np.empty(batch, np.int64)
+    fault_new = np.empty(batch, np.bool_)
+    c = constants
+    for b in range(batch):
+        v_x[b], v_y[b], v_q[b], integ_new[b], position_new[b], fault_new[b] = step_member(
+            integ[b], last[b], position[b], offset[b], fault[b], counts[b], omega_ref[b],
+            c[0], c[1], c[2], c[3], vd[b], c[5], c[6], c[7], c[8], c[9], c[10], c[11], c[12],
+            c[13], c[14], c[15], c[16], c[17], c[18],
+        )  # fmt: skip
+    return v_x, v_y, v_q, integ_new, position_new, fault_new
+
+
+def controller_step(integ, last, position, offset, fault, counts, omega_ref, *constants):
+    """SpeedController's float32 step, compiled (the arguments of
+    :func:`~pad_design.controller.float_step.step_f32`); pass it as ``impl`` to
+    :meth:`~pad_design.controller.SpeedController.step`. Bit-identical to the numpy
+    step (tests/test_simulation_numerics.py), hence to the firmware's C."""
+    batch = np.shape(counts)[0]
+    vd = np.ascontiguousarray(np.broadcast_to(np.asarray(constants[4], np.float32), (batch,)))
+    return _step_batch(
+        np.asarray(integ, np.float32), np.asarray(last, np.int64), np.asarray(position, np.int64),
+        np.asarray(offset, np.int64), np.asarray(fault, np.bool_), np.asarray(counts, np.int64),
+        np.asarray(omega_ref, np.float32), vd, tuple(constants),
+    )  # fmt: skip
 
 
 def is_compiled() -> bool:

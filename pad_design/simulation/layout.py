@@ -36,6 +36,22 @@ R_COUNT = 4
 #: rows of the per-member scratch ``work[b]``
 W_ROWS = 8
 
+# ---- the whole-trajectory loop (kernel.run_periods_*) ----
+#: drive kinds: vector control (and its V_q-imposed variant), open-loop sine, given voltages
+DRIVE_VECTOR, DRIVE_OPEN, DRIVE_VOLTAGE = 0, 1, 2
+#: indices into the drive constants ``dc`` (float64)
+D_K, D_CPR_OVER_2PI, D_V_LIMIT, D_VQ_LIMIT, D_TWO_PI_TS, D_USE_VD, D_USE_VQ = range(7)
+D_COUNT = 7
+#: rows of the controller's integer state ``cstate`` (int64, per member)
+CS_LAST, CS_POSITION, CS_OFFSET, CS_ZERO, CS_DIRECTION = range(5)
+CS_COUNT = 5
+#: rows of the output queue ``queue[row, slot, member]`` (the controller's delay)
+Q_V_X, Q_V_Y, Q_ANGLE, Q_LIMIT, Q_V_Q = range(5)
+Q_COUNT = 5
+#: rows of ``envelope`` (float, per member): Δα min and max, the open-loop phase ψ
+E_DA_MIN, E_DA_MAX, E_PSI = range(3)
+E_COUNT = 3
+
 
 def wrap_angle(x: np.ndarray) -> np.ndarray:
     """Wrap angles to (−π, π]."""

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import contextlib
 import itertools
 import math
 from collections.abc import Callable, Sequence
@@ -12,8 +13,10 @@ import numpy as np
 
 from pad_design.errors import InputError
 from pad_design.params import Load, PadParams
+from pad_design.simulation.columnar import ParquetSink
 from pad_design.simulation.cost import VoltageCost, voltage_cost
-from pad_design.simulation.drive import OpenLoopDrive, VectorDrive, frequency_ramp
+from pad_design.simulation.distribute import DEFAULT_CHUNK, chunks, client_for, map_chunks
+from pad_design.simulation.drive import OpenLoopDrive, Ramp, VectorDrive, frequency_ramp
 from pad_design.simulation.integrate import simulate
 from pad_design.simulation.model import PadModel
 from pad_design.simulation.report import PulloutReport, pullout_report
@@ -118,7 +121,9 @@ MAX_MAP_POINTS = 100_000
 MAX_TRACE_BYTES = 2 * 2**30
 
 
-def _check_map(params, voltages_v, frequencies_hz, loads, modes, duration_s, record_every):
+def _check_map(
+    params, voltages_v, frequencies_hz, loads, modes, duration_s, record_every, keep_traces=True
+):
     """The map's arguments, checked before anything runs (the API validates like the CLI)."""
     if isinstance(modes, str) or not all(m in ("open", "vector") for m in modes) or not modes:
         raise InputError(f"modes {modes!r}: each must be 'open' or 'vector'")
@@ -143,7 +148,7 @@ def _check_map(params, voltages_v, frequencies_hz, loads, modes, duration_s, rec
             "call pullout_map per part)"
         )
     duration_s = as_real(duration_s, "duration_s", lo=0.0)
-    if record_every:
+    if record_every and keep_traces:
         n_rec = duration_s / params.drive.sample_time_s / record_every
         trace_bytes = n * n_rec * 2 * 8  # θ and Δα kept per point
         if trace_bytes > MAX_TRACE_BYTES:
@@ -168,6 +173,10 @@ def pullout_map(
     record_every: int = 8,
     on_start: Callable[[], None] | None = None,
     cost: bool = False,
+    keep_traces: bool = True,
+    parquet: str | None = None,
+    scheduler=None,
+    chunk_size: int = DEFAULT_CHUNK,
 ) -> PulloutMap:
     """Simulate every combination and return a :class:`MapPoint` per point.
 
@@ -181,6 +190,14 @@ def pullout_map(
     :func:`~pad_design.simulation.integrate.simulate`. With ``cost`` each point also
     carries its :class:`~pad_design.simulation.cost.VoltageCost` after the ramp (the
     batch is then recorded at every sample; the kept traces stay decimated).
+
+    Large maps: the batches run in chunks of at most ``chunk_size`` points (the memory
+    of one compiled batch); ``keep_traces=False`` keeps only the reports (no θ, Δα
+    traces); ``parquet`` streams every point's record to that Parquet file as the chunks
+    finish (:class:`~pad_design.simulation.columnar.ParquetSink`); ``scheduler`` (a
+    dask.distributed address, ``LocalCluster`` or ``Client``) runs the chunks on its
+    workers (:func:`~pad_design.simulation.distribute.map_chunks`). Neither changes a
+    result: each point is the same to the bit wherever and with whatever it ran.
 
     Examples
     --------
@@ -198,7 +215,25 @@ def pullout_map(
     [False, True]
     >>> points.plot_stall_map()  # doctest: +SKIP
     """
-    _check_map(params, voltages_v, frequencies_hz, loads, modes, duration_s, record_every)
+    _check_map(
+        params, voltages_v, frequencies_hz, loads, modes, duration_s, record_every, keep_traces
+    )
+    chunks([], chunk_size)  # the chunk size checked before anything runs
+    client = client_for(scheduler) if scheduler is not None else None
+    try:
+        return _run_map(
+            params, voltages_v, frequencies_hz, loads, modes, duration_s, ramp_s, controller,
+            progress, record_every, on_start, cost, keep_traces, parquet, client, chunk_size,
+        )  # fmt: skip
+    finally:
+        if client is not None and client is not scheduler:
+            client.close()
+
+
+def _run_map(
+    params, voltages_v, frequencies_hz, loads, modes, duration_s, ramp_s, controller,
+    progress, record_every, on_start, cost, keep_traces, parquet, scheduler, chunk_size,
+):  # fmt: skip
     points = [
         OperatingPoint(m, float(v), float(f), ld, lab)
         for m, v, f, (lab, ld) in itertools.product(modes, voltages_v, frequencies_hz, loads)
@@ -207,57 +242,118 @@ def pullout_map(
     for i, pt in enumerate(points):
         key = (pt.mode, pt.voltage_v if pt.mode == "vector" else None)
         groups.setdefault(key, []).append(i)
+    tasks = [
+        _MapChunk(
+            params, mode, [points[i] for i in part], list(part),
+            controller(vd) if mode == "vector" else None, duration_s, ramp_s, record_every,
+            cost, keep_traces,
+        )
+        for (mode, vd), idx in groups.items()
+        for part in chunks(idx, chunk_size)
+    ]  # fmt: skip
+    sink = ParquetSink(parquet) if parquet is not None else None
     out: list = [None] * len(points)
-    k = params.motor.gear_ratio
-    done = 0
-    for (mode, vd), idx in groups.items():
-        members = [points[i] for i in idx]
+    with sink if sink is not None else contextlib.nullcontext():
+
+        def collect(task: _MapChunk, results: list[MapPoint]) -> None:
+            for i, m in zip(task.index, results, strict=True):
+                out[i] = m
+            if sink is not None:
+                sink.write(PulloutMap(results).records())
+
+        if scheduler is None:  # here: fine-grained progress within each chunk
+            done = 0
+            for t_i, task in enumerate(tasks):
+                size = len(task.points)
+
+                def tick(n, n_total, done=done, size=size):
+                    progress((done + size * n / n_total) / len(points))
+
+                collect(
+                    task,
+                    task.run(
+                        on_sample=tick if progress is not None else None,
+                        on_start=on_start if t_i == 0 else None,
+                    ),
+                )
+                done += size
+        else:
+            if on_start is not None:
+                on_start()
+            sizes = np.cumsum([0] + [len(t.points) for t in tasks])
+            results = map_chunks(
+                _run_chunk,
+                tasks,
+                scheduler=scheduler,
+                progress=None if progress is None else lambda n: progress(sizes[n] / len(points)),
+            )
+            for task, res in zip(tasks, results, strict=True):
+                collect(task, res)
+    if progress is not None:
+        progress(1.0)
+    return PulloutMap(out)
+
+
+@dataclass(frozen=True)
+class _MapChunk:
+    """One compiled batch of a map: points of one mode (and one V_d in vector mode)."""
+
+    params: PadParams
+    mode: str
+    points: list[OperatingPoint]
+    index: list[int]
+    controller: Any
+    duration_s: float
+    ramp_s: float
+    record_every: int
+    cost: bool
+    keep_traces: bool
+
+    def run(self, on_sample=None, on_start=None) -> list[MapPoint]:
+        """Simulate the chunk's points in one batch and report each."""
+        params, members = self.params, self.points
+        k = params.motor.gear_ratio
         f = np.array([pt.frequency_hz for pt in members])
         model = PadModel(params, len(members), loads=[pt.load for pt in members])
-        if mode == "open":
+        if self.mode == "open":
             drive = OpenLoopDrive(
                 np.array([pt.voltage_v for pt in members]),
-                frequency_ramp(f, 0.0, ramp_s),
+                frequency_ramp(f, 0.0, self.ramp_s),
                 params.drive.sample_time_s,
                 k,
                 params.drive.voltage_limit_v,
             )
         else:
-            ref = 2 * math.pi * f / k
-            drive = VectorDrive(controller(vd), lambda t, ref=ref: ref * min(t / ramp_s, 1.0))
-
-        size = len(members)
-
-        def tick(n, n_total, done=done, size=size):
-            progress((done + size * n / n_total) / len(points))
-
-        every = 1 if cost else record_every
+            drive = VectorDrive(self.controller, Ramp(2 * math.pi * f / k, 0.0, self.ramp_s))
+        record_every = self.record_every
+        every = 1 if self.cost else record_every
         res = simulate(
             model,
             drive,
-            duration_s,
+            self.duration_s,
             record_every=every,
-            on_sample=tick if progress is not None else None,
-            on_start=on_start if done == 0 else None,
+            on_sample=on_sample,
+            on_start=on_start,
         )
         keep = slice(None, None, record_every // every if record_every else None)
-        for j, i in enumerate(idx):
-            rep = pullout_report(
-                res, j, target_speed_rad_s=2 * math.pi * f[j] / k, load=points[i].load
-            )
+        empty = np.empty(0)
+        out = []
+        for j, pt in enumerate(members):
+            rep = pullout_report(res, j, target_speed_rad_s=2 * math.pi * f[j] / k, load=pt.load)
             spent = (
-                voltage_cost(res, params.replace(load=points[i].load), j, start_s=ramp_s)
-                if cost
+                voltage_cost(res, params.replace(load=pt.load), j, start_s=self.ramp_s)
+                if self.cost
                 else None
             )
-            out[i] = MapPoint(
-                points[i],
-                rep,
-                res["theta"][keep, j].copy(),
-                res["delta_alpha"][keep, j].copy(),
-                spent,
+            traces = (
+                (res["theta"][keep, j].copy(), res["delta_alpha"][keep, j].copy())
+                if self.keep_traces
+                else (empty, empty)
             )
-        done += len(members)
-    if progress is not None:
-        progress(1.0)
-    return PulloutMap(out)
+            out.append(MapPoint(pt, rep, *traces, spent))
+        return out
+
+
+def _run_chunk(task: _MapChunk) -> list[MapPoint]:
+    """A chunk on a worker (a module-level function: what Dask pickles by reference)."""
+    return task.run()
