@@ -88,7 +88,7 @@ static double *const CONSTANTS[] = {
 /* dx/dt of the engaged model (kernel._engaged); returns F_N */
 static double deriv(const double *x, double vx, double vy, double *dx) {
     double theta = x[4], omega = x[5];
-    double t_load = T_LOAD + (-LEVER_MGL * cos(theta - LEVER_ZERO));
+    double t_load = LEVER_MGL == 0.0 ? T_LOAD : T_LOAD + (-LEVER_MGL * cos(theta - LEVER_ZERO));
     double t_loss = -B_VISC * omega - T_COUL * tanh(omega / OMEGA_S);
     double a, kp, kpp;
     mesh(K_GEAR, theta, TE_AMP, TE_PHASE, &a, &kp, &kpp);

@@ -190,3 +190,19 @@ def test_the_c_comparator_of_the_same_model_agrees(tuned, tmp_path):
     np.testing.assert_allclose(c_out[:, 0], run.final_state[4], rtol=1e-12, atol=0)
     np.testing.assert_allclose(c_out[:, 1], run.final_state[5], rtol=1e-12, atol=0)
     np.testing.assert_allclose(c_out[:, 2], run.min_normal_force_n, rtol=1e-9, atol=0)
+
+
+def test_warm_up_compiles_the_whole_trajectory_loop(capsys):
+    from pad_design.cli.main import main
+    from pad_design.simulation import kernel
+
+    assert main(["warm-up"]) == 0
+    assert "s" in capsys.readouterr().out
+    assert kernel.is_compiled()
+    # every build the simulator calls is compiled now: no new specialisation on use
+    before = {
+        fn: len(fn.signatures) for fn in (kernel.run_periods_serial, kernel.run_periods_parallel)
+    }
+    for batch in (1, 3):
+        simulate(PadModel(P, batch), OpenLoopDrive(20.0, 50.0, TS, K), 0.01)
+    assert {fn: len(fn.signatures) for fn in before} == before

@@ -399,7 +399,7 @@ def warm_up() -> float:
     t0 = time.perf_counter()
     _kernel.warm_up()
     params = preset()
-    ctl = SpeedController.from_params(params)
+    ctl = SpeedController.from_params(params, ki_v_per_rad=1.0)  # any gains: the types count
     for batch in (1, 2):  # the serial and the parallel build
         for drive in (
             VectorDrive(ctl, 1.0),

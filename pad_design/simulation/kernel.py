@@ -181,10 +181,13 @@ _wrap = _jit(wrap_angle)
 @_inline
 def _shaft_torques(p, pm, b, theta, omega):
     """(load torque, loss torque) on the shaft of member b, N·m."""
-    rec = _LoadRecord(
-        pm[M_TORQUE, b], pm[M_LEVER_MASS, b], pm[M_LEVER_LENGTH, b], pm[M_LEVER_ZERO, b]
-    )
-    t_load = _load_torque(rec, theta, omega) + pm[M_USER, b]
+    if pm[M_LEVER_MASS, b] == 0.0:  # no lever: load_torque is the constant torque (+ ±0)
+        t_load = pm[M_TORQUE, b] + pm[M_USER, b]
+    else:
+        rec = _LoadRecord(
+            pm[M_TORQUE, b], pm[M_LEVER_MASS, b], pm[M_LEVER_LENGTH, b], pm[M_LEVER_ZERO, b]
+        )
+        t_load = _load_torque(rec, theta, omega) + pm[M_USER, b]
     t_loss = -pm[M_B_VISC, b] * omega - pm[M_T_COUL, b] * math.tanh(omega / p[P_OMEGA_S])
     return t_load, t_loss
 
@@ -378,7 +381,7 @@ def _separate(summary, counts, b):
     summary[S_LAST_E, b] = 0.0
 
 
-@_jit
+@_inline
 def _substep(switching, p, pm, b, engaged, xb, vx, vy, h, w, summary, counts, reuse, f_r, t_r):
     """Advance member b by h into ``w[5]``, switching modes at located events.
 
@@ -792,6 +795,6 @@ def warm_up() -> float:
     controller_step(
         f32, i64, i64, i64, np.zeros(2, bool), np.ones(2, np.int64), f32,
         one, one, one, one, one, one, one, one, one,
-        40_000, 178, 32, 0, 1, 225,
+        40_000, 178, 32, 0, 1, 225, np.zeros(4, np.float32), 2, -1, one,
     )  # fmt: skip
     return time.perf_counter() - t0
