@@ -35,14 +35,14 @@ sys.path.insert(0, str(HERE))
 _MAP_SCRIPT = """
 import resource, sys, time
 import numpy as np
-from pad_design.params import Load, preset
+from pad_design.params import preset
 from pad_design.simulation.sweep import pullout_map
 n, duration, path = int(sys.argv[1]), float(sys.argv[2]), sys.argv[3]
 p = preset()
 volts = np.linspace(20.0, 50.0, 100)
 freqs = np.linspace(20.0, 200.0, max(n // 100, 1))
 t0 = time.perf_counter()
-points = pullout_map(p, volts, freqs, [("free", Load())], ("open",), duration_s=duration,
+points = pullout_map(p, volts, freqs, [("free", p.load)], ("open",), duration_s=duration,
                      ramp_s=min(0.1, duration / 2), keep_traces=False, parquet=path)
 print(len(points), time.perf_counter() - t0, resource.getrusage(resource.RUSAGE_SELF).ru_maxrss)
 """

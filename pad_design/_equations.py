@@ -63,12 +63,12 @@ def engaged_normal_force(omega, alpha, kappa, kappa_p, v_x, v_y, rho, m_t, k_x, 
 
 def engaged_shaft_acceleration(omega, alpha, kappa, kappa_p, v_x, v_y, torque, rho, m_t, j_r, k_x, k_y, n, d):
     """dΩ/dt (rad/s²) of the engaged model for a mesh α = A(θ): eq. (6b) with a transmission error; T is the external shaft torque (N·m)."""
-    return (-d*kappa**2*omega*rho**2 + (1/2)*k_x*kappa*rho**2*numpy.sin(2*alpha) - 1/2*k_y*kappa*rho**2*numpy.sin(2*alpha) - kappa*kappa_p*m_t*omega**2*rho**2 - kappa*n*rho*v_x*numpy.sin(alpha) + kappa*n*rho*v_y*numpy.cos(alpha) + torque)/(j_r + kappa**2*m_t*rho**2)
+    return (-d*kappa**2*omega*rho**2 + k_x*kappa*rho**2*numpy.sin(alpha)*numpy.cos(alpha) - k_y*kappa*rho**2*numpy.sin(alpha)*numpy.cos(alpha) - kappa*kappa_p*m_t*omega**2*rho**2 - kappa*n*rho*v_x*numpy.sin(alpha) + kappa*n*rho*v_y*numpy.cos(alpha) + torque)/(j_r + kappa**2*m_t*rho**2)
 
 
 def engaged_tooth_torque(omega, alpha, kappa, kappa_p, v_x, v_y, omega_dot, rho, m_t, k_x, k_y, n, d):
     """Gear multiplier λ_g (N·m) for a mesh α = A(θ); the shaft receives −κ λ_g."""
-    return d*kappa*omega*rho**2 - 1/2*k_x*rho**2*numpy.sin(2*alpha) + (1/2)*k_y*rho**2*numpy.sin(2*alpha) + kappa*m_t*omega_dot*rho**2 + kappa_p*m_t*omega**2*rho**2 + n*rho*v_x*numpy.sin(alpha) - n*rho*v_y*numpy.cos(alpha)
+    return d*kappa*omega*rho**2 - k_x*rho**2*numpy.sin(alpha)*numpy.cos(alpha) + k_y*rho**2*numpy.sin(alpha)*numpy.cos(alpha) + kappa*m_t*omega_dot*rho**2 + kappa_p*m_t*omega**2*rho**2 + n*rho*v_x*numpy.sin(alpha) - n*rho*v_y*numpy.cos(alpha)
 
 
 def charges(theta, v_x, v_y, k, rho, n, c):

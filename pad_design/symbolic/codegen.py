@@ -81,6 +81,16 @@ def _sym(name: str) -> sp.Symbol:
     return sp.Symbol(name, real=True)
 
 
+def _double_angles(expr: sp.Expr) -> sp.Expr:
+    """sin 2α written 2 sin α cos α: the simulator evaluates the engaged model four
+    times per RK4 step, and sin α, cos α are needed anyway (same value, one call fewer)."""
+    return expr.replace(
+        lambda e: isinstance(e, sp.sin) and e.args[0].could_extract_minus_sign() is False
+        and (e.args[0] / 2).is_Symbol,
+        lambda e: 2 * sp.sin(e.args[0] / 2) * sp.cos(e.args[0] / 2),
+    )
+
+
 def generated_functions() -> tuple[GeneratedFunction, ...]:
     """The functions of ``_equations.py`` with the expressions they come from."""
     d = derive("alpha=k*theta")
@@ -151,21 +161,21 @@ def generated_functions() -> tuple[GeneratedFunction, ...]:
         GeneratedFunction(
             "engaged_normal_force",
             ("Omega", *geared, "rho", "M_T", "K_x", "K_y", "N"),
-            (te["normal_force"],),
+            (_double_angles(te["normal_force"]),),
             "F_N (N) of the engaged ring for a mesh α = A(θ) with κ = A'(θ), κ' = A''(θ): "
             "eq. (6a) with a transmission error (α = kθ, κ = k gives :func:`normal_force`).",
         ),
         GeneratedFunction(
             "engaged_shaft_acceleration",
             ("Omega", *geared, "T", "rho", "M_T", "J_r", "K_x", "K_y", "N", "d"),
-            (te["omega_dot"],),
+            (_double_angles(te["omega_dot"]),),
             "dΩ/dt (rad/s²) of the engaged model for a mesh α = A(θ): eq. (6b) with a "
             "transmission error; T is the external shaft torque (N·m).",
         ),
         GeneratedFunction(
             "engaged_tooth_torque",
             ("Omega", *geared, "Omegadot", "rho", "M_T", "K_x", "K_y", "N", "d"),
-            (te["tooth_torque"],),
+            (_double_angles(te["tooth_torque"]),),
             "Gear multiplier λ_g (N·m) for a mesh α = A(θ); the shaft receives −κ λ_g.",
         ),
         GeneratedFunction(
