@@ -85,8 +85,11 @@ def _double_angles(expr: sp.Expr) -> sp.Expr:
     """sin 2α written 2 sin α cos α: the simulator evaluates the engaged model four
     times per RK4 step, and sin α, cos α are needed anyway (same value, one call fewer)."""
     return expr.replace(
-        lambda e: isinstance(e, sp.sin) and e.args[0].could_extract_minus_sign() is False
-        and (e.args[0] / 2).is_Symbol,
+        lambda e: (
+            isinstance(e, sp.sin)
+            and e.args[0].could_extract_minus_sign() is False
+            and (e.args[0] / 2).is_Symbol
+        ),
         lambda e: 2 * sp.sin(e.args[0] / 2) * sp.cos(e.args[0] / 2),
     )
 
