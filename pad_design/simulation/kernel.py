@@ -178,7 +178,7 @@ _LoadRecord = namedtuple(
 _wrap = _jit(wrap_angle)
 
 
-@_inline
+@_jit
 def _shaft_torques(p, pm, b, theta, omega):
     """(load torque, loss torque) on the shaft of member b, N·m."""
     if pm[M_LEVER_MASS, b] == 0.0:  # no lever: load_torque is the constant torque (+ ±0)
@@ -192,7 +192,7 @@ def _shaft_torques(p, pm, b, theta, omega):
     return t_load, t_loss
 
 
-@_inline
+@_jit
 def _gear_angle(p, theta):
     """(α, κ, κ') of the mesh at shaft angle θ: :func:`pad_design.model.gear_angle`."""
     return _gear_angle_of(theta, p[P_K], p[P_TE_AMP], p[P_TE_PHASE])
@@ -233,7 +233,7 @@ def _engaged(p, pm, b, x, v_x, v_y, out):
     return f_n, lam / rho
 
 
-@_inline
+@_jit
 def _free(p, pm, b, x, v_x, v_y, out):
     """dx/dt of a member out of contact: the free ring (3) and the shaft with its load."""
     omega = x[5]
@@ -317,7 +317,7 @@ def _rk4(engaged, p, pm, b, x, v_x, v_y, h, w, xn, reuse=False, f_n=0.0, f_t=0.0
     return f_n, f_t
 
 
-@_inline
+@_jit
 def _margin(p, f_n, f_t):
     """Engagement margin (N): the unilateral radial constraint holds while F_N ≥ 0.
 
@@ -381,7 +381,7 @@ def _separate(summary, counts, b):
     summary[S_LAST_E, b] = 0.0
 
 
-@_inline
+@_jit
 def _substep(switching, p, pm, b, engaged, xb, vx, vy, h, w, summary, counts, reuse, f_r, t_r):
     """Advance member b by h into ``w[5]``, switching modes at located events.
 
