@@ -275,7 +275,7 @@ def progress_bar(args: argparse.Namespace, what: str):
 
 
 def announce_compile(args: argparse.Namespace) -> None:
-    """One line on stderr when the simulator's kernels are not compiled yet (about a minute)."""
+    """One line on stderr when the simulator's kernels are not compiled yet (about 25 s)."""
     import sys
 
     if getattr(args, "quiet", False):
@@ -284,7 +284,7 @@ def announce_compile(args: argparse.Namespace) -> None:
 
     if not is_compiled():
         print(
-            "pad-design: compiling the simulator (first run after install, about a minute; "
+            "pad-design: compiling the simulator (first run after install, about 25 s; "
             "'pad-design warm-up' does it ahead)",
             file=sys.stderr,
         )

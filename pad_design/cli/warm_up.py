@@ -9,7 +9,7 @@ def register(sub: argparse._SubParsersAction) -> None:
     """Add the ``warm-up`` subcommand."""
     p = sub.add_parser(
         "warm-up",
-        help="compile the simulator's numba kernels now (a few minutes, once per install)",
+        help="compile the simulator's numba kernels now (once per install)",
         description="Compile (or load from the on-disk cache) every kernel of the nonlinear "
         "simulator, so that the first 'simulate' or 'pullout-map' starts at once.",
     )

@@ -68,7 +68,7 @@ class Step:
         """(table, scale) of the values at t = n·T_s (see :func:`tabulate`)."""
         if self.before != 0.0:  # before + (value − before)·1 is not value to the bit
             return _tabulate_calls(self, ts_s, n_total, batch)
-        after = np.array([n * ts_s >= self.t_step_s for n in range(n_total)], float)
+        after = (np.arange(n_total) * ts_s >= self.t_step_s).astype(float)
         return after[:, None], _per_member(self.value, batch)
 
 
@@ -90,7 +90,10 @@ class Ramp:
 
     def tabulate(self, ts_s: float, n_total: int, batch: int) -> tuple[np.ndarray, np.ndarray]:
         """(table, scale) of the values at t = n·T_s (see :func:`tabulate`)."""
-        factor = np.array([self._factor(n * ts_s) for n in range(n_total)])
+        t = np.arange(n_total) * ts_s  # the same IEEE operations as _factor, elementwise
+        factor = np.minimum(
+            np.maximum((t - self.t_start_s) / (self.t_end_s - self.t_start_s), 0.0), 1.0
+        )
         return factor[:, None], _per_member(self.value, batch)
 
 
