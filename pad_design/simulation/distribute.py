@@ -18,8 +18,8 @@ from pad_design.errors import InputError
 
 __all__ = ["DEFAULT_CHUNK", "chunks", "client_for", "map_chunks"]
 
-#: members per chunk: the compiled batch's memory (its recorded channels) stays in tens
-#: of MB, and a cluster gets enough tasks to share out
+#: how many members a chunk holds, so that the compiled batch's memory (its recorded
+#: channels) stays in tens of MB and a cluster gets enough tasks to share out
 DEFAULT_CHUNK = 2048
 
 

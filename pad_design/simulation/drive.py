@@ -152,8 +152,8 @@ def tabulate(
 @dataclass
 class KernelPlan:
     """A started drive in the terms of the compiled whole-trajectory loop
-    (:func:`pad_design.simulation.kernel.run_periods_parallel`); layout in
-    :mod:`pad_design.simulation.layout` (``DRIVE_*``, ``D_*``, ``CS_*``, ``Q_*``)."""
+    (``pad_design.simulation.kernel.run_periods_parallel``); layout in
+    ``pad_design.simulation.layout`` (``DRIVE_*``, ``D_*``, ``CS_*``, ``Q_*``)."""
 
     kind: int
     constants: np.ndarray
