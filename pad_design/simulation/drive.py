@@ -8,6 +8,12 @@ limiting strategy and anti-windup inside), and applies its output
 ``delay_samples`` periods later. The open-loop drive is the paper's sine
 generator: fixed amplitude, frequency steps or ramps (Fig. 4), no feedback,
 sampled and held like the DSP output of the rig.
+
+Each drive's ``plan`` hands the started drive to the compiled whole-trajectory loop
+(:class:`KernelPlan`: its state, constants, output queue and tabulated schedules);
+its ``sample`` is the same drive stepped from Python, one period at a time (the
+reference the compiled loop is tested against, and the path of the options the
+compiled loop does not take).
 """
 
 from __future__ import annotations

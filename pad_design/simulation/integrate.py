@@ -1,16 +1,21 @@
 """Batched fixed-step RK4 of the sampled-data loop, with decimated recording.
 
-Per control period T_s: the drive (Python, numpy; the controller step is
-:meth:`pad_design.controller.SpeedController.step`, vectorised over the batch)
-samples the shaft angle and returns the voltage held over the period
-(zero-order hold); then one call of the compiled kernel
-(:func:`pad_design.simulation.kernel.advance_period`) runs all ``substeps`` RK4
-steps of size ``h = T_s / substeps`` for every batch member (arrays
-``(state, batch)``, prange over the batch), switching between the engaged and
-the free ring at located events. The kernel keeps the run's minimum F_N,
-contact losses, time out of contact and tooth slips without storing substeps,
-and per period the F_N minimum and mean; channels are recorded every
-``record_every`` periods into preallocated arrays.
+The whole run is one compiled call (:func:`_run_compiled`, the kernel's
+``run_periods_*``): per member and control period T_s the drive samples the shaft
+angle (the controller's own float32 step inside), the voltage is held over the
+period (zero-order hold) while ``substeps`` RK4 steps of ``h = T_s / substeps``
+advance the member, switching between the engaged and the free ring at located
+events, and the channels are recorded every ``record_every`` periods into
+preallocated arrays. The drive's schedules are tabulated first
+(:func:`pad_design.simulation.drive.tabulate`).
+
+The per-period loop of :func:`simulate` (the drive in Python, one compiled call of
+:func:`pad_design.simulation.kernel.advance_period` per period) runs the drives the
+compiled loop does not take (``output_updates`` > 1, the alignment, a user load
+``torque_fn``) and is the reference the compiled loop is tested against, bit for bit
+(tests/test_compiled_loop.py). Either way the kernel keeps the run's minimum F_N,
+contact losses, time out of contact and tooth slips without storing substeps, and per
+period the F_N minimum and mean.
 """
 
 from __future__ import annotations

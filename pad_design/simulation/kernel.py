@@ -10,8 +10,11 @@ is :func:`pad_design.model.load_torque` compiled the same way. What is written
 here is the switching between the two modes (documented in
 :mod:`pad_design.simulation.model`: separation when F_N would turn negative, located
 within the RK4 step; re-engagement at r = ρ on the nearest tooth, with the
-momentum along the constraint conserved), the shaft losses, and the classical
-RK4 over one control period.
+momentum along the constraint conserved), the shaft losses, the classical
+RK4 over one control period, and the whole-trajectory loop (``run_periods_*``): per
+member, every period's drive sample — the controller's step is
+:func:`pad_design.controller.float_step.step_f32` compiled for scalars
+(:data:`step_member`) — then its RK4 substeps and its recorded channels.
 
 Parameters reach the kernel as two float64 arrays: ``p`` (motor and contact
 constants, shape ``(batch, P_COUNT)``: a row per member, so that a batch may hold
