@@ -261,7 +261,8 @@ def simulate(
     theta0_rad, omega0_rad_s
         Initial shaft angle and speed (scalars or per member).
     on_sample
-        Progress callback ``fn(n, n_total)`` called every 100 periods.
+        Progress callback ``fn(n, n_total)``: called about ``PROGRESS_CHUNKS`` times per
+        run (every 100 periods in the per-period loop).
     on_start
         Called once the run's settings are checked, before the first period (whose
         first call of a fresh install compiles the kernels): e.g. to say so.
