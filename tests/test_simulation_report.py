@@ -101,3 +101,19 @@ def test_the_open_loop_generator_clips_each_channel_at_the_peak_limit():
         s = drive.sample(n, n * P.drive.sample_time_s, np.zeros(1))
         peaks.append(max(abs(s.v_x[0]), abs(s.v_y[0])))
     assert max(peaks) == pytest.approx(50.0) and min(peaks) > 35.0  # clipped, not scaled
+
+
+def test_a_simulated_open_loop_run_is_clipped_at_the_peak_limit_too():
+    """The same limit in the compiled loop: the applied voltages of a whole run (recorded
+    every sample) reach ±50 V on each channel and never pass it."""
+    from pad_design.simulation.drive import OpenLoopDrive
+    from pad_design.simulation.integrate import simulate
+    from pad_design.simulation.model import PadModel
+
+    lim = P.drive.voltage_limit_v
+    for amp, f_hz in ((70.0, 37.0), (90.0, 120.0)):
+        drive = OpenLoopDrive(amp, f_hz, P.drive.sample_time_s, K, lim)
+        res = simulate(PadModel(P, 1), drive, 0.1)
+        for ch in ("v_x", "v_y"):
+            assert np.max(np.abs(res[ch])) == pytest.approx(lim)
+        assert res.time_in_limit_s[0] > 0.05  # it was at the limit much of the time
