@@ -1,5 +1,6 @@
 """The pull-out report's logic on synthetic runs, and the sign of the net slip on a real one."""
 
+import dataclasses
 import math
 
 import numpy as np
@@ -117,3 +118,24 @@ def test_a_simulated_open_loop_run_is_clipped_at_the_peak_limit_too():
         for ch in ("v_x", "v_y"):
             assert np.max(np.abs(res[ch])) == pytest.approx(lim)
         assert res.time_in_limit_s[0] > 0.05  # it was at the limit much of the time
+
+
+def test_time_in_the_limit_is_the_applied_outputs_after_the_delay():
+    """A V_q command over the limit from sample n₀ on: the applied voltage is limited from
+    n₀ + d (the computation delay) to the end of the run, exactly that many periods."""
+    from pad_design.controller import SpeedController
+    from pad_design.simulation.drive import Step, VqDrive
+    from pad_design.simulation.integrate import simulate
+    from pad_design.simulation.model import PadModel
+
+    ts = P.drive.sample_time_s
+    ctl = SpeedController.from_params(P, ki_v_per_rad=0.0)
+    for delay, n_step, n_total in ((1, 40, 400), (2, 123, 600), (0, 7, 300)):
+        c = dataclasses.replace(ctl, delay_samples=delay)
+        over = 1.5 * c.vq_limit_v
+        drive = VqDrive(c, Step(over, (n_step - 0.5) * ts))
+        res = simulate(PadModel(P), drive, n_total * ts, record_every=1)
+        assert res.time_in_limit_s[0] == pytest.approx((n_total - n_step - delay) * ts)
+        applied = np.abs(res["v_q"][:, 0])  # the applied command: limited from n₀ + d on
+        assert np.all(applied[n_step + delay :] == np.float32(c.vq_limit_v))
+        assert np.all(applied[: n_step + delay] == 0.0)
