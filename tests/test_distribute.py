@@ -47,7 +47,7 @@ def _same_maps(a, b):
     assert len(a) == len(b)
     for x, y in zip(a, b, strict=True):
         assert x.point == y.point
-        assert x.report == y.report or x.report.to_dict().keys() == y.report.to_dict().keys()
+        assert x.report.to_dict().keys() == y.report.to_dict().keys()
         for key, value in x.report.to_dict().items():
             other = y.report.to_dict()[key]
             assert value == other or (value != value and other != other), key  # NaN == NaN

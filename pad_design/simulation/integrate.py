@@ -1,6 +1,6 @@
 """Batched fixed-step RK4 of the sampled-data loop, with decimated recording.
 
-The whole run is one compiled call (:func:`_run_compiled`, the kernel's
+The whole run is one compiled call (the kernel's
 ``run_periods_*``): per member and control period T_s the drive samples the shaft
 angle (the controller's own float32 step inside), the voltage is held over the
 period (zero-order hold) while ``substeps`` RK4 steps of ``h = T_s / substeps``

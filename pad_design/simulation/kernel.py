@@ -14,7 +14,7 @@ momentum along the constraint conserved), the shaft losses, the classical
 RK4 over one control period, and the whole-trajectory loop (``run_periods_*``): per
 member, every period's drive sample — the controller's step is
 :func:`pad_design.controller.float_step.step_f32` compiled for scalars
-(:data:`step_member`) — then its RK4 substeps and its recorded channels.
+(``step_member``) — then its RK4 substeps and its recorded channels.
 
 Parameters reach the kernel as two float64 arrays: ``p`` (motor and contact
 constants, shape ``(batch, P_COUNT)``: a row per member, so that a batch may hold
@@ -506,7 +506,7 @@ def _clip(v, lim):
 
 @_inline
 def _step_one(b, integ, cstate, fault, counts, omega_ref, vd, c):
-    """:data:`step_member` for member b on the trajectory's state arrays; returns
+    """``step_member`` for member b on the trajectory's state arrays; returns
     (V_x, V_y, V_q) and updates the integrator, position and fault in place."""
     v_x, v_y, v_q, integ[b], cstate[CS_POSITION, b], fault[b] = step_member(
         integ[b], cstate[CS_LAST, b], cstate[CS_POSITION, b], cstate[CS_OFFSET, b], fault[b],
@@ -723,7 +723,7 @@ step_member = _compile_family(
 
 @_jit
 def _step_batch(integ, last, position, offset, fault, counts, omega_ref, vd, constants):
-    """:data:`step_member` over a batch (arrays of shape (batch,); ``vd`` per member)."""
+    """``step_member`` over a batch (arrays of shape (batch,); ``vd`` per member)."""
     batch = counts.shape[0]
     v_x = np.empty(batch, np.float32)
     v_y = np.empty(batch, np.float32)
