@@ -197,7 +197,8 @@ def test_warm_up_compiles_the_whole_trajectory_loop(capsys):
     from pad_design.simulation import kernel
 
     assert main(["warm-up"]) == 0
-    assert "s" in capsys.readouterr().out
+    out = capsys.readouterr().out
+    assert "compiled" in out or "loaded from the cache" in out
     assert kernel.is_compiled()
     # every build the simulator calls is compiled now: no new specialisation on use
     before = {

@@ -1,4 +1,4 @@
-"""Chunks of a batch on this machine or on a Dask cluster: :func:`map_chunks`.
+"""Chunks of a batch, and the chunks on a Dask cluster: :func:`chunks`, :func:`map_chunks`.
 
 Maps and tolerance studies cut their members into chunks (:func:`chunks`) and run
 each chunk as one compiled batch. Members never interact (each has its own state,
@@ -56,24 +56,18 @@ def map_chunks(
     fn: Callable[..., Any],
     pieces: Iterable[Any],
     *,
-    scheduler: Any = None,
+    scheduler: Any,
     progress: Callable[[int], None] | None = None,
 ) -> list[Any]:
-    """``[fn(piece) for piece in pieces]``, here or on the cluster at ``scheduler``.
-
-    Results come back in the order of ``pieces``. ``progress(i)`` is called with the
-    number of pieces done as each one finishes. With a scheduler each piece is a
+    """``[fn(piece) for piece in pieces]`` on the cluster at ``scheduler``, each piece a
     Dask task (``fn`` and the pieces are pickled to the workers; the workers need
     pad-design installed).
+
+    Results come back in the order of ``pieces``. ``progress(i)`` is called with the
+    number of pieces done as each one finishes. (Here, the callers run their chunks in
+    turn themselves, with progress within each chunk.)
     """
     pieces = list(pieces)
-    if scheduler is None:
-        out = []
-        for i, piece in enumerate(pieces):
-            out.append(fn(piece))
-            if progress is not None:
-                progress(i + 1)
-        return out
     from distributed import as_completed
 
     client = client_for(scheduler)

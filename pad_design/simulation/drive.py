@@ -187,21 +187,14 @@ class KernelPlan:
 
 
 _UNUSED = (np.zeros((1, 1)), np.zeros(1))
-#: step constants of the types a controller's have, for drives without one (the compiled
-#: loop is typed once for every drive kind)
-_NO_STEP = (
-    *[np.float32(0.0)] * 9,
-    1,
-    1,
-    32,
-    0,
-    1,
-    1,
-    np.zeros(4, np.float32),
-    2,
-    -1,
-    np.float32(0.0),
-)
+
+
+def _no_step() -> tuple:
+    """Step constants for drives without a controller: a preset controller's (unused; the
+    compiled loop is typed once for every drive kind, so they must have the same types)."""
+    from pad_design.params import preset
+
+    return SpeedController.from_params(preset(), ki_v_per_rad=0.0).step_constants
 
 
 def _plan(kind, batch, schedules, queue=(), *, v_limit=math.inf, vq_limit=math.inf,
@@ -224,7 +217,7 @@ def _plan(kind, batch, schedules, queue=(), *, v_limit=math.inf, vq_limit=math.i
         sc, sc_vd = controller.step_constants, controller.vd_override_constants
         integ, fault = state.integrator_v.copy(), state.fault.copy()
     else:
-        sc = sc_vd = _NO_STEP
+        sc = sc_vd = _no_step()
         integ, fault = np.zeros(batch, np.float32), np.zeros(batch, bool)
     q = np.zeros((lay.Q_COUNT, len(queue), batch))
     for j, held in enumerate(queue):

@@ -229,6 +229,61 @@ def _run_compiled(model, drive, plan, stepper, x, n_total, ts, record_every, rec
     return envelope[layout.E_DA_MIN], envelope[layout.E_DA_MAX], limit_steps
 
 
+def _run_per_period(model, drive, stepper, x, n_total, ts, record_every, recorded, on_sample):
+    """Run every period with the drive sampled from Python and one compiled call of the
+    kernel per period: the reference of :func:`_run_compiled`, and the path of the drives
+    it does not take (``output_updates`` > 1, the alignment, a user load ``torque_fn``).
+    Returns (Δα min, Δα max, periods in the limit) per member."""
+    batch = model.batch
+    k_gear = float(model.k)
+    ch = dict(zip(CHANNELS, recorded, strict=True))
+    limit_steps = np.zeros(batch, np.int64)
+    da_min = np.full(batch, np.inf)
+    da_max = np.full(batch, -np.inf)
+    vector = drive.mode == "vector"
+    for n in range(n_total):
+        t = n * ts
+        model.sample_user_torque(t, x)
+        theta = x[4]
+        out = drive.sample(n, t, theta)
+        da = out.angle_rad - k_gear * theta
+        if vector:
+            da = math.pi - np.mod(math.pi - da, 2 * math.pi)
+        np.minimum(da_min, da, out=da_min)
+        np.maximum(da_max, da, out=da_max)
+        limit_steps += out.in_limit
+        keep = bool(record_every) and n % record_every == 0
+        if keep:
+            j = n // record_every
+            ch["theta"][j] = theta
+            ch["omega"][j] = x[5]
+            ch["delta_alpha"][j] = da
+            ch["v_x"][j] = out.v_x if np.ndim(out.v_x) == 1 else out.v_x[0]
+            ch["v_y"][j] = out.v_y if np.ndim(out.v_y) == 1 else out.v_y[0]
+            ch["v_q"][j] = out.v_q_cmd
+        if np.ndim(out.v_x) == 1:
+            stepper.step(x, out.v_x, out.v_y, ts)
+            fn_min, fn_mean = stepper.period[layout.R_FN_MIN], stepper.period[layout.R_FN_MEAN]
+            start = stepper.period[[layout.R_REL_ANGLE, layout.R_RADIUS]].copy()
+        else:  # faster output: the m updates of the period in turn, each held T_s/m
+            m = out.v_x.shape[0]
+            fn_min, fn_mean = np.full(batch, np.inf), np.zeros(batch)
+            for i in range(m):
+                stepper.step(x, out.v_x[i], out.v_y[i], ts / m)
+                if i == 0:
+                    start = stepper.period[[layout.R_REL_ANGLE, layout.R_RADIUS]].copy()
+                fn_min = np.minimum(fn_min, stepper.period[layout.R_FN_MIN])
+                fn_mean = fn_mean + stepper.period[layout.R_FN_MEAN] / m
+        if keep:  # the period's contact quantities
+            ch["f_n"][j], ch["f_n_mean"][j] = fn_min, fn_mean
+            ch["rel_angle"][j], ch["r"][j] = start
+        if on_sample is not None and n % 100 == 0:
+            on_sample(n, n_total)
+        if n % DIVERGENCE_CHECK_PERIODS == DIVERGENCE_CHECK_PERIODS - 1 or n == n_total - 1:
+            _check_finite(x, n, ts, stepper.substeps)
+    return da_min, da_max, limit_steps
+
+
 def simulate(
     model,
     drive,
@@ -300,10 +355,6 @@ def simulate(
     batch = model.batch
     x = np.ascontiguousarray(model.initial_state(theta0_rad, omega0_rad_s, drive.initial_vd_v))
     drive.start(x[4].copy())
-    k_gear = float(model.k)
-    limit_steps = np.zeros(batch, np.int64)
-    da_min = np.full(batch, np.inf)
-    da_max = np.full(batch, -np.inf)
     n_rec = -(-n_total // record_every) if record_every else 0
     record_bytes = n_rec * batch * len(CHANNELS) * 8
     if record_bytes > MAX_RECORD_BYTES:
@@ -313,7 +364,6 @@ def simulate(
             "shorten the run or record less often"
         )
     recorded = np.empty((len(CHANNELS), n_rec, batch))
-    ch = dict(zip(CHANNELS, recorded, strict=True))
     if on_start is not None:
         on_start()
     plan = drive.plan(n_total) if hasattr(drive, "plan") and model.torque_fn is None else None
@@ -321,47 +371,10 @@ def simulate(
         da_min, da_max, limit_steps = _run_compiled(
             model, drive, plan, stepper, x, n_total, ts, record_every, recorded, on_sample
         )
-    vector = drive.mode == "vector"
-    for n in range(n_total if plan is None else 0):
-        t = n * ts
-        model.sample_user_torque(t, x)
-        theta = x[4]
-        out = drive.sample(n, t, theta)
-        da = out.angle_rad - k_gear * theta
-        if vector:
-            da = math.pi - np.mod(math.pi - da, 2 * math.pi)
-        np.minimum(da_min, da, out=da_min)
-        np.maximum(da_max, da, out=da_max)
-        limit_steps += out.in_limit
-        keep = bool(record_every) and n % record_every == 0
-        if keep:
-            j = n // record_every
-            ch["theta"][j] = theta
-            ch["omega"][j] = x[5]
-            ch["delta_alpha"][j] = da
-            ch["v_x"][j] = out.v_x if np.ndim(out.v_x) == 1 else out.v_x[0]
-            ch["v_y"][j] = out.v_y if np.ndim(out.v_y) == 1 else out.v_y[0]
-            ch["v_q"][j] = out.v_q_cmd
-        if np.ndim(out.v_x) == 1:
-            stepper.step(x, out.v_x, out.v_y, ts)
-            fn_min, fn_mean = stepper.period[layout.R_FN_MIN], stepper.period[layout.R_FN_MEAN]
-            start = stepper.period[[layout.R_REL_ANGLE, layout.R_RADIUS]].copy()
-        else:  # faster output: the m updates of the period in turn, each held T_s/m
-            m = out.v_x.shape[0]
-            fn_min, fn_mean = np.full(batch, np.inf), np.zeros(batch)
-            for i in range(m):
-                stepper.step(x, out.v_x[i], out.v_y[i], ts / m)
-                if i == 0:
-                    start = stepper.period[[layout.R_REL_ANGLE, layout.R_RADIUS]].copy()
-                fn_min = np.minimum(fn_min, stepper.period[layout.R_FN_MIN])
-                fn_mean = fn_mean + stepper.period[layout.R_FN_MEAN] / m
-        if keep:  # the period's contact quantities
-            ch["f_n"][j], ch["f_n_mean"][j] = fn_min, fn_mean
-            ch["rel_angle"][j], ch["r"][j] = start
-        if on_sample is not None and n % 100 == 0:
-            on_sample(n, n_total)
-        if n % DIVERGENCE_CHECK_PERIODS == DIVERGENCE_CHECK_PERIODS - 1 or n == n_total - 1:
-            _check_finite(x, n, ts, substeps)
+    else:  # the drive stepped from Python, one compiled call per period
+        da_min, da_max, limit_steps = _run_per_period(
+            model, drive, stepper, x, n_total, ts, record_every, recorded, on_sample
+        )
     ref = getattr(drive, "speed_ref", None)
     omega_ref = None
     if ref is not None:
@@ -376,7 +389,7 @@ def simulate(
         substeps=substeps,
         duration_s=n_total * ts,
         t_s=np.arange(n_rec) * (record_every * ts) if n_rec else np.empty(0),
-        channels=ch,
+        channels=dict(zip(CHANNELS, recorded, strict=True)),
         min_normal_force_n=summary[layout.S_MIN_FN].copy(),
         teeth_slipped=counts[layout.C_NET_TEETH].copy(),
         teeth_slipped_abs=counts[layout.C_ALL_TEETH].copy(),
