@@ -101,7 +101,8 @@ def load_torque(load: Load, theta: np.ndarray | float, omega: np.ndarray | float
 
 
 def gear_angle(theta, k, error_rad, phase_rad):
-    """The ring's orbit angle α = A(θ) imposed by the mesh, and its derivatives.
+    """The ring's orbit angle α = A(θ) imposed by the mesh, and its derivatives
+    (:func:`pad_design.symbolic.derivation.mesh_angle`, printed).
 
     A(θ) = kθ + ε sin(kθ + φ_ε): perfect gearing plus a transmission error with
     the period of one tooth (one electric period), the paper's "gearing profile"
@@ -123,11 +124,7 @@ def gear_angle(theta, k, error_rad, phase_rad):
     tuple
         (α in rad, κ dimensionless, κ' per rad).
     """
-    x = k * theta + phase_rad
-    alpha = k * theta + error_rad * np.sin(x)
-    kappa = k * (1.0 + error_rad * np.cos(x))
-    kappa_p = -k * k * error_rad * np.sin(x)
-    return alpha, kappa, kappa_p
+    return eq.gear_angle(theta, k, error_rad, phase_rad)
 
 
 def normal_force_dq(params: PadParams, omega, theta, v_d, v_q):

@@ -26,7 +26,7 @@ LAYERS = (
     ("identification", ("identification", "plotting.identification")),
     ("studies", ("robustness", "plotting.robustness")),
     ("firmware", ("firmware",)),
-    ("command line", ("cli",)),
+    ("command line", ("cli", "regenerate")),
 )
 
 

@@ -186,14 +186,14 @@ def test_quiet_prints_nothing_and_keeps_the_exit_code(capsys):
     assert out == "" and err == ""
 
 
-def test_fast_path_does_not_import_numba():
+def test_fast_path_does_not_load_the_simulator():
     import subprocess
     import sys
 
     code = (
         "import sys; import pad_design; from pad_design.cli.main import build_parser; "
-        "build_parser(); print(sorted(m for m in ('numba', 'sympy', 'matplotlib') "
-        "if m in sys.modules))"
+        "build_parser(); print(sorted(m for m in "
+        "('pad_design.simulation.kernel', 'sympy', 'matplotlib') if m in sys.modules))"
     )
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
     assert out.stdout.strip() == "[]"

@@ -16,12 +16,12 @@ import shutil
 import sys
 from pathlib import Path
 
-import numba
 import numpy as np
 import pytest
 
 from pad_design.params import preset
 from pad_design.simulation import drive as drives
+from pad_design.simulation import kernel
 from pad_design.simulation.drive import OpenLoopDrive, Ramp, VectorDrive, VoltageDrive, VqDrive
 from pad_design.simulation.integrate import CHANNELS, simulate
 from pad_design.simulation.model import PadModel
@@ -150,15 +150,20 @@ def test_schedules_are_tabulated_exactly(monkeypatch):
 def test_results_do_not_depend_on_the_number_of_threads(tuned):
     refs = np.linspace(2.0, 30.0, 24)
     runs = []
-    saved = numba.get_num_threads()
+    saved = kernel.get_num_threads()
     try:
-        for threads in (1, min(2, numba.config.NUMBA_NUM_THREADS)):
-            numba.set_num_threads(threads)
+        for threads in (1, 2, 3):
+            kernel.set_num_threads(threads)
             model = PadModel(P, refs.size, loads=[LEVER] * refs.size)
             runs.append(simulate(model, VectorDrive(tuned.controller, Ramp(refs, 0.0, 0.1)), 0.4))
     finally:
-        numba.set_num_threads(saved)
-    _assert_same(*runs)
+        kernel.set_num_threads(saved)
+    # the runs reached their condition: the lever (zero at π/2) passed its peak torque at
+    # θ = π/2 on most members; the batch is large enough to be split over the threads
+    assert np.sum(runs[0]["theta"].max(axis=0) > math.pi / 2) >= refs.size // 2
+    assert refs.size >= 3 * kernel.PARALLEL_MIN_BATCH // 2
+    for other in runs[1:]:
+        _assert_same(runs[0], other)
 
 
 def test_a_member_is_the_same_alone_and_in_a_batch(tuned):
@@ -192,18 +197,10 @@ def test_the_c_comparator_of_the_same_model_agrees(tuned, tmp_path):
     np.testing.assert_allclose(c_out[:, 2], run.min_normal_force_n, rtol=1e-9, atol=0)
 
 
-def test_warm_up_compiles_the_whole_trajectory_loop(capsys):
+def test_warm_up_loads_the_core(capsys):
     from pad_design.cli.main import main
-    from pad_design.simulation import kernel
 
     assert main(["warm-up"]) == 0
     out = capsys.readouterr().out
-    assert "compiled" in out or "loaded from the cache" in out
+    assert "core" in out
     assert kernel.is_compiled()
-    # every build the simulator calls is compiled now: no new specialisation on use
-    before = {
-        fn: len(fn.signatures) for fn in (kernel.run_periods_serial, kernel.run_periods_parallel)
-    }
-    for batch in (1, 3):
-        simulate(PadModel(P, batch), OpenLoopDrive(20.0, 50.0, TS, K), 0.01)
-    assert {fn: len(fn.signatures) for fn in before} == before

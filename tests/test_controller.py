@@ -12,12 +12,12 @@ from pad_design.params import preset
 P = preset()
 
 
-@pytest.mark.parametrize("impl", ("numpy", "numba"))
+@pytest.mark.parametrize("impl", ("numpy", "core"))
 def test_a_32_bit_counter_wrap_is_a_small_step(impl):
     """From 2³¹ − 5 to −2³¹ + 5 a 32-bit counter moved +10 counts, not −2³² + 10."""
     ctl = SpeedController.from_params(P, 0.0)
     kw = {}
-    if impl == "numba":
+    if impl == "core":  # the firmware's C step inside the simulator core
         from pad_design.simulation.kernel import controller_step
 
         kw["impl"] = controller_step

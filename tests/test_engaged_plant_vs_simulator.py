@@ -187,7 +187,7 @@ def test_the_parked_rotor_sits_in_the_mesh_detent_the_small_gain_index_bounds():
     at kθ while the ring sits at A(θ) = kθ + ε sin(kθ + φ_ε), so V_d makes a torque
     −G V_d ε sin(kθ + φ_ε), a spring of stiffness kGεV_d — the mesh stiffness that the
     small-gain index γ adds to the asymmetry's (pad_design.plant.mesh_stiffness_nm_per_rad).
-    Measured small-signal (a 16 384× finer encoder, so that counts do not dither the
+    Measured small-signal (a 2 048× finer encoder, so that counts do not dither the
     detent; equal axes, so that the mesh is the only periodic term): the simulator's
     V_q → Ω is the linear sampled plant closed by that spring, within 0.5 dB and 3°, and
     at 1–3 Hz it is far (> 6 dB) from the plant without it. The rotor parks where the
@@ -198,7 +198,8 @@ def test_the_parked_rotor_sits_in_the_mesh_detent_the_small_gain_index_bounds():
 
     p = params_at(0.0).replace(
         motor={"f_y_hz": P0.motor.f_x_hz},
-        drive={"encoder_ppr": P0.drive.encoder_ppr * 4096, "counter_bits": 32},
+        # as fine as the firmware step's uint32 (counts mod CPR)·k allows
+        drive={"encoder_ppr": P0.drive.encoder_ppr * 512, "counter_bits": 32},
     )
     assert p.motor.transmission_error_rad > 0
     f_hz = np.array([1.0, 3.0, 10.0, 30.0, 70.0])

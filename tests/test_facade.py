@@ -24,8 +24,8 @@ def test_unknown_names_raise_attribute_error():
 def test_import_pad_design_loads_no_heavy_package():
     code = (
         "import sys, pad_design as pd; pd.preset; "
-        "print(sorted(m for m in ('sympy', 'matplotlib', 'numba', 'control', 'dask') "
-        "if m in sys.modules))"
+        "print(sorted(m for m in ('sympy', 'matplotlib', 'pad_design.simulation.kernel', "
+        "'control', 'dask') if m in sys.modules))"
     )
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
     assert out.stdout.strip() == "[]"

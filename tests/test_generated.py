@@ -13,13 +13,24 @@ from pad_design.symbolic.report import render
 
 def test_equations_module_is_not_stale():
     assert EQUATIONS_MODULE.read_text("utf-8") == generate_module(), (
-        "pad_design/_equations.py is stale: run python -m pad_design.symbolic.regenerate"
+        "pad_design/_equations.py is stale: run python -m pad_design.regenerate"
     )
+
+
+def test_core_sources_are_not_stale():
+    """The simulator core's printed C (equations, layout, the firmware's step) is what the
+    derivation, the layout and the firmware templates print now."""
+    from pad_design.regenerate import core_sources
+
+    for path, text in core_sources().items():
+        assert path.read_text("utf-8") == text, (
+            f"{path.name} is stale: run python -m pad_design.regenerate"
+        )
 
 
 def test_derivation_document_is_not_stale():
     assert DERIVATION_DOC.read_text("utf-8") == render("markdown"), (
-        "derivations/equations.md is stale: run python -m pad_design.symbolic.regenerate"
+        "derivations/equations.md is stale: run python -m pad_design.regenerate"
     )
 
 
@@ -27,7 +38,7 @@ def test_derivation_document_is_not_stale():
 def test_committed_renderings_that_derive_prints_are_not_stale(fmt):
     """``pad-design derive`` prints these without sympy; they are what sympy derives now."""
     assert RENDERED[fmt].read_text("utf-8") == render(fmt), (
-        f"{RENDERED[fmt].name} is stale: run python -m pad_design.symbolic.regenerate"
+        f"{RENDERED[fmt].name} is stale: run python -m pad_design.regenerate"
     )
 
 

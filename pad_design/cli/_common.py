@@ -275,7 +275,8 @@ def progress_bar(args: argparse.Namespace, what: str):
 
 
 def announce_compile(args: argparse.Namespace) -> None:
-    """One line on stderr when the simulator's kernels are not compiled yet (about 25 s)."""
+    """One line on stderr when the simulator's core must be built first (its sources
+    changed since the install: about a second)."""
     import sys
 
     if getattr(args, "quiet", False):
@@ -284,7 +285,7 @@ def announce_compile(args: argparse.Namespace) -> None:
 
     if not is_compiled():
         print(
-            "pad-design: compiling the simulator (first run after install, about 25 s; "
-            "'pad-design warm-up' does it ahead)",
+            "pad-design: building the simulator's C core from its sources (they changed "
+            "since the install; about a second)",
             file=sys.stderr,
         )

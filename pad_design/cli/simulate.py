@@ -49,6 +49,14 @@ def register(sub: argparse._SubParsersAction) -> None:
         help="vector control with a V_d schedule (the smallest V_d that keeps the contact "
         "margin at each speed and |V_q|, at most --vd), as tune --vd-schedule designs it",
     )
+    p.add_argument(
+        "--firmware",
+        metavar="DIR",
+        help="run the step of the firmware in DIR (pad_controller.c/.h and pad_gains.h, as "
+        "tune --header DIR/pad_gains.h --reference-c DIR writes them, or your edit) in the "
+        "loop instead of the built-in one (--mode vector); it is compiled with the system C "
+        "compiler, a compile error exits 2",
+    )
     p.add_argument("--load", default="none", help=LOAD_HELP)
     p.add_argument("--ramp", default="0.1s", help="ramp time of the frequency/speed (0: step)")
     p.add_argument(
@@ -81,6 +89,15 @@ def run(args: argparse.Namespace) -> int:
         raise InputError("--voltage is the open-loop amplitude; with --mode vector give --vd")
     if args.mode == "open" and args.vd is not None:
         raise InputError("--vd is vector control's V_d; with --mode open give --voltage")
+    if args.mode == "open" and args.firmware is not None:
+        raise InputError(
+            "--firmware runs a vector-control step; it has no meaning with --mode open"
+        )
+    if args.firmware is not None and args.vd_schedule:
+        raise InputError(
+            "--vd-schedule designs the built-in step's schedule; with --firmware the "
+            "schedule is the one in DIR/pad_gains.h (tune --vd-schedule --header writes it)"
+        )
     if args.mode == "open" and args.vd_schedule:
         raise InputError("--vd-schedule is vector control's; it has no meaning with --mode open")
     check_outputs(
@@ -119,7 +136,14 @@ def run(args: argparse.Namespace) -> int:
 
             top_hz = max(1.25 * abs(f_e), 100.0)
             ctrl = with_vd_schedule(ctrl, design_vd_schedule(params, ctrl, top_hz))
-        drive = VectorDrive(ctrl, (lambda t: ref * min(t / ramp, 1.0)) if ramp > 0 else ref)
+        try:
+            drive = VectorDrive(
+                ctrl,
+                (lambda t: ref * min(t / ramp, 1.0)) if ramp > 0 else ref,
+                firmware_dir=args.firmware,
+            )
+        except InputError as exc:  # the API's name for the option, as the CLI spells it
+            raise InputError(str(exc).replace("firmware_dir", "--firmware", 1)) from None
     else:
         voltage = args.voltage or "100Vpp"
         amp = parse_quantity(voltage, "voltage", name="--voltage", allow_zero=False)

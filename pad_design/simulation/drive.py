@@ -19,6 +19,7 @@ compiled loop does not take).
 from __future__ import annotations
 
 import math
+import os
 from collections import deque
 from collections.abc import Callable
 from dataclasses import dataclass
@@ -171,6 +172,8 @@ class KernelPlan:
     schedules: tuple
     queue: np.ndarray
     psi: np.ndarray
+    firmware: object = None
+    """A firmware library whose step runs instead of the built-in one (or None)."""
 
     def write_back(self, drive, psi: np.ndarray) -> None:
         """Leave ``drive`` as the per-period loop leaves it: the controller's state (or
@@ -199,7 +202,7 @@ def _no_step() -> tuple:
 
 def _plan(kind, batch, schedules, queue=(), *, v_limit=math.inf, vq_limit=math.inf,
           cpr_over_2pi=0.0, two_pi_ts=0.0, use_vd=False, use_vq=False,
-          controller=None, state=None, zero=0, psi=None):  # fmt: skip
+          controller=None, state=None, zero=0, psi=None, firmware=None):  # fmt: skip
     from pad_design.simulation import layout as lay
 
     if any(s is None for s in schedules):
@@ -228,8 +231,37 @@ def _plan(kind, batch, schedules, queue=(), *, v_limit=math.inf, vq_limit=math.i
         tables += [np.ascontiguousarray(s[0], float), np.ascontiguousarray(s[1], float)]
     return KernelPlan(
         kind, dc, sc, sc_vd, cstate, integ, fault, tuple(tables), q,
-        np.zeros(batch) if psi is None else np.asarray(psi, float).copy(),
+        np.zeros(batch) if psi is None else np.asarray(psi, float).copy(), firmware,
     )  # fmt: skip
+
+
+def _firmware(controller: SpeedController, directory):
+    """The core with ``directory``'s step, built for ``controller``'s drive settings."""
+    from pathlib import Path
+
+    from pad_design.simulation import build
+
+    path = Path(directory)
+    if not path.is_dir():
+        raise InputError(f"firmware_dir {str(directory)!r} is not a directory")
+    missing = [name for name in build.FIRMWARE_FILES if not (path / name).is_file()]
+    if missing:
+        raise InputError(
+            f"firmware_dir {str(directory)!r} has no {', '.join(missing)}: it needs "
+            f"{', '.join(build.FIRMWARE_FILES)} (pad-design tune --header DIR/pad_gains.h "
+            "--reference-c DIR writes them)"
+        )
+    fs_hz = 1.0 / controller.ts_s
+    defines = [
+        f"PAD_FIRMWARE_LOOP_HZ={round(fs_hz)}",
+        f"PAD_FIRMWARE_ENCODER_CPR={controller.counts_per_rev}",
+        f"PAD_FIRMWARE_COUNTER_BITS={controller.counter_bits}",
+        f"PAD_FIRMWARE_DELAY_SAMPLES={controller.delay_samples}",
+    ]
+    try:
+        return build.firmware_library(path, defines)
+    except build.CompileError as exc:
+        raise InputError(f"firmware_dir {str(directory)!r} does not build: {exc}") from None
 
 
 @dataclass
@@ -264,6 +296,14 @@ class VectorDrive:
     vd_v
         V_d per member (constant, array or ``fn(t_s)``) instead of the controller's
         set-point: a batch at several V_d with one controller (stall tests).
+    firmware_dir
+        A firmware directory (``pad_controller.c``, ``pad_controller.h``, ``pad_gains.h``:
+        what ``pad-design tune --header DIR/pad_gains.h --reference-c DIR`` writes, or the
+        user's edit of it) whose step runs in the loop instead of the built-in one:
+        software in the loop. It is compiled with the ``PAD_FIRMWARE_*`` settings of
+        ``controller`` (loop rate, encoder, counter, delay), which the header checks;
+        the gains are the header's. A compile error raises :class:`~pad_design.errors.InputError`
+        with the compiler's first error line.
     """
 
     mode = "vector"
@@ -276,9 +316,23 @@ class VectorDrive:
         encoder_zero_counts: np.ndarray | int = 0,
         offset_counts: np.ndarray | int = 0,
         vd_v: Schedule | None = None,
+        firmware_dir: str | os.PathLike[str] | None = None,
     ) -> None:
+        if controller.counts_per_rev * controller.gear_ratio >= 2**32:
+            raise InputError(
+                f"counts per revolution × gear ratio = "
+                f"{controller.counts_per_rev * controller.gear_ratio} does not fit 32 bits: the "
+                "firmware's step computes (counts mod CPR)·k in uint32 (allowed < 2^32)"
+            )
         self.controller = controller
         self.vd_v = vd_v
+        self.firmware_dir = firmware_dir
+        self.firmware = None if firmware_dir is None else _firmware(controller, firmware_dir)
+        if self.firmware is not None and vd_v is not None:
+            raise InputError(
+                "vd_v: a firmware step takes its V_d from its own pad_gains.h; give one or "
+                "the other"
+            )
         if not callable(speed_ref_rad_s) and not np.all(np.isfinite(speed_ref_rad_s)):
             raise InputError(f"speed_ref_rad_s = {speed_ref_rad_s!r} must be finite")
         self.encoder_zero_counts = np.asarray(encoder_zero_counts, np.int64)
@@ -301,9 +355,12 @@ class VectorDrive:
         along the measured electric angle (the drive was holding the contact
         before t = 0).
         """
-        from pad_design.simulation.kernel import controller_step  # numba: simulation only
+        from functools import partial
 
-        self._step_impl = controller_step  # the controller's own step_f32, compiled
+        from pad_design.simulation.kernel import controller_step  # the C core: simulation only
+
+        # the firmware's step: the core's built-in pad_controller.c, or firmware_dir's
+        self._step_impl = partial(controller_step, firmware=self.firmware)
         batch = theta0_rad.shape[0]
         self.batch = batch
         c0 = self.counts(theta0_rad)
@@ -391,7 +448,7 @@ class VectorDrive:
             lay.DRIVE_VECTOR, b, scheds, self.queue, v_limit=float(c["v_limit"]),
             vq_limit=float(c["vq_limit"]), cpr_over_2pi=self.cpr / (2 * math.pi),
             use_vd=self.vd_v is not None, use_vq=vq is not None, controller=ctl,
-            state=self.state, zero=self.encoder_zero_counts,
+            state=self.state, zero=self.encoder_zero_counts, firmware=self.firmware,
         )  # fmt: skip
 
 
@@ -434,7 +491,7 @@ class VqDrive(VectorDrive):
             offset_counts=offset_counts,
         )
         self.vq_v = vq_v
-        self.vd_v = vd_v
+        self.vd_v = vd_v  # (the built-in step: a firmware's gains would close the loop)
 
     def start(self, theta0_rad: np.ndarray) -> None:
         """Reset for a run: the outputs queued for the first ``delay`` periods are the

@@ -210,17 +210,16 @@ def _run_compiled(model, drive, plan, stepper, x, n_total, ts, record_every, rec
     envelope[layout.E_DA_MIN], envelope[layout.E_DA_MAX] = np.inf, -np.inf
     envelope[layout.E_PSI] = plan.psi
     limit_steps = np.zeros(batch, np.int64)
-    run = _kernel.run_periods_parallel if batch > 1 else _kernel.run_periods_serial
     chunk = n_total if on_sample is None else -(-n_total // PROGRESS_CHUNKS)
     chunk = max(min(chunk, MAX_SUBSTEPS_PER_CALL // (batch * stepper.substeps)), 1)
     for n0 in range(0, n_total, chunk):
         n1 = min(n0 + chunk, n_total)
-        run(
+        _kernel.run_periods(
             model.kind, n0, n1, x, stepper.substeps, ts / stepper.substeps, model.p, model.pm,
             stepper.mode, stepper.work, stepper.summary, stepper.counts, stepper.period,
             plan.kind, plan.constants, plan.step_constants, plan.vd_step_constants,
             plan.cstate, plan.integrator, plan.fault, plan.schedules, plan.queue, recorded,
-            envelope, limit_steps, record_every,
+            envelope, limit_steps, record_every, plan.firmware,
         )  # fmt: skip
         _check_finite(x, n1 - 1, ts, stepper.substeps)
         if on_sample is not None:

@@ -38,6 +38,7 @@ __all__ = [
     "dq_rotation",
     "free_ring_equations",
     "hold_normal_force",
+    "mesh_angle",
     "symmetric",
     "to_dq",
     "torque_from_phase",
@@ -73,6 +74,8 @@ class _Symbols:
         self.psi = sp.Symbol("psi", real=True)  # applied angle minus rotor angle in a hold
         # a gearing with a transmission error, α = A(θ): κ = A'(θ), κ' = A''(θ)
         self.kappa, self.kappa_p = sp.symbols("kappa kappa_p", real=True)
+        # its amplitude ε and phase φ_ε (electric rad): A(θ) = kθ + ε sin(kθ + φ_ε)
+        self.eps_te, self.phi_te = sp.symbols("epsilon phi_epsilon", real=True)
         # Cartesian ring coordinates for the free (unconstrained) ring
         self.u_x = sp.Function("u_x", real=True)(self.t)
         self.u_y = sp.Function("u_y", real=True)(self.t)
@@ -334,6 +337,24 @@ def transmission_error_equations() -> dict[str, sp.Expr]:
         "omega_dot": sp.simplify(omega_dot),
         "tooth_torque": sp.expand(lam_g),
     }
+
+
+def mesh_angle() -> dict[str, sp.Expr]:
+    """The gear mesh α = A(θ) = kθ + ε sin(kθ + φ_ε) and its derivatives in θ.
+
+    Perfect gearing plus a transmission error with the period of one tooth (one
+    electric period): the paper's "gearing profile" (sec. IV-B, Fig. 4, a speed
+    ripple at the electric period). :func:`transmission_error_equations` takes
+    α = A(θ), κ = A'(θ) and κ' = A''(θ).
+
+    Returns
+    -------
+    dict
+        ``alpha``, ``kappa``, ``kappa_p`` in the plain symbol ``theta``.
+    """
+    s = S
+    a = s.k * s.th + s.eps_te * sp.sin(s.k * s.th + s.phi_te)
+    return {"alpha": a, "kappa": sp.diff(a, s.th), "kappa_p": sp.diff(a, s.th, 2)}
 
 
 def symmetric(expr: sp.Expr) -> sp.Expr:

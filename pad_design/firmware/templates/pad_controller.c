@@ -31,8 +31,12 @@ static int32_t pad_mod_cpr(int32_t x)
 }
 
 #if PAD_VD_SCHEDULE
+#ifdef PAD_VD_SCHEDULE_TABLE_PTR /* gains set at run time (pad-design's simulator core) */
+#define pad_vd_table PAD_VD_SCHEDULE_TABLE_PTR
+#else
 static const float pad_vd_table[PAD_VD_SCHEDULE_SPEED_NODES * PAD_VD_SCHEDULE_VQ_NODES] =
     PAD_VD_SCHEDULE_TABLE_V;
+#endif
 
 /* V_d from the schedule: bilinear on the node grid (speed 2^shift counts per sample,
    |V_q| 1/PAD_VD_SCHEDULE_VQ_SCALE volts), the edge value past the last node */

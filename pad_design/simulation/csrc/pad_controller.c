@@ -1,0 +1,213 @@
+/*
+ * pad_controller.c - reference speed controller step of pad-design (float32).
+ *
+ * GENERATED FILE - DO NOT EDIT (written by pad-design 0.1.0).
+ *
+ * Each line mirrors pad_design.controller.SpeedController.step (same float32
+ * constants from pad_gains.h, same operation order, same clamps). Build with
+ * -ffp-contract=off (TI cl2000: --fp_mode=strict). Needs PAD_FIRMWARE_LOOP_HZ
+ * defined (see pad_gains.h).
+ */
+#include <math.h> /* floorf, fabsf */
+
+#include "pad_controller.h"
+#include "pad_gains.h"
+
+/* sincos_f32: two-term pi/2 reduction and Cephes single-precision polynomials */
+#define PAD_TWO_OVER_PI 0.636619747f
+#define PAD_PIO2_HI 1.57079637f
+#define PAD_PIO2_LO (-4.37113883e-08f)
+#define PAD_S1 (-0.166666552f)
+#define PAD_S2 0.00833216123f
+#define PAD_S3 (-0.000195152956f)
+#define PAD_C1 0.0416666456f
+#define PAD_C2 (-0.00138873165f)
+#define PAD_C3 2.44331568e-05f
+#define PAD_HALF 0.5f
+#define PAD_ONE 1.0f
+
+/* numpy's maximum/minimum: the second argument when equal (signed zeros match) */
+static float pad_maxf(float a, float b) { return (a > b) ? a : b; }
+static float pad_minf(float a, float b) { return (a < b) ? a : b; }
+static float pad_clampf(float x, float lo, float hi) { return pad_minf(pad_maxf(x, lo), hi); }
+
+/* the shaft's count increment from two counter readings: the counter's modulus
+   (PAD_COUNTER_MODULUS > 0: it counts 0 .. MODULUS-1) or width (16 or 32 bits, free
+   running), times PAD_ENCODER_DIRECTION; no implementation-defined conversion */
+static int32_t pad_count_delta(uint32_t now, uint32_t last)
+{
+    int32_t s;
+#if PAD_COUNTER_MODULUS > 0
+    uint32_t d = (now >= last) ? (now - last) : (now + (uint32_t)PAD_COUNTER_MODULUS - last);
+    s = (d >= ((uint32_t)PAD_COUNTER_MODULUS + 1UL) / 2UL)
+            ? (int32_t)d - (int32_t)PAD_COUNTER_MODULUS
+            : (int32_t)d;
+#elif PAD_COUNTER_BITS == 16
+    uint32_t d = (now - last) & 0xFFFFUL;
+    s = (d <= 0x7FFFUL) ? (int32_t)d : (int32_t)d - (int32_t)0x10000L;
+#else
+    uint32_t d = now - last;
+    s = (d <= 0x7FFFFFFFUL) ? (int32_t)d : -(int32_t)(~d) - 1;
+#endif
+    return (PAD_ENCODER_DIRECTION > 0) ? s : -s;
+}
+
+/* x mod CPR in [0, CPR) for any int32 x */
+static int32_t pad_mod_cpr(int32_t x)
+{
+    int32_t m = x % PAD_ENCODER_COUNTS_PER_REV;
+    return (m < 0) ? (int32_t)(m + PAD_ENCODER_COUNTS_PER_REV) : m;
+}
+
+#if PAD_VD_SCHEDULE
+#ifdef PAD_VD_SCHEDULE_TABLE_PTR /* gains set at run time (pad-design's simulator core) */
+#define pad_vd_table PAD_VD_SCHEDULE_TABLE_PTR
+#else
+static const float pad_vd_table[PAD_VD_SCHEDULE_SPEED_NODES * PAD_VD_SCHEDULE_VQ_NODES] =
+    PAD_VD_SCHEDULE_TABLE_V;
+#endif
+
+/* V_d from the schedule: bilinear on the node grid (speed 2^shift counts per sample,
+   |V_q| 1/PAD_VD_SCHEDULE_VQ_SCALE volts), the edge value past the last node */
+static float pad_vd_schedule(int32_t delta, float v_q)
+{
+    const int32_t node = (int32_t)1 << PAD_VD_SCHEDULE_SPEED_SHIFT;
+    int32_t a = (delta < 0) ? -delta : delta;
+    int32_t i_s = a >> PAD_VD_SCHEDULE_SPEED_SHIFT;
+    int32_t i_q, base;
+    float f_s, x, f_q, lo, hi;
+    if (i_s > PAD_VD_SCHEDULE_SPEED_NODES - 2) {
+        i_s = PAD_VD_SCHEDULE_SPEED_NODES - 2;
+    }
+    f_s = pad_minf((float)(a - i_s * node) * (1.0f / (float)node), 1.0f);
+    x = fabsf(v_q) * PAD_VD_SCHEDULE_VQ_SCALE;
+    i_q = (int32_t)pad_minf(floorf(x), (float)(PAD_VD_SCHEDULE_VQ_NODES - 2));
+    f_q = pad_minf(x - (float)i_q, 1.0f);
+    base = i_s * PAD_VD_SCHEDULE_VQ_NODES + i_q;
+    lo = pad_vd_table[base] + (pad_vd_table[base + 1] - pad_vd_table[base]) * f_q;
+    hi = pad_vd_table[base + PAD_VD_SCHEDULE_VQ_NODES] +
+         (pad_vd_table[base + PAD_VD_SCHEDULE_VQ_NODES + 1] -
+          pad_vd_table[base + PAD_VD_SCHEDULE_VQ_NODES]) *
+             f_q;
+    return lo + (hi - lo) * f_s;
+}
+#endif
+
+void pad_sincosf(float angle_rad, float *sin_out, float *cos_out)
+{
+    float x = angle_rad;
+    float n = floorf(x * PAD_TWO_OVER_PI + PAD_HALF);
+    float r = (x - n * PAD_PIO2_HI) - n * PAD_PIO2_LO;
+    float z = r * r;
+    float s = ((PAD_S3 * z + PAD_S2) * z + PAD_S1) * z * r + r;
+    float c = ((PAD_C3 * z + PAD_C2) * z + PAD_C1) * z * z - PAD_HALF * z + PAD_ONE;
+    uint32_t q = ((uint32_t)(int32_t)n) & 3UL;
+    if (q == 0UL) {
+        *sin_out = s;
+        *cos_out = c;
+    } else if (q == 1UL) {
+        *sin_out = c;
+        *cos_out = -s;
+    } else if (q == 2UL) {
+        *sin_out = -s;
+        *cos_out = -c;
+    } else {
+        *sin_out = -c;
+        *cos_out = s;
+    }
+}
+
+void pad_ctrl_init(pad_ctrl_state_t *state, uint32_t counts, int32_t position_counts,
+                   float integrator_v)
+{
+    state->integrator_v = integrator_v;
+    state->last_counts = counts;
+    state->shaft_counts_mod = pad_mod_cpr(position_counts);
+    state->offset_counts = 0;
+    state->fault = 0U;
+}
+
+void pad_ctrl_align_output(uint32_t n, pad_ctrl_output_t *out)
+{
+    /* the open-loop sweep at the amplifier limit, then the hold at electric angle 0 */
+    float psi = (n < (uint32_t)PAD_ALIGN_SWEEP_SAMPLES) ? (float)n * PAD_ALIGN_STEP_RAD : 0.0f;
+    float s, co;
+    pad_sincosf(psi, &s, &co);
+    out->v_x_v = PAD_V_LIMIT_V * co;
+    out->v_y_v = PAD_V_LIMIT_V * s;
+    out->v_q_v = 0.0f;
+}
+
+void pad_ctrl_align_finish(pad_ctrl_state_t *state)
+{
+    state->offset_counts = pad_mod_cpr(-state->shaft_counts_mod);
+}
+
+void pad_ctrl_clear_fault(pad_ctrl_state_t *state) { state->fault = 0U; }
+
+void pad_ctrl_step(pad_ctrl_state_t *state, uint32_t counts, float omega_ref_rad_s,
+                   pad_ctrl_output_t *out)
+{
+    const float lim = PAD_VQ_LIMIT_V;
+    const float vlim = PAD_V_LIMIT_V;
+    float v_d = PAD_VD_V;
+    int32_t delta;
+    int32_t m;
+    uint32_t e_counts;
+    float omega_meas, err, p, integ, v_q, angle, adv, s, co, v_x, v_y;
+
+    /* 1. speed from counts: backward difference, wrap-safe; a jump larger than one
+       electric turn or a non-finite reference latches the fault: outputs 0 */
+    delta = pad_count_delta(counts, state->last_counts);
+    state->last_counts = counts;
+    if (delta > PAD_MAX_DELTA_COUNTS || delta < -PAD_MAX_DELTA_COUNTS ||
+        !(omega_ref_rad_s - omega_ref_rad_s == 0.0f)) {
+        state->fault = 1U;
+    }
+    if (state->fault != 0U) {
+        out->v_x_v = 0.0f;
+        out->v_y_v = 0.0f;
+        out->v_q_v = 0.0f;
+        return;
+    }
+    omega_meas = (float)delta * PAD_SPEED_SCALE_RAD_S_PER_COUNT;
+
+    /* 2. speed law with clamping anti-windup */
+    err = omega_ref_rad_s - omega_meas;
+    p = PAD_KP_V_S_PER_RAD * err;
+    integ = state->integrator_v + PAD_KI_TS_V_S_PER_RAD * err;
+    integ = pad_clampf(integ, -lim - p, lim - p);
+    integ = pad_clampf(integ, -lim, lim); /* the integrator itself bounded */
+    state->integrator_v = integ;
+    v_q = p + integ;
+    v_q = pad_clampf(v_q, -lim, lim);
+#if PAD_VD_SCHEDULE
+    v_d = pad_vd_schedule(delta, v_q); /* 2b. V_d for this speed and torque demand */
+#endif
+
+    /* 3. electric angle alpha = k*theta mod 2*pi in integers, then the advance */
+    m = pad_mod_cpr(delta);
+    m = state->shaft_counts_mod + m; /* both in [0, CPR): no overflow */
+    if (m >= PAD_ENCODER_COUNTS_PER_REV) {
+        m -= PAD_ENCODER_COUNTS_PER_REV;
+    }
+    state->shaft_counts_mod = m;
+    m = m + state->offset_counts; /* the alignment's electric offset, both in [0, CPR) */
+    if (m >= PAD_ENCODER_COUNTS_PER_REV) {
+        m -= PAD_ENCODER_COUNTS_PER_REV;
+    }
+    e_counts = ((uint32_t)m * (uint32_t)PAD_GEAR_RATIO) % (uint32_t)PAD_ENCODER_COUNTS_PER_REV;
+    angle = (float)e_counts * PAD_ANGLE_SCALE_RAD_PER_COUNT;
+    adv = omega_meas * PAD_ANGLE_ADVANCE_S;
+    adv = pad_clampf(adv, -PAD_ANGLE_ADVANCE_LIMIT_RAD, PAD_ANGLE_ADVANCE_LIMIT_RAD);
+    angle = angle + adv;
+    angle = angle + PAD_ANGLE_OFFSET_RAD; /* the middle of the count */
+
+    /* 4. inverse transform (12) (corrected) and the per-channel limit */
+    pad_sincosf(angle, &s, &co);
+    v_x = co * v_d - s * v_q;
+    v_y = s * v_d + co * v_q;
+    out->v_x_v = pad_clampf(v_x, -vlim, vlim);
+    out->v_y_v = pad_clampf(v_y, -vlim, vlim);
+    out->v_q_v = v_q;
+}

@@ -1,0 +1,78 @@
+/*
+ * pad_controller.h - reference speed controller step of pad-design (float32).
+ *
+ * GENERATED FILE - DO NOT EDIT (written by pad-design 0.1.0).
+ *
+ * Mirrors pad_design.controller.SpeedController.step operation for operation;
+ * pad-design's tests compile it and check V_x, V_y, V_q bit for bit against the
+ * Python step over 100 000 random steps. Build with floating-point contraction
+ * off (gcc: -ffp-contract=off; TI cl2000: --fp_mode=strict) so that no
+ * multiply-add is fused, or the last bit may differ.
+ *
+ * Types are explicit for the C2000 (int is 16 bits): counts uint32_t/int32_t.
+ */
+#ifndef PAD_CONTROLLER_H
+#define PAD_CONTROLLER_H
+
+#include <stdint.h>
+
+#ifdef __cplusplus
+extern "C" {
+#endif
+
+/** Controller state; initialise with pad_ctrl_init. */
+typedef struct {
+    float integrator_v;        /**< integrator I [V] */
+    uint32_t last_counts;      /**< counter reading at the previous step */
+    int32_t shaft_counts_mod;  /**< shaft position mod CPR, tracked through counter wraps */
+    int32_t offset_counts;     /**< electric offset [counts] set by the alignment */
+    uint16_t fault;            /**< 1: latched fault, outputs 0 until pad_ctrl_clear_fault */
+} pad_ctrl_state_t;
+
+/** Outputs of one step. */
+typedef struct {
+    float v_x_v;  /**< x-channel voltage [V], clipped to +-PAD_V_LIMIT_V */
+    float v_y_v;  /**< y-channel voltage [V], clipped to +-PAD_V_LIMIT_V */
+    float v_q_v;  /**< q-axis voltage [V], limited to +-PAD_VQ_LIMIT_V */
+} pad_ctrl_output_t;
+
+/**
+ * Initialise the state: the counter read now, the shaft position [counts] (the
+ * firmware's tracked position, not the raw counter: after a counter wrap they
+ * differ), and an integrator value. The offset is 0 and the fault clear.
+ */
+void pad_ctrl_init(pad_ctrl_state_t *state, uint32_t counts, int32_t position_counts,
+                   float integrator_v);
+
+/**
+ * Alignment, step 1: the output for alignment sample n = 0 .. PAD_ALIGN_SAMPLES-1
+ * (an open-loop sweep of PAD_ALIGN_SWEEP_SAMPLES at the amplifier limit, then a hold
+ * at electric angle 0). Write it instead of pad_ctrl_step's output each sample.
+ */
+void pad_ctrl_align_output(uint32_t n, pad_ctrl_output_t *out);
+
+/**
+ * Alignment, step 2: after PAD_ALIGN_SAMPLES, re-initialise with pad_ctrl_init
+ * (counter now, tracked position) and call this: the offset that makes the position
+ * read electric zero. Verify it: a positive V_q must turn the shaft forward.
+ */
+void pad_ctrl_align_finish(pad_ctrl_state_t *state);
+
+/** Clear a latched fault (after the cause is understood). */
+void pad_ctrl_clear_fault(pad_ctrl_state_t *state);
+
+/**
+ * One control period: encoder counter and shaft speed reference [rad/s] in,
+ * V_x, V_y, V_q out. The counter may wrap at 32 bits.
+ */
+void pad_ctrl_step(pad_ctrl_state_t *state, uint32_t counts, float omega_ref_rad_s,
+                   pad_ctrl_output_t *out);
+
+/** Sine and cosine in float32, the same polynomial as pad_design.controller.sincos_f32. */
+void pad_sincosf(float angle_rad, float *sin_out, float *cos_out);
+
+#ifdef __cplusplus
+}
+#endif
+
+#endif /* PAD_CONTROLLER_H */

@@ -1,0 +1,85 @@
+/*
+ * pad_core.h - the simulator core's interface (pad_design.simulation.kernel binds it).
+ *
+ * The core integrates the PAD (pad_equations.h, printed from the derivation) over whole
+ * control periods with the drive's sample each period, and the controller inside is the
+ * firmware's own step: pad_controller.c, the file `--reference-c` ships, compiled here
+ * with gains read at run time (pad_gains.h), or a user's pad_controller.c with its own
+ * pad_gains.h (`simulate --firmware DIR`, see pad_sil.c).
+ */
+#ifndef PAD_CORE_H
+#define PAD_CORE_H
+
+#include <stdint.h>
+
+/* the constants of pad_design.controller.float_step.step_f32, at run time */
+typedef struct {
+    float ki_ts, kp, vq_limit, v_limit, vd, speed_scale, angle_scale, advance_s,
+        angle_offset, vd_vq_scale;
+    int32_t cpr, gear_ratio, counter_bits, counter_modulus, direction, max_delta;
+    int32_t vd_speed_nodes, vd_vq_nodes, vd_speed_shift; /* shift < 0: no schedule */
+    const float *vd_table;
+} pad_rt_gains_t;
+
+/* the controller's state as the simulator keeps it, whatever pad_ctrl_state_t looks like */
+typedef struct {
+    float integrator_v;
+    uint32_t last_counts;
+    int32_t position_counts; /* shaft position mod CPR */
+    int32_t offset_counts;
+    uint16_t fault;
+} pad_core_ctrl_t;
+
+/* one controller step through pad_ctrl_step: out = (V_x, V_y, V_q) */
+typedef void (*pad_core_step_fn)(pad_core_ctrl_t *ctrl, uint32_t counts, float omega_ref,
+                                 float *out);
+
+/* the gains the built-in step reads (pad_gains.h), per thread: members run in parallel */
+extern _Thread_local const pad_rt_gains_t *pad_rt;
+extern _Thread_local int32_t pad_rt_modulus_less_1;
+
+/* the built-in step for these gains (its counter and V_d-schedule variant) */
+pad_core_step_fn pad_core_builtin_step(const pad_rt_gains_t *gains);
+
+/* one run's arrays, laid out as pad_design/simulation/layout.py says (row-major) */
+typedef struct {
+    int64_t batch, n_state, substeps, kind, drive_kind, delay, n_rec, record_every;
+    double h;
+    double *x;             /* (n_state, batch) */
+    const double *p;       /* (batch, P_COUNT) */
+    const double *pm;      /* (M_COUNT, batch) */
+    int64_t *mode;         /* (batch): 1 engaged, 0 free */
+    double *work;          /* (batch, W_ROWS, n_state) scratch */
+    double *summary;       /* (S_COUNT, batch) */
+    int64_t *counts;       /* (C_COUNT, batch) */
+    double *rec;           /* (R_COUNT, batch) */
+    /* the whole-trajectory loop only */
+    const double *dc;      /* (D_COUNT) */
+    const pad_rt_gains_t *gains, *gains_vd;
+    pad_core_step_fn step; /* NULL: the built-in step for `gains` */
+    int64_t *cstate;       /* (CS_COUNT, batch) */
+    float *integrator;     /* (batch) */
+    uint8_t *fault;        /* (batch) */
+    const double *table[3];
+    const double *scale[3];
+    int64_t table_rows[3], table_cols[3];
+    double *queue;         /* (Q_COUNT, delay, batch) */
+    double *channels;      /* (channels, n_rec, batch) */
+    double *envelope;      /* (E_COUNT, batch) */
+    int64_t *limit_steps;  /* (batch) */
+} pad_run_t;
+
+const char *pad_core_source_hash(void);
+void pad_core_advance_period(const pad_run_t *run, const double *v_x, const double *v_y,
+                             int64_t b0, int64_t b1);
+void pad_core_run_periods(const pad_run_t *run, int64_t n0, int64_t n1, int64_t b0, int64_t b1);
+void pad_core_derivatives(const pad_run_t *run, const double *v_x, const double *v_y,
+                          double *out);
+void pad_core_contact(const pad_run_t *run, const double *v_x, const double *v_y, double *out);
+void pad_core_step_batch(const pad_rt_gains_t *gains, const float *vd, int64_t batch,
+                         float *integrator, const int64_t *last, int64_t *position,
+                         const int64_t *offset, uint8_t *fault, const int64_t *counts,
+                         const float *omega_ref, float *v_x, float *v_y, float *v_q,
+                         pad_core_step_fn step);
+
+#endif /* PAD_CORE_H */

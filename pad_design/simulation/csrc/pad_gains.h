@@ -1,0 +1,51 @@
+/*
+ * pad_gains.h of the simulator core: the names pad_controller.c reads, as gains set at
+ * run time (pad_rt, one controller's pad_design.controller.SpeedController.step_constants)
+ * instead of the constants a header from `pad-design tune --header` fixes.
+ *
+ * Included once per variant by step_variant.inc (no include guard): the counter kind and
+ * the V_d schedule are chosen by the preprocessor in pad_controller.c, so they come from
+ * PAD_SIM_COUNTER (0 modular, 16 or 32 bits) and PAD_SIM_SCHEDULE (0 or 1).
+ */
+#include "pad_core.h"
+
+#undef PAD_COUNTER_MODULUS
+#undef PAD_COUNTER_BITS
+#undef PAD_VD_SCHEDULE
+#if PAD_SIM_COUNTER == 0
+/* `#if PAD_COUNTER_MODULUS > 0` must hold: the preprocessor reads the variable's name as
+   0, so (0 + 1) > 0; the C reads the run's modulus */
+#define PAD_COUNTER_MODULUS (pad_rt_modulus_less_1 + 1)
+#define PAD_COUNTER_BITS 32
+#else
+#define PAD_COUNTER_MODULUS 0
+#define PAD_COUNTER_BITS PAD_SIM_COUNTER
+#endif
+#define PAD_VD_SCHEDULE PAD_SIM_SCHEDULE
+
+#ifndef PAD_CORE_GAINS_DEFINED
+#define PAD_CORE_GAINS_DEFINED
+#define PAD_FIRMWARE_LOOP_HZ 0 /* the simulator's own T_s */
+#define PAD_KI_TS_V_S_PER_RAD (pad_rt->ki_ts)
+#define PAD_KP_V_S_PER_RAD (pad_rt->kp)
+#define PAD_VQ_LIMIT_V (pad_rt->vq_limit)
+#define PAD_V_LIMIT_V (pad_rt->v_limit)
+#define PAD_VD_V (pad_rt->vd)
+#define PAD_SPEED_SCALE_RAD_S_PER_COUNT (pad_rt->speed_scale)
+#define PAD_ANGLE_SCALE_RAD_PER_COUNT (pad_rt->angle_scale)
+#define PAD_ANGLE_ADVANCE_S (pad_rt->advance_s)
+#define PAD_ANGLE_ADVANCE_LIMIT_RAD 3.14159274f /* float32(pi), as float_step._PI */
+#define PAD_ANGLE_OFFSET_RAD (pad_rt->angle_offset)
+#define PAD_ENCODER_COUNTS_PER_REV (pad_rt->cpr)
+#define PAD_GEAR_RATIO (pad_rt->gear_ratio)
+#define PAD_ENCODER_DIRECTION (pad_rt->direction)
+#define PAD_MAX_DELTA_COUNTS (pad_rt->max_delta)
+#define PAD_VD_SCHEDULE_SPEED_NODES (pad_rt->vd_speed_nodes)
+#define PAD_VD_SCHEDULE_VQ_NODES (pad_rt->vd_vq_nodes)
+#define PAD_VD_SCHEDULE_SPEED_SHIFT (pad_rt->vd_speed_shift)
+#define PAD_VD_SCHEDULE_VQ_SCALE (pad_rt->vd_vq_scale)
+#define PAD_VD_SCHEDULE_TABLE_PTR (pad_rt->vd_table)
+/* the alignment runs in Python (pad_design.simulation.drive.AlignmentDrive) */
+#define PAD_ALIGN_SWEEP_SAMPLES 1
+#define PAD_ALIGN_STEP_RAD 0.0f
+#endif

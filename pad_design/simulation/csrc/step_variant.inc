@@ -1,0 +1,56 @@
+/*
+ * One variant of the firmware's step (pad_controller.c) for pad_steps.c: every name the
+ * file defines is suffixed by PAD_SIM_SUFFIX, so that the six variants live in one
+ * translation unit; then the adapter pad_core_step##suffix, a pad_core_step_fn.
+ * Expects PAD_SIM_COUNTER, PAD_SIM_SCHEDULE and PAD_SIM_SUFFIX; undefines them.
+ */
+#define pad_maxf PAD_SIM_SUFFIX(pad_maxf)
+#define pad_minf PAD_SIM_SUFFIX(pad_minf)
+#define pad_clampf PAD_SIM_SUFFIX(pad_clampf)
+#define pad_count_delta PAD_SIM_SUFFIX(pad_count_delta)
+#define pad_mod_cpr PAD_SIM_SUFFIX(pad_mod_cpr)
+#define pad_vd_schedule PAD_SIM_SUFFIX(pad_vd_schedule)
+#define pad_sincosf PAD_SIM_SUFFIX(pad_sincosf)
+#define pad_ctrl_init PAD_SIM_SUFFIX(pad_ctrl_init)
+#define pad_ctrl_align_output PAD_SIM_SUFFIX(pad_ctrl_align_output)
+#define pad_ctrl_align_finish PAD_SIM_SUFFIX(pad_ctrl_align_finish)
+#define pad_ctrl_clear_fault PAD_SIM_SUFFIX(pad_ctrl_clear_fault)
+#define pad_ctrl_step PAD_SIM_SUFFIX(pad_ctrl_step)
+
+#include "pad_controller.c"
+
+static void PAD_SIM_SUFFIX(pad_core_step)(pad_core_ctrl_t *ctrl, uint32_t counts,
+                                          float omega_ref, float *out)
+{
+    pad_ctrl_state_t s;
+    pad_ctrl_output_t o;
+    s.integrator_v = ctrl->integrator_v;
+    s.last_counts = ctrl->last_counts;
+    s.shaft_counts_mod = ctrl->position_counts;
+    s.offset_counts = ctrl->offset_counts;
+    s.fault = ctrl->fault;
+    pad_ctrl_step(&s, counts, omega_ref, &o);
+    ctrl->integrator_v = s.integrator_v;
+    ctrl->position_counts = s.shaft_counts_mod;
+    ctrl->fault = s.fault;
+    out[0] = o.v_x_v;
+    out[1] = o.v_y_v;
+    out[2] = o.v_q_v;
+}
+
+#undef pad_maxf
+#undef pad_minf
+#undef pad_clampf
+#undef pad_count_delta
+#undef pad_mod_cpr
+#undef pad_vd_schedule
+#undef pad_vd_table
+#undef pad_sincosf
+#undef pad_ctrl_init
+#undef pad_ctrl_align_output
+#undef pad_ctrl_align_finish
+#undef pad_ctrl_clear_fault
+#undef pad_ctrl_step
+#undef PAD_SIM_COUNTER
+#undef PAD_SIM_SCHEDULE
+#undef PAD_SIM_SUFFIX

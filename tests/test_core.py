@@ -1,0 +1,197 @@
+"""The simulator's C core and the firmware's step inside it (issue 24).
+
+1. The step the core runs (the shipped ``pad_controller.c`` with gains read at run time)
+   gives the numpy float32 step's outputs and state bit for bit, for every counter kind,
+   with and without the V_d schedule, V_d per member, faults and counter wraps.
+2. Software in the loop: a firmware directory written by the tool (header + reference C)
+   in the loop gives the built-in run bit for bit; a user's edit of it (other gains in
+   pad_gains.h) gives the run of the controller with those gains; a directory that does
+   not build, lacks a file or a symbol, or was made for another loop rate is refused with
+   one line (InputError; the CLI's exit 2).
+"""
+
+from __future__ import annotations
+
+import math
+import shutil
+from dataclasses import replace
+
+import numpy as np
+import pytest
+from firmware_support import controllers, header_inputs, sequences
+
+from pad_design.controller import SpeedController
+from pad_design.controller.float_step import F32
+from pad_design.errors import InputError
+from pad_design.firmware.header import render_header
+from pad_design.firmware.reference import write_reference_sources
+from pad_design.params import preset
+from pad_design.simulation import kernel
+from pad_design.simulation.drive import Ramp, VectorDrive
+from pad_design.simulation.integrate import CHANNELS, simulate
+from pad_design.simulation.model import PadModel
+
+P = preset()
+LEVER = P.replace(
+    load={"lever_mass_kg": 0.03, "lever_length_m": 0.05, "lever_zero_angle_rad": math.pi / 2}
+).load
+
+pytestmark = pytest.mark.skipif(shutil.which("cc") is None and shutil.which("gcc") is None,
+                                reason="needs a C compiler")  # fmt: skip
+
+
+def _variants():
+    base = controllers(P)
+    out = dict(base)
+    out["counter16"] = SpeedController.from_params(
+        P.replace(drive={"counter_bits": 16}), ki_v_per_rad=35.0, kp_v_s_per_rad=0.2
+    )
+    out["modular"] = replace(
+        SpeedController.from_params(P.replace(drive={"counter_modulus": 40_000}), 35.0),
+        vd_schedule=base["schedule"].vd_schedule,
+    )
+    out["reversed"] = SpeedController.from_params(
+        P.replace(drive={"encoder_direction": -1}), ki_v_per_rad=50.0, kp_v_s_per_rad=0.3
+    )
+    return out
+
+
+@pytest.mark.parametrize("name", sorted(_variants()))
+def test_the_cores_step_is_the_numpy_step_bit_for_bit(name):
+    ctl = _variants()[name]
+    rng = np.random.default_rng(7)
+    starts, integ0, counts, omega_ref = sequences(rng, 64, 1500)
+    if ctl.counter_modulus:
+        starts, counts = starts % ctl.counter_modulus, counts % ctl.counter_modulus
+    vd = None
+    if name == "fig7":  # V_d per member and sample, as the stall tests give it
+        vd = rng.uniform(5.0, 45.0, (counts.shape[1], counts.shape[0])).astype(F32)
+    states = [ctl.init_state(counts.shape[0], counts=starts) for _ in range(2)]
+    for s in states:
+        s.integrator_v = integ0.copy()
+    faults = 0
+    for n in range(counts.shape[1]):
+        vd_n = None if vd is None else vd[n]
+        ref = ctl.step(states[0], counts[:, n], omega_ref[:, n], vd_v=vd_n)
+        got = ctl.step(
+            states[1], counts[:, n], omega_ref[:, n], impl=kernel.controller_step, vd_v=vd_n
+        )
+        for r, g in zip(ref, got, strict=True):
+            assert np.array_equal(r.view(np.uint32), g.view(np.uint32)), (name, n)
+        for field in ("integrator_v", "position", "fault", "last_counts"):
+            assert np.array_equal(getattr(states[0], field), getattr(states[1], field)), field
+        faults = int(states[0].fault.sum())
+    # the sequences reached what they test: saturation, and (glitches) latched faults
+    assert np.any(np.abs(ref[2]) >= ctl.constants["vq_limit"]) or faults > 0
+    assert faults > 0
+
+
+# ---- software in the loop -------------------------------------------------------------
+
+
+def _firmware_dir(tmp_path, controller, name="fw"):
+    d = tmp_path / name
+    d.mkdir()
+    (d / "pad_gains.h").write_text(render_header(header_inputs(controller, P)), "utf-8")
+    write_reference_sources(d)
+    return d
+
+
+def _runs(controller, firmware_dir=None, ref=None, duration=0.6):
+    refs = np.array([4.0, 9.0, 17.0]) if ref is None else ref
+    model = PadModel(P, refs.size, loads=[LEVER] * refs.size)
+    drive = VectorDrive(controller, Ramp(refs, 0.0, 0.1), firmware_dir=firmware_dir)
+    return simulate(model, drive, duration)
+
+
+def _assert_same(a, b):
+    assert np.array_equal(a.final_state, b.final_state)
+    for name in CHANNELS:
+        assert np.array_equal(a[name], b[name], equal_nan=True), name
+    assert np.array_equal(a.contact_losses, b.contact_losses)
+    assert np.array_equal(a.time_in_limit_s, b.time_in_limit_s)
+
+
+@pytest.mark.parametrize("name", ["default", "fig7", "schedule"])
+def test_the_shipped_firmware_in_the_loop_is_the_built_in_run(tmp_path, name):
+    ctl = controllers(P)[name]
+    built_in = _runs(ctl)
+    sil = _runs(ctl, _firmware_dir(tmp_path, ctl))
+    # the scenario reached its condition: the step worked (V_q swept tens of volts) and
+    # the lever (zero at π/2) passed its peak torque at θ = π/2 on the faster members,
+    # or (Fig. 7's PI, V_d 50 V) it held the drive at its channel limit
+    assert np.all(np.ptp(built_in["v_q"], axis=0) > 10.0)
+    if name == "fig7":
+        assert np.all(built_in.time_in_limit_s > 0.1)
+    else:
+        assert np.sum(built_in["theta"].max(axis=0) > math.pi / 2) >= 2
+    _assert_same(built_in, sil)
+
+
+def test_the_users_gains_are_the_ones_in_the_loop(tmp_path):
+    """Edit pad_gains.h (Ki·Ts and Kp of another design): the loop runs those gains."""
+    ctl = controllers(P)["default"]
+    other = replace(ctl, ki_v_per_rad=2.5 * ctl.ki_v_per_rad, kp_v_s_per_rad=0.3)
+    d = _firmware_dir(tmp_path, ctl)
+    mine = (d / "pad_gains.h").read_text("utf-8")
+    theirs = render_header(header_inputs(other, P))
+    lines = {}
+    for text in (mine, theirs):
+        for ln in text.splitlines():
+            if ln.startswith(("#define PAD_KI_TS_V_S_PER_RAD ", "#define PAD_KP_V_S_PER_RAD ")):
+                lines.setdefault(ln.split()[1], []).append(ln)
+    for old, new in lines.values():
+        assert old != new
+        mine = mine.replace(old, new)
+    (d / "pad_gains.h").write_text(mine, "utf-8")
+    edited = _runs(ctl, d)
+    _assert_same(edited, _runs(other))
+    assert not np.array_equal(edited["omega"], _runs(ctl)["omega"])  # the edit matters
+
+
+def test_a_fault_latched_in_the_loop_is_the_firmwares(tmp_path):
+    """A NaN reference mid-run latches the step's fault (outputs 0) in both loops alike."""
+    ctl = controllers(P)["default"]
+
+    def ref(t):
+        return np.full(2, math.nan) if 0.2 <= t < 0.21 else np.array([6.0, 12.0])
+
+    model = PadModel(P, 2)
+    runs = [
+        simulate(model, VectorDrive(ctl, ref, firmware_dir=fw), 0.4)
+        for fw in (None, _firmware_dir(tmp_path, ctl))
+    ]
+    _assert_same(*runs)
+    v_q = runs[0]["v_q"]
+    t = np.arange(v_q.shape[0]) * ctl.ts_s
+    assert np.all(v_q[t > 0.25] == 0.0) and np.all(np.abs(v_q[t < 0.19]).max(axis=0) > 1.0)
+
+
+def test_a_firmware_that_does_not_build_is_refused_with_the_compilers_line(tmp_path):
+    ctl = controllers(P)["default"]
+    d = _firmware_dir(tmp_path, ctl)
+    src = (d / "pad_controller.c").read_text("utf-8")
+    (d / "pad_controller.c").write_text(src.replace("v_q = p + integ;", "v_q = p + integ"))
+    with pytest.raises(InputError, match=r"does not build: .*pad_controller\.c:\d+.*error"):
+        VectorDrive(ctl, 5.0, firmware_dir=d)
+    # a step that is not the header's API: the missing symbol is named
+    (d / "pad_controller.c").write_text(
+        src.replace("void pad_ctrl_step(", "void pad_ctrl_step_renamed(")
+    )
+    with pytest.raises(InputError, match="pad_ctrl_step"):
+        VectorDrive(ctl, 5.0, firmware_dir=d)
+
+
+def test_a_firmware_made_for_another_drive_or_incomplete_is_refused(tmp_path):
+    ctl = controllers(P)["default"]
+    d = _firmware_dir(tmp_path, ctl)
+    fast = SpeedController.from_params(P.replace(drive={"sample_rate_hz": 8000.0}), 35.0)
+    with pytest.raises(InputError, match="PAD_FIRMWARE_LOOP_HZ disagrees"):
+        VectorDrive(fast, 5.0, firmware_dir=d)
+    (d / "pad_controller.h").unlink()
+    with pytest.raises(InputError, match=r"has no pad_controller\.h"):
+        VectorDrive(ctl, 5.0, firmware_dir=d)
+    with pytest.raises(InputError, match="not a directory"):
+        VectorDrive(ctl, 5.0, firmware_dir=tmp_path / "nowhere")
+    with pytest.raises(InputError, match="vd_v"):
+        VectorDrive(ctl, 5.0, vd_v=10.0, firmware_dir=_firmware_dir(tmp_path, ctl, "fw2"))
