@@ -102,7 +102,7 @@ def load_torque(load: Load, theta: np.ndarray | float, omega: np.ndarray | float
 
 def gear_angle(theta, k, error_rad, phase_rad):
     """The ring's orbit angle α = A(θ) imposed by the mesh, and its derivatives
-    (:func:`pad_design.symbolic.derivation.mesh_angle`, printed).
+    (``pad_design.symbolic.derivation.mesh_angle``, printed).
 
     A(θ) = kθ + ε sin(kθ + φ_ε): perfect gearing plus a transmission error with
     the period of one tooth (one electric period), the paper's "gearing profile"

@@ -195,3 +195,75 @@ def test_a_firmware_made_for_another_drive_or_incomplete_is_refused(tmp_path):
         VectorDrive(ctl, 5.0, firmware_dir=tmp_path / "nowhere")
     with pytest.raises(InputError, match="vd_v"):
         VectorDrive(ctl, 5.0, vd_v=10.0, firmware_dir=_firmware_dir(tmp_path, ctl, "fw2"))
+
+
+# ---- the core's physics against the Python printing of the same equations --------------
+
+
+@pytest.mark.parametrize(
+    ("error_rad", "phase_rad"), [(0.01, 0.0), (0.05, 0.7), (0.2, -1.3), (0.0, 0.0)]
+)
+def test_the_cores_derivative_is_the_printed_python_equations(error_rad, phase_rad):
+    """dx/dt, F_N and F_t of the core (C, from pad_equations.h, sin α by the angle sum)
+    against the same derivation printed as numpy (pad_design._equations), at random
+    engaged and free states, with a lever, Coulomb friction and a mesh error of several
+    sizes and phases: to 1e-12 relative (an independent evaluation of the one model)."""
+    from pad_design import _equations as eq
+    from pad_design.model import gear_angle, load_torque
+
+    params = P.replace(
+        motor={"transmission_error_rad": error_rad, "transmission_error_phase_rad": phase_rad}
+    )
+    rng = np.random.default_rng(3)
+    n = 200
+    model = PadModel(params, n, loads=LEVER, track_energy=True)
+    m = params.motor
+    x = np.zeros((model.n_state, n))
+    x[4] = rng.uniform(-20.0, 20.0, n)  # θ, k θ to ±3 560 rad
+    x[5] = rng.uniform(-30.0, 30.0, n)
+    x[0:2] = rng.uniform(-1.2, 1.2, (2, n)) * m.orbit_radius_m  # the free ring anywhere
+    x[2:4] = rng.uniform(-1.0, 1.0, (2, n)) * 0.1
+    v_x, v_y = rng.uniform(-50, 50, n), rng.uniform(-50, 50, n)
+    theta, omega = x[4], x[5]
+    t_load = load_torque(LEVER, theta, omega)
+    t_loss = -m.viscous_nms * omega - m.coulomb_nm * np.tanh(
+        omega / model.contact.coulomb_smoothing_rad_s
+    )
+    alpha, kappa, kappa_p = gear_angle(theta, m.gear_ratio, error_rad, phase_rad)
+    rho, m_t, k_x, k_y, nf = (
+        m.orbit_radius_m, m.total_mass_kg, m.stiffness_x_n_per_m, m.stiffness_y_n_per_m,
+        m.force_factor_n_per_v,
+    )  # fmt: skip
+    j = m.shaft_inertia_kgm2 + LEVER.total_inertia_kgm2
+    d = m.damping_mean_ns_per_m
+    # engaged
+    out = np.empty_like(x)
+    model.rhs(0.0, x, v_x, v_y, out, np.ones(n, np.int64))
+    contact = model.contact_forces(x, v_x, v_y, np.ones(n, np.int64))
+    w_dot = eq.engaged_shaft_acceleration(
+        omega, alpha, kappa, kappa_p, v_x, v_y, t_load + t_loss, rho, m_t, j, k_x, k_y, nf, d
+    )
+    f_n = eq.engaged_normal_force(omega, alpha, kappa, kappa_p, v_x, v_y, rho, m_t, k_x, k_y, nf)
+    lam = eq.engaged_tooth_torque(
+        omega, alpha, kappa, kappa_p, v_x, v_y, w_dot, rho, m_t, k_x, k_y, nf, d
+    )
+    w = kappa * omega
+    scale_w = np.abs(w_dot) + 1e-3
+    np.testing.assert_allclose(out[5], w_dot, rtol=1e-12, atol=1e-12 * scale_w.max())
+    np.testing.assert_allclose(contact["f_n"], f_n, rtol=1e-11, atol=1e-12 * np.abs(f_n).max())
+    np.testing.assert_allclose(contact["f_t"], lam / rho, rtol=1e-11,
+                               atol=1e-12 * np.abs(lam / rho).max())  # fmt: skip
+    np.testing.assert_allclose(out[0], -rho * w * np.sin(alpha), rtol=1e-11, atol=1e-20)
+    np.testing.assert_allclose(out[1], rho * w * np.cos(alpha), rtol=1e-11, atol=1e-20)
+    np.testing.assert_allclose(out[7], t_load * omega, rtol=1e-12)
+    np.testing.assert_allclose(out[8], d * (rho * w) ** 2 - t_loss * omega, rtol=1e-12)
+    # free
+    model.rhs(0.0, x, v_x, v_y, out, np.zeros(n, np.int64))
+    a_x, a_y = eq.ring_acceleration(
+        x[0], x[1], x[2], x[3], v_x, v_y, 0.0, 0.0, m_t, k_x, k_y, nf,
+        m.damping_x_ns_per_m, m.damping_y_ns_per_m,
+    )  # fmt: skip
+    np.testing.assert_allclose(out[2], a_x, rtol=1e-12)
+    np.testing.assert_allclose(out[3], a_y, rtol=1e-12)
+    np.testing.assert_allclose(out[5], (t_load + t_loss) / j, rtol=1e-12)
+    np.testing.assert_allclose(out[6], nf * (v_x * x[2] + v_y * x[3]), rtol=1e-12)

@@ -164,27 +164,13 @@ def test_the_closed_loop_verdicts_under_the_lever_do_not_depend_on_the_step():
     same (no slip, no contact loss), and what the tests and docs state from them moves
     little: the smallest F_N by < 2 % of K_s ρ, Fig. 7's slowest speed and each turn's
     return towards 168 rpm by < 0.5 % of the reference."""
-    from pad_design.simulation.drive import tuned_controller
+    from scenarios import PAPER_CLOSED_LOOPS, paper_closed_loop
 
-    lever = _lever(0.03)
     k_s_rho = P.motor.stiffness_mean_n_per_m * P.motor.orbit_radius_m
     runs = {}
-    for name, f_hz, drive_set, duration in (
-        ("fig8", 100.0, {}, 3.0),
-        ("fig7", 500.0, {"limit_strategy": "channel", "vd_setpoint_v": 50.0}, 4.0),
-    ):
-        params = P.replace(load={"lever_mass_kg": 0.03}, drive=drive_set)
-        ctrl, _ = tuned_controller(params, 13.0, controller="pi")
-        ref = 2 * math.pi * f_hz / K
-        ramp = 0.2 if name == "fig8" else 0.5
+    for name in PAPER_CLOSED_LOOPS:
         for substeps in (10, 20):
-            res = simulate(
-                PadModel(P, loads=lever),
-                VectorDrive(ctrl, lambda t, r=ref, s=ramp: r * min(t / s, 1.0)),
-                duration,
-                substeps=substeps,
-                record_every=4,
-            )
+            res, ref = paper_closed_loop(name, substeps=substeps)
             assert res.teeth_slipped_abs[0] == 0 and res.contact_losses[0] == 0, (name, substeps)
             t, om = res.t_s, res["omega"][:, 0] / ref
             after = t > 1.0

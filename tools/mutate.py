@@ -56,6 +56,12 @@ T_PLANT = (
     "tests/test_tuning.py",
 )
 T_IDENT = ("tests/test_identification.py",)
+T_CORE = (
+    "tests/test_core.py",
+    "tests/test_adaptive_step.py",
+    "tests/test_compiled_loop.py",
+    "tests/test_simulation_numerics.py",
+)
 T_ROBUST = ("tests/test_robustness.py",)
 T_CONTACT = (
     "tests/test_contact.py",
@@ -81,6 +87,7 @@ T_CTRL = (
 T_SIM = (
     "tests/test_simulation_report.py",
     "tests/test_simulation_numerics.py",
+    "tests/test_adaptive_step.py",
     "tests/test_simulation_validation.py",
     "tests/test_engaged_plant_vs_simulator.py",
     "tests/test_cli_simulate.py",
@@ -516,6 +523,63 @@ MUTANTS: tuple[Mutant, ...] = (
         "p[PAD_P_N], p[PAD_P_D_Y],\n                             p[PAD_P_D_X], acc);",
         (*T_SIM, "tests/test_simulation_validation.py"),
         "free ring: axis dampings swapped",
+    ),
+    # ---- the core's own numerics and its step (csrc/)
+    Mutant(
+        "core",
+        P + "simulation/csrc/pad_core.c",
+        "        double sd = dl * (1.0 - d2 * (1.0 / 6) *",
+        "        double sd = dl * (1.0 - d2 * (1.0 / 3) *",
+        T_CORE,
+        "sin α by the angle sum: the cubic term of sin(ε sin u) doubled",
+    ),
+    Mutant(
+        "core",
+        P + "simulation/csrc/pad_core.c",
+        "-17253.0 / 339200, 22.0 / 525, -1.0 / 40};",
+        "-17253.0 / 339200, 22.0 / 525, 0.0};",
+        T_CORE,
+        "error-controlled step: the error estimate without its last stage",
+    ),
+    Mutant(
+        "core",
+        P + "simulation/csrc/pad_core.c",
+        "        if (!(err <= 1.0) && step > 1e-9 * ts) {",
+        "        if (!(err <= 30.0) && step > 1e-9 * ts) {",
+        T_CORE,
+        "error-controlled step: steps 30× over the tolerance accepted",
+    ),
+    Mutant(
+        "core",
+        P + "simulation/csrc/pad_core.c",
+        "        double part = tau * step, fn_s = 0.0;",
+        "        double part = step, fn_s = 0.0;",
+        T_CORE,
+        "error-controlled step: an event taken at the step's end, not located",
+    ),
+    Mutant(
+        "core",
+        P + "simulation/csrc/pad_core.c",
+        "    if (g->counter_modulus > 0) {",
+        "    if (g->counter_modulus < 0) {",
+        T_CORE,
+        "the step fed a modular counter's raw count",
+    ),
+    Mutant(
+        "core",
+        P + "simulation/csrc/pad_core.c",
+        "                gains_vd.vd = (float)schedule(run, 1, n, b);",
+        "                gains_vd.vd = run->gains->vd;",
+        T_CORE,
+        "V_d per member and sample ignored by the core's step",
+    ),
+    Mutant(
+        "core",
+        P + "simulation/csrc/pad_sil.c",
+        "    ctrl->fault = s.fault;",
+        "    ctrl->fault = 0U;",
+        T_CORE,
+        "software in the loop: the firmware's latched fault dropped between steps",
     ),
     # ---- report and drive
     Mutant(

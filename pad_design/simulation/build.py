@@ -57,8 +57,8 @@ class CompileError(RuntimeError):
 
 
 def source_hash(directory: Path = SOURCE_DIR) -> str:
-    """SHA-256 (16 hex digits) of every C source and header of the core."""
-    digest = hashlib.sha256()
+    """SHA-256 (16 hex digits) of every C source and header of the core, and the flags."""
+    digest = hashlib.sha256(" ".join(COMPILE_FLAGS).encode())
     for path in sorted(directory.iterdir()):
         if path.suffix in (".c", ".h", ".inc"):
             digest.update(path.name.encode() + b"\0" + path.read_bytes())

@@ -63,11 +63,13 @@ class PeriodStepper:
         RK4 steps per period.
     """
 
-    def __init__(self, model, substeps: int) -> None:
+    def __init__(self, model, substeps: int, tolerance: float | None = None) -> None:
         if not (isinstance(substeps, int) and substeps >= 1):
             raise InputError(f"substeps = {substeps!r}; it must be a whole number ≥ 1")
         self.model = model
         self.substeps = substeps
+        #: None: fixed-step RK4; a number: the error-controlled step at that tolerance
+        self.tolerance = tolerance
         batch, n_state = model.batch, model.n_state
         kn = layout
         self.work = np.zeros((batch, kn.W_ROWS, n_state))
@@ -100,6 +102,7 @@ class PeriodStepper:
             self.summary,
             self.counts,
             self.period,
+            self.tolerance,
         )
 
 
@@ -219,7 +222,7 @@ def _run_compiled(model, drive, plan, stepper, x, n_total, ts, record_every, rec
             stepper.mode, stepper.work, stepper.summary, stepper.counts, stepper.period,
             plan.kind, plan.constants, plan.step_constants, plan.vd_step_constants,
             plan.cstate, plan.integrator, plan.fault, plan.schedules, plan.queue, recorded,
-            envelope, limit_steps, record_every, plan.firmware,
+            envelope, limit_steps, record_every, plan.firmware, stepper.tolerance,
         )  # fmt: skip
         _check_finite(x, n1 - 1, ts, stepper.substeps)
         if on_sample is not None:
@@ -289,6 +292,7 @@ def simulate(
     duration_s: float,
     *,
     substeps: int = 10,
+    tolerance: float | None = None,
     record_every: int = 1,
     theta0_rad: np.ndarray | float = 0.0,
     omega0_rad_s: np.ndarray | float = 0.0,
@@ -310,6 +314,12 @@ def simulate(
     substeps
         RK4 steps per control period (≥ 1; the default 10 is the accuracy
         reference of the tests).
+    tolerance
+        None (default): the fixed-step RK4. A number in (0, 1e-3]: instead, the
+        error-controlled Dormand–Prince 5(4) step with the contact's separation and
+        re-engagement located as events; the tolerance bounds each step's error in
+        units of an electric radian (θ), 1 rad/s (Ω) and ρ (the free ring). Not yet the
+        default (docs/simulation.md says what it is checked against).
     record_every
         Keep the channels every this many control periods (0: summaries only).
     theta0_rad, omega0_rad_s
@@ -347,8 +357,13 @@ def simulate(
         arr = np.asarray(value)
         if arr.dtype.kind not in "iuf" or not np.all(np.isfinite(arr)):
             raise InputError(f"{name} = {value!r} must be finite numbers")
-    _check_step_size(model, drive.ts_s / substeps, substeps)
-    stepper = PeriodStepper(model, substeps)
+    if tolerance is not None:
+        tolerance = as_real(tolerance, "tolerance")
+        if not (0.0 < tolerance <= 1e-3):
+            raise InputError(f"tolerance = {tolerance!r}; allowed: 0 < tolerance ≤ 1e-3")
+    else:
+        _check_step_size(model, drive.ts_s / substeps, substeps)
+    stepper = PeriodStepper(model, substeps, tolerance)
     ts = drive.ts_s
     n_total = max(round(duration_s / ts), 1)
     batch = model.batch

@@ -1,10 +1,10 @@
-"""The simulator's compiled core (``csrc/``, C), bound with :mod:`ctypes`: the one
+"""The simulator's compiled core (``csrc/``, C), bound with ``ctypes``: the one
 implementation of the physics, the RK4 and the whole-trajectory loop.
 
 Nothing in the core is retyped: the engaged rigid model (13) with its normal force (13a)
 and tooth force, the free ring, the mesh A(θ) and the charges are printed from the
 derivation into ``csrc/pad_equations.h`` and the array layout from
-:mod:`pad_design.simulation.layout` into ``csrc/pad_layout.h``
+``pad_design.simulation.layout`` into ``csrc/pad_layout.h``
 (``python -m pad_design.regenerate``; tests/test_generated.py fails when they are stale).
 Written by hand in ``csrc/pad_core.c``: the switching between the two modes (documented
 in :mod:`pad_design.simulation.model`), the shaft losses and loads, the classical RK4
@@ -82,6 +82,7 @@ class _Run(ctypes.Structure):
             "record_every",
         )),
         ("h", ctypes.c_double),
+        ("tolerance", ctypes.c_double),
         *((name, _P) for name in (
             "x", "p", "pm", "mode", "work", "summary", "counts", "rec", "dc", "gains",
             "gains_vd", "step", "cstate", "integrator", "fault",
@@ -147,7 +148,8 @@ def _split(fn, batch: int) -> None:
         if _POOL is None or _POOL._max_workers < threads:
             _POOL = ThreadPoolExecutor(max_workers=threads, thread_name_prefix="pad-core")
         pool = _POOL
-    edges = np.linspace(0, batch, threads + 1).round().astype(int)
+    # more ranges than threads, taken in turn: members differ in cost (speed, contact)
+    edges = np.linspace(0, batch, min(batch, 8 * threads) + 1).round().astype(int)
     futures = [pool.submit(fn, int(a), int(b)) for a, b in itertools.pairwise(edges)]
     try:
         for f in futures:
@@ -159,7 +161,9 @@ def _split(fn, batch: int) -> None:
 # ---- the arrays of a run ------------------------------------------------------------------
 
 
-def _base_run(kind, x, p, pm, mode, work, summary, counts, rec, h=0.0, substeps=1) -> _Run:
+def _base_run(
+    kind, x, p, pm, mode, work, summary, counts, rec, h=0.0, substeps=1, tolerance=None
+) -> _Run:
     n_state, batch = x.shape
     if p.shape != (batch, P_COUNT) or pm.shape != (M_COUNT, batch):
         raise ValueError("p must be (batch, P_COUNT) and pm (M_COUNT, batch)")
@@ -168,6 +172,7 @@ def _base_run(kind, x, p, pm, mode, work, summary, counts, rec, h=0.0, substeps=
     run = _Run()
     run.batch, run.n_state, run.substeps, run.kind = batch, n_state, int(substeps), int(kind)
     run.h = float(h)
+    run.tolerance = 0.0 if tolerance is None else float(tolerance)
     run.x = _ptr(x, np.float64, "x")
     run.p = _ptr(p, np.float64, "p")
     run.pm = _ptr(pm, np.float64, "pm")
@@ -204,9 +209,12 @@ def gains_struct(constants: tuple) -> tuple[_Gains, tuple]:
     return g, (table,)
 
 
-def advance_period(kind, x, v_x, v_y, h, substeps, p, pm, mode, work, summary, counts, rec):
-    """Advance ``x`` in place by one control period (``substeps`` RK4 steps of ``h``)
-    under the held voltages ``v_x``, ``v_y`` (per member).
+def advance_period(
+    kind, x, v_x, v_y, h, substeps, p, pm, mode, work, summary, counts, rec, tolerance=None
+):
+    """Advance ``x`` in place by one control period (``substeps`` RK4 steps of ``h``, or
+    with ``tolerance`` the error-controlled step over ``substeps · h``) under the held
+    voltages ``v_x``, ``v_y`` (per member).
 
     ``mode`` (int64, per member) is 1 while engaged, 0 while free; it, the running
     ``summary`` (rows ``S_*``) and ``counts`` (rows ``C_*``) are updated in place. ``rec``
@@ -214,7 +222,7 @@ def advance_period(kind, x, v_x, v_y, h, substeps, p, pm, mode, work, summary, c
     and the relative angle and ring radius at its start. ``work`` is scratch.
     """
     lib = _library()
-    run = _base_run(kind, x, p, pm, mode, work, summary, counts, rec, h, substeps)
+    run = _base_run(kind, x, p, pm, mode, work, summary, counts, rec, h, substeps, tolerance)
     vx = np.ascontiguousarray(v_x, np.float64)
     vy = np.ascontiguousarray(v_y, np.float64)
     ref = ctypes.byref(run)
@@ -231,16 +239,17 @@ def firmware_step(lib) -> int:
 def run_periods(
     kind, n0, n1, x, substeps, h, p, pm, mode, work, summary, counts, rec, drive_kind, dc,
     sc, sc_vd, cstate, integ, fault, sched, queue, channels, envelope, limit_steps,
-    record_every, firmware=None,
+    record_every, firmware=None, tolerance=None,
 ):  # fmt: skip
     """Periods n0 … n1 − 1 of every member, each member's whole stretch in one call:
     the drive's sample (the controller's step for vector drives), the held voltage over
     the period by RK4, the recorded channels (rows in the order of
     ``integrate.CHANNELS``). Arrays as :class:`~pad_design.simulation.drive.KernelPlan`
-    lays them out; ``firmware``: a library from :func:`~.build.firmware_library` whose
-    step runs instead of the built-in one."""
+    lays them out; ``firmware``: a library from
+    :func:`~pad_design.simulation.build.firmware_library` whose step runs instead of the
+    built-in one; ``tolerance``: the error-controlled step."""
     lib = _library(firmware)
-    run = _base_run(kind, x, p, pm, mode, work, summary, counts, rec, h, substeps)
+    run = _base_run(kind, x, p, pm, mode, work, summary, counts, rec, h, substeps, tolerance)
     run.drive_kind, run.delay = int(drive_kind), queue.shape[1]
     run.n_rec, run.record_every = channels.shape[1], int(record_every)
     gains, keep = gains_struct(sc)
@@ -314,9 +323,9 @@ def controller_step(
     integ, last, position, offset, fault, counts, omega_ref, *constants, firmware=None
 ):
     """The firmware's step (the core's built-in ``pad_controller.c``, or ``firmware``'s:
-    a library from :func:`~.build.firmware_library`) over a batch, with the arguments of
-    :func:`~pad_design.controller.float_step.step_f32`; pass it as ``impl`` to
-    :meth:`~pad_design.controller.SpeedController.step`. The built-in step is
+    a library from :func:`~pad_design.simulation.build.firmware_library`) over a batch,
+    with the arguments of :func:`~pad_design.controller.float_step.step_f32`; pass it as
+    ``impl`` to :meth:`~pad_design.controller.SpeedController.step`. The built-in step is
     bit-identical to the numpy step (tests/test_core.py)."""
     batch = np.shape(counts)[0]
     vd = np.ascontiguousarray(np.broadcast_to(np.asarray(constants[4], np.float32), (batch,)))

@@ -24,17 +24,18 @@ M_B_VISC, M_T_COUL = 6, 7
 M_COUNT = 8
 #: model kinds: the switching PAD model, and the engaged model that never separates
 KIND_FLEX, KIND_RIGID = 0, 1
-#: rows of ``summary`` (float, per member, whole run)
-S_MIN_FN, S_REL_ANGLE, S_LAST_E, S_THETA_SLIP, S_FREE_TIME = 0, 1, 2, 3, 4
-S_COUNT = 5
+#: rows of ``summary`` (float, per member, whole run); ``S_STEP``: the error-controlled
+#: integrator's next step (s; 0 before its first)
+S_MIN_FN, S_REL_ANGLE, S_LAST_E, S_THETA_SLIP, S_FREE_TIME, S_STEP = 0, 1, 2, 3, 4, 5
+S_COUNT = 6
 #: rows of ``counts`` (int, per member, whole run)
 C_NET_TEETH, C_ALL_TEETH, C_LOSSES = 0, 1, 2
 C_COUNT = 3
 #: rows of ``rec`` (float, per member, the last period)
 R_FN_MIN, R_FN_MEAN, R_REL_ANGLE, R_RADIUS = 0, 1, 2, 3
 R_COUNT = 4
-#: rows of the per-member scratch ``work[b]``
-W_ROWS = 8
+#: rows of the per-member scratch ``work[b]`` (RK4 uses 0–7, the Dormand–Prince pair 0–15)
+W_ROWS = 16
 
 # ---- the whole-trajectory loop (kernel.run_periods_*) ----
 #: drive kinds: vector control (and its V_q-imposed variant), open-loop sine, given voltages

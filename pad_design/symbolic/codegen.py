@@ -327,12 +327,48 @@ def _c_source(fn: GeneratedFunction, printer) -> str:
     )
 
 
+def _trig_argument(fn: GeneratedFunction):
+    """The one argument of every sin and cos in ``fn`` (None if there are several or none)."""
+    args = {t.args[0] for e in fn.exprs for t in e.atoms(sp.sin, sp.cos)}
+    return args.pop() if len(args) == 1 else None
+
+
+def _c_source_sc(fn: GeneratedFunction, printer) -> str:
+    """``fn`` with the sine and cosine of its one trigonometric argument given
+    (``pad_eq_<name>_sc``): the core evaluates them once for every function that needs
+    them. Empty when ``fn`` has no single such argument."""
+    arg = _trig_argument(fn)
+    if arg is None:
+        return ""
+    s_sym, c_sym = sp.Symbol("sin_a", real=True), sp.Symbol("cos_a", real=True)
+    exprs = tuple(e.xreplace({sp.sin(arg): s_sym, sp.cos(arg): c_sym}) for e in fn.exprs)
+    if any(e.atoms(sp.sin, sp.cos) for e in exprs):
+        return ""
+    names = [ARG_NAMES.get(a, a.lower()) for a in fn.args]
+    subs = {_sym(a): sp.Symbol(n, real=True) for a, n in zip(fn.args, names, strict=True)}
+    shown = printer.doprint(arg.xreplace(subs))
+    used = {str(x) for e in exprs for x in e.xreplace(subs).free_symbols}
+    kept = [n for n in names if n in used]
+    args = ", ".join(f"double {n}" for n in [*kept, "sin_a", "cos_a"])
+    body = [printer.doprint(e.xreplace(subs)) for e in exprs]
+    head = f"/* pad_eq_{fn.name} with sin_a = sin({shown}), cos_a = cos({shown}) given */\n"
+    name = f"pad_eq_{fn.name}_sc"
+    if len(body) == 1:
+        return f"{head}static inline double {name}({args})\n{{\n    return {body[0]};\n}}\n"
+    lines = "".join(f"    out[{i}] = {b};\n" for i, b in enumerate(body))
+    return f"{head}static inline void {name}({args}, double *out)\n{{\n{lines}}}\n"
+
+
 def generate_c_header() -> str:
     """Return the text of ``pad_design/simulation/core/pad_equations.h``: every function of
     :func:`generated_functions` printed by sympy's C99 printer, for the simulator's core."""
     from sympy.printing.c import C99CodePrinter
 
     printer = C99CodePrinter()
-    return C_HEADER.replace(
-        "{functions}", "\n".join(_c_source(f, printer) for f in generated_functions())
-    )
+    parts = []
+    for f in generated_functions():
+        parts.append(_c_source(f, printer))
+        sc = _c_source_sc(f, printer)
+        if sc:
+            parts.append(sc)
+    return C_HEADER.replace("{functions}", "\n".join(parts))

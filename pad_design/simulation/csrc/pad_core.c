@@ -80,13 +80,43 @@ static void shaft_torques(const member_t *m, double theta, double omega, double 
                        cos(theta - PM(m, PAD_M_LEVER_ZERO));
         *t_load = (PM(m, PAD_M_TORQUE) + lever) + PM(m, PAD_M_USER);
     }
+    double t_coulomb = PM(m, PAD_M_T_COUL);
     *t_loss = -PM(m, PAD_M_B_VISC) * omega -
-              PM(m, PAD_M_T_COUL) * tanh(omega / m->p[PAD_P_OMEGA_S]);
+              (t_coulomb == 0.0 ? 0.0 : t_coulomb * tanh(omega / m->p[PAD_P_OMEGA_S]));
 }
 
 static void gear_angle(const double *p, double theta, double *mesh)
 {
     pad_eq_gear_angle(theta, p[PAD_P_K], p[PAD_P_TE_AMP], p[PAD_P_TE_PHASE], mesh);
+}
+
+/* The mesh at theta, mesh = (alpha, kappa, kappa'), with sin alpha and cos alpha, for one
+   sine and cosine instead of two (they are most of the derivative's cost): alpha = u + dl
+   with u = k theta + phi, the mesh error's argument, and dl = alpha - u (exact: Sterbenz);
+   while |dl| <= 1/16 (with phi = 0, dl = eps sin u) the sine and cosine of dl are their
+   Taylor series to dl^10 (the rest below 1e-20), and alpha's follow by the angle sum. */
+static void mesh_at(const double *p, double theta, double *mesh, double *s_a, double *c_a)
+{
+    double u = p[PAD_P_K] * theta + p[PAD_P_TE_PHASE];
+    double s_u = sin(u), c_u = cos(u);
+    pad_eq_gear_angle_sc(theta, p[PAD_P_K], p[PAD_P_TE_AMP], s_u, c_u, mesh);
+    double dl = mesh[0] - u;
+    if (fabs(dl) <= 0.0625) {
+        double d2 = dl * dl;
+        /* (multiplications by the reciprocals: a division costs as much as ten) */
+        double sd = dl * (1.0 - d2 * (1.0 / 6) * (1.0 - d2 * (1.0 / 20) *
+                                                   (1.0 - d2 * (1.0 / 42) *
+                                                              (1.0 - d2 * (1.0 / 72)))));
+        double cd = 1.0 - d2 * 0.5 * (1.0 - d2 * (1.0 / 12) *
+                                     (1.0 - d2 * (1.0 / 30) *
+                                                (1.0 - d2 * (1.0 / 56) *
+                                                           (1.0 - d2 * (1.0 / 90)))));
+        *s_a = s_u * cd + c_u * sd;
+        *c_a = c_u * cd - s_u * sd;
+    } else {
+        *s_a = sin(mesh[0]);
+        *c_a = cos(mesh[0]);
+    }
 }
 
 /* dx/dt of an engaged member (rigid model (13), mesh alpha = A(theta)); F_N, F_t out.
@@ -97,19 +127,21 @@ static void engaged(const member_t *m, const double *x, double v_x, double v_y, 
     const double *p = m->p;
     double rho = p[PAD_P_RHO], m_t = p[PAD_P_M_T];
     double theta = x[4], omega = x[5];
-    double t_load, t_loss, mesh[3];
+    double t_load, t_loss, mesh[3], s, c;
     shaft_torques(m, theta, omega, &t_load, &t_loss);
-    gear_angle(p, theta, mesh);
-    double alpha = mesh[0], kappa = mesh[1], kappa_p = mesh[2];
+    mesh_at(p, theta, mesh, &s, &c);
+    double kappa = mesh[1], kappa_p = mesh[2];
     double k_x = p[PAD_P_K_X], k_y = p[PAD_P_K_Y], n = p[PAD_P_N], d = p[PAD_P_D_MEAN];
     double j = PM(m, PAD_M_J_SHAFT);
-    double omega_dot = pad_eq_engaged_shaft_acceleration(
-        omega, alpha, kappa, kappa_p, v_x, v_y, t_load + t_loss, rho, m_t, j, k_x, k_y, n, d);
-    *f_n = pad_eq_engaged_normal_force(omega, alpha, kappa, kappa_p, v_x, v_y, rho, m_t, k_x,
-                                       k_y, n);
-    double lam = pad_eq_engaged_tooth_torque(omega, alpha, kappa, kappa_p, v_x, v_y, omega_dot,
-                                             rho, m_t, k_x, k_y, n, d);
-    double c = cos(alpha), s = sin(alpha);
+    double omega_dot = pad_eq_engaged_shaft_acceleration_sc(
+        omega, kappa, kappa_p, v_x, v_y, t_load + t_loss, rho, m_t, j, k_x, k_y, n, d, s, c);
+    if (f_n != NULL) { /* (an inner stage of the error-controlled step needs neither) */
+        *f_n = pad_eq_engaged_normal_force_sc(omega, kappa, v_x, v_y, rho, m_t, k_x, k_y, n,
+                                              s, c);
+        *f_t = pad_eq_engaged_tooth_torque_sc(omega, kappa, kappa_p, v_x, v_y, omega_dot, rho,
+                                              m_t, k_x, k_y, n, d, s, c) /
+               rho;
+    }
     double w = kappa * omega, wd = kappa * omega_dot + kappa_p * omega * omega;
     out[0] = -rho * w * s;
     out[1] = rho * w * c;
@@ -122,7 +154,6 @@ static void engaged(const member_t *m, const double *x, double v_x, double v_y, 
         out[7] = t_load * omega;
         out[8] = d * (rho * w) * (rho * w) - t_loss * omega;
     }
-    *f_t = lam / rho;
 }
 
 /* dx/dt of a member out of contact: the free ring (3) and the shaft with its load */
@@ -147,7 +178,7 @@ static void free_ring(const member_t *m, const double *x, double v_x, double v_y
     }
 }
 
-/* dx/dt in the member's mode; F_N, F_t (zero out of contact) */
+/* dx/dt in the member's mode; F_N, F_t (zero out of contact) unless f_n is NULL */
 static void deriv(int is_engaged, const member_t *m, const double *x, double v_x, double v_y,
                   double *out, double *f_n, double *f_t)
 {
@@ -155,17 +186,19 @@ static void deriv(int is_engaged, const member_t *m, const double *x, double v_x
         engaged(m, x, v_x, v_y, out, f_n, f_t);
     } else {
         free_ring(m, x, v_x, v_y, out);
-        *f_n = 0.0;
-        *f_t = 0.0;
+        if (f_n != NULL) {
+            *f_n = 0.0;
+            *f_t = 0.0;
+        }
     }
 }
 
 /* put the ring of an engaged state on its orbit: u = rho(cos, sin)(alpha), u' = rho kappa W */
 static void project(const double *p, double *x)
 {
-    double rho = p[PAD_P_RHO], mesh[3];
-    gear_angle(p, x[4], mesh);
-    double c = cos(mesh[0]), s = sin(mesh[0]), w = mesh[1] * x[5];
+    double rho = p[PAD_P_RHO], mesh[3], s, c;
+    mesh_at(p, x[4], mesh, &s, &c);
+    double w = mesh[1] * x[5];
     x[0] = rho * c;
     x[1] = rho * s;
     x[2] = -rho * w * s;
@@ -349,6 +382,259 @@ static int advance_member(member_t *m, double *w, int64_t substeps, double h, do
     return is_engaged;
 }
 
+/* ---- the error-controlled step: Dormand-Prince 5(4), the contact's events located ---- */
+
+/* Dormand & Prince (1980): nodes, stages, 5th-order weights and the error weights
+   (5th - 4th order); the last stage is the derivative at the new state (FSAL) */
+static const double DP_C[7] = {0.0, 1.0 / 5, 3.0 / 10, 4.0 / 5, 8.0 / 9, 1.0, 1.0};
+static const double DP_A[7][6] = {
+    {0},
+    {1.0 / 5},
+    {3.0 / 40, 9.0 / 40},
+    {44.0 / 45, -56.0 / 15, 32.0 / 9},
+    {19372.0 / 6561, -25360.0 / 2187, 64448.0 / 6561, -212.0 / 729},
+    {9017.0 / 3168, -355.0 / 33, 46732.0 / 5247, 49.0 / 176, -5103.0 / 18656},
+    {35.0 / 384, 0.0, 500.0 / 1113, 125.0 / 192, -2187.0 / 6784, 11.0 / 84},
+};
+static const double DP_E[7] = {71.0 / 57600,      0.0,         -71.0 / 16695, 71.0 / 1920,
+                               -17253.0 / 339200, 22.0 / 525, -1.0 / 40};
+
+/* one Dormand-Prince step of size h from x (its derivative in W(1)) in one mode: the new
+   state in W(9), its derivative in W(8) with F_N at it; returns the error norm: the
+   largest component error times scale[i], 1 / (tol times the component's scale): an
+   electric radian for theta, 1 rad/s for Omega, rho and rho*omega_x for the free ring
+   (the engaged ring rows follow theta; the work integrals are not controlled) */
+static double dp_step(int is_engaged, const member_t *m, const double *x, double v_x,
+                      double v_y, double h, double *w, const double *scale, double *f_n1)
+{
+    int64_t n_state = m->n, i, s, j;
+    /* engaged, the ring rows follow theta: they are left as they are (put on the orbit
+       at the period's end and at events) */
+    int64_t i0 = is_engaged ? 4 : 0;
+    double *k[7], *tmp = W(10), *xn = W(9), f_n, f_t;
+    k[0] = W(1);
+    for (s = 1; s < 7; s++) {
+        k[s] = W(1 + s); /* k[6] is W(7) ... the derivative at xn goes to W(8) below */
+    }
+    for (i = 0; i < i0; i++) {
+        tmp[i] = x[i];
+        xn[i] = x[i];
+    }
+    for (s = 1; s < 7; s++) {
+        for (i = i0; i < n_state; i++) {
+            double acc = 0.0;
+            for (j = 0; j < s; j++) {
+                acc += DP_A[s][j] * k[j][i];
+            }
+            tmp[i] = x[i] + h * acc;
+        }
+        if (s == 6) {
+            for (i = i0; i < n_state; i++) {
+                xn[i] = tmp[i];
+            }
+        }
+        deriv(is_engaged, m, tmp, v_x, v_y, k[s], s == 6 ? &f_n : NULL, &f_t);
+    }
+    *f_n1 = f_n;
+    for (i = 0; i < n_state; i++) {
+        W(8)[i] = k[6][i];
+    }
+    double err = 0.0;
+    for (i = i0; i < 6; i++) {
+        double e = 0.0;
+        for (s = 0; s < 7; s++) {
+            e += DP_E[s] * k[s][i];
+        }
+        err = py_max(err, fabs(h * e) * scale[i]);
+    }
+    (void)DP_C; /* the engaged ring rows are put on the orbit at the period's end and at
+                   events (nothing engaged depends on them, only the work integrals) */
+    return err;
+}
+
+/* the state at fraction tau of a step (cubic Hermite between x, f0 and x1, f1) */
+static void hermite(int64_t n, const double *x0, const double *f0, const double *x1,
+                    const double *f1, double h, double tau, double *out)
+{
+    double t2 = tau * tau, t3 = t2 * tau;
+    double h00 = 2 * t3 - 3 * t2 + 1, h10 = t3 - 2 * t2 + tau, h01 = -2 * t3 + 3 * t2,
+           h11 = t3 - t2;
+    for (int64_t i = 0; i < n; i++) {
+        out[i] = h00 * x0[i] + h10 * h * f0[i] + h01 * x1[i] + h11 * h * f1[i];
+    }
+}
+
+/* the event's fraction of the step: g(0) and g(1) of opposite signs; Illinois on the
+   interpolated state. which: 0 the normal force (engaged), 1 r - rho (free) */
+static double locate(const member_t *m, int which, const double *x0, const double *f0,
+                     const double *x1, const double *f1, double h, double g0, double g1,
+                     double v_x, double v_y, double *w)
+{
+    int64_t n_state = m->n;
+    double *probe = W(11), *scratch = W(12), a = 0.0, b = 1.0, ga = g0, gb = g1, tau = 1.0;
+    int side = 0;
+    for (int it = 0; it < 60 && (b - a) * h > 1e-13; it++) {
+        tau = (a * gb - b * ga) / (gb - ga);
+        if (!(tau > a && tau < b)) {
+            tau = 0.5 * (a + b);
+        }
+        hermite(m->n, x0, f0, x1, f1, h, tau, probe);
+        double g, f_n, f_t;
+        if (which == 0) {
+            deriv(1, m, probe, v_x, v_y, scratch, &f_n, &f_t);
+            g = margin(f_n);
+        } else {
+            g = hypot(probe[0], probe[1]) - m->p[PAD_P_RHO];
+        }
+        if ((g < 0.0) == (gb < 0.0)) {
+            b = tau;
+            gb = g;
+            if (side == -1) {
+                ga *= 0.5;
+            }
+            side = -1;
+        } else {
+            a = tau;
+            ga = g;
+            if (side == 1) {
+                gb *= 0.5;
+            }
+            side = 1;
+        }
+    }
+    return b; /* the first point past the event (within 1e-13 s) */
+}
+
+/* one control period of member b (state in W(0)) by the error-controlled step; the step
+   size carries over from period to period (S_STEP). Records as advance_member. */
+static int adaptive_member(member_t *m, double *w, double ts, double vx, double vy,
+                           int is_engaged, double tol)
+{
+    int64_t n_state = m->n, i;
+    double *x = W(0), *f0 = W(1), *x1 = W(9), *f1 = W(8), *xs = W(13), *fs = W(14);
+    const double *p = m->p;
+    double rho = p[PAD_P_RHO], f_t, fn0, fn1, t = 0.0;
+    double ring_v = rho * sqrt(p[PAD_P_K_X] / p[PAD_P_M_T]);
+    double scale[6] = {1.0 / (tol * rho),    1.0 / (tol * rho), 1.0 / (tol * ring_v),
+                       1.0 / (tol * ring_v), p[PAD_P_K] / tol,  1.0 / tol};
+    double h = SUM(m, PAD_S_STEP) > 0.0 ? SUM(m, PAD_S_STEP) : 0.25 * ts;
+    REC(m, PAD_R_REL_ANGLE) = is_engaged ? 0.0 : SUM(m, PAD_S_REL_ANGLE);
+    REC(m, PAD_R_RADIUS) = hypot(x[0], x[1]);
+    deriv(is_engaged, m, x, vx, vy, f0, &fn0, &f_t);
+    if (is_engaged && m->switching && margin(fn0) < 0.0) {
+        separate(m); /* out of contact from the start of the period */
+        is_engaged = 0;
+        deriv(0, m, x, vx, vy, f0, &fn0, &f_t);
+    }
+    if (!is_engaged) {
+        fn0 = 0.0;
+    }
+    double fn_min = fn0, fn_int = 0.0;
+    int switched = 0; /* a switch at t: the next step does not look for the way back */
+    while (t < ts) {
+        /* the rest of the period in equal steps no longer than h (no sliver at its end) */
+        double rest = ts - t, step = rest / ceil(rest / h * (1.0 - 1e-9));
+        double err = dp_step(is_engaged, m, x, vx, vy, step, w, scale, &fn1);
+        if (!(err <= 1.0) && step > 1e-9 * ts) { /* rejected (NaN too, until h is tiny) */
+            h = step * py_max(0.2, 0.9 * pow(err, -0.2));
+            continue;
+        }
+        double grow = (err > 0.0) ? py_min(5.0, 0.9 * pow(err, -0.2)) : 5.0;
+        h = py_min(py_max(step * grow, h), ts); /* (a step shortened to fit keeps h) */
+        if (err > 0.5) {
+            h = py_min(h, step * grow);
+        }
+        double tau = -1.0;
+        if (m->switching && !switched) {
+            if (is_engaged && margin(fn1) < 0.0) {
+                tau = locate(m, 0, x, f0, x1, f1, step, margin(fn0), margin(fn1), vx, vy, w);
+            } else if (!is_engaged && hypot(x1[0], x1[1]) >= rho) {
+                double g0 = hypot(x[0], x[1]) - rho, g1 = hypot(x1[0], x1[1]) - rho;
+                tau = (g0 < 0.0) ? locate(m, 1, x, f0, x1, f1, step, g0, g1, vx, vy, w) : 0.0;
+            }
+        }
+        switched = 0;
+        if (tau < 0.0) { /* no event: accept the step */
+            fn1 = is_engaged ? fn1 : 0.0;
+            fn_int += 0.5 * (fn0 + fn1) * step;
+            fn_min = py_min(fn_min, fn1);
+            for (i = 0; i < n_state; i++) {
+                x[i] = x1[i];
+                f0[i] = f1[i];
+            }
+            if (!is_engaged) {
+                SUM(m, PAD_S_FREE_TIME) += step;
+                track(m, x);
+            }
+            fn0 = fn1;
+            t += step;
+            continue;
+        }
+        /* an event at tau*step: step there in the old mode, switch, go on from it */
+        double part = tau * step, fn_s = 0.0;
+        if (part > 0.0) {
+            for (i = 0; i < n_state; i++) {
+                fs[i] = f0[i];
+            }
+            dp_step(is_engaged, m, x, vx, vy, part, w, scale, &fn_s);
+            for (i = 0; i < n_state; i++) {
+                xs[i] = x1[i];
+            }
+        } else {
+            for (i = 0; i < n_state; i++) {
+                xs[i] = x[i];
+            }
+        }
+        if (is_engaged) { /* separation: F_N falls to 0 here */
+            project(m->p, xs);
+            fn_int += 0.5 * fn0 * part;
+            fn_min = py_min(fn_min, 0.0);
+            separate(m);
+            is_engaged = 0;
+            fn0 = 0.0;
+        } else { /* re-engagement at r = rho: the impact */
+            SUM(m, PAD_S_FREE_TIME) += part;
+            track(m, xs);
+            double loss = engage(m, xs);
+            if (n_state > 6) {
+                xs[8] += loss;
+            }
+            is_engaged = 1;
+        }
+        for (i = 0; i < n_state; i++) {
+            x[i] = xs[i];
+        }
+        deriv(is_engaged, m, x, vx, vy, f0, &fn0, &f_t);
+        if (is_engaged) {
+            fn_min = py_min(fn_min, m->switching ? py_max(fn0, 0.0) : fn0);
+        } else {
+            fn0 = 0.0;
+        }
+        switched = 1;
+        t += part;
+        (void)fn_s;
+    }
+    if (is_engaged) {
+        project(m->p, x);
+    }
+    SUM(m, PAD_S_STEP) = h;
+    REC(m, PAD_R_FN_MIN) = fn_min;
+    REC(m, PAD_R_FN_MEAN) = fn_int / ts;
+    SUM(m, PAD_S_MIN_FN) = py_min(SUM(m, PAD_S_MIN_FN), fn_min);
+    return is_engaged;
+}
+
+/* one control period by the run's integrator: fixed-step RK4, or error-controlled */
+static int period(const pad_run_t *run, member_t *m, double *w, double vx, double vy,
+                  int is_engaged)
+{
+    if (run->tolerance > 0.0) {
+        return adaptive_member(m, w, run->h * (double)run->substeps, vx, vy, is_engaged,
+                               run->tolerance);
+    }
+    return advance_member(m, w, run->substeps, run->h, vx, vy, is_engaged);
+}
+
 static member_t member_of(const pad_run_t *run, int64_t b)
 {
     member_t m;
@@ -385,7 +671,7 @@ void pad_core_advance_period(const pad_run_t *run, const double *v_x, const doub
         member_t m = member_of(run, b);
         double *w = run->work + b * PAD_W_ROWS * run->n_state;
         load_member(run, b, w);
-        int e = advance_member(&m, w, run->substeps, run->h, v_x[b], v_y[b], run->mode[b] == 1);
+        int e = period(run, &m, w, v_x[b], v_y[b], run->mode[b] == 1);
         run->mode[b] = e ? 1 : 0;
         store_member(run, b, w);
     }
@@ -539,7 +825,7 @@ static void member_trajectory(const pad_run_t *run, int64_t b, int64_t n0, int64
             CHAN(6, j) = out_y;
             CHAN(7, j) = out_q;
         }
-        is_engaged = advance_member(&m, w, run->substeps, run->h, out_x, out_y, is_engaged);
+        is_engaged = period(run, &m, w, out_x, out_y, is_engaged);
         if (keep) {
             CHAN(2, j) = REC(&m, PAD_R_FN_MIN);
             CHAN(3, j) = REC(&m, PAD_R_FN_MEAN);

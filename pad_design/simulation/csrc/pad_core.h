@@ -44,7 +44,8 @@ pad_core_step_fn pad_core_builtin_step(const pad_rt_gains_t *gains);
 /* one run's arrays, laid out as pad_design/simulation/layout.py says (row-major) */
 typedef struct {
     int64_t batch, n_state, substeps, kind, drive_kind, delay, n_rec, record_every;
-    double h;
+    double h;              /* the RK4 step; the period is substeps * h */
+    double tolerance;      /* > 0: the error-controlled step at this tolerance instead */
     double *x;             /* (n_state, batch) */
     const double *p;       /* (batch, P_COUNT) */
     const double *pm;      /* (M_COUNT, batch) */

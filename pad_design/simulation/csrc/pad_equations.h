@@ -19,10 +19,24 @@ static inline void pad_eq_gear_angle(double theta, double k, double error_rad, d
     out[2] = -error_rad*pow(k, 2)*sin(k*theta + phase_rad);
 }
 
+/* pad_eq_gear_angle with sin_a = sin(k*theta + phase_rad), cos_a = cos(k*theta + phase_rad) given */
+static inline void pad_eq_gear_angle_sc(double theta, double k, double error_rad, double sin_a, double cos_a, double *out)
+{
+    out[0] = error_rad*sin_a + k*theta;
+    out[1] = cos_a*error_rad*k + k;
+    out[2] = -error_rad*pow(k, 2)*sin_a;
+}
+
 /* Contact force F_N (N) of eq. (6a), derived; positive while the ring presses on the gear. */
 static inline double pad_eq_normal_force(double omega, double theta, double v_x, double v_y, double k, double rho, double m_t, double k_x, double k_y, double n)
 {
     return pow(k, 2)*m_t*pow(omega, 2)*rho + k_x*rho*pow(sin(k*theta), 2) - k_x*rho - k_y*rho*pow(sin(k*theta), 2) + n*v_x*cos(k*theta) + n*v_y*sin(k*theta);
+}
+
+/* pad_eq_normal_force with sin_a = sin(k*theta), cos_a = cos(k*theta) given */
+static inline double pad_eq_normal_force_sc(double omega, double v_x, double v_y, double k, double rho, double m_t, double k_x, double k_y, double n, double sin_a, double cos_a)
+{
+    return cos_a*n*v_x + pow(k, 2)*m_t*pow(omega, 2)*rho + k_x*rho*pow(sin_a, 2) - k_x*rho - k_y*rho*pow(sin_a, 2) + n*sin_a*v_y;
 }
 
 /* dΩ/dt (rad/s²) of the engaged rigid model, eq. (6b) derived (α = kθ); T is the external shaft torque (N·m) and J_r must include any load inertia. */
@@ -38,6 +52,12 @@ static inline double pad_eq_normal_force_dq(double omega, double theta, double v
     return pow(k, 2)*m_t*pow(omega, 2)*rho + k_x*rho*pow(sin(k*theta), 2) - k_x*rho - k_y*rho*pow(sin(k*theta), 2) + n*v_d;
 }
 
+/* pad_eq_normal_force_dq with sin_a = sin(k*theta), cos_a = cos(k*theta) given */
+static inline double pad_eq_normal_force_dq_sc(double omega, double v_d, double k, double rho, double m_t, double k_x, double k_y, double n, double sin_a, double cos_a)
+{
+    return pow(k, 2)*m_t*pow(omega, 2)*rho + k_x*rho*pow(sin_a, 2) - k_x*rho - k_y*rho*pow(sin_a, 2) + n*v_d;
+}
+
 /* F_N (N) while the held voltage vector (V_d, V_q) sits ψ ahead of the rotor's d axis: the sampled form of (13a); its minimum over a hold is at an end of the ψ interval. */
 static inline double pad_eq_normal_force_hold(double omega, double theta, double v_d, double v_q, double psi, double k, double rho, double m_t, double k_x, double k_y, double n)
 {
@@ -49,6 +69,12 @@ static inline double pad_eq_shaft_acceleration_dq(double omega, double theta, do
 {
     (void)v_d;
     return (-d*pow(k, 2)*omega*pow(rho, 2) + (1.0/2.0)*k*k_x*pow(rho, 2)*sin(2*k*theta) - 1.0/2.0*k*k_y*pow(rho, 2)*sin(2*k*theta) + k*n*rho*v_q + torque)/(j_r + pow(k, 2)*m_t*pow(rho, 2));
+}
+
+/* pad_eq_shaft_acceleration_dq with sin_a = sin(2*k*theta), cos_a = cos(2*k*theta) given */
+static inline double pad_eq_shaft_acceleration_dq_sc(double omega, double v_q, double torque, double k, double rho, double m_t, double j_r, double k_x, double k_y, double n, double d, double sin_a, double cos_a)
+{
+    return (-d*pow(k, 2)*omega*pow(rho, 2) + (1.0/2.0)*k*k_x*pow(rho, 2)*sin_a - 1.0/2.0*k*k_y*pow(rho, 2)*sin_a + k*n*rho*v_q + torque)/(j_r + pow(k, 2)*m_t*pow(rho, 2));
 }
 
 /* Gear multiplier λ_g (N·m): the torque the mesh transmits about the ring's orbit; the tangential tooth force is λ_g / ρ and the shaft receives −k λ_g. */
@@ -64,10 +90,22 @@ static inline double pad_eq_engaged_normal_force(double omega, double alpha, dou
     return k_x*rho*pow(sin(alpha), 2) - k_x*rho - k_y*rho*pow(sin(alpha), 2) + pow(kappa, 2)*m_t*pow(omega, 2)*rho + n*v_x*cos(alpha) + n*v_y*sin(alpha);
 }
 
+/* pad_eq_engaged_normal_force with sin_a = sin(alpha), cos_a = cos(alpha) given */
+static inline double pad_eq_engaged_normal_force_sc(double omega, double kappa, double v_x, double v_y, double rho, double m_t, double k_x, double k_y, double n, double sin_a, double cos_a)
+{
+    return cos_a*n*v_x + k_x*rho*pow(sin_a, 2) - k_x*rho - k_y*rho*pow(sin_a, 2) + pow(kappa, 2)*m_t*pow(omega, 2)*rho + n*sin_a*v_y;
+}
+
 /* dΩ/dt (rad/s²) of the engaged model for a mesh α = A(θ): eq. (6b) with a transmission error; T is the external shaft torque (N·m). */
 static inline double pad_eq_engaged_shaft_acceleration(double omega, double alpha, double kappa, double kappa_p, double v_x, double v_y, double torque, double rho, double m_t, double j_r, double k_x, double k_y, double n, double d)
 {
     return (-d*pow(kappa, 2)*omega*pow(rho, 2) + k_x*kappa*pow(rho, 2)*sin(alpha)*cos(alpha) - k_y*kappa*pow(rho, 2)*sin(alpha)*cos(alpha) - kappa*kappa_p*m_t*pow(omega, 2)*pow(rho, 2) - kappa*n*rho*v_x*sin(alpha) + kappa*n*rho*v_y*cos(alpha) + torque)/(j_r + pow(kappa, 2)*m_t*pow(rho, 2));
+}
+
+/* pad_eq_engaged_shaft_acceleration with sin_a = sin(alpha), cos_a = cos(alpha) given */
+static inline double pad_eq_engaged_shaft_acceleration_sc(double omega, double kappa, double kappa_p, double v_x, double v_y, double torque, double rho, double m_t, double j_r, double k_x, double k_y, double n, double d, double sin_a, double cos_a)
+{
+    return (cos_a*k_x*kappa*pow(rho, 2)*sin_a - cos_a*k_y*kappa*pow(rho, 2)*sin_a + cos_a*kappa*n*rho*v_y - d*pow(kappa, 2)*omega*pow(rho, 2) - kappa*kappa_p*m_t*pow(omega, 2)*pow(rho, 2) - kappa*n*rho*sin_a*v_x + torque)/(j_r + pow(kappa, 2)*m_t*pow(rho, 2));
 }
 
 /* Gear multiplier λ_g (N·m) for a mesh α = A(θ); the shaft receives −κ λ_g. */
@@ -76,11 +114,24 @@ static inline double pad_eq_engaged_tooth_torque(double omega, double alpha, dou
     return d*kappa*omega*pow(rho, 2) - k_x*pow(rho, 2)*sin(alpha)*cos(alpha) + k_y*pow(rho, 2)*sin(alpha)*cos(alpha) + kappa*m_t*omega_dot*pow(rho, 2) + kappa_p*m_t*pow(omega, 2)*pow(rho, 2) + n*rho*v_x*sin(alpha) - n*rho*v_y*cos(alpha);
 }
 
+/* pad_eq_engaged_tooth_torque with sin_a = sin(alpha), cos_a = cos(alpha) given */
+static inline double pad_eq_engaged_tooth_torque_sc(double omega, double kappa, double kappa_p, double v_x, double v_y, double omega_dot, double rho, double m_t, double k_x, double k_y, double n, double d, double sin_a, double cos_a)
+{
+    return -cos_a*k_x*pow(rho, 2)*sin_a + cos_a*k_y*pow(rho, 2)*sin_a - cos_a*n*rho*v_y + d*kappa*omega*pow(rho, 2) + kappa*m_t*omega_dot*pow(rho, 2) + kappa_p*m_t*pow(omega, 2)*pow(rho, 2) + n*rho*sin_a*v_x;
+}
+
 /* Charges (Q_x, Q_y) in C supplied per channel, eqs. (7a), (7b). (out[0 .. 1]) */
 static inline void pad_eq_charges(double theta, double v_x, double v_y, double k, double rho, double n, double c, double *out)
 {
     out[0] = c*v_x + n*rho*cos(k*theta);
     out[1] = c*v_y + n*rho*sin(k*theta);
+}
+
+/* pad_eq_charges with sin_a = sin(k*theta), cos_a = cos(k*theta) given */
+static inline void pad_eq_charges_sc(double v_x, double v_y, double rho, double n, double c, double sin_a, double cos_a, double *out)
+{
+    out[0] = c*v_x + cos_a*n*rho;
+    out[1] = c*v_y + n*rho*sin_a;
 }
 
 /* Coefficients (J_eq, B_ring, G) of the shaft equation J_eq Ω̇ + B_ring Ω = G V_q + T: inertia (kg·m²), damping reflected from the benders (N·m·s), torque per volt (N·m/V). (out[0 .. 2]) */
@@ -105,11 +156,25 @@ static inline void pad_eq_dq_to_xy(double v_d, double v_q, double alpha, double 
     out[1] = v_d*sin(alpha) + v_q*cos(alpha);
 }
 
+/* pad_eq_dq_to_xy with sin_a = sin(alpha), cos_a = cos(alpha) given */
+static inline void pad_eq_dq_to_xy_sc(double v_d, double v_q, double sin_a, double cos_a, double *out)
+{
+    out[0] = cos_a*v_d - sin_a*v_q;
+    out[1] = cos_a*v_q + sin_a*v_d;
+}
+
 /* Inverse of dq_to_xy: stationary (x, y) to rotating (d, q) at angle α. (out[0 .. 1]) */
 static inline void pad_eq_xy_to_dq(double v_x, double v_y, double alpha, double *out)
 {
     out[0] = v_x*cos(alpha) + v_y*sin(alpha);
     out[1] = -v_x*sin(alpha) + v_y*cos(alpha);
+}
+
+/* pad_eq_xy_to_dq with sin_a = sin(alpha), cos_a = cos(alpha) given */
+static inline void pad_eq_xy_to_dq_sc(double v_x, double v_y, double sin_a, double cos_a, double *out)
+{
+    out[0] = cos_a*v_x + sin_a*v_y;
+    out[1] = cos_a*v_y - sin_a*v_x;
 }
 
 /* Accelerations (m/s²) of the free ring (Lagrangian (3) in Cartesian coordinates, no constraint) under external contact forces F_c (N). (out[0 .. 1]) */

@@ -36,7 +36,8 @@
 #define PAD_S_LAST_E 2
 #define PAD_S_THETA_SLIP 3
 #define PAD_S_FREE_TIME 4
-#define PAD_S_COUNT 5
+#define PAD_S_STEP 5
+#define PAD_S_COUNT 6
 #define PAD_C_NET_TEETH 0
 #define PAD_C_ALL_TEETH 1
 #define PAD_C_LOSSES 2
@@ -46,7 +47,7 @@
 #define PAD_R_REL_ANGLE 2
 #define PAD_R_RADIUS 3
 #define PAD_R_COUNT 4
-#define PAD_W_ROWS 8
+#define PAD_W_ROWS 16
 #define PAD_DRIVE_VECTOR 0
 #define PAD_DRIVE_OPEN 1
 #define PAD_DRIVE_VOLTAGE 2
