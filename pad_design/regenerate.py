@@ -4,8 +4,9 @@ The derivation's (``pad_design/_equations.py``, the renderings;
 :mod:`pad_design.symbolic.regenerate`) and the simulator core's C sources printed from
 the project's single sources: ``csrc/pad_equations.h`` (the same equations, by sympy's C
 printer), ``csrc/pad_layout.h`` (:mod:`pad_design.simulation.layout`) and
-``csrc/pad_controller.c/.h`` (the firmware's reference step as ``--reference-c``
-ships it). ``tests/test_generated.py`` fails when any of them is stale.
+``csrc/pad_controller.c/.h`` and ``csrc/pad_controller_q.c/.h`` (the firmware's
+reference steps, float and fixed point, as ``--reference-c`` ships them).
+``tests/test_generated.py`` fails when any of them is stale.
 """
 
 from __future__ import annotations
@@ -28,6 +29,7 @@ def core_sources() -> dict[Path, str]:
         CORE_DIR / "pad_layout.h": c_header(),
     }
     out.update({CORE_DIR / name: text for name, text in reference_sources().items()})
+    out.update({CORE_DIR / name: text for name, text in reference_sources(24).items()})
     return out
 
 

@@ -212,3 +212,36 @@ def test_the_per_period_loop_and_the_threads_give_the_same_bits():
 def test_a_tolerance_outside_its_range_is_refused(bad):
     with pytest.raises(InputError, match="tolerance"):
         simulate(PadModel(P), VectorDrive(CTRL, 5.0), 0.01, tolerance=bad)
+
+
+def test_a_separation_is_located_within_the_step():
+    """One period from a spinning, engaged ring whose F_N starts at +10 mN and falls (a
+    brake slows the shaft, and the centrifugal term M κ²Ω²ρ with it): the ring leaves once,
+    a fifth to a tenth of the way into the period. The time out of contact is the 4 000-
+    substep RK4's within 1 ns (one step of the error-controlled integrator is tens of µs:
+    a separation taken at a step's end instead of located would be off by that)."""
+    from pad_design.model import gear_angle
+    from pad_design.simulation import layout
+
+    m = P.motor
+    model = PadModel(P, 3, loads=Load(-1e-3, 0.0, 0.0, 0.05, 0.0))
+
+    def one_period(substeps, tolerance=None):
+        x = model.initial_state(0.0, np.array([20.0, 25.0, 22.0]))
+        alpha0 = gear_angle(x[4], K, m.transmission_error_rad, m.transmission_error_phase_rad)[0]
+        mode = model.initial_mode()
+        f_n_at_zero_v = model.contact_forces(x, 0.0 * alpha0, 0.0 * alpha0, mode)["f_n"]
+        v_d = (0.01 - f_n_at_zero_v) / m.force_factor_n_per_v  # F_N(0) = +10 mN
+        v_x, v_y = v_d * np.cos(alpha0), v_d * np.sin(alpha0)
+        np.testing.assert_allclose(model.contact_forces(x, v_x, v_y, mode)["f_n"], 0.01)
+        stepper = PeriodStepper(model, substeps, tolerance)
+        stepper.step(x, v_x, v_y, TS)
+        return stepper.summary[layout.S_FREE_TIME], stepper.counts[layout.C_LOSSES]
+
+    free_ref, losses = one_period(4000)
+    assert np.all(losses == 1)
+    assert np.all((free_ref > 0.8 * TS) & (free_ref < 0.95 * TS))  # it left mid-period
+    for tol in (1e-8, 1e-10):
+        free, losses = one_period(10, tol)
+        assert np.all(losses == 1)
+        assert np.max(np.abs(free - free_ref)) < 1e-9, tol

@@ -60,16 +60,16 @@ def _variants():
 def test_the_cores_step_is_the_numpy_step_bit_for_bit(name):
     ctl = _variants()[name]
     rng = np.random.default_rng(7)
+    # the counts as the simulated encoder gives them (any int64; a modular counter's
+    # reading is the core's to take)
     starts, integ0, counts, omega_ref = sequences(rng, 64, 1500)
-    if ctl.counter_modulus:
-        starts, counts = starts % ctl.counter_modulus, counts % ctl.counter_modulus
     vd = None
     if name == "fig7":  # V_d per member and sample, as the stall tests give it
         vd = rng.uniform(5.0, 45.0, (counts.shape[1], counts.shape[0])).astype(F32)
     states = [ctl.init_state(counts.shape[0], counts=starts) for _ in range(2)]
     for s in states:
         s.integrator_v = integ0.copy()
-    faults = 0
+    faults, saturated = 0, False
     for n in range(counts.shape[1]):
         vd_n = None if vd is None else vd[n]
         ref = ctl.step(states[0], counts[:, n], omega_ref[:, n], vd_v=vd_n)
@@ -81,9 +81,62 @@ def test_the_cores_step_is_the_numpy_step_bit_for_bit(name):
         for field in ("integrator_v", "position", "fault", "last_counts"):
             assert np.array_equal(getattr(states[0], field), getattr(states[1], field)), field
         faults = int(states[0].fault.sum())
+        saturated |= bool(np.any(np.abs(ref[2]) >= ctl.constants["vq_limit"]))
     # the sequences reached what they test: saturation, and (glitches) latched faults
-    assert np.any(np.abs(ref[2]) >= ctl.constants["vq_limit"]) or faults > 0
-    assert faults > 0
+    assert saturated and faults > 0
+
+
+@pytest.mark.parametrize("name", sorted(_variants()))
+def test_the_cores_fixed_point_step_is_the_integer_step_exactly(name):
+    """The core's pad_controller_q.c (Q24, gains at run time) against
+    FixedPointController.step, integer for integer, with and without the angle compensation
+    (fig7 has none), for every counter kind and the V_d schedule."""
+    ctl = _variants()[name]
+    q = ctl.fixed_point(24)
+    rng = np.random.default_rng(11)
+    starts, integ0, counts, omega_ref = sequences(rng, 64, 1500)
+    states = [q.init_state(counts.shape[0], counts=starts) for _ in range(2)]
+    for st in states:
+        st.integrator_q = q.to_q(integ0).astype(np.int64)
+    faults = 0
+    for n in range(counts.shape[1]):
+        ref = q.step(states[0], counts[:, n], q.to_q(omega_ref[:, n]))
+        got = kernel.q_controller_step(q, states[1], counts[:, n], omega_ref[:, n])
+        for r, g in zip(ref, got, strict=True):
+            assert np.array_equal(np.float32(r * q.lsb), g), (name, n)
+        for field in ("integrator_q", "position", "fault", "last_counts"):
+            assert np.array_equal(getattr(states[0], field), getattr(states[1], field)), field
+        faults = int(states[0].fault.sum())
+    assert faults > 0 and np.any(np.abs(ref[2]) >= q.ints["vq_limit"])
+
+
+def test_the_fixed_point_twin_in_the_loop_is_its_python_step(tmp_path):
+    """The whole run with the core's Q24 step equals the per-period loop with the Python
+    integer step, bit for bit, under the lever (contact lost on the faster members); a
+    --format q24 firmware directory in the loop gives the same run; and the Q24 run is the
+    float run within the quantisation (its final angles within 1e-3 rad here)."""
+    ctl = SpeedController.from_params(P, ki_v_per_rad=35.0, kp_v_s_per_rad=0.1)
+    refs = np.array([3.0, 9.0, 17.0])
+
+    def run(python=False, q_bits=24, firmware_dir=None):
+        d = VectorDrive(ctl, Ramp(refs, 0.0, 0.1), q_bits=q_bits, firmware_dir=firmware_dir)
+        if python:
+            d.plan = lambda n_total: None
+        return simulate(PadModel(P, 3, loads=[LEVER] * 3), d, 0.6)
+
+    core = run()
+    assert np.sum(core["theta"].max(axis=0) > math.pi / 2) >= 2  # past the lever's peak
+    assert np.all(np.ptp(core["v_q"], axis=0) > 10.0)
+    _assert_same(core, run(python=True))
+    d = tmp_path / "fwq"
+    d.mkdir()
+    (d / "pad_gains.h").write_text(render_header(header_inputs(ctl, P), 24), "utf-8")
+    write_reference_sources(d, 24)
+    _assert_same(core, run(firmware_dir=d))
+    _assert_same(core, run(python=True, firmware_dir=d))  # the per-period SIL path too
+    float_run = run(q_bits=None)
+    assert np.max(np.abs(float_run.final_state[4] - core.final_state[4])) < 1e-3
+    assert not np.array_equal(float_run["v_q"], core["v_q"])  # the Q step is the one run
 
 
 # ---- software in the loop -------------------------------------------------------------
@@ -201,7 +254,9 @@ def test_a_firmware_made_for_another_drive_or_incomplete_is_refused(tmp_path):
 
 
 @pytest.mark.parametrize(
-    ("error_rad", "phase_rad"), [(0.01, 0.0), (0.05, 0.7), (0.2, -1.3), (0.0, 0.0)]
+    ("error_rad", "phase_rad"),
+    # the angle sum's series (|ε sin u − φ| ≤ 1/16): up to its edge, and beyond it
+    [(0.01, 0.0), (0.06, 0.0), (0.03, 0.03), (0.05, 0.7), (0.2, -1.3), (0.0, 0.0)],
 )
 def test_the_cores_derivative_is_the_printed_python_equations(error_rad, phase_rad):
     """dx/dt, F_N and F_t of the core (C, from pad_equations.h, sin α by the angle sum)

@@ -581,6 +581,14 @@ MUTANTS: tuple[Mutant, ...] = (
         T_CORE,
         "software in the loop: the firmware's latched fault dropped between steps",
     ),
+    Mutant(
+        "core",
+        P + "simulation/csrc/pad_core.h",
+        "    double y = round(ldexp((double)omega_ref, q_bits));",
+        "    double y = trunc(ldexp((double)omega_ref, q_bits));",
+        T_CORE,
+        "fixed-point step: the speed reference truncated to QN, not rounded",
+    ),
     # ---- report and drive
     Mutant(
         "report",

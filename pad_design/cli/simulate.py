@@ -57,6 +57,13 @@ def register(sub: argparse._SubParsersAction) -> None:
         "loop instead of the built-in one (--mode vector); it is compiled with the system C "
         "compiler, a compile error exits 2",
     )
+    p.add_argument(
+        "--format",
+        default="float",
+        help="the controller step that runs (--mode vector): float (default, the float32 "
+        "step) or qN, its fixed-point twin (pad_controller_q.c; with --firmware, a "
+        "--format qN directory)",
+    )
     p.add_argument("--load", default="none", help=LOAD_HELP)
     p.add_argument("--ramp", default="0.1s", help="ramp time of the frequency/speed (0: step)")
     p.add_argument(
@@ -89,6 +96,13 @@ def run(args: argparse.Namespace) -> int:
         raise InputError("--voltage is the open-loop amplitude; with --mode vector give --vd")
     if args.mode == "open" and args.vd is not None:
         raise InputError("--vd is vector control's V_d; with --mode open give --voltage")
+    from pad_design.qformat import parse_format
+
+    q_bits = parse_format(args.format)
+    if args.mode == "open" and q_bits is not None:
+        raise InputError(
+            "--format qN is vector control's step; it has no meaning with --mode open"
+        )
     if args.mode == "open" and args.firmware is not None:
         raise InputError(
             "--firmware runs a vector-control step; it has no meaning with --mode open"
@@ -141,6 +155,7 @@ def run(args: argparse.Namespace) -> int:
                 ctrl,
                 (lambda t: ref * min(t / ramp, 1.0)) if ramp > 0 else ref,
                 firmware_dir=args.firmware,
+                q_bits=q_bits,
             )
         except InputError as exc:  # the API's name for the option, as the CLI spells it
             raise InputError(str(exc).replace("firmware_dir", "--firmware", 1)) from None

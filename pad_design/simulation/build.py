@@ -38,7 +38,7 @@ __all__ = [
 
 SOURCE_DIR = Path(__file__).resolve().parent / "csrc"
 #: the translation units of the core
-CORE_SOURCES = ("pad_core.c", "pad_steps.c")
+CORE_SOURCES = ("pad_core.c", "pad_steps.c", "pad_steps_q.c")
 #: the float32 step must not fuse multiply-adds (the firmware's own rule) and the
 #: physics keeps IEEE semantics; errno is never read, so sin/cos calls may be shared
 COMPILE_FLAGS = ("-O2", "-std=c11", "-ffp-contract=off", "-fno-math-errno", "-fPIC")
@@ -181,15 +181,19 @@ def _so_suffix() -> str:
     return ".dll" if sys.platform == "win32" else ".so"
 
 
-def firmware_library(directory: str | os.PathLike[str], defines=()) -> ctypes.CDLL:
+def firmware_library(
+    directory: str | os.PathLike[str], defines=(), fixed_point: bool = False
+) -> ctypes.CDLL:
     """The core with the step of ``directory`` (its ``pad_controller.c``, ``.h`` and
     ``pad_gains.h``) in the loop instead of the built-in one (``pad_sil.c``), compiled once
     per content into the cache; ``defines`` are the ``PAD_FIRMWARE_*`` settings the header
-    checks. Raises :class:`CompileError` with the compiler's (or linker's) first error,
-    which names a missing symbol or field of ``pad_controller.h``'s API."""
+    checks; ``fixed_point``: a ``--format qN`` directory (``pad_controller_q.c/.h``,
+    ``pad_sil_q.c``). Raises :class:`CompileError` with the compiler's (or linker's) first
+    error, which names a missing symbol or field of the header's API."""
     directory = Path(directory)
     digest = hashlib.sha256(source_hash().encode() + repr(sorted(defines)).encode())
-    for name in FIRMWARE_FILES:
+    files = FIRMWARE_Q_FILES if fixed_point else FIRMWARE_FILES
+    for name in files:
         digest.update(name.encode() + b"\0" + (directory / name).read_bytes())
     key = digest.hexdigest()[:16]
     with _LOCK:
@@ -200,8 +204,8 @@ def firmware_library(directory: str | os.PathLike[str], defines=()) -> ctypes.CD
             compile_library(
                 [
                     *(SOURCE_DIR / s for s in CORE_SOURCES),
-                    SOURCE_DIR / "pad_sil.c",
-                    directory / "pad_controller.c",
+                    SOURCE_DIR / ("pad_sil_q.c" if fixed_point else "pad_sil.c"),
+                    directory / files[0],
                 ],
                 [directory, SOURCE_DIR],
                 target,
@@ -215,6 +219,8 @@ def firmware_library(directory: str | os.PathLike[str], defines=()) -> ctypes.CD
 
 #: what a firmware directory holds (``pad-design tune --header DIR/pad_gains.h --reference-c DIR``)
 FIRMWARE_FILES = ("pad_controller.c", "pad_controller.h", "pad_gains.h")
+#: and a fixed-point one (``--format qN``)
+FIRMWARE_Q_FILES = ("pad_controller_q.c", "pad_controller_q.h", "pad_gains.h")
 
 
 def is_built() -> bool:

@@ -174,6 +174,10 @@ class KernelPlan:
     psi: np.ndarray
     firmware: object = None
     """A firmware library whose step runs instead of the built-in one (or None)."""
+    fixed: object = None
+    """The fixed-point twin whose step runs instead of the float one (or None)."""
+    q_integrator: np.ndarray | None = None
+    """Its integrator (int32, Q\\ *N*)."""
 
     def write_back(self, drive, psi: np.ndarray) -> None:
         """Leave ``drive`` as the per-period loop leaves it: the controller's state (or
@@ -185,6 +189,11 @@ class KernelPlan:
             state.integrator_v, state.fault = self.integrator.copy(), self.fault.copy()
             state.last_counts = self.cstate[lay.CS_LAST].copy()
             state.position = self.cstate[lay.CS_POSITION].copy()
+            if self.fixed is not None:
+                q = drive.q_state
+                q.integrator_q = self.q_integrator.astype(np.int64)
+                q.fault, q.last_counts = self.fault.copy(), state.last_counts.copy()
+                q.position = state.position.copy()
         elif self.kind == lay.DRIVE_OPEN:
             drive.psi = psi.copy()
 
@@ -235,8 +244,9 @@ def _plan(kind, batch, schedules, queue=(), *, v_limit=math.inf, vq_limit=math.i
     )  # fmt: skip
 
 
-def _firmware(controller: SpeedController, directory):
-    """The core with ``directory``'s step, built for ``controller``'s drive settings."""
+def _firmware(controller: SpeedController, directory, q_bits: int | None = None):
+    """The core with ``directory``'s step, built for ``controller``'s drive settings (and
+    ``q_bits``: a ``--format qN`` directory)."""
     from pathlib import Path
 
     from pad_design.simulation import build
@@ -244,11 +254,13 @@ def _firmware(controller: SpeedController, directory):
     path = Path(directory)
     if not path.is_dir():
         raise InputError(f"firmware_dir {str(directory)!r} is not a directory")
-    missing = [name for name in build.FIRMWARE_FILES if not (path / name).is_file()]
+    files = build.FIRMWARE_FILES if q_bits is None else build.FIRMWARE_Q_FILES
+    missing = [name for name in files if not (path / name).is_file()]
     if missing:
+        fmt = "" if q_bits is None else f" --format q{q_bits}"
         raise InputError(
             f"firmware_dir {str(directory)!r} has no {', '.join(missing)}: it needs "
-            f"{', '.join(build.FIRMWARE_FILES)} (pad-design tune --header DIR/pad_gains.h "
+            f"{', '.join(files)} (pad-design tune --header DIR/pad_gains.h{fmt} "
             "--reference-c DIR writes them)"
         )
     fs_hz = 1.0 / controller.ts_s
@@ -257,9 +269,10 @@ def _firmware(controller: SpeedController, directory):
         f"PAD_FIRMWARE_ENCODER_CPR={controller.counts_per_rev}",
         f"PAD_FIRMWARE_COUNTER_BITS={controller.counter_bits}",
         f"PAD_FIRMWARE_DELAY_SAMPLES={controller.delay_samples}",
+        *([] if q_bits is None else [f"PAD_FIRMWARE_Q_BITS={q_bits}"]),
     ]
     try:
-        return build.firmware_library(path, defines)
+        return build.firmware_library(path, defines, fixed_point=q_bits is not None)
     except build.CompileError as exc:
         raise InputError(f"firmware_dir {str(directory)!r} does not build: {exc}") from None
 
@@ -304,6 +317,11 @@ class VectorDrive:
         ``controller`` (loop rate, encoder, counter, delay), which the header checks;
         the gains are the header's. A compile error raises :class:`~pad_design.errors.InputError`
         with the compiler's first error line.
+    q_bits
+        Run the controller's fixed-point twin (``--format q<q_bits>``: the firmware's
+        ``pad_controller_q.c`` in the core, :class:`~pad_design.controller.FixedPointController`
+        in the per-period loop) instead of the float32 step; the speed reference is
+        rounded to Q\\ *N* and the outputs are the Q\\ *N* volts.
     """
 
     mode = "vector"
@@ -317,6 +335,7 @@ class VectorDrive:
         offset_counts: np.ndarray | int = 0,
         vd_v: Schedule | None = None,
         firmware_dir: str | os.PathLike[str] | None = None,
+        q_bits: int | None = None,
     ) -> None:
         if controller.counts_per_rev * controller.gear_ratio >= 2**32:
             raise InputError(
@@ -327,12 +346,18 @@ class VectorDrive:
         self.controller = controller
         self.vd_v = vd_v
         self.firmware_dir = firmware_dir
-        self.firmware = None if firmware_dir is None else _firmware(controller, firmware_dir)
+        self.firmware = (
+            None if firmware_dir is None else _firmware(controller, firmware_dir, q_bits)
+        )
         if self.firmware is not None and vd_v is not None:
             raise InputError(
                 "vd_v: a firmware step takes its V_d from its own pad_gains.h; give one or "
                 "the other"
             )
+        #: the fixed-point twin whose step runs instead of the float one (or None)
+        self.fixed = None if q_bits is None else controller.fixed_point(q_bits)
+        if self.fixed is not None and vd_v is not None:
+            raise InputError("q_bits: the fixed-point step runs with its own V_d, not vd_v")
         if not callable(speed_ref_rad_s) and not np.all(np.isfinite(speed_ref_rad_s)):
             raise InputError(f"speed_ref_rad_s = {speed_ref_rad_s!r} must be finite")
         self.encoder_zero_counts = np.asarray(encoder_zero_counts, np.int64)
@@ -369,6 +394,10 @@ class VectorDrive:
         self.state = self.controller.init_state(
             batch, counts=c0, position=pos0, offset=self.offset_counts
         )
+        if self.fixed is not None:
+            self.q_state = self.fixed.init_state(
+                batch, counts=c0, position=pos0, offset=self.offset_counts
+            )
         alpha0 = self.controller.electric_angle(
             self.state.position + self.state.offset, np.zeros(batch, np.float32)
         )
@@ -400,15 +429,24 @@ class VectorDrive:
             self._vd_now = _evaluate(self.vd_v, t_s, self.batch)
         counts = self.counts(theta_rad)
         last = self.state.last_counts
-        v_x, v_y, v_q = self.controller.step(
-            self.state, counts, ref, impl=self._step_impl, vd_v=self._vd_now
-        )
-        c = self.controller.constants
-        in_limit = (
-            (np.abs(v_q) >= c["vq_limit"])
-            | (np.abs(v_x) >= c["v_limit"])
-            | (np.abs(v_y) >= c["v_limit"])
-        )
+        if self.fixed is None:
+            v_x, v_y, v_q = self.controller.step(
+                self.state, counts, ref, impl=self._step_impl, vd_v=self._vd_now
+            )
+        elif self.firmware is not None:  # a fixed-point firmware directory's step
+            from pad_design.simulation.kernel import q_controller_step
+
+            ref32 = np.asarray(ref, np.float32)
+            v_x, v_y, v_q = q_controller_step(self.fixed, self.q_state, counts, ref32,
+                                              firmware=self.firmware)  # fmt: skip
+            self.state.last_counts = counts.copy()
+        else:  # the fixed-point twin, the reference the core's pad_controller_q.c matches
+            q = self.fixed
+            out = q.step(self.q_state, counts, q.to_q(np.asarray(ref, np.float32)))
+            v_x, v_y, v_q = (np.float32(np.asarray(o, np.float64) * q.lsb) for o in out)
+            self.state.last_counts = counts.copy()
+        vq_limit, v_limit = self.limits()
+        in_limit = (np.abs(v_q) >= vq_limit) | (np.abs(v_x) >= v_limit) | (np.abs(v_y) >= v_limit)
         v_x = v_x.astype(float)
         v_y = v_y.astype(float)
         angle = np.arctan2(v_y, v_x)
@@ -430,6 +468,15 @@ class VectorDrive:
         self.queue.append(out)
         return self.queue.popleft()
 
+    def limits(self) -> tuple[float, float]:
+        """(|V_q| limit, channel limit) in volts as the step applies them (the Q\\ *N*
+        values of the fixed-point twin)."""
+        if self.fixed is not None:
+            q = self.fixed
+            return q.ints["vq_limit"] * q.lsb, q.ints["v_limit"] * q.lsb
+        c = self.controller.constants
+        return float(c["vq_limit"]), float(c["v_limit"])
+
     def plan(self, n_total: int) -> KernelPlan | None:
         """This started drive for the compiled loop over ``n_total`` samples (None: it steps
         in Python, as with ``output_updates`` > 1)."""
@@ -443,13 +490,17 @@ class VectorDrive:
         scheds.append(_UNUSED if self.vd_v is None else tabulate(self.vd_v, self.ts_s, n_total, b))
         vq = getattr(self, "vq_v", None)
         scheds.append(_UNUSED if vq is None else tabulate(vq, self.ts_s, n_total, b))
-        c = ctl.constants
-        return _plan(
-            lay.DRIVE_VECTOR, b, scheds, self.queue, v_limit=float(c["v_limit"]),
-            vq_limit=float(c["vq_limit"]), cpr_over_2pi=self.cpr / (2 * math.pi),
+        vq_limit, v_limit = self.limits()
+        plan = _plan(
+            lay.DRIVE_VECTOR, b, scheds, self.queue, v_limit=v_limit,
+            vq_limit=vq_limit, cpr_over_2pi=self.cpr / (2 * math.pi),
             use_vd=self.vd_v is not None, use_vq=vq is not None, controller=ctl,
             state=self.state, zero=self.encoder_zero_counts, firmware=self.firmware,
         )  # fmt: skip
+        if plan is not None and self.fixed is not None:
+            plan.fixed = self.fixed
+            plan.q_integrator = self.q_state.integrator_q.astype(np.int32)
+        return plan
 
 
 class VqDrive(VectorDrive):

@@ -223,6 +223,7 @@ def _run_compiled(model, drive, plan, stepper, x, n_total, ts, record_every, rec
             plan.kind, plan.constants, plan.step_constants, plan.vd_step_constants,
             plan.cstate, plan.integrator, plan.fault, plan.schedules, plan.queue, recorded,
             envelope, limit_steps, record_every, plan.firmware, stepper.tolerance,
+            plan.fixed, plan.q_integrator,
         )  # fmt: skip
         _check_finite(x, n1 - 1, ts, stepper.substeps)
         if on_sample is not None:

@@ -45,6 +45,8 @@ __all__ = [
     "gains_struct",
     "get_num_threads",
     "is_compiled",
+    "q_controller_step",
+    "q_gains_struct",
     "run_periods",
     "set_num_threads",
     "warm_up",
@@ -73,6 +75,20 @@ class _Gains(ctypes.Structure):
     ]  # fmt: skip
 
 
+class _QGains(ctypes.Structure):
+    """``pad_rt_q_gains_t`` (csrc/pad_core.h)."""
+
+    _fields_ = [
+        *((name, ctypes.c_int32) for name in (
+            "q_bits", "ki_ts", "kp", "vd", "vq_limit", "v_limit", "speed_scale", "cpr",
+            "gear_ratio", "counter_bits", "counter_modulus", "direction", "max_delta",
+            "delay", "angle_compensation", "vd_speed_nodes", "vd_vq_nodes", "vd_speed_shift",
+            "vd_vq_shift",
+        )),
+        ("vd_table", _P),
+    ]  # fmt: skip
+
+
 class _Run(ctypes.Structure):
     """``pad_run_t`` (csrc/pad_core.h)."""
 
@@ -85,7 +101,7 @@ class _Run(ctypes.Structure):
         ("tolerance", ctypes.c_double),
         *((name, _P) for name in (
             "x", "p", "pm", "mode", "work", "summary", "counts", "rec", "dc", "gains",
-            "gains_vd", "step", "cstate", "integrator", "fault",
+            "gains_vd", "q_gains", "step", "cstate", "integrator", "q_integrator", "fault",
         )),
         ("table", _P * 3),
         ("scale", _P * 3),
@@ -103,8 +119,19 @@ def _library(lib=None):
         lib.pad_core_derivatives.argtypes = [_P, _P, _P, _P]
         lib.pad_core_contact.argtypes = [_P, _P, _P, _P]
         lib.pad_core_step_batch.argtypes = [_P, _P, _I64, *([_P] * 11)]
+        lib.pad_core_step_q_batch.argtypes = [_P, _I64, *([_P] * 11)]
+        lib.pad_core_struct_size.argtypes = [ctypes.c_int]
+        lib.pad_core_struct_size.restype = _I64
+        for which, struct in enumerate((_Run, _Gains, _QGains)):
+            if lib.pad_core_struct_size(which) != ctypes.sizeof(struct):
+                raise RuntimeError(
+                    f"the simulator core's {struct.__doc__.split('``')[1]} is "
+                    f"{lib.pad_core_struct_size(which)} bytes, its binding's "
+                    f"{ctypes.sizeof(struct)}: csrc/pad_core.h and kernel.py disagree"
+                )
         for fn in ("pad_core_advance_period", "pad_core_run_periods", "pad_core_derivatives",
-                   "pad_core_contact", "pad_core_step_batch"):  # fmt: skip
+                   "pad_core_contact", "pad_core_step_batch",
+                   "pad_core_step_q_batch"):  # fmt: skip
             getattr(lib, fn).restype = None
         lib._pad_typed = True
     return lib
@@ -209,6 +236,62 @@ def gains_struct(constants: tuple) -> tuple[_Gains, tuple]:
     return g, (table,)
 
 
+def q_gains_struct(fixed) -> tuple[_QGains, tuple]:
+    """The core's fixed-point gains from a
+    :class:`~pad_design.controller.FixedPointController`; returns the structure and the
+    arrays it points into (keep them alive while it is used)."""
+    c, i = fixed.controller, fixed.ints
+    g = _QGains()
+    g.q_bits = fixed.q_bits
+    g.ki_ts, g.kp, g.vd, g.vq_limit = i["ki_ts"], i["kp"], i["vd"], i["vq_limit"]
+    g.v_limit, g.speed_scale = i["v_limit"], i["speed_scale"]
+    g.cpr, g.gear_ratio, g.counter_bits = c.counts_per_rev, c.gear_ratio, c.counter_bits
+    g.counter_modulus, g.direction, g.max_delta = (
+        c.counter_modulus, c.encoder_direction, c.max_delta,
+    )  # fmt: skip
+    g.delay, g.angle_compensation = c.delay_samples, int(bool(c.angle_compensation))
+    table = np.ascontiguousarray(fixed.vd_table_q, np.int32)
+    sch = c.vd_schedule
+    if sch is None:
+        g.vd_speed_shift, g.vd_vq_shift, g.vd_speed_nodes, g.vd_vq_nodes = -1, 0, 2, 2
+        table = np.zeros(4, np.int32)
+    else:
+        g.vd_speed_shift, g.vd_vq_shift = sch.speed_shift, fixed.vq_shift
+        g.vd_speed_nodes, g.vd_vq_nodes = sch.shape
+    g.vd_table = table.ctypes.data
+    return g, (table,)
+
+
+def q_controller_step(fixed, state, counts, omega_ref, firmware=None):
+    """The firmware's fixed-point step (the core's built-in ``pad_controller_q.c``) over a
+    batch: ``state`` a :class:`~pad_design.controller.fixed_step.FixedPointState` (updated
+    in place), ``counts`` the counter, ``omega_ref`` in rad/s (rounded to Q\\ *N* as
+    :meth:`~pad_design.controller.FixedPointController.to_q`); returns (V_x, V_y, V_q) in
+    volts (float32, the Q\\ *N* values exactly)."""
+    batch = np.shape(counts)[0]
+    gains, keep = q_gains_struct(fixed)
+    integ = np.ascontiguousarray(state.integrator_q, np.int32).copy()
+    position = np.array(state.position, np.int64, copy=True).reshape(batch)
+    fault = np.array(state.fault, np.bool_, copy=True).reshape(batch)
+    last, offset, cnt = (
+        np.ascontiguousarray(np.broadcast_to(np.asarray(a, np.int64), (batch,)))
+        for a in (state.last_counts, state.offset, counts)
+    )
+    ref = np.ascontiguousarray(np.broadcast_to(np.asarray(omega_ref, np.float32), (batch,)))
+    v_x, v_y, v_q = (np.empty(batch, np.float32) for _ in range(3))
+    _library(firmware).pad_core_step_q_batch(
+        ctypes.byref(gains), batch, integ.ctypes.data, last.ctypes.data, position.ctypes.data,
+        offset.ctypes.data, fault.ctypes.data, cnt.ctypes.data, ref.ctypes.data,
+        v_x.ctypes.data, v_y.ctypes.data, v_q.ctypes.data,
+        None if firmware is None else firmware_step(firmware),
+    )  # fmt: skip
+    del keep
+    state.integrator_q = integ.astype(np.int64)
+    state.position, state.fault = position, fault
+    state.last_counts = cnt.copy()
+    return v_x, v_y, v_q
+
+
 def advance_period(
     kind, x, v_x, v_y, h, substeps, p, pm, mode, work, summary, counts, rec, tolerance=None
 ):
@@ -239,7 +322,7 @@ def firmware_step(lib) -> int:
 def run_periods(
     kind, n0, n1, x, substeps, h, p, pm, mode, work, summary, counts, rec, drive_kind, dc,
     sc, sc_vd, cstate, integ, fault, sched, queue, channels, envelope, limit_steps,
-    record_every, firmware=None, tolerance=None,
+    record_every, firmware=None, tolerance=None, fixed=None, q_integ=None,
 ):  # fmt: skip
     """Periods n0 … n1 − 1 of every member, each member's whole stretch in one call:
     the drive's sample (the controller's step for vector drives), the held voltage over
@@ -247,7 +330,9 @@ def run_periods(
     ``integrate.CHANNELS``). Arrays as :class:`~pad_design.simulation.drive.KernelPlan`
     lays them out; ``firmware``: a library from
     :func:`~pad_design.simulation.build.firmware_library` whose step runs instead of the
-    built-in one; ``tolerance``: the error-controlled step."""
+    built-in one; ``tolerance``: the error-controlled step; ``fixed``: a
+    :class:`~pad_design.controller.FixedPointController` whose step runs instead of the
+    float one, its integrator in ``q_integ`` (int32, Q\\ *N*)."""
     lib = _library(firmware)
     run = _base_run(kind, x, p, pm, mode, work, summary, counts, rec, h, substeps, tolerance)
     run.drive_kind, run.delay = int(drive_kind), queue.shape[1]
@@ -256,6 +341,12 @@ def run_periods(
     gains_vd, keep_vd = gains_struct(sc_vd)
     run.dc = _ptr(dc, np.float64, "dc")
     run.gains, run.gains_vd = ctypes.addressof(gains), ctypes.addressof(gains_vd)
+    keep_q = None
+    if fixed is not None:
+        q_gains, keep_q = q_gains_struct(fixed)
+        keep_q = (q_gains, keep_q)
+        run.q_gains = ctypes.addressof(q_gains)
+        run.q_integrator = _ptr(q_integ, np.int32, "q_integ")
     run.step = firmware_step(firmware) if firmware is not None else None
     run.cstate = _ptr(cstate, np.int64, "cstate")
     run.integrator = _ptr(integ, np.float32, "integrator")
@@ -271,7 +362,7 @@ def run_periods(
     run.limit_steps = _ptr(limit_steps, np.int64, "limit_steps")
     ref = ctypes.byref(run)
     _split(lambda b0, b1: lib.pad_core_run_periods(ref, n0, n1, b0, b1), x.shape[1])
-    del keep, keep_vd, tables
+    del keep, keep_vd, keep_q, tables
 
 
 def derivatives(p, pm, x, v_x, v_y, mode, out):

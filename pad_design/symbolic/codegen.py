@@ -350,13 +350,16 @@ def _c_source_sc(fn: GeneratedFunction, printer) -> str:
     used = {str(x) for e in exprs for x in e.xreplace(subs).free_symbols}
     kept = [n for n in names if n in used]
     args = ", ".join(f"double {n}" for n in [*kept, "sin_a", "cos_a"])
+    unused = "".join(f"    (void){n};\n" for n in ("sin_a", "cos_a") if n not in used)
     body = [printer.doprint(e.xreplace(subs)) for e in exprs]
     head = f"/* pad_eq_{fn.name} with sin_a = sin({shown}), cos_a = cos({shown}) given */\n"
     name = f"pad_eq_{fn.name}_sc"
     if len(body) == 1:
-        return f"{head}static inline double {name}({args})\n{{\n    return {body[0]};\n}}\n"
+        return (
+            f"{head}static inline double {name}({args})\n{{\n{unused}    return {body[0]};\n}}\n"
+        )
     lines = "".join(f"    out[{i}] = {b};\n" for i, b in enumerate(body))
-    return f"{head}static inline void {name}({args}, double *out)\n{{\n{lines}}}\n"
+    return f"{head}static inline void {name}({args}, double *out)\n{{\n{unused}{lines}}}\n"
 
 
 def generate_c_header() -> str:

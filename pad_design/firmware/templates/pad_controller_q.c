@@ -45,8 +45,12 @@ static int32_t pad_q_sat32(int64_t x)
 @COUNT_DELTA@
 
 #if PAD_VD_SCHEDULE
+#ifdef PAD_VD_SCHEDULE_TABLE_Q_PTR /* gains set at run time (pad-design's simulator core) */
+#define pad_vd_table_q PAD_VD_SCHEDULE_TABLE_Q_PTR
+#else
 static const int32_t pad_vd_table_q[PAD_VD_SCHEDULE_SPEED_NODES * PAD_VD_SCHEDULE_VQ_NODES] =
     PAD_VD_SCHEDULE_TABLE_V_Q;
+#endif
 
 /* V_d in QN from the schedule: bilinear on the node grid (speed 2^shift counts per sample,
    |V_q| 2^PAD_VD_SCHEDULE_VQ_SHIFT_Q LSB), the fractions brought back by rounding shifts */

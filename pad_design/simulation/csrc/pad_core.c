@@ -31,6 +31,14 @@
 
 const char *pad_core_source_hash(void) { return PAD_CORE_SOURCE_HASH; }
 
+/* the sizes of the structures Python lays out (pad_design.simulation.kernel checks them) */
+int64_t pad_core_struct_size(int which)
+{
+    return which == 0   ? (int64_t)sizeof(pad_run_t)
+           : which == 1 ? (int64_t)sizeof(pad_rt_gains_t)
+                        : (int64_t)sizeof(pad_rt_q_gains_t);
+}
+
 /* Python's min(a, b) and max(a, b): the first unless the second is strictly beyond it */
 static double py_min(double a, double b) { return (b < a) ? b : a; }
 static double py_max(double a, double b) { return (b > a) ? b : a; }
@@ -707,7 +715,8 @@ static int32_t mod_cpr(int64_t x, int32_t cpr)
     return (int32_t)(r < 0 ? r + cpr : r);
 }
 
-/* one step of member b's controller on the run's state arrays; out = (V_x, V_y, V_q) */
+/* one step of member b's controller on the run's state arrays; out = (V_x, V_y, V_q);
+   with q_gains the fixed-point step, its integrator in the run's q_integrator */
 static void controller_step(const pad_run_t *run, pad_core_step_fn step,
                             const pad_rt_gains_t *g, int64_t b, int64_t c_now, float ref,
                             float *out)
@@ -715,15 +724,20 @@ static void controller_step(const pad_run_t *run, pad_core_step_fn step,
     int64_t batch = run->batch;
     int64_t *cs = run->cstate;
     pad_core_ctrl_t ctrl;
+    ctrl.integrator_q = run->q_gains ? run->q_integrator[b] : 0;
     ctrl.integrator_v = run->integrator[b];
     ctrl.last_counts = counter_reading(g, cs[PAD_CS_LAST * batch + b]);
     ctrl.position_counts = mod_cpr(cs[PAD_CS_POSITION * batch + b], g->cpr);
     ctrl.offset_counts = mod_cpr(cs[PAD_CS_OFFSET * batch + b], g->cpr);
     ctrl.fault = run->fault[b] ? 1U : 0U;
     pad_rt = g;
+    pad_rt_q = run->q_gains;
     pad_rt_modulus_less_1 = g->counter_modulus - 1;
     step(&ctrl, counter_reading(g, c_now), ref, out);
     run->integrator[b] = ctrl.integrator_v;
+    if (run->q_gains) {
+        run->q_integrator[b] = ctrl.integrator_q;
+    }
     cs[PAD_CS_POSITION * batch + b] = ctrl.position_counts;
     run->fault[b] = ctrl.fault != 0U;
     cs[PAD_CS_LAST * batch + b] = c_now;
@@ -739,7 +753,9 @@ static void member_trajectory(const pad_run_t *run, int64_t b, int64_t n0, int64
     member_t m = member_of(run, b);
     int is_engaged = run->mode[b] == 1;
     pad_rt_gains_t gains_vd = *run->gains_vd; /* V_d per member and sample */
-    pad_core_step_fn step = run->step ? run->step : pad_core_builtin_step(run->gains);
+    pad_core_step_fn step = run->step                ? run->step
+                            : run->q_gains != NULL ? pad_core_builtin_q_step(run->q_gains)
+                                                   : pad_core_builtin_step(run->gains);
     pad_core_step_fn step_vd = run->step ? run->step : pad_core_builtin_step(&gains_vd);
     double *env = run->envelope, *q = run->queue, *ch = run->channels;
 #define ENV(row) env[(row) * batch + b]
@@ -875,6 +891,38 @@ void pad_core_contact(const pad_run_t *run, const double *v_x, const double *v_y
         out[batch + b] = f_n;
         out[2 * batch + b] = f_t;
         out[3 * batch + b] = margin(f_n);
+    }
+}
+
+void pad_core_step_q_batch(const pad_rt_q_gains_t *gains, int64_t batch, int32_t *integrator,
+                           const int64_t *last, int64_t *position, const int64_t *offset,
+                           uint8_t *fault, const int64_t *counts, const float *omega_ref,
+                           float *v_x, float *v_y, float *v_q, pad_core_step_fn step)
+{
+    pad_rt_gains_t g; /* the counter's reading, as the float step's */
+    g.counter_modulus = gains->counter_modulus;
+    g.cpr = gains->cpr;
+    pad_rt_q = gains;
+    pad_rt_modulus_less_1 = gains->counter_modulus - 1;
+    if (step == NULL) {
+        step = pad_core_builtin_q_step(gains);
+    }
+    for (int64_t b = 0; b < batch; b++) {
+        pad_core_ctrl_t ctrl;
+        float out[3];
+        ctrl.integrator_q = integrator[b];
+        ctrl.integrator_v = 0.0f;
+        ctrl.last_counts = counter_reading(&g, last[b]);
+        ctrl.position_counts = mod_cpr(position[b], g.cpr);
+        ctrl.offset_counts = mod_cpr(offset[b], g.cpr);
+        ctrl.fault = fault[b] ? 1U : 0U;
+        step(&ctrl, counter_reading(&g, counts[b]), omega_ref[b], out);
+        integrator[b] = ctrl.integrator_q;
+        position[b] = ctrl.position_counts;
+        fault[b] = ctrl.fault != 0U;
+        v_x[b] = out[0];
+        v_y[b] = out[1];
+        v_q[b] = out[2];
     }
 }
 

@@ -10,6 +10,7 @@
 #ifndef PAD_CORE_H
 #define PAD_CORE_H
 
+#include <math.h>
 #include <stdint.h>
 
 /* the constants of pad_design.controller.float_step.step_f32, at run time */
@@ -21,8 +22,18 @@ typedef struct {
     const float *vd_table;
 } pad_rt_gains_t;
 
+/* the constants of pad_design.controller.FixedPointController.step (QN), at run time */
+typedef struct {
+    int32_t q_bits, ki_ts, kp, vd, vq_limit, v_limit, speed_scale;
+    int32_t cpr, gear_ratio, counter_bits, counter_modulus, direction, max_delta;
+    int32_t delay, angle_compensation;
+    int32_t vd_speed_nodes, vd_vq_nodes, vd_speed_shift, vd_vq_shift; /* shift < 0: none */
+    const int32_t *vd_table;
+} pad_rt_q_gains_t;
+
 /* the controller's state as the simulator keeps it, whatever pad_ctrl_state_t looks like */
 typedef struct {
+    int32_t integrator_q; /* the fixed-point step's integrator (QN V) */
     float integrator_v;
     uint32_t last_counts;
     int32_t position_counts; /* shaft position mod CPR */
@@ -34,12 +45,27 @@ typedef struct {
 typedef void (*pad_core_step_fn)(pad_core_ctrl_t *ctrl, uint32_t counts, float omega_ref,
                                  float *out);
 
-/* the gains the built-in step reads (pad_gains.h), per thread: members run in parallel */
+/* the gains the built-in steps read (pad_gains.h), per thread: members run in parallel */
 extern _Thread_local const pad_rt_gains_t *pad_rt;
+extern _Thread_local const pad_rt_q_gains_t *pad_rt_q;
 extern _Thread_local int32_t pad_rt_modulus_less_1;
 
 /* the built-in step for these gains (its counter and V_d-schedule variant) */
 pad_core_step_fn pad_core_builtin_step(const pad_rt_gains_t *gains);
+/* the built-in fixed-point step (pad_controller_q.c): Omega_ref in rad/s rounded to QN,
+   out = (V_x, V_y, V_q) in volts (QN times 2^-N, exact) */
+pad_core_step_fn pad_core_builtin_q_step(const pad_rt_q_gains_t *gains);
+
+/* Omega_ref [rad/s] in QN for the fixed-point step: rounded half away from zero, saturated
+   to int32 (NaN: the most negative, as numpy's cast in FixedPointController.to_q) */
+static inline int32_t pad_core_to_q(float omega_ref, int32_t q_bits)
+{
+    double y = round(ldexp((double)omega_ref, q_bits));
+    if (!(y > -2147483648.0)) {
+        return INT32_MIN;
+    }
+    return (y >= 2147483647.0) ? INT32_MAX : (int32_t)y;
+}
 
 /* one run's arrays, laid out as pad_design/simulation/layout.py says (row-major) */
 typedef struct {
@@ -57,9 +83,11 @@ typedef struct {
     /* the whole-trajectory loop only */
     const double *dc;      /* (D_COUNT) */
     const pad_rt_gains_t *gains, *gains_vd;
-    pad_core_step_fn step; /* NULL: the built-in step for `gains` */
+    const pad_rt_q_gains_t *q_gains; /* not NULL: the fixed-point step with these gains */
+    pad_core_step_fn step; /* NULL: the built-in step for `gains` (or `q_gains`) */
     int64_t *cstate;       /* (CS_COUNT, batch) */
     float *integrator;     /* (batch) */
+    int32_t *q_integrator; /* (batch): the fixed-point step's, with q_gains */
     uint8_t *fault;        /* (batch) */
     const double *table[3];
     const double *scale[3];
@@ -71,12 +99,17 @@ typedef struct {
 } pad_run_t;
 
 const char *pad_core_source_hash(void);
+int64_t pad_core_struct_size(int which); /* 0 pad_run_t, 1 pad_rt_gains_t, 2 the Q gains */
 void pad_core_advance_period(const pad_run_t *run, const double *v_x, const double *v_y,
                              int64_t b0, int64_t b1);
 void pad_core_run_periods(const pad_run_t *run, int64_t n0, int64_t n1, int64_t b0, int64_t b1);
 void pad_core_derivatives(const pad_run_t *run, const double *v_x, const double *v_y,
                           double *out);
 void pad_core_contact(const pad_run_t *run, const double *v_x, const double *v_y, double *out);
+void pad_core_step_q_batch(const pad_rt_q_gains_t *gains, int64_t batch, int32_t *integrator,
+                           const int64_t *last, int64_t *position, const int64_t *offset,
+                           uint8_t *fault, const int64_t *counts, const float *omega_ref,
+                           float *v_x, float *v_y, float *v_q, pad_core_step_fn step);
 void pad_core_step_batch(const pad_rt_gains_t *gains, const float *vd, int64_t batch,
                          float *integrator, const int64_t *last, int64_t *position,
                          const int64_t *offset, uint8_t *fault, const int64_t *counts,

@@ -55,6 +55,7 @@ static inline double pad_eq_normal_force_dq(double omega, double theta, double v
 /* pad_eq_normal_force_dq with sin_a = sin(k*theta), cos_a = cos(k*theta) given */
 static inline double pad_eq_normal_force_dq_sc(double omega, double v_d, double k, double rho, double m_t, double k_x, double k_y, double n, double sin_a, double cos_a)
 {
+    (void)cos_a;
     return pow(k, 2)*m_t*pow(omega, 2)*rho + k_x*rho*pow(sin_a, 2) - k_x*rho - k_y*rho*pow(sin_a, 2) + n*v_d;
 }
 
@@ -74,6 +75,7 @@ static inline double pad_eq_shaft_acceleration_dq(double omega, double theta, do
 /* pad_eq_shaft_acceleration_dq with sin_a = sin(2*k*theta), cos_a = cos(2*k*theta) given */
 static inline double pad_eq_shaft_acceleration_dq_sc(double omega, double v_q, double torque, double k, double rho, double m_t, double j_r, double k_x, double k_y, double n, double d, double sin_a, double cos_a)
 {
+    (void)cos_a;
     return (-d*pow(k, 2)*omega*pow(rho, 2) + (1.0/2.0)*k*k_x*pow(rho, 2)*sin_a - 1.0/2.0*k*k_y*pow(rho, 2)*sin_a + k*n*rho*v_q + torque)/(j_r + pow(k, 2)*m_t*pow(rho, 2));
 }
 

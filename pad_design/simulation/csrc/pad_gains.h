@@ -5,7 +5,9 @@
  *
  * Included once per variant by step_variant.inc (no include guard): the counter kind and
  * the V_d schedule are chosen by the preprocessor in pad_controller.c, so they come from
- * PAD_SIM_COUNTER (0 modular, 16 or 32 bits) and PAD_SIM_SCHEDULE (0 or 1).
+ * PAD_SIM_COUNTER (0 modular, 16 or 32 bits) and PAD_SIM_SCHEDULE (0 or 1); the
+ * fixed-point step (pad_controller_q.c, PAD_SIM_Q, pad_steps_q.c) reads pad_rt_q and
+ * chooses the angle compensation the same way (PAD_SIM_COMPENSATION).
  */
 #include "pad_core.h"
 
@@ -22,6 +24,36 @@
 #define PAD_COUNTER_BITS PAD_SIM_COUNTER
 #endif
 #define PAD_VD_SCHEDULE PAD_SIM_SCHEDULE
+
+#undef PAD_ANGLE_COMPENSATION
+#ifdef PAD_SIM_COMPENSATION
+#define PAD_ANGLE_COMPENSATION PAD_SIM_COMPENSATION
+#endif
+
+#if defined(PAD_SIM_Q) && !defined(PAD_CORE_GAINS_DEFINED)
+#define PAD_CORE_GAINS_DEFINED
+/* the fixed-point step's names (pad_controller_q.c), read from pad_rt_q */
+#define PAD_FIRMWARE_LOOP_HZ 0
+#define PAD_GAINS_Q_BITS (pad_rt_q->q_bits)
+#define PAD_KI_TS_V_S_PER_RAD_Q (pad_rt_q->ki_ts)
+#define PAD_KP_V_S_PER_RAD_Q (pad_rt_q->kp)
+#define PAD_VQ_LIMIT_V_Q (pad_rt_q->vq_limit)
+#define PAD_V_LIMIT_V_Q (pad_rt_q->v_limit)
+#define PAD_VD_V_Q (pad_rt_q->vd)
+#define PAD_SPEED_SCALE_RAD_S_PER_COUNT_Q (pad_rt_q->speed_scale)
+#define PAD_ENCODER_COUNTS_PER_REV (pad_rt_q->cpr)
+#define PAD_GEAR_RATIO (pad_rt_q->gear_ratio)
+#define PAD_ENCODER_DIRECTION (pad_rt_q->direction)
+#define PAD_MAX_DELTA_COUNTS (pad_rt_q->max_delta)
+#define PAD_DELAY_SAMPLES (pad_rt_q->delay)
+#define PAD_VD_SCHEDULE_SPEED_NODES (pad_rt_q->vd_speed_nodes)
+#define PAD_VD_SCHEDULE_VQ_NODES (pad_rt_q->vd_vq_nodes)
+#define PAD_VD_SCHEDULE_SPEED_SHIFT (pad_rt_q->vd_speed_shift)
+#define PAD_VD_SCHEDULE_VQ_SHIFT_Q (pad_rt_q->vd_vq_shift)
+#define PAD_VD_SCHEDULE_TABLE_Q_PTR (pad_rt_q->vd_table)
+#define PAD_ALIGN_SWEEP_SAMPLES 1
+#define PAD_ALIGN_STEP_TURNS 0UL
+#endif
 
 #ifndef PAD_CORE_GAINS_DEFINED
 #define PAD_CORE_GAINS_DEFINED

@@ -1,0 +1,251 @@
+/*
+ * pad_controller_q.c - reference speed controller step of pad-design (fixed point).
+ *
+ * GENERATED FILE - DO NOT EDIT (written by pad-design 0.1.0).
+ *
+ * Each line mirrors pad_design.controller.FixedPointController.step (same
+ * integer constants from a --format qN pad_gains.h, same operation order, same
+ * rounding and clamps). Integers only: no float, no plain int (16 bits on the
+ * C28x), no right shift of a negative value (implementation-defined in C99).
+ * Needs PAD_FIRMWARE_LOOP_HZ and PAD_FIRMWARE_Q_BITS defined (see pad_gains.h).
+ */
+#include "pad_controller_q.h"
+#include "pad_gains.h"
+
+#if !defined(PAD_GAINS_Q_BITS)
+#error "pad_controller_q.c needs a fixed-point pad_gains.h (pad-design tune --format qN)"
+#endif
+
+/* sincos_q30: the sincos_f32 polynomial in Q30, 2*pi in Q28 */
+#define PAD_Q30_S1 (-178956848L)
+#define PAD_Q30_S2 8946590L
+#define PAD_Q30_S3 (-209544L)
+#define PAD_Q30_C1 44739220L
+#define PAD_Q30_C2 (-1491139L)
+#define PAD_Q30_C3 26235L
+#define PAD_Q28_TWO_PI 1686629713L
+
+#define PAD_Q30_ONE ((int64_t)1 << 30)
+
+/* floor((x + 2^(s-1)) / 2^s): divide by 2^s rounding half up, for 1 <= s <= 62 */
+static int64_t pad_q_round_shift(int64_t x, int32_t s)
+{
+    int64_t y = x + ((int64_t)1 << (s - 1));
+    if (y >= 0) {
+        return y >> s;
+    }
+    return -((-y + ((int64_t)1 << s) - 1) >> s);
+}
+
+static int64_t pad_q_clamp(int64_t x, int64_t lo, int64_t hi)
+{
+    int64_t y = (x > lo) ? x : lo;
+    return (y < hi) ? y : hi;
+}
+
+static int32_t pad_q_sat32(int64_t x)
+{
+    return (int32_t)pad_q_clamp(x, -(int64_t)0x7FFFFFFF - 1, (int64_t)0x7FFFFFFF);
+}
+
+/* the shaft's count increment from two counter readings: the counter's modulus
+   (PAD_COUNTER_MODULUS > 0: it counts 0 .. MODULUS-1) or width (16 or 32 bits, free
+   running), times PAD_ENCODER_DIRECTION; no implementation-defined conversion */
+static int32_t pad_q_count_delta(uint32_t now, uint32_t last)
+{
+    int32_t s;
+#if PAD_COUNTER_MODULUS > 0
+    uint32_t d = (now >= last) ? (now - last) : (now + (uint32_t)PAD_COUNTER_MODULUS - last);
+    s = (d >= ((uint32_t)PAD_COUNTER_MODULUS + 1UL) / 2UL)
+            ? (int32_t)d - (int32_t)PAD_COUNTER_MODULUS
+            : (int32_t)d;
+#elif PAD_COUNTER_BITS == 16
+    uint32_t d = (now - last) & 0xFFFFUL;
+    s = (d <= 0x7FFFUL) ? (int32_t)d : (int32_t)d - (int32_t)0x10000L;
+#else
+    uint32_t d = now - last;
+    s = (d <= 0x7FFFFFFFUL) ? (int32_t)d : -(int32_t)(~d) - 1;
+#endif
+    return (PAD_ENCODER_DIRECTION > 0) ? s : -s;
+}
+
+#if PAD_VD_SCHEDULE
+#ifdef PAD_VD_SCHEDULE_TABLE_Q_PTR /* gains set at run time (pad-design's simulator core) */
+#define pad_vd_table_q PAD_VD_SCHEDULE_TABLE_Q_PTR
+#else
+static const int32_t pad_vd_table_q[PAD_VD_SCHEDULE_SPEED_NODES * PAD_VD_SCHEDULE_VQ_NODES] =
+    PAD_VD_SCHEDULE_TABLE_V_Q;
+#endif
+
+/* V_d in QN from the schedule: bilinear on the node grid (speed 2^shift counts per sample,
+   |V_q| 2^PAD_VD_SCHEDULE_VQ_SHIFT_Q LSB), the fractions brought back by rounding shifts */
+static int64_t pad_q_vd_schedule(int32_t delta, int64_t v_q)
+{
+    const int32_t s = PAD_VD_SCHEDULE_SPEED_SHIFT;
+    const int32_t sq = PAD_VD_SCHEDULE_VQ_SHIFT_Q;
+    int64_t a = (delta < 0) ? -(int64_t)delta : (int64_t)delta;
+    int64_t b = (v_q < 0) ? -v_q : v_q;
+    int64_t i_s = a >> s;
+    int64_t i_q = b >> sq;
+    int64_t r_s, r_q, base, lo, hi, d;
+    if (i_s > PAD_VD_SCHEDULE_SPEED_NODES - 2) {
+        i_s = PAD_VD_SCHEDULE_SPEED_NODES - 2;
+    }
+    if (i_q > PAD_VD_SCHEDULE_VQ_NODES - 2) {
+        i_q = PAD_VD_SCHEDULE_VQ_NODES - 2;
+    }
+    r_s = pad_q_clamp(a - (i_s << s), 0, (int64_t)1 << s);
+    r_q = pad_q_clamp(b - (i_q << sq), 0, (int64_t)1 << sq);
+    base = i_s * PAD_VD_SCHEDULE_VQ_NODES + i_q;
+    lo = (int64_t)pad_vd_table_q[base] +
+         pad_q_round_shift(((int64_t)pad_vd_table_q[base + 1] - pad_vd_table_q[base]) * r_q, sq);
+    hi = (int64_t)pad_vd_table_q[base + PAD_VD_SCHEDULE_VQ_NODES] +
+         pad_q_round_shift(((int64_t)pad_vd_table_q[base + PAD_VD_SCHEDULE_VQ_NODES + 1] -
+                            pad_vd_table_q[base + PAD_VD_SCHEDULE_VQ_NODES]) *
+                               r_q,
+                           sq);
+    d = (hi - lo) * r_s;
+    return lo + ((s == 0) ? d : pad_q_round_shift(d, s));
+}
+#endif
+
+/* x mod CPR in [0, CPR) for any int32 x */
+static int32_t pad_q_mod_cpr(int32_t x)
+{
+    int32_t m = x % PAD_ENCODER_COUNTS_PER_REV;
+    return (m < 0) ? (int32_t)(m + PAD_ENCODER_COUNTS_PER_REV) : m;
+}
+
+void pad_sincos_q30(uint32_t turns, int32_t *sin_out, int32_t *cos_out)
+{
+    uint32_t u = turns + 0x20000000UL; /* + 1/8 turn: quadrant = floor(4*turns + 1/2) */
+    uint32_t q = u >> 30;
+    int64_t r32 = (int64_t)(u & 0x3FFFFFFFUL) - (int64_t)0x20000000L; /* [-1/8, 1/8) turn */
+    int64_t r = pad_q_round_shift(r32 * PAD_Q28_TWO_PI, 30);          /* Q30 rad */
+    int64_t z = pad_q_round_shift(r * r, 30);
+    int64_t t, s, c;
+
+    t = pad_q_round_shift(PAD_Q30_S3 * z, 30) + PAD_Q30_S2;
+    t = pad_q_round_shift(t * z, 30) + PAD_Q30_S1;
+    t = pad_q_round_shift(t * z, 30);
+    s = pad_q_round_shift(t * r, 30) + r;
+    t = pad_q_round_shift(PAD_Q30_C3 * z, 30) + PAD_Q30_C2;
+    t = pad_q_round_shift(t * z, 30) + PAD_Q30_C1;
+    t = pad_q_round_shift(t * z, 30);
+    t = pad_q_round_shift(t * z, 30);
+    c = t - pad_q_round_shift(z, 1) + PAD_Q30_ONE;
+    if (q == 0UL) {
+        *sin_out = (int32_t)s;
+        *cos_out = (int32_t)c;
+    } else if (q == 1UL) {
+        *sin_out = (int32_t)c;
+        *cos_out = (int32_t)-s;
+    } else if (q == 2UL) {
+        *sin_out = (int32_t)-s;
+        *cos_out = (int32_t)-c;
+    } else {
+        *sin_out = (int32_t)-c;
+        *cos_out = (int32_t)s;
+    }
+}
+
+void pad_ctrl_q_init(pad_ctrl_q_state_t *state, uint32_t counts, int32_t position_counts,
+                     int32_t integrator_q)
+{
+    state->integrator_q = integrator_q;
+    state->last_counts = counts;
+    state->shaft_counts_mod = pad_q_mod_cpr(position_counts);
+    state->offset_counts = 0;
+    state->fault = 0U;
+}
+
+void pad_ctrl_q_align_output(uint32_t n, pad_ctrl_q_output_t *out)
+{
+    /* the open-loop sweep at the amplifier limit (binary angle, wraps), then angle 0 */
+    uint32_t turns = (n < (uint32_t)PAD_ALIGN_SWEEP_SAMPLES) ? n * PAD_ALIGN_STEP_TURNS : 0UL;
+    int32_t s, co;
+    pad_sincos_q30(turns, &s, &co);
+    out->v_x_q = (int32_t)pad_q_round_shift((int64_t)co * PAD_V_LIMIT_V_Q, 30);
+    out->v_y_q = (int32_t)pad_q_round_shift((int64_t)s * PAD_V_LIMIT_V_Q, 30);
+    out->v_q_q = 0;
+}
+
+void pad_ctrl_q_align_finish(pad_ctrl_q_state_t *state)
+{
+    state->offset_counts = pad_q_mod_cpr(-state->shaft_counts_mod);
+}
+
+void pad_ctrl_q_clear_fault(pad_ctrl_q_state_t *state) { state->fault = 0U; }
+
+void pad_ctrl_q_step(pad_ctrl_q_state_t *state, uint32_t counts, int32_t omega_ref_q,
+                     pad_ctrl_q_output_t *out)
+{
+    const int64_t lim = PAD_VQ_LIMIT_V_Q;
+    const int64_t vlim = PAD_V_LIMIT_V_Q;
+    int64_t v_d = PAD_VD_V_Q;
+    const int64_t cpr = PAD_ENCODER_COUNTS_PER_REV;
+    const int64_t i32_min = -(int64_t)0x7FFFFFFF - 1;
+    const int64_t i32_max = (int64_t)0x7FFFFFFF;
+    int32_t delta, m, err, p, s, co;
+    uint32_t e_counts, turns;
+    int64_t integ, v_q, a, v_x, v_y;
+
+    /* 1. speed error from counts: backward difference, wrap-safe; QN rad/s */
+    delta = pad_q_count_delta(counts, state->last_counts);
+    state->last_counts = counts;
+    if (delta > PAD_MAX_DELTA_COUNTS || delta < -PAD_MAX_DELTA_COUNTS) {
+        state->fault = 1U; /* an implausible jump: outputs 0 until cleared */
+    }
+    if (state->fault != 0U) {
+        out->v_x_q = 0;
+        out->v_y_q = 0;
+        out->v_q_q = 0;
+        return;
+    }
+    err = pad_q_sat32((int64_t)omega_ref_q - (int64_t)delta * PAD_SPEED_SCALE_RAD_S_PER_COUNT_Q);
+
+    /* 2. speed law with clamping anti-windup; QN V */
+    p = pad_q_sat32(pad_q_round_shift((int64_t)PAD_KP_V_S_PER_RAD_Q * err, PAD_GAINS_Q_BITS));
+    integ = (int64_t)state->integrator_q +
+            pad_q_round_shift((int64_t)PAD_KI_TS_V_S_PER_RAD_Q * err, PAD_GAINS_Q_BITS);
+    integ = pad_q_clamp(integ, pad_q_clamp(-lim - p, i32_min, i32_max),
+                        pad_q_clamp(lim - p, i32_min, i32_max));
+    integ = pad_q_clamp(integ, -lim, lim); /* the integrator itself bounded */
+    state->integrator_q = (int32_t)integ;
+    v_q = pad_q_clamp((int64_t)p + integ, -lim, lim);
+#if PAD_VD_SCHEDULE
+    v_d = pad_q_vd_schedule(delta, v_q); /* 2b. V_d for this speed and torque demand */
+#endif
+
+    /* 3. electric angle exactly, in half counts of 2*pi/(2*CPR), at the middle of the count:
+       a = 2*((theta mod CPR)*k mod CPR) + k + clamp(delta*k*(2d + 1), +-CPR) */
+    m = pad_q_mod_cpr(delta);
+    m = state->shaft_counts_mod + m; /* both in [0, CPR): no overflow */
+    if (m >= PAD_ENCODER_COUNTS_PER_REV) {
+        m -= PAD_ENCODER_COUNTS_PER_REV;
+    }
+    state->shaft_counts_mod = m;
+    m = m + state->offset_counts; /* the alignment's electric offset, both in [0, CPR) */
+    if (m >= PAD_ENCODER_COUNTS_PER_REV) {
+        m -= PAD_ENCODER_COUNTS_PER_REV;
+    }
+    e_counts = ((uint32_t)m * (uint32_t)PAD_GEAR_RATIO) % (uint32_t)PAD_ENCODER_COUNTS_PER_REV;
+    a = 2 * (int64_t)e_counts + PAD_GEAR_RATIO;
+#if PAD_ANGLE_COMPENSATION
+    a += pad_q_clamp((int64_t)delta * ((int64_t)PAD_GEAR_RATIO * (2 * PAD_DELAY_SAMPLES + 1)), -cpr, cpr);
+#endif
+    a %= 2 * cpr;
+    if (a < 0) {
+        a += 2 * cpr;
+    }
+    /* binary angle round(a * 2^32 / (2 CPR)); 2^32 wraps to 0 */
+    turns = (uint32_t)((((uint64_t)a << 32) + (uint64_t)cpr) / (uint64_t)(2 * cpr));
+
+    /* 4. inverse transform (12) (corrected) in Q30 x QN, and the per-channel limit */
+    pad_sincos_q30(turns, &s, &co);
+    v_x = pad_q_round_shift((int64_t)co * v_d - (int64_t)s * v_q, 30);
+    v_y = pad_q_round_shift((int64_t)s * v_d + (int64_t)co * v_q, 30);
+    out->v_x_q = (int32_t)pad_q_clamp(v_x, -vlim, vlim);
+    out->v_y_q = (int32_t)pad_q_clamp(v_y, -vlim, vlim);
+    out->v_q_q = (int32_t)v_q;
+}

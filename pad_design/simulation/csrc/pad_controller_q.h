@@ -1,0 +1,73 @@
+/*
+ * pad_controller_q.h - reference speed controller step of pad-design (fixed point).
+ *
+ * GENERATED FILE - DO NOT EDIT (written by pad-design 0.1.0).
+ *
+ * Mirrors pad_design.controller.FixedPointController.step operation for
+ * operation, in integers only (int32_t values, int64_t products); pad-design's
+ * tests compile it and check V_x, V_y, V_q against the Python step over
+ * 100 000 random steps (equal to the LSB). Needs a --format qN pad_gains.h.
+ *
+ * Number formats (N = PAD_GAINS_Q_BITS): speeds [rad/s], gains and voltages [V]
+ * in QN (int32_t); the electric angle a binary angle (uint32_t, 2^32 = one
+ * turn); sin, cos and the reduced angle in Q30. Every product is int64_t and
+ * is brought back with round-half-up (pad_q_round_shift). Types are explicit
+ * for the C2000 (int is 16 bits).
+ */
+#ifndef PAD_CONTROLLER_Q_H
+#define PAD_CONTROLLER_Q_H
+
+#include <stdint.h>
+
+#ifdef __cplusplus
+extern "C" {
+#endif
+
+/** Controller state; initialise with pad_ctrl_q_init. */
+typedef struct {
+    int32_t integrator_q;      /**< integrator I [V, QN] */
+    uint32_t last_counts;      /**< counter reading at the previous step */
+    int32_t shaft_counts_mod;  /**< shaft position mod CPR, tracked through counter wraps */
+    int32_t offset_counts;     /**< electric offset [counts] set by the alignment */
+    uint16_t fault;            /**< 1: latched fault, outputs 0 until pad_ctrl_q_clear_fault */
+} pad_ctrl_q_state_t;
+
+/** Outputs of one step, in QN volts. */
+typedef struct {
+    int32_t v_x_q;  /**< x-channel voltage [V, QN], clamped to +-PAD_V_LIMIT_V_Q */
+    int32_t v_y_q;  /**< y-channel voltage [V, QN], clamped to +-PAD_V_LIMIT_V_Q */
+    int32_t v_q_q;  /**< q-axis voltage [V, QN], limited to +-PAD_VQ_LIMIT_V_Q */
+} pad_ctrl_q_output_t;
+
+/**
+ * Initialise the state: the counter read now, the shaft position [counts] (the
+ * firmware's tracked position, not the raw counter), and an integrator value
+ * [V, QN]. The offset is 0 and the fault clear.
+ */
+void pad_ctrl_q_init(pad_ctrl_q_state_t *state, uint32_t counts, int32_t position_counts,
+                     int32_t integrator_q);
+
+/** Alignment, step 1: the output for alignment sample n (as pad_ctrl_align_output). */
+void pad_ctrl_q_align_output(uint32_t n, pad_ctrl_q_output_t *out);
+
+/** Alignment, step 2: the shaft is still at electric angle 0; store the offset. */
+void pad_ctrl_q_align_finish(pad_ctrl_q_state_t *state);
+
+/** Clear a latched fault. */
+void pad_ctrl_q_clear_fault(pad_ctrl_q_state_t *state);
+
+/**
+ * One control period: encoder counter and shaft speed reference [rad/s, QN]
+ * in, V_x, V_y, V_q [V, QN] out. The counter may wrap at 32 bits.
+ */
+void pad_ctrl_q_step(pad_ctrl_q_state_t *state, uint32_t counts, int32_t omega_ref_q,
+                     pad_ctrl_q_output_t *out);
+
+/** Sine and cosine in Q30 of a binary angle (2^32 = one turn), as pad_design.controller.sincos_q30. */
+void pad_sincos_q30(uint32_t turns, int32_t *sin_out, int32_t *cos_out);
+
+#ifdef __cplusplus
+}
+#endif
+
+#endif /* PAD_CONTROLLER_Q_H */

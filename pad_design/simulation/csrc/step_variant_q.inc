@@ -1,0 +1,59 @@
+/*
+ * One variant of the firmware's fixed-point step (pad_controller_q.c) for pad_steps_q.c,
+ * as step_variant.inc is for the float step; the adapter converts the reference to QN
+ * (rounded half away from zero and saturated, as FixedPointController.to_q) and the
+ * outputs to volts. Expects PAD_SIM_COUNTER, PAD_SIM_SCHEDULE, PAD_SIM_COMPENSATION and
+ * PAD_SIM_SUFFIX; undefines them.
+ */
+#define pad_q_round_shift PAD_SIM_SUFFIX(pad_q_round_shift)
+#define pad_q_clamp PAD_SIM_SUFFIX(pad_q_clamp)
+#define pad_q_sat32 PAD_SIM_SUFFIX(pad_q_sat32)
+#define pad_q_count_delta PAD_SIM_SUFFIX(pad_q_count_delta)
+#define pad_q_vd_schedule PAD_SIM_SUFFIX(pad_q_vd_schedule)
+#define pad_q_mod_cpr PAD_SIM_SUFFIX(pad_q_mod_cpr)
+#define pad_sincos_q30 PAD_SIM_SUFFIX(pad_sincos_q30)
+#define pad_ctrl_q_init PAD_SIM_SUFFIX(pad_ctrl_q_init)
+#define pad_ctrl_q_align_output PAD_SIM_SUFFIX(pad_ctrl_q_align_output)
+#define pad_ctrl_q_align_finish PAD_SIM_SUFFIX(pad_ctrl_q_align_finish)
+#define pad_ctrl_q_clear_fault PAD_SIM_SUFFIX(pad_ctrl_q_clear_fault)
+#define pad_ctrl_q_step PAD_SIM_SUFFIX(pad_ctrl_q_step)
+
+#include "pad_controller_q.c"
+
+static void PAD_SIM_SUFFIX(pad_core_q_step)(pad_core_ctrl_t *ctrl, uint32_t counts,
+                                            float omega_ref, float *out)
+{
+    pad_ctrl_q_state_t s;
+    pad_ctrl_q_output_t o;
+    double lsb = ldexp(1.0, -pad_rt_q->q_bits);
+    s.integrator_q = ctrl->integrator_q;
+    s.last_counts = ctrl->last_counts;
+    s.shaft_counts_mod = ctrl->position_counts;
+    s.offset_counts = ctrl->offset_counts;
+    s.fault = ctrl->fault;
+    pad_ctrl_q_step(&s, counts, pad_core_to_q(omega_ref, pad_rt_q->q_bits), &o);
+    ctrl->integrator_q = s.integrator_q;
+    ctrl->position_counts = s.shaft_counts_mod;
+    ctrl->fault = s.fault;
+    out[0] = (float)((double)o.v_x_q * lsb); /* (QN to float32: exact for N >= 8) */
+    out[1] = (float)((double)o.v_y_q * lsb);
+    out[2] = (float)((double)o.v_q_q * lsb);
+}
+
+#undef pad_q_round_shift
+#undef pad_q_clamp
+#undef pad_q_sat32
+#undef pad_q_count_delta
+#undef pad_q_vd_schedule
+#undef pad_vd_table_q
+#undef pad_q_mod_cpr
+#undef pad_sincos_q30
+#undef pad_ctrl_q_init
+#undef pad_ctrl_q_align_output
+#undef pad_ctrl_q_align_finish
+#undef pad_ctrl_q_clear_fault
+#undef pad_ctrl_q_step
+#undef PAD_SIM_COUNTER
+#undef PAD_SIM_SCHEDULE
+#undef PAD_SIM_COMPENSATION
+#undef PAD_SIM_SUFFIX
