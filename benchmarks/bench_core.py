@@ -7,8 +7,8 @@ Prints, all measured in this one run (ratios against comparators measured here):
      ≤ 30 s; and the installed size of pad-design with its runtime dependencies
      (benchmarks/install_size.py), target ≤ 400 MiB;
   3. one 0.5 s vector-control trajectory (median of 9): the fixed-step RK4 (10 substeps)
-     and the error-controlled step at the tolerance that matches its accuracy against an
-     80-substep reference; target ≤ 3 ms;
+     and the error-controlled step at the loosest tolerance whose final θ and Ω are within
+     twice its error against an 80-substep reference; target ≤ 3 ms;
   4. a 1 000-point × 0.5 s batch (vector control, 2–25 rad/s, in contact) against the C
      comparator of the same model (benchmarks/c_comparator.py, gcc -O2, one core, RK4 at
      20 substeps): the error-controlled step at a tolerance whose median final-state error

@@ -3,8 +3,9 @@
 Checked against an independent integrator (solve_ivp DOP853 at rtol 1e-11, one call per
 control interval), for convergence with its tolerance, for the energy balance through
 hundreds of separations and impacts, and for the verdicts of the paper's scenarios
-against the fixed-step RK4 (the stall threshold under the lever, Fig. 8's and Fig. 7's
-closed loops). The per-period loop and the whole-trajectory loop give the same bits, on
+against the fixed-step RK4 (the open-loop stall under the lever, Fig. 8's and Fig. 7's
+closed loops) and where a separation happens. The per-period loop and the whole-trajectory
+loop give the same bits, on
 one thread or two. It is not the default until every paper claim and map agrees
 (docs/simulation.md).
 """
@@ -95,6 +96,38 @@ def test_the_error_controlled_step_converges_on_dop853(f_e_hz):
     assert errors[0] > 10 * errors[2]
 
 
+def test_the_free_ring_converges_on_dop853():
+    """The rotor removed (no contact): the free ring (3) driven at 100 Hz and near its
+    720/740 Hz resonances through 20 ms, every state against DOP853 at rtol 1e-11, the ring
+    in units of ρ and ρω_x: within 20× the tolerance and falling with it."""
+    from pad_design.simulation.model import ContactModel
+
+    f_hz = np.array([100.0, 715.0, 745.0])
+    model = PadModel(P, f_hz.size, contact=ContactModel(enabled=False))
+    n = 80
+    t = np.arange(n) * TS
+    v_x = 10.0 * np.cos(2 * math.pi * f_hz[None, :] * t[:, None])
+    v_y = 10.0 * np.sin(2 * math.pi * f_hz[None, :] * t[:, None])
+    x0 = model.initial_state()
+    rho, w_x = P.motor.orbit_radius_m, 2 * math.pi * P.motor.f_x_hz
+    scale = np.array([rho, rho, rho * w_x, rho * w_x])
+    errors = []
+    for tol in (1e-6, 1e-8):
+        worst = 0.0
+        for b in range(f_hz.size):
+            one = PadModel(P, 1, contact=ContactModel(enabled=False))
+            ref = _dop853(one, x0[:, b], v_x[:, b : b + 1], v_y[:, b : b + 1])
+            x = x0[:, b : b + 1].copy()
+            stepper = PeriodStepper(one, 10, tol)
+            for k in range(n):
+                stepper.step(x, v_x[k, b : b + 1], v_y[k, b : b + 1], TS)
+            assert np.max(np.abs(ref[-1, :4])) > 0.1 * rho  # the ring moved (resonance)
+            worst = max(worst, float(np.max(np.abs(x[:4, 0] - ref[-1, :4]) / scale)))
+        assert worst < 20 * tol, tol
+        errors.append(worst)
+    assert errors[1] < errors[0]
+
+
 def _energy_imbalance(f_hz, amplitude_v, tolerance):
     model = PadModel(P, 1, loads=_lever(0.01), track_energy=True)
     drive = OpenLoopDrive(amplitude_v, frequency_ramp(f_hz, 0.0, 0.05), TS, K, 50.0)
@@ -108,41 +141,47 @@ def _energy_imbalance(f_hz, amplitude_v, tolerance):
 
 
 def test_the_energy_balance_closes_through_located_separations_and_impacts():
-    """500 Hz open loop at 40 V: hundreds of separations and re-engagements, teeth slip;
-    each event is located, so the balance closes and tightens with the tolerance. While
-    engaged (100 Hz) it closes to the tolerance."""
-    errors = []
+    """500 Hz open loop at 40 V: thousands of separations and re-engagements, teeth slip;
+    the balance (whose impact losses are booked at each located impact) closes and
+    tightens with the tolerance, F_N never goes below zero, and the time out of contact
+    agrees within 2 % from 10⁻⁶ to 10⁻¹⁰. While engaged (100 Hz) it closes to the
+    tolerance."""
+    errors, free = [], []
     for tol in (1e-6, 1e-8, 1e-10):
         rel, res = _energy_imbalance(500.0, 40.0, tol)
         assert res.contact_losses[0] > 100 and res.teeth_slipped_abs[0] > 0
+        # the ring never held by a pulling contact: every F_N < 0 left at once
+        assert res.min_normal_force_n[0] >= 0.0
         errors.append(abs(rel))
+        free.append(res.time_free_s[0])
     assert errors[0] < 1e-6 and errors[2] < errors[1] < errors[0]
+    # what the events decide, the time out of contact, converges with the tolerance
+    assert np.ptp(free) < 0.02 * np.mean(free) and np.mean(free) > 0.3 * 0.15
     rel, res = _energy_imbalance(100.0, 40.0, 1e-8)
     assert res.contact_losses[0] == 0 and abs(rel) < 1e-7
 
 
-def test_the_open_loop_stall_threshold_under_the_lever_is_the_fixed_steps():
-    """Fig. 8's open loop at 20 Hz: 60, 70, 80 Vpp stall (teeth slip) as with the fixed
-    step; the threshold on a 0.5 Vpp grid is within 1 Vpp of the 10-substep RK4's and the
-    stall angles (where the shaft stops) within 0.06 rad."""
+def test_the_open_loop_stall_under_the_lever_keeps_the_papers_verdicts():
+    """Fig. 8's open loop at 20 Hz with the error-controlled step at two tolerances and the
+    10-substep RK4: 60, 70, 80 Vpp stall (teeth slip) at stall angles within 0.06 rad of
+    each other; from 89 Vpp every amplitude carries the lever (the paper: stalls below
+    90 V). Between them lies a band of mixed verdicts where the contact chatters (thousands
+    of separations and impacts); where in it the threshold falls depends on the integrator
+    and its tolerance (docs/simulation.md), so it is bounded here, not compared."""
     lever = _lever(0.03)
-    v_pp = np.concatenate([[60.0, 70.0, 80.0], np.arange(82.0, 88.01, 0.5)])
+    v_pp = np.concatenate([[60.0, 70.0, 80.0], np.arange(84.0, 90.01, 1.0)])
     duration = 1.7 * math.pi / (2 * math.pi * 20.0 / K)
     sync = 2 * math.pi * 20.0 / K
-    out = {}
-    for kw in ({"substeps": 10}, {"tolerance": 1e-8}):
+    angles = []
+    for kw in ({"substeps": 10}, {"tolerance": 1e-7}, {"tolerance": 1e-9}):
         drive = OpenLoopDrive(v_pp / 2, frequency_step(20.0, 0.005), TS, K, 50.0)
         res = simulate(PadModel(P, v_pp.size, loads=lever), drive, duration, record_every=8, **kw)
         stalls = res.teeth_slipped_abs > 0
-        assert stalls[:3].all() and stalls[3] and not stalls[-1]  # the threshold is inside
-        carried = np.flatnonzero(~stalls)
-        stalled = np.flatnonzero(stalls)
-        assert v_pp[stalled[-1]] - v_pp[carried[0]] < 2.0
-        angles = [pullout_report(res, i, sync, load=lever).stall_angle_rad for i in range(3)]
-        out[next(iter(kw))] = (v_pp[stalled[-1] + 1], np.array(angles))
-    (th_rk4, a_rk4), (th_dp, a_dp) = out["substeps"], out["tolerance"]
-    assert abs(th_rk4 - th_dp) <= 1.0
-    assert np.all(np.isfinite(a_dp)) and np.all(np.abs(a_dp - a_rk4) < 0.06)
+        assert stalls[:3].all() and not stalls[v_pp >= 89.0].any(), kw
+        assert res.contact_losses[3:].max() > 1000  # the band chatters
+        angles.append([pullout_report(res, i, sync, load=lever).stall_angle_rad for i in range(3)])
+    angles = np.array(angles)
+    assert np.all(np.isfinite(angles)) and np.all(np.ptp(angles, axis=0) < 0.06)
 
 
 def test_the_papers_closed_loops_under_the_lever_keep_their_verdicts():

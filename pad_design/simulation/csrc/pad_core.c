@@ -392,9 +392,9 @@ static int advance_member(member_t *m, double *w, int64_t substeps, double h, do
 
 /* ---- the error-controlled step: Dormand-Prince 5(4), the contact's events located ---- */
 
-/* Dormand & Prince (1980): nodes, stages, 5th-order weights and the error weights
-   (5th - 4th order); the last stage is the derivative at the new state (FSAL) */
-static const double DP_C[7] = {0.0, 1.0 / 5, 3.0 / 10, 4.0 / 5, 8.0 / 9, 1.0, 1.0};
+/* Dormand & Prince (1980): the stages (nodes 0, 1/5, 3/10, 4/5, 8/9, 1, 1), 5th-order
+   weights and the error weights (5th - 4th order); the last stage is the derivative at
+   the new state (FSAL) */
 static const double DP_A[7][6] = {
     {0},
     {1.0 / 5},
@@ -453,30 +453,42 @@ static double dp_step(int is_engaged, const member_t *m, const double *x, double
         for (s = 0; s < 7; s++) {
             e += DP_E[s] * k[s][i];
         }
-        err = py_max(err, fabs(h * e) * scale[i]);
+        e = fabs(h * e) * scale[i];
+        if (!(e <= err)) { /* (a NaN is kept: the step is rejected) */
+            err = e;
+        }
     }
-    (void)DP_C; /* the engaged ring rows are put on the orbit at the period's end and at
-                   events (nothing engaged depends on them, only the work integrals) */
+    /* (the engaged ring rows are put on the orbit at the period's end and at events:
+       nothing engaged depends on them, only the work integrals) */
     return err;
 }
 
-/* the state at fraction tau of a step (cubic Hermite between x, f0 and x1, f1) */
-static void hermite(int64_t n, const double *x0, const double *f0, const double *x1,
-                    const double *f1, double h, double tau, double *out)
+/* Dormand-Prince's own continuous extension (Hairer, Norsett & Wanner, dopri5): the state
+   at fraction tau of the last dp_step from x0 to x1 (its stages in W(1) .. W(7)), of 4th
+   order like the step's error estimate */
+static const double DP_D[7] = {-12715105075.0 / 11282082432.0, 0.0,
+                               87487479700.0 / 32700410799.0,  -10690763975.0 / 1880347072.0,
+                               701980252875.0 / 199316789632.0, -1453857185.0 / 822651844.0,
+                               69997945.0 / 29380423.0};
+
+static void dense(int64_t n_state, const double *x0, const double *x1, const double *w,
+                  double h, double tau, double *out)
 {
-    double t2 = tau * tau, t3 = t2 * tau;
-    double h00 = 2 * t3 - 3 * t2 + 1, h10 = t3 - 2 * t2 + tau, h01 = -2 * t3 + 3 * t2,
-           h11 = t3 - t2;
-    for (int64_t i = 0; i < n; i++) {
-        out[i] = h00 * x0[i] + h10 * h * f0[i] + h01 * x1[i] + h11 * h * f1[i];
+    double t1 = 1.0 - tau;
+    for (int64_t i = 0; i < n_state; i++) {
+        double r2 = x1[i] - x0[i], r3 = h * W(1)[i] - r2;
+        double r4 = r2 - h * W(7)[i] - r3, r5 = 0.0;
+        for (int s = 0; s < 7; s++) {
+            r5 += DP_D[s] * W(1 + s)[i];
+        }
+        out[i] = x0[i] + tau * (r2 + t1 * (r3 + tau * (r4 + t1 * h * r5)));
     }
 }
 
 /* the event's fraction of the step: g(0) and g(1) of opposite signs; Illinois on the
-   interpolated state. which: 0 the normal force (engaged), 1 r - rho (free) */
-static double locate(const member_t *m, int which, const double *x0, const double *f0,
-                     const double *x1, const double *f1, double h, double g0, double g1,
-                     double v_x, double v_y, double *w)
+   continuous extension. which: 0 the normal force (engaged), 1 r - rho (free) */
+static double locate(const member_t *m, int which, const double *x0, const double *x1,
+                     double h, double g0, double g1, double v_x, double v_y, double *w)
 {
     int64_t n_state = m->n;
     double *probe = W(11), *scratch = W(12), a = 0.0, b = 1.0, ga = g0, gb = g1, tau = 1.0;
@@ -486,7 +498,7 @@ static double locate(const member_t *m, int which, const double *x0, const doubl
         if (!(tau > a && tau < b)) {
             tau = 0.5 * (a + b);
         }
-        hermite(m->n, x0, f0, x1, f1, h, tau, probe);
+        dense(n_state, x0, x1, w, h, tau, probe);
         double g, f_n, f_t;
         if (which == 0) {
             deriv(1, m, probe, v_x, v_y, scratch, &f_n, &f_t);
@@ -514,12 +526,18 @@ static double locate(const member_t *m, int which, const double *x0, const doubl
 }
 
 /* one control period of member b (state in W(0)) by the error-controlled step; the step
-   size carries over from period to period (S_STEP). Records as advance_member. */
+   size carries over from period to period (S_STEP). Records as advance_member: F_N's
+   minimum (0 once the ring has left) and its trapezoidal mean over the accepted steps. A
+   separation (F_N < 0 at a step's end, or at its start after an impact) and a
+   re-engagement (r = rho) are located on the continuous extension, the step retaken to
+   them; at most MAX_EVENTS per period (a chattering contact), after which the period
+   ends in the mode it is in. */
+#define MAX_EVENTS 100
 static int adaptive_member(member_t *m, double *w, double ts, double vx, double vy,
                            int is_engaged, double tol)
 {
     int64_t n_state = m->n, i;
-    double *x = W(0), *f0 = W(1), *x1 = W(9), *f1 = W(8), *xs = W(13), *fs = W(14);
+    double *x = W(0), *f0 = W(1), *x1 = W(9), *f1 = W(8), *xs = W(13);
     const double *p = m->p;
     double rho = p[PAD_P_RHO], f_t, fn0, fn1, t = 0.0;
     double ring_v = rho * sqrt(p[PAD_P_K_X] / p[PAD_P_M_T]);
@@ -538,8 +556,16 @@ static int adaptive_member(member_t *m, double *w, double ts, double vx, double 
         fn0 = 0.0;
     }
     double fn_min = fn0, fn_int = 0.0;
-    int switched = 0; /* a switch at t: the next step does not look for the way back */
+    int events = 0; /* switches this period: at most MAX_EVENTS, then it ends as it is */
     while (t < ts) {
+        if (is_engaged && m->switching && margin(fn0) < 0.0 && events < MAX_EVENTS) {
+            separate(m); /* the contact cannot hold here (after an impact): it leaves now */
+            events++;
+            is_engaged = 0;
+            deriv(0, m, x, vx, vy, f0, &fn0, &f_t);
+            fn0 = 0.0;
+            fn_min = py_min(fn_min, 0.0);
+        }
         /* the rest of the period in equal steps no longer than h (no sliver at its end) */
         double rest = ts - t, step = rest / ceil(rest / h * (1.0 - 1e-9));
         double err = dp_step(is_engaged, m, x, vx, vy, step, w, scale, &fn1);
@@ -553,19 +579,22 @@ static int adaptive_member(member_t *m, double *w, double ts, double vx, double 
             h = py_min(h, step * grow);
         }
         double tau = -1.0;
-        if (m->switching && !switched) {
+        if (m->switching && events < MAX_EVENTS) {
             if (is_engaged && margin(fn1) < 0.0) {
-                tau = locate(m, 0, x, f0, x1, f1, step, margin(fn0), margin(fn1), vx, vy, w);
+                tau = locate(m, 0, x, x1, step, margin(fn0), margin(fn1), vx, vy, w);
             } else if (!is_engaged && hypot(x1[0], x1[1]) >= rho) {
                 double g0 = hypot(x[0], x[1]) - rho, g1 = hypot(x1[0], x1[1]) - rho;
-                tau = (g0 < 0.0) ? locate(m, 1, x, f0, x1, f1, step, g0, g1, vx, vy, w) : 0.0;
+                if (g0 >= 0.0 && x[0] * x[2] + x[1] * x[3] > 1e-6 * rho * hypot(x[2], x[3])) {
+                    tau = 0.0; /* on the orbit and moving out: back in contact at once */
+                } else { /* (on the orbit moving in, it dipped inside and came back) */
+                    tau = locate(m, 1, x, x1, step, py_min(g0, -1e-300), g1, vx, vy, w);
+                }
             }
         }
-        switched = 0;
         if (tau < 0.0) { /* no event: accept the step */
             fn1 = is_engaged ? fn1 : 0.0;
             fn_int += 0.5 * (fn0 + fn1) * step;
-            fn_min = py_min(fn_min, fn1);
+            fn_min = py_min(fn_min, is_engaged && m->switching ? py_max(fn1, 0.0) : fn1);
             for (i = 0; i < n_state; i++) {
                 x[i] = x1[i];
                 f0[i] = f1[i];
@@ -579,12 +608,9 @@ static int adaptive_member(member_t *m, double *w, double ts, double vx, double 
             continue;
         }
         /* an event at tau*step: step there in the old mode, switch, go on from it */
-        double part = tau * step, fn_s = 0.0;
+        double part = tau * step, fn_part;
         if (part > 0.0) {
-            for (i = 0; i < n_state; i++) {
-                fs[i] = f0[i];
-            }
-            dp_step(is_engaged, m, x, vx, vy, part, w, scale, &fn_s);
+            dp_step(is_engaged, m, x, vx, vy, part, w, scale, &fn_part);
             for (i = 0; i < n_state; i++) {
                 xs[i] = x1[i];
             }
@@ -599,7 +625,6 @@ static int adaptive_member(member_t *m, double *w, double ts, double vx, double 
             fn_min = py_min(fn_min, 0.0);
             separate(m);
             is_engaged = 0;
-            fn0 = 0.0;
         } else { /* re-engagement at r = rho: the impact */
             SUM(m, PAD_S_FREE_TIME) += part;
             track(m, xs);
@@ -609,18 +634,17 @@ static int adaptive_member(member_t *m, double *w, double ts, double vx, double 
             }
             is_engaged = 1;
         }
+        events++;
         for (i = 0; i < n_state; i++) {
             x[i] = xs[i];
         }
         deriv(is_engaged, m, x, vx, vy, f0, &fn0, &f_t);
-        if (is_engaged) {
-            fn_min = py_min(fn_min, m->switching ? py_max(fn0, 0.0) : fn0);
-        } else {
+        if (!is_engaged) {
             fn0 = 0.0;
+        } else if (!m->switching || margin(fn0) >= 0.0) {
+            fn_min = py_min(fn_min, fn0); /* (a negative one leaves at the loop's top) */
         }
-        switched = 1;
         t += part;
-        (void)fn_s;
     }
     if (is_engaged) {
         project(m->p, x);
