@@ -35,7 +35,8 @@ nitpicky = True
 nitpick_ignore_regex = [
     (
         r"py:.*",
-        r"(numpy|np|sympy|matplotlib|scipy|control|collections\.abc|os|pathlib|typing)\..*",
+        r"(numpy|np|sympy|matplotlib|scipy|control|collections\.abc|os|pathlib|typing|ctypes)"
+        r"\..*",
     ),
     (r"py:class", r"(Axes|Path|Schedule|LoadTorqueFn|signed)"),
 ]

@@ -15,6 +15,7 @@ __all__ = [
     "engaged_shaft_acceleration",
     "engaged_tooth_torque",
     "gear_angle",
+    "load_torque",
     "normal_force",
     "normal_force_dq",
     "normal_force_hold",
@@ -34,6 +35,11 @@ def gear_angle(theta, k, error_rad, phase_rad):
         error_rad*k*numpy.cos(k*theta + phase_rad) + k,
         -error_rad*k**2*numpy.sin(k*theta + phase_rad),
     )
+
+
+def load_torque(theta, torque_nm, lever_mass_kg, lever_length_m, lever_zero_angle_rad, gravity_m_s2):
+    """Torque of the load on the shaft (N·m): a constant plus a lever's weight, −m g L cos(θ − θ_0) (horizontal at θ_0)."""
+    return -gravity_m_s2*lever_length_m*lever_mass_kg*numpy.cos(lever_zero_angle_rad - theta) + torque_nm
 
 
 def normal_force(omega, theta, v_x, v_y, k, rho, m_t, k_x, k_y, n):

@@ -85,19 +85,21 @@ def rigid_coefficients(params: PadParams) -> RigidCoefficients:
 
 
 def load_torque(load: Load, theta: np.ndarray | float, omega: np.ndarray | float = 0.0):
-    """Torque the load applies to the shaft (N·m): constant torque plus the lever's gravity.
+    """Torque the load applies to the shaft (N·m): constant torque plus the lever's gravity
+    (``pad_design.symbolic.derivation.load_model``, printed).
 
     The lever torque is ``−m g L cos(θ − θ0)``: it opposes forward rotation
     while the lever rises from horizontal.
     """
     _ = omega  # the load models here do not depend on speed (viscous loss is the motor's)
-    lever = (
-        -load.lever_mass_kg
-        * STANDARD_GRAVITY_M_S2
-        * load.lever_length_m
-        * np.cos(theta - load.lever_zero_angle_rad)
+    return eq.load_torque(
+        theta,
+        load.torque_nm,
+        load.lever_mass_kg,
+        load.lever_length_m,
+        load.lever_zero_angle_rad,
+        STANDARD_GRAVITY_M_S2,
     )
-    return load.torque_nm + lever
 
 
 def gear_angle(theta, k, error_rad, phase_rad):

@@ -12,7 +12,9 @@
 
 from __future__ import annotations
 
+import json
 import math
+import re
 import shutil
 from dataclasses import replace
 
@@ -322,3 +324,43 @@ def test_the_cores_derivative_is_the_printed_python_equations(error_rad, phase_r
     np.testing.assert_allclose(out[3], a_y, rtol=1e-12)
     np.testing.assert_allclose(out[5], (t_load + t_loss) / j, rtol=1e-12)
     np.testing.assert_allclose(out[6], nf * (v_x * x[2] + v_y * x[3]), rtol=1e-12)
+
+
+def test_simulate_firmware_on_the_command_line(tmp_path, capsys):
+    """`pad-design simulate --firmware DIR`: the shipped directory runs (the same report as
+    the built-in step, float and Q24); a broken one, a missing one, a mismatched format or
+    --mode open exit 2 with one line naming the option."""
+    from pad_design.cli.main import main
+
+    fw, fwq = tmp_path / "fw", tmp_path / "fwq"
+    fw.mkdir()
+    fwq.mkdir()
+    args = ["tune", "--bandwidth", "13Hz", "--quiet"]
+    assert main([*args, "--header", str(fw / "pad_gains.h"), "--reference-c", str(fw)]) == 0
+    assert main([*args, "--header", str(fwq / "pad_gains.h"), "--format", "q24",
+                 "--reference-c", str(fwq)]) == 0  # fmt: skip
+    capsys.readouterr()
+    run = ["simulate", "--duration", "0.3s", "--json", "-"]
+    reports = {}
+    for name, extra in (
+        ("built-in", []),
+        ("firmware", ["--firmware", str(fw)]),
+        ("q24", ["--format", "q24"]),
+        ("q24 firmware", ["--format", "q24", "--firmware", str(fwq)]),
+    ):
+        assert main([*run, *extra]) == 0, name
+        reports[name] = json.loads(capsys.readouterr().out)
+        del reports[name]["command_line"]
+    assert reports["built-in"] == reports["firmware"]
+    assert reports["q24"] == reports["q24 firmware"] != reports["built-in"]
+    src = (fw / "pad_controller.c").read_text("utf-8")
+    (fw / "pad_controller.c").write_text(src.replace("v_q = p + integ;", "v_q = p + integ"))
+    for bad, what in (
+        (["--firmware", str(fw)], "--firmware .* does not build: .*error"),
+        (["--firmware", str(tmp_path / "nowhere")], "--firmware .* is not a directory"),
+        (["--firmware", str(fwq)], r"--firmware .* has no pad_controller\.c"),
+        (["--mode", "open", "--firmware", str(fwq)], "--firmware runs a vector-control step"),
+    ):
+        assert main([*run, *bad]) == 2, bad
+        err = capsys.readouterr().err.strip()
+        assert len(err.splitlines()) == 1 and re.search(what, err), err

@@ -85,6 +85,7 @@ T_CTRL = (
     "tests/test_engaged_plant_vs_simulator.py",
 )
 T_SIM = (
+    "tests/test_core.py",
     "tests/test_simulation_report.py",
     "tests/test_simulation_numerics.py",
     "tests/test_adaptive_step.py",
@@ -395,17 +396,17 @@ MUTANTS: tuple[Mutant, ...] = (
     # ---- the load model
     Mutant(
         "model",
-        P + "model.py",
-        "        -load.lever_mass_kg\n",
-        "        load.lever_mass_kg\n",
+        P + "simulation/csrc/pad_equations.h",
+        "    return -gravity_m_s2*lever_length_m*lever_mass_kg*cos(lever_zero_angle_rad - theta)",
+        "    return gravity_m_s2*lever_length_m*lever_mass_kg*cos(lever_zero_angle_rad - theta)",
         (*T_SIM, "tests/test_preset_consistency.py"),
         "lever torque sign",
     ),
     Mutant(
         "model",
-        P + "model.py",
-        "* np.cos(theta - load.lever_zero_angle_rad)",
-        "* np.sin(theta - load.lever_zero_angle_rad)",
+        P + "simulation/csrc/pad_equations.h",
+        "*cos(lever_zero_angle_rad - theta) + torque_nm;",
+        "*sin(lever_zero_angle_rad - theta) + torque_nm;",
         T_SIM,
         "lever torque phase",
     ),
@@ -552,8 +553,8 @@ MUTANTS: tuple[Mutant, ...] = (
     Mutant(
         "core",
         P + "simulation/csrc/pad_core.c",
-        "        double part = tau * step, fn_s = 0.0;",
-        "        double part = step, fn_s = 0.0;",
+        "        double part = tau * step, fn_part;",
+        "        double part = step, fn_part;",
         T_CORE,
         "error-controlled step: an event taken at the step's end, not located",
     ),

@@ -1,7 +1,7 @@
 """Build and load the simulator's C core (``csrc/``): at install, on demand, or with a
 user's firmware step in the loop.
 
-Why a plain shared library loaded with :mod:`ctypes` rather than a CPython extension:
+Why a plain shared library loaded with ``ctypes`` rather than a CPython extension:
 the core's interface is a few functions over flat arrays (``csrc/pad_core.h``), which
 ctypes calls with the GIL released, so members run on several Python threads with no
 glue code to write or keep; and the same sources build the software-in-the-loop library

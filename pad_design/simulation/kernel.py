@@ -211,7 +211,7 @@ def _base_run(
     return run
 
 
-def gains_struct(constants: tuple) -> tuple[_Gains, tuple]:
+def gains_struct(constants: tuple) -> tuple[ctypes.Structure, tuple]:
     """The core's gains from :attr:`SpeedController.step_constants
     <pad_design.controller.SpeedController.step_constants>`; returns the structure and
     the arrays it points into (keep them alive while it is used)."""
@@ -236,7 +236,7 @@ def gains_struct(constants: tuple) -> tuple[_Gains, tuple]:
     return g, (table,)
 
 
-def q_gains_struct(fixed) -> tuple[_QGains, tuple]:
+def q_gains_struct(fixed) -> tuple[ctypes.Structure, tuple]:
     """The core's fixed-point gains from a
     :class:`~pad_design.controller.FixedPointController`; returns the structure and the
     arrays it points into (keep them alive while it is used)."""

@@ -21,6 +21,7 @@ from pad_design.symbolic.derivation import (
     dq_rotation,
     free_ring_equations,
     hold_normal_force,
+    load_model,
     mesh_angle,
     symmetric,
     transmission_error_equations,
@@ -64,6 +65,11 @@ ARG_NAMES = {
     "F_cy": "f_cy",
     "epsilon": "error_rad",
     "phi_epsilon": "phase_rad",
+    "T_0": "torque_nm",
+    "m_lever": "lever_mass_kg",
+    "L_lever": "lever_length_m",
+    "theta_0": "lever_zero_angle_rad",
+    "g": "gravity_m_s2",
 }
 
 
@@ -118,6 +124,13 @@ def generated_functions() -> tuple[GeneratedFunction, ...]:
             "The ring's orbit angle α = A(θ) = kθ + ε sin(kθ + φ_ε) imposed by the mesh "
             "(rad), κ = A'(θ) and κ' = A''(θ) (per rad): ε, φ_ε the transmission error's "
             "amplitude and phase (electric rad).",
+        ),
+        GeneratedFunction(
+            "load_torque",
+            ("theta", "T_0", "m_lever", "L_lever", "theta_0", "g"),
+            (load_model(),),
+            "Torque of the load on the shaft (N·m): a constant plus a lever's weight, "
+            "−m g L cos(θ − θ_0) (horizontal at θ_0).",
         ),
         GeneratedFunction(
             "normal_force",

@@ -38,6 +38,7 @@ __all__ = [
     "dq_rotation",
     "free_ring_equations",
     "hold_normal_force",
+    "load_model",
     "mesh_angle",
     "symmetric",
     "to_dq",
@@ -355,6 +356,23 @@ def mesh_angle() -> dict[str, sp.Expr]:
     s = S
     a = s.k * s.th + s.eps_te * sp.sin(s.k * s.th + s.phi_te)
     return {"alpha": a, "kappa": sp.diff(a, s.th), "kappa_p": sp.diff(a, s.th, 2)}
+
+
+def load_model() -> sp.Expr:
+    """The load's torque on the shaft: a constant torque T_0 plus a lever's weight.
+
+    A mass m on a lever of length L, horizontal at θ = θ_0, gives −m g L cos(θ − θ_0): it
+    opposes forward rotation while the lever rises from horizontal (the paper's Fig. 8
+    load). Not from the Lagrangian (the lever's inertia adds to J_r); printed with the
+    model so that the simulator and the linear plant evaluate the one expression.
+
+    Returns
+    -------
+    sympy.Expr
+        In the plain symbols ``theta``, ``T_0``, ``m_lever``, ``L_lever``, ``theta_0``, ``g``.
+    """
+    t0, m, length, th0, g = sp.symbols("T_0 m_lever L_lever theta_0 g", real=True)
+    return t0 - m * g * length * sp.cos(S.th - th0)
 
 
 def symmetric(expr: sp.Expr) -> sp.Expr:

@@ -76,7 +76,7 @@ typedef struct {
 #define CNT(m, row) ((m)->counts[(row) * (m)->batch + (m)->b])
 #define REC(m, row) ((m)->rec[(row) * (m)->batch + (m)->b])
 
-/* the load torque (constant + lever, pad_design.model.load_torque) and the shaft losses */
+/* the load torque (constant + lever, printed: pad_eq_load_torque) and the shaft losses */
 static void shaft_torques(const member_t *m, double theta, double omega, double *t_load,
                           double *t_loss)
 {
@@ -84,9 +84,10 @@ static void shaft_torques(const member_t *m, double theta, double omega, double 
     if (lever_mass == 0.0) {
         *t_load = PM(m, PAD_M_TORQUE) + PM(m, PAD_M_USER);
     } else {
-        double lever = -lever_mass * PAD_STANDARD_GRAVITY_M_S2 * PM(m, PAD_M_LEVER_LENGTH) *
-                       cos(theta - PM(m, PAD_M_LEVER_ZERO));
-        *t_load = (PM(m, PAD_M_TORQUE) + lever) + PM(m, PAD_M_USER);
+        *t_load = pad_eq_load_torque(theta, PM(m, PAD_M_TORQUE), lever_mass,
+                                     PM(m, PAD_M_LEVER_LENGTH), PM(m, PAD_M_LEVER_ZERO),
+                                     PAD_STANDARD_GRAVITY_M_S2) +
+                  PM(m, PAD_M_USER);
     }
     double t_coulomb = PM(m, PAD_M_T_COUL);
     *t_loss = -PM(m, PAD_M_B_VISC) * omega -

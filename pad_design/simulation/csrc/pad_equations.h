@@ -27,6 +27,19 @@ static inline void pad_eq_gear_angle_sc(double theta, double k, double error_rad
     out[2] = -error_rad*pow(k, 2)*sin_a;
 }
 
+/* Torque of the load on the shaft (N·m): a constant plus a lever's weight, −m g L cos(θ − θ_0) (horizontal at θ_0). */
+static inline double pad_eq_load_torque(double theta, double torque_nm, double lever_mass_kg, double lever_length_m, double lever_zero_angle_rad, double gravity_m_s2)
+{
+    return -gravity_m_s2*lever_length_m*lever_mass_kg*cos(lever_zero_angle_rad - theta) + torque_nm;
+}
+
+/* pad_eq_load_torque with sin_a = sin(-lever_zero_angle_rad + theta), cos_a = cos(-lever_zero_angle_rad + theta) given */
+static inline double pad_eq_load_torque_sc(double torque_nm, double lever_mass_kg, double lever_length_m, double gravity_m_s2, double sin_a, double cos_a)
+{
+    (void)sin_a;
+    return -cos_a*gravity_m_s2*lever_length_m*lever_mass_kg + torque_nm;
+}
+
 /* Contact force F_N (N) of eq. (6a), derived; positive while the ring presses on the gear. */
 static inline double pad_eq_normal_force(double omega, double theta, double v_x, double v_y, double k, double rho, double m_t, double k_x, double k_y, double n)
 {
