@@ -32,6 +32,7 @@ from concurrent.futures import ThreadPoolExecutor, wait
 
 import numpy as np
 
+from pad_design.errors import InputError
 from pad_design.simulation import build, layout
 from pad_design.simulation.layout import M_COUNT, P_COUNT, W_ROWS
 
@@ -154,8 +155,8 @@ _POOL_LOCK = threading.Lock()
 def set_num_threads(n: int) -> None:
     """Split batches over ``n`` threads (default: ``$PAD_DESIGN_NUM_THREADS`` or the CPUs)."""
     global _THREADS
-    if not (isinstance(n, int) and n >= 1):
-        raise ValueError(f"threads = {n!r}; it must be a whole number ≥ 1")
+    if isinstance(n, bool) or not (isinstance(n, int) and n >= 1):
+        raise InputError(f"threads = {n!r}; it must be a whole number ≥ 1")
     _THREADS = n
 
 
