@@ -284,3 +284,20 @@ def test_a_separation_is_located_within_the_step():
         free, losses = one_period(10, tol)
         assert np.all(losses == 1)
         assert np.max(np.abs(free - free_ref)) < 1e-9, tol
+
+
+def test_a_non_finite_voltage_is_an_error_not_a_hang():
+    """A NaN in the held voltage makes every error estimate NaN: the run stops with the
+    one-line InfeasibleError of any non-finite state, at once (no step shrinking forever)."""
+    import time
+
+    from pad_design.errors import InfeasibleError
+    from pad_design.simulation.drive import VoltageDrive
+
+    def v_x(t):
+        return np.full(2, math.nan if t > 0.01 else 10.0)
+
+    t0 = time.perf_counter()
+    with pytest.raises(InfeasibleError, match="non-finite"):
+        simulate(PadModel(P, 2), VoltageDrive(v_x, 0.0, TS, 50.0), 0.05, tolerance=1e-8)
+    assert time.perf_counter() - t0 < 10.0

@@ -570,7 +570,13 @@ static int adaptive_member(member_t *m, double *w, double ts, double vx, double 
         /* the rest of the period in equal steps no longer than h (no sliver at its end) */
         double rest = ts - t, step = rest / ceil(rest / h * (1.0 - 1e-9));
         double err = dp_step(is_engaged, m, x, vx, vy, step, w, scale, &fn1);
-        if (!(err <= 1.0) && step > 1e-9 * ts) { /* rejected (NaN too, until h is tiny) */
+        if (isnan(err)) { /* a non-finite state or voltage: the period ends with it (the */
+            for (i = 0; i < n_state; i++) { /* caller reports a non-finite state) */
+                x[i] = x1[i];
+            }
+            break;
+        }
+        if (!(err <= 1.0) && step > 1e-9 * ts) { /* rejected, until the step is tiny */
             h = step * py_max(0.2, 0.9 * pow(err, -0.2));
             continue;
         }
