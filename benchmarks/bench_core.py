@@ -170,12 +170,9 @@ def main() -> None:
     exe = c_comparator.build(tuning)
     c20, t_c = c_comparator.run_c(exe, refs, 0.5, ts, substeps=20)
     reference = batch(substeps=80).final_state[4]
+    c_times = [t_c]
     c_err = float(np.median(np.abs(c20[:, 0] - reference)))
-    c_rate = refs.size / t_c
-    print(
-        f"C comparator, RK4 20 substeps, 1 core                   {c_rate:7.1f} /s    "
-        f"(median |Δθ| against 80 substeps {c_err:.1e} rad)"
-    )
+    print(f"C comparator: median |Δθ| against 80 substeps {c_err:.1e} rad")
     saved = kernel.get_num_threads()
     rates = {}
     try:
@@ -185,18 +182,30 @@ def main() -> None:
             for tol in np.geomspace(1e-4, 1e-7, 13)
             if np.median(np.abs(batch(tolerance=tol).final_state[4] - reference)) <= c_err
         )
-        for threads in sorted({1, min(2, os.cpu_count() or 1)}):
-            kernel.set_num_threads(threads)
-            t0 = time.perf_counter()
-            run = batch(tolerance=tol_map)
-            rates[threads] = refs.size / (time.perf_counter() - t0)
-            if threads == 1:
-                first = run
-            else:
-                same = np.array_equal(first.final_state, run.final_state)
-                print(f"  1 thread and {threads} threads give the same states: {same}")
+        # three rounds, the comparator and each thread count in turn (the machine's speed
+        # drifts: the ratios are of medians taken side by side)
+        times = {}
+        for _ in range(3):
+            for threads in sorted({1, min(2, os.cpu_count() or 1)}):
+                kernel.set_num_threads(threads)
+                t0 = time.perf_counter()
+                run = batch(tolerance=tol_map)
+                times.setdefault(threads, []).append(time.perf_counter() - t0)
+                if threads == 1:
+                    first = run
+                else:
+                    same = np.array_equal(first.final_state, run.final_state)
+            c_times.append(c_comparator.run_c(exe, refs, 0.5, ts, substeps=20)[1])
+        rates = {k: refs.size / statistics.median(v) for k, v in times.items()}
+        if len(rates) > 1:
+            print(f"  1 thread and 2 threads give the same states: {same}")
     finally:
         kernel.set_num_threads(saved)
+    c_rate = refs.size / statistics.median(c_times)
+    print(
+        f"C comparator, RK4 20 substeps, 1 core                   {c_rate:7.1f} /s    "
+        "(median of 4 runs)"
+    )
     m_err = float(np.median(np.abs(first.final_state[4] - reference)))
     print(
         f"  the batch, error-controlled (tol {tol_map:.0e}): median |Δθ| {m_err:.1e} rad; "
@@ -225,12 +234,17 @@ def main() -> None:
             d = VectorDrive(ctl, Ramp(17.0, 0.0, 0.1), firmware_dir=fw)
             return simulate(PadModel(p), d, 0.5)
 
-        t_sil = _median_time(sil)
+        # measured side by side (the machine's speed drifts over the benchmark's minutes)
+        t_sil, t_built_in = [], []
+        for _ in range(9):
+            t_sil.append(_median_time(sil, 1))
+            t_built_in.append(_median_time(lambda: one(substeps=10), 1))
+        ratio = statistics.median(t_sil) / statistics.median(t_built_in)
         same = np.array_equal(sil().final_state, one(substeps=10).final_state)
         del sil_drive
     print(
-        f"simulate --firmware DIR against the built-in run         {t_sil / t10:7.2f}×"
-        f"     target ≤ 1.2×: {_verdict(t_sil <= 1.2 * t10)}  (same states: {same})"
+        f"simulate --firmware DIR against the built-in run         {ratio:7.2f}×"
+        f"     target ≤ 1.2×: {_verdict(ratio <= 1.2)}  (same states: {same})"
     )
 
     # 6. the peak memory of a large map, streamed

@@ -56,12 +56,20 @@ class CompileError(RuntimeError):
     """A C source did not compile; the message is the compiler's first error line."""
 
 
+_HASHES: dict[Path, str] = {}
+
+
 def source_hash(directory: Path = SOURCE_DIR) -> str:
-    """SHA-256 (16 hex digits) of every C source and header of the core, and the flags."""
+    """SHA-256 (16 hex digits) of every C source and header of the core, and the flags
+    (read once per process for the installed sources: an edit is seen by the next)."""
+    if directory == SOURCE_DIR and directory in _HASHES:
+        return _HASHES[directory]
     digest = hashlib.sha256(" ".join(COMPILE_FLAGS).encode())
     for path in sorted(directory.iterdir()):
         if path.suffix in (".c", ".h", ".inc"):
             digest.update(path.name.encode() + b"\0" + path.read_bytes())
+    if directory == SOURCE_DIR:
+        _HASHES[directory] = digest.hexdigest()[:16]
     return digest.hexdigest()[:16]
 
 
