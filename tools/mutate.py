@@ -410,7 +410,8 @@ MUTANTS: tuple[Mutant, ...] = (
         T_SIM,
         "lever torque phase",
     ),
-    # the mesh A(θ) as the simulator's core evaluates it (printed into pad_equations.h)
+    # the mesh A(θ) as the simulator's core evaluates it (printed into pad_equations.h; the
+    # derivative takes the _sc variant, the impact and the tracked relative angle the other)
     Mutant(
         "model",
         P + "simulation/csrc/pad_equations.h",
@@ -422,16 +423,16 @@ MUTANTS: tuple[Mutant, ...] = (
     Mutant(
         "model",
         P + "simulation/csrc/pad_equations.h",
-        "    out[0] = error_rad*sin(k*theta + phase_rad) + k*theta;",
-        "    out[0] = -error_rad*sin(k*theta + phase_rad) + k*theta;",
+        "    out[0] = error_rad*sin_a + k*theta;",
+        "    out[0] = -error_rad*sin_a + k*theta;",
         (*T_SIM, "tests/test_contact.py", "tests/test_engaged_plant_vs_simulator.py"),
         "mesh: the angle error's sign against its ratio κ (A ≠ ∫κ)",
     ),
     Mutant(
         "model",
         P + "simulation/csrc/pad_equations.h",
-        "    out[2] = -error_rad*pow(k, 2)*sin(k*theta + phase_rad);",
-        "    out[2] = 0.0*sin(k*theta + phase_rad);",
+        "    out[2] = -error_rad*pow(k, 2)*sin_a;",
+        "    out[2] = 0.0*sin_a;",
         (*T_SIM, "tests/test_contact.py"),
         "mesh: the κ' = A''(θ) term dropped",
     ),
