@@ -1,8 +1,8 @@
 """pad-design: design, verify and ship the vector control of a piezoelectric actuator drive.
 
 The façade: the main entry points by short names, loaded on first use so that
-``import pad_design`` stays fast and imports neither sympy, matplotlib, numba
-nor python-control::
+``import pad_design`` stays fast and imports neither sympy, matplotlib, the simulator's
+core nor python-control::
 
     import pad_design as pd
 

@@ -5,7 +5,7 @@ reference that the generated C controller is proven against bit for bit. The
 arithmetic lives in the pure array functions ``measure_f32``,
 ``speed_law_f32``, ``electric_angle_f32``, ``sincos_core_f32`` and
 ``step_f32``; :class:`SpeedController` calls them with numpy, and the
-simulator compiles the same functions with numba. It
+simulator runs the firmware's C step that mirrors them bit for bit. It
 computes in float32 exactly as the firmware does (a C2000's FPU is single
 precision), with its own sine/cosine so that Python and C agree to the bit.
 
@@ -36,7 +36,7 @@ exact electric angle, Q30 sine/cosine), which the generated fixed-point C
 controller mirrors operation for operation.
 
 The package holds one concept per module: :mod:`pad_design.controller.float_step` (the float32
-arithmetic as pure array functions, which the simulator compiles with numba),
+arithmetic as pure array functions, the reference of the C step the simulator runs),
 :mod:`pad_design.controller.speed_controller` (:class:`SpeedController`, its settings
 and state) and :mod:`pad_design.controller.fixed_step` (the same step in exact integer
 arithmetic).

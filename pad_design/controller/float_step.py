@@ -1,10 +1,10 @@
 """The float32 controller step as pure array functions: THE controller arithmetic.
 
-:class:`pad_design.controller.SpeedController` calls them with numpy; the simulator
-compiles these same functions with numba (:mod:`pad_design.simulation.kernel`), and
-the firmware's C mirrors them operation for operation. The sine and cosine are our
-own (Cephes single-precision polynomials, not ``np.sin``) so that Python and C agree
-to the bit.
+:class:`pad_design.controller.SpeedController` calls them with numpy; the firmware's C
+mirrors them operation for operation, and the simulator's core runs that C step
+(:mod:`pad_design.simulation.kernel`; tests/test_core.py checks them bit for bit).
+The sine and cosine are our own (Cephes single-precision polynomials, not ``np.sin``)
+so that Python and C agree to the bit.
 """
 
 from __future__ import annotations
@@ -57,12 +57,11 @@ _PI = F32(math.pi)
 
 # ---- the float32 step as pure array functions --------------------------------------------
 # These functions are THE controller arithmetic. SpeedController's methods call them
-# with numpy; the simulator compiles these same functions with numba
-# (pad_design.simulation.kernel), and the firmware's C mirrors them operation for
-# operation. Arguments are float32/int64 arrays of shape (batch,) and float32 scalars,
-# or (compiled, one batch member at a time) scalars: hence casts by the scalar type
-# (``F32(x)``, which casts arrays too) rather than ``.astype``, and every choice through
-# :func:`select`, which the compiled build replaces by a scalar ``a if c else b``.
+# with numpy; the firmware's C mirrors them operation for operation, and the simulator's
+# core runs that C step (pad_design.simulation.kernel). Arguments are float32/int64
+# arrays of shape (batch,) and float32 scalars, or scalars: hence casts by the scalar
+# type (``F32(x)``, which casts arrays too) rather than ``.astype``, and every choice through :func:`select` (written for a scalar build
+# the simulator no longer makes: it runs the C step).
 
 
 def select(condition, if_true, if_false):

@@ -361,7 +361,8 @@ class SpeedController:
             Shaft speed reference, rad/s.
         impl
             The step function: :func:`~.float_step.step_f32` (numpy), or the
-            same function compiled by :mod:`pad_design.simulation.kernel`.
+            firmware's C step in the simulator's core
+            (:func:`pad_design.simulation.kernel.controller_step`).
         vd_v
             V_d for this step, per member (default the set-point ``vd_v``, or the
             schedule's); the V_q limit stays the controller's.

@@ -1,7 +1,8 @@
 """Nonlinear simulator of the PAD with the sampled drive, and pull-out reports.
 
 Modules: :mod:`.model` (ring, contact, mesh, shaft, loads), :mod:`.kernel`
-(the compiled numba physics and RK4; numba is imported only here), :mod:`.drive`
+(the ctypes binding of the C core ``csrc/``: physics, integrators, drive, the
+firmware's step), :mod:`.build` (compiles and loads the core), :mod:`.drive`
 (vector control and open loop, sampled), :mod:`.integrate` (batched RK4),
 :mod:`.report` (:class:`~.report.PulloutReport`), :mod:`.sweep` (pull-out maps).
 """

@@ -203,7 +203,7 @@ _UNUSED = (np.zeros((1, 1)), np.zeros(1))
 
 def _no_step() -> tuple:
     """Step constants for drives without a controller: a preset controller's (unused; the
-    compiled loop is typed once for every drive kind, so they must have the same types)."""
+    core's run reads a gains structure for every drive kind)."""
     from pad_design.params import preset
 
     return SpeedController.from_params(preset(), ki_v_per_rad=0.0).step_constants

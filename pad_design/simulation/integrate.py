@@ -420,9 +420,10 @@ def simulate(
 
 
 def warm_up() -> float:
-    """Compile (or load from the cache) every kernel, the whole-trajectory loop included;
-    return the seconds it took (:func:`pad_design.simulation.kernel.warm_up`, then a
-    two-period run of each drive kind on one member and on two)."""
+    """Load the C core (building it if its sources changed since the install) and run
+    each drive kind; return the seconds it took
+    (:func:`pad_design.simulation.kernel.warm_up`, then a two-period run of each drive kind
+    on one member and on two)."""
     import time
 
     from pad_design.controller import SpeedController

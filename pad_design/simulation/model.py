@@ -98,7 +98,7 @@ def _per_member(loads: Load | Sequence[Load], batch: int) -> list[Load]:
 
 
 def _kernel():
-    """The compiled kernel (imported on first use: numba loads only for simulation)."""
+    """The C core's binding (imported on first use: the core loads only for simulation)."""
     from pad_design.simulation import kernel
 
     return kernel
