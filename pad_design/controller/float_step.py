@@ -60,8 +60,8 @@ _PI = F32(math.pi)
 # with numpy; the firmware's C mirrors them operation for operation, and the simulator's
 # core runs that C step (pad_design.simulation.kernel). Arguments are float32/int64
 # arrays of shape (batch,) and float32 scalars, or scalars: hence casts by the scalar
-# type (``F32(x)``, which casts arrays too) rather than ``.astype``, and every choice through :func:`select` (written for a scalar build
-# the simulator no longer makes: it runs the C step).
+# type (``F32(x)``, which casts arrays too) rather than ``.astype``, and every choice
+# through :func:`select` (written for a scalar build the simulator no longer makes).
 
 
 def select(condition, if_true, if_false):
