@@ -160,6 +160,27 @@ LOOP_CONSTANTS: dict[str, tuple[str, str, str]] = {
         "k*pi/CPR: half a count of electric angle, added after the advance: the count "
         "floor(theta*CPR/2pi) reads theta half a count low on average",
     ),
+    "hold_v": (
+        "PAD_FAULT_HOLD_V",
+        "V",
+        "fault reaction: V_d held along the angle latched with the fault, V_q = 0, so that "
+        "the ring keeps the gear as a detent (0: every output 0, which drops a hanging load)",
+    ),
+    "ref_max": (
+        "PAD_OMEGA_REF_MAX_RAD_S",
+        "rad/s",
+        "the speed reference is clamped to +-this: the top of the verified speed range",
+    ),
+    "stuck_vq": (
+        "PAD_STUCK_VQ_V",
+        "V",
+        "stuck encoder: counted only while |I| exceeds this (twice the Coulomb breakaway V_q)",
+    ),
+    "stuck_ref_min": (
+        "PAD_STUCK_REF_MIN_RAD_S",
+        "rad/s",
+        "stuck encoder: counted only while |Omega_ref| asks for 4 counts in PAD_STUCK_SAMPLES",
+    ),
 }
 """The loop constants in one table, ``SpeedController.constants`` key -> (C name, unit,
 doc); the header's float and Q defines are written from it."""
@@ -183,7 +204,10 @@ def quantised_constants(
     """
     out = {}
     for key, (stem, _unit, _doc) in LOOP_CONSTANTS.items():
-        out[key] = quantise(stem, float(controller.design_constants[key]), q_bits)
+        value = float(controller.design_constants[key])
+        if key == "ref_max":  # "no clamp" (float32's largest) is the largest Q value
+            value = min(value, INT32_MAX * 2.0**-q_bits)
+        out[key] = quantise(stem, value, q_bits)
     out["pi"] = quantise("PAD_ANGLE_ADVANCE_LIMIT_RAD", math.pi, q_bits)
     for qv in out.values():
         if abs(qv.rel_error) > max_rel_error:

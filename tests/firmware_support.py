@@ -95,8 +95,14 @@ def sequences(rng: np.random.Generator, n_seq: int, n_steps: int):
     delta += rng.integers(-2, 3, delta.shape)
     jumps = rng.random(delta.shape) < 2e-3  # glitches, up to the int32 range
     delta[jumps] = rng.integers(-(2**31) + 1, 2**31 - 1, int(jumps.sum()))
+    # stuck stretches: no count for 40-400 samples (the stuck-encoder check)
+    for row in rng.choice(n_seq, n_seq // 2, replace=False):
+        at = int(rng.integers(0, n_steps))
+        delta[row, at : at + int(rng.integers(40, 400))] = 0
     counts = starts[:, None] + np.cumsum(delta, axis=1)
     omega_ref = np.take_along_axis(ref, seg, 1).astype(np.float32)
+    bad = rng.random(omega_ref.shape) < 1e-3  # non-finite references
+    omega_ref[bad] = rng.choice(np.array([np.nan, np.inf, -np.inf], np.float32), int(bad.sum()))
     integ0 = rng.uniform(-40, 40, n_seq).astype(np.float32)
     return starts, integ0, counts, omega_ref
 

@@ -23,7 +23,12 @@ import pytest
 from firmware_support import controllers, header_inputs, sequences
 
 from pad_design.controller import SpeedController
-from pad_design.controller.float_step import F32
+from pad_design.controller.float_step import (
+    F32,
+    FAULT_ENCODER_JUMP,
+    FAULT_ENCODER_STUCK,
+    FAULT_REFERENCE,
+)
 from pad_design.errors import InputError
 from pad_design.firmware.header import render_header
 from pad_design.firmware.reference import write_reference_sources
@@ -37,6 +42,13 @@ P = preset()
 LEVER = P.replace(
     load={"lever_mass_kg": 0.03, "lever_length_m": 0.05, "lever_zero_angle_rad": math.pi / 2}
 ).load
+
+#: the state the C and Python steps must agree on, beside the integrator
+STATE_FIELDS = ("position", "fault", "hold", "stuck", "last_counts")
+#: the faults the step itself raises (the alignment raises the others)
+ALL_STEP_FAULTS = FAULT_REFERENCE | FAULT_ENCODER_JUMP | FAULT_ENCODER_STUCK
+#: the test's supervisor clears every fault this often (samples)
+CLEAR_EVERY = 251
 
 pytestmark = pytest.mark.skipif(shutil.which("cc") is None and shutil.which("gcc") is None,
                                 reason="needs a C compiler")  # fmt: skip
@@ -71,7 +83,7 @@ def test_the_cores_step_is_the_numpy_step_bit_for_bit(name):
     states = [ctl.init_state(counts.shape[0], counts=starts) for _ in range(2)]
     for s in states:
         s.integrator_v = integ0.copy()
-    faults, saturated = 0, False
+    seen, saturated = 0, False
     for n in range(counts.shape[1]):
         vd_n = None if vd is None else vd[n]
         ref = ctl.step(states[0], counts[:, n], omega_ref[:, n], vd_v=vd_n)
@@ -80,12 +92,15 @@ def test_the_cores_step_is_the_numpy_step_bit_for_bit(name):
         )
         for r, g in zip(ref, got, strict=True):
             assert np.array_equal(r.view(np.uint32), g.view(np.uint32)), (name, n)
-        for field in ("integrator_v", "position", "fault", "last_counts"):
+        for field in STATE_FIELDS + ("integrator_v",):
             assert np.array_equal(getattr(states[0], field), getattr(states[1], field)), field
-        faults = int(states[0].fault.sum())
+        seen |= np.bitwise_or.reduce(states[0].fault)
         saturated |= bool(np.any(np.abs(ref[2]) >= ctl.constants["vq_limit"]))
-    # the sequences reached what they test: saturation, and (glitches) latched faults
-    assert saturated and faults > 0
+        if n % CLEAR_EVERY == CLEAR_EVERY - 1:  # the supervisor clears: fault paths recover
+            for st in states:
+                st.clear_fault()
+    # the sequences reached what they test: saturation, and every kind of fault
+    assert saturated and seen & ALL_STEP_FAULTS == ALL_STEP_FAULTS, seen
 
 
 @pytest.mark.parametrize("name", sorted(_variants()))
@@ -100,16 +115,20 @@ def test_the_cores_fixed_point_step_is_the_integer_step_exactly(name):
     states = [q.init_state(counts.shape[0], counts=starts) for _ in range(2)]
     for st in states:
         st.integrator_q = q.to_q(integ0).astype(np.int64)
-    faults = 0
+    seen, saturated = 0, False
     for n in range(counts.shape[1]):
         ref = q.step(states[0], counts[:, n], q.to_q(omega_ref[:, n]))
         got = kernel.q_controller_step(q, states[1], counts[:, n], omega_ref[:, n])
         for r, g in zip(ref, got, strict=True):
             assert np.array_equal(np.float32(r * q.lsb), g), (name, n)
-        for field in ("integrator_q", "position", "fault", "last_counts"):
+        for field in STATE_FIELDS + ("integrator_q",):
             assert np.array_equal(getattr(states[0], field), getattr(states[1], field)), field
-        faults = int(states[0].fault.sum())
-    assert faults > 0 and np.any(np.abs(ref[2]) >= q.ints["vq_limit"])
+        seen |= np.bitwise_or.reduce(states[0].fault)
+        saturated |= bool(np.any(np.abs(ref[2]) >= q.ints["vq_limit"]))
+        if n % CLEAR_EVERY == CLEAR_EVERY - 1:
+            for st in states:
+                st.clear_fault()
+    assert saturated and seen & ALL_STEP_FAULTS == ALL_STEP_FAULTS, seen
 
 
 def test_the_fixed_point_twin_in_the_loop_is_its_python_step(tmp_path):

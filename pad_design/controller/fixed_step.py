@@ -13,7 +13,14 @@ from typing import Any
 
 import numpy as np
 
-from pad_design.controller.float_step import SINCOS_F32_CONSTANTS, count_delta
+from pad_design.controller.float_step import (
+    FAULT_ENCODER_JUMP,
+    FAULT_ENCODER_STUCK,
+    FAULT_REFERENCE,
+    SINCOS_F32_CONSTANTS,
+    clear_fault,
+    count_delta,
+)
 from pad_design.qformat import (
     DEFAULT_MAX_QUANTISATION_ERROR,
     INT32_MAX,
@@ -130,6 +137,14 @@ class FixedPointState:
     position: np.ndarray
     offset: np.ndarray
     fault: np.ndarray
+    hold: np.ndarray
+    stuck: np.ndarray
+
+    def clear_fault(self) -> None:
+        """Clear the faults as ``pad_ctrl_q_clear_fault`` does
+        (:func:`~.float_step.clear_fault`)."""
+        self.fault = clear_fault(self.fault)
+        self.stuck = np.zeros_like(self.stuck)
 
 
 @dataclass(frozen=True)
@@ -261,10 +276,12 @@ class FixedPointController:
         return 2.0**-self.q_bits
 
     def to_q(self, x: np.ndarray | float) -> np.ndarray:
-        """Round values to Q\\ *N* integers (half away from zero), saturated to int32."""
-        return _sat32(
-            round_half_away(np.asarray(x, np.float64) * 2.0**self.q_bits).astype(np.int64)
-        )
+        """Round values to Q\\ *N* integers (half away from zero), saturated to int32; NaN
+        gives the most negative (as the core's ``pad_core_to_q``): the step's reference
+        fault."""
+        y = np.asarray(x, np.float64) * 2.0**self.q_bits
+        y = np.clip(np.where(np.isnan(y), -np.inf, y), INT32_MIN - 1.0, INT32_MAX + 1.0)
+        return _sat32(round_half_away(y).astype(np.int64))
 
     def init_state(
         self,
@@ -284,16 +301,19 @@ class FixedPointController:
             last_counts=counts,
             position=np.broadcast_to(np.mod(pos, cpr), (batch,)).copy(),
             offset=np.broadcast_to(np.asarray(offset, np.int64), (batch,)).copy(),
-            fault=np.zeros(batch, bool),
+            fault=np.zeros(batch, np.uint8),
+            hold=np.zeros(batch, np.int64),
+            stuck=np.zeros(batch, np.int64),
         )
 
-    def angle_turns_q32(self, counts: np.ndarray, delta: np.ndarray) -> np.ndarray:
-        """Step 3: the output angle as a binary angle (2^32 = one electric turn), exact."""
+    def angle_turns_q32(self, counts: np.ndarray, delta: np.ndarray | None) -> np.ndarray:
+        """Step 3: the output angle as a binary angle (2^32 = one electric turn), exact
+        (``delta`` None: without the delay's advance, as the fault's hold)."""
         c = self.controller
         cpr, k = c.counts_per_rev, c.gear_ratio
         m = np.mod(np.asarray(counts, np.int64), cpr)
         half_counts = 2 * ((m * k) % cpr) + k  # + half a count: the middle of the count
-        if c.angle_compensation:
+        if c.angle_compensation and delta is not None:
             adv = np.asarray(delta, np.int64) * (k * (2 * c.delay_samples + 1))
             half_counts = half_counts + np.minimum(np.maximum(adv, -cpr), cpr)
         a = np.mod(half_counts, 2 * cpr)
@@ -329,16 +349,33 @@ class FixedPointController:
         """
         n, i, c = self.q_bits, self.ints, self.controller
         lim, vlim = i["vq_limit"], i["v_limit"]
-        # 1. the count increment (the counter's width/modulus, direction) and the fault
+        # 1. the count increment (the counter's width/modulus, direction), the faults (as
+        #    the float step's; the reference's: a saturated Q value), the tracked position
         counts = np.asarray(counts, np.int64)
+        ref_q = np.asarray(omega_ref_q, np.int64)
         delta = count_delta(
             state.last_counts, counts, c.counter_bits, c.counter_modulus, c.encoder_direction
         )
         state.last_counts = counts.copy()
-        state.fault = state.fault | (np.abs(delta) > c.max_delta)
-        fault = state.fault
+        push = (np.abs(state.integrator_q) > i["stuck_vq"]) & (
+            np.abs(ref_q) >= i["stuck_ref_min"]
+        )
+        state.stuck = np.where(
+            (delta == 0) & push, np.minimum(state.stuck + 1, c.stuck_samples), 0
+        )
+        bits = (
+            np.where(np.abs(delta) > c.max_delta, FAULT_ENCODER_JUMP, 0)
+            | np.where((ref_q <= INT32_MIN) | (ref_q >= INT32_MAX), FAULT_REFERENCE, 0)
+            | np.where(state.stuck >= c.stuck_samples, FAULT_ENCODER_STUCK, 0)
+        )
+        cpr = c.counts_per_rev
+        fresh = (state.fault == 0) & (bits != 0)
+        state.hold = np.where(fresh, (state.position + state.offset) % cpr, state.hold)
+        state.fault = (state.fault | bits).astype(np.uint8)
+        fault = state.fault != 0
+        state.position = np.mod(state.position + delta, cpr)
         delta = np.where(fault, 0, delta)
-        ref = np.where(fault, 0, np.asarray(omega_ref_q, np.int64))
+        ref = np.where(fault, 0, np.minimum(np.maximum(ref_q, -i["ref_max"]), i["ref_max"]))
         err = _sat32(ref - delta * i["speed_scale"])
         # 2. speed law with clamping anti-windup, the integrator bounded by the limit
         p = _sat32(round_shift(i["kp"] * err, n))
@@ -348,13 +385,16 @@ class FixedPointController:
         integ = np.minimum(np.maximum(np.minimum(np.maximum(integ, lo), hi), -lim), lim)
         state.integrator_q = np.where(fault, state.integrator_q, integ)
         v_q = np.minimum(np.maximum(p + state.integrator_q, -lim), lim)
-        # 3.-4. tracked position, exact electric angle, sin/cos in Q30, transform (12), limit
-        state.position = np.mod(state.position + delta, c.counts_per_rev)
+        # 3.-4. exact electric angle, sin/cos in Q30, transform (12), limit
         s, co = sincos_q30(self.angle_turns_q32(state.position + state.offset, delta))
         v_d = i["vd"] if c.vd_schedule is None else self.vd_schedule_q(delta, v_q)
         v_x = round_shift(co * v_d - s * v_q, SINCOS_Q_BITS)
         v_y = round_shift(s * v_d + co * v_q, SINCOS_Q_BITS)
         v_x = np.minimum(np.maximum(v_x, -vlim), vlim)
         v_y = np.minimum(np.maximum(v_y, -vlim), vlim)
+        # the fault's reaction: V_d = hold_v along the latched angle, V_q = 0
+        h_s, h_c = sincos_q30(self.angle_turns_q32(state.hold, None))
+        h_x = np.minimum(np.maximum(round_shift(h_c * i["hold_v"], SINCOS_Q_BITS), -vlim), vlim)
+        h_y = np.minimum(np.maximum(round_shift(h_s * i["hold_v"], SINCOS_Q_BITS), -vlim), vlim)
         zero = np.zeros_like(v_q)
-        return np.where(fault, zero, v_x), np.where(fault, zero, v_y), np.where(fault, zero, v_q)
+        return np.where(fault, h_x, v_x), np.where(fault, h_y, v_y), np.where(fault, zero, v_q)

@@ -15,6 +15,17 @@ import numpy as np
 
 __all__ = [
     "F32",
+    "FAULT_ALIGNMENT",
+    "FAULT_DIRECTION",
+    "FAULT_ENCODER",
+    "FAULT_ENCODER_JUMP",
+    "FAULT_ENCODER_STUCK",
+    "FAULT_NAMES",
+    "FAULT_NEEDS_ALIGNMENT",
+    "FAULT_REFERENCE",
+    "clear_fault",
+    "fault_names",
+    "hold_output_f32",
     "SINCOS_F32_CONSTANTS",
     "count_delta",
     "electric_angle_f32",
@@ -54,6 +65,47 @@ SINCOS_F32_CONSTANTS = {
 
 _PI = F32(math.pi)
 
+# ---- the fault word (pad_ctrl_state_t.fault; the C header prints the same bits) ----------
+#: the speed reference is not finite (the fixed-point step: its Q value saturated)
+FAULT_REFERENCE = 1
+#: a count increment larger than the verified top speed allows (a glitch, a lost count)
+FAULT_ENCODER_JUMP = 2
+#: no count for ``stuck_samples`` while the loop pushes and the reference asks for motion
+FAULT_ENCODER_STUCK = 4
+#: the alignment's test move turned the counter the wrong way, or not at all
+FAULT_DIRECTION = 8
+#: the alignment did not come to rest in time
+FAULT_ALIGNMENT = 16
+#: an encoder fault was cleared: the step holds until an alignment ends
+FAULT_NEEDS_ALIGNMENT = 32
+#: the faults after which the electric angle cannot be trusted: clearing them asks for an
+#: alignment (:func:`clear_fault`)
+FAULT_ENCODER = FAULT_ENCODER_JUMP | FAULT_ENCODER_STUCK | FAULT_DIRECTION | FAULT_ALIGNMENT
+#: bit -> name, in bit order
+FAULT_NAMES = {
+    FAULT_REFERENCE: "reference",
+    FAULT_ENCODER_JUMP: "encoder_jump",
+    FAULT_ENCODER_STUCK: "encoder_stuck",
+    FAULT_DIRECTION: "direction",
+    FAULT_ALIGNMENT: "alignment",
+    FAULT_NEEDS_ALIGNMENT: "needs_alignment",
+}
+
+
+def fault_names(word: int) -> list[str]:
+    """The names of the bits set in a fault word (``[]`` when clear)."""
+    return [name for bit, name in FAULT_NAMES.items() if int(word) & bit]
+
+
+def clear_fault(fault):
+    """What clearing leaves of a fault word (as ``pad_ctrl_clear_fault``): nothing after a
+    reference fault (the angle was tracked throughout, the loop closes again at once),
+    :data:`FAULT_NEEDS_ALIGNMENT` after an encoder fault (the angle is not trusted until
+    an alignment ends)."""
+    fault = np.asarray(fault, np.uint8)
+    needs = (fault & (FAULT_ENCODER | FAULT_NEEDS_ALIGNMENT)) != 0
+    return np.where(needs, np.uint8(FAULT_NEEDS_ALIGNMENT), np.uint8(0)).astype(np.uint8)
+
 
 # ---- the float32 step as pure array functions --------------------------------------------
 # These functions are THE controller arithmetic. SpeedController's methods call them
@@ -92,9 +144,36 @@ def measure_f32(delta: np.ndarray, speed_scale: np.float32):
     return F32(np.int32(delta)) * speed_scale
 
 
-def fault_f32(fault, delta, omega_ref, max_delta):
-    """Step 1c: the latched fault: an implausible count jump or a non-finite reference."""
-    return fault | (np.abs(delta) > max_delta) | np.logical_not(np.isfinite(omega_ref))
+def fault_f32(fault, stuck, integ, delta, omega_ref, max_delta, stuck_vq, stuck_ref_min,
+              stuck_samples):
+    """Step 1c: (fault word, stuck-sample count) after this sample's checks.
+
+    A count increment beyond ``max_delta`` (the verified top speed plus a margin) raises
+    :data:`FAULT_ENCODER_JUMP`; a non-finite reference :data:`FAULT_REFERENCE`; and
+    ``stuck_samples`` samples in a row with no count while the loop pushes
+    (|integrator| > ``stuck_vq``, twice the Coulomb breakaway V_q) and the reference asks
+    for motion (|Ω_ref| ≥ ``stuck_ref_min``) :data:`FAULT_ENCODER_STUCK`. Bits latch.
+    """
+    push = (np.abs(integ) > stuck_vq) & (np.abs(omega_ref) >= stuck_ref_min)
+    stuck_new = np.where((delta == 0) & push, np.minimum(stuck + 1, stuck_samples), 0)
+    bits = (
+        np.where(np.abs(delta) > max_delta, FAULT_ENCODER_JUMP, 0)
+        | np.where(np.isfinite(omega_ref), 0, FAULT_REFERENCE)
+        | np.where(stuck_new >= stuck_samples, FAULT_ENCODER_STUCK, 0)
+    )
+    return (np.asarray(fault, np.uint8) | bits).astype(np.uint8), stuck_new
+
+
+def hold_output_f32(hold, cpr, k, angle_scale, angle_offset, hold_v, v_lim):
+    """The fault reaction: V_d = ``hold_v`` along the electric angle latched with the fault
+    (``hold``: counts from the electric zero), V_q = 0, so that the ring stays in mesh
+    and the gear is held as by a detent (``hold_v`` 0: every output 0)."""
+    e_counts = ((hold % cpr) * k) % cpr
+    s, c = sincos_core_f32(F32(e_counts) * angle_scale + angle_offset)
+    return (
+        np.minimum(np.maximum(c * hold_v, -v_lim), v_lim),
+        np.minimum(np.maximum(s * hold_v, -v_lim), v_lim),
+    )
 
 
 def vd_schedule_f32(delta, v_q, table, n_vq, speed_shift, vq_scale):
@@ -155,6 +234,8 @@ def step_f32(
     position,
     offset,
     fault,
+    hold,
+    stuck,
     counts,
     omega_ref,
     ki_ts,
@@ -172,45 +253,61 @@ def step_f32(
     counter_modulus,
     direction,
     max_delta,
+    hold_v,
+    ref_max,
+    stuck_vq,
+    stuck_ref_min,
+    stuck_samples,
     vd_table,
     vd_n_vq,
     vd_speed_shift,
     vd_vq_scale,
 ):
-    """One period: returns (V_x, V_y, V_q, new integrator, new position, new fault).
+    """One period: returns (V_x, V_y, V_q, integrator, position, fault, hold, stuck).
 
-    ``position`` is the shaft position mod CPR tracked through the increments,
-    ``offset`` the alignment's electric offset (counts), ``fault`` the latched
-    fault flag: once set, every output is 0 and the integrator holds. With
-    ``vd_speed_shift`` ≥ 0, V_d comes from the schedule ``vd_table``
-    (:func:`vd_schedule_f32`) instead of ``vd``.
+    ``position`` is the shaft position mod CPR, tracked through every increment, faulted
+    or not (so that a fault's clear finds the angle right); ``offset`` the alignment's
+    electric offset (counts); ``fault`` the fault word (:data:`FAULT_NAMES`), ``hold``
+    the position (from the electric zero) latched when it was raised, ``stuck`` the
+    stuck-encoder count (:func:`fault_f32`). While faulted the integrator holds and the
+    output is the hold (:func:`hold_output_f32`). The reference is clamped to
+    ±``ref_max`` (the verified speed range). With ``vd_speed_shift`` ≥ 0, V_d comes
+    from the schedule ``vd_table`` (:func:`vd_schedule_f32`) instead of ``vd``.
     """
     delta = count_delta(last_counts, counts, counter_bits, counter_modulus, direction)
-    fault_new = fault_f32(fault, delta, omega_ref, max_delta)
-    delta = select(fault_new, 0, delta)
+    fault_new, stuck_new = fault_f32(
+        fault, stuck, integ, delta, omega_ref, max_delta, stuck_vq, stuck_ref_min, stuck_samples
+    )
+    faulted = fault_new != 0
+    # the angle of the last trusted sample: the position before this increment
+    hold_new = np.where((fault == 0) & faulted, (position + offset) % cpr, hold)
+    position_new = (position + delta) % cpr
+    delta = np.where(faulted, 0, delta)
     omega_meas = measure_f32(delta, speed_scale)
-    ref = select(fault_new, F32(0.0), omega_ref)
+    ref = np.where(faulted, F32(0.0), omega_ref)
+    ref = np.minimum(np.maximum(ref, -ref_max), ref_max)
     v_q, integ_new = speed_law_f32(integ, omega_meas, ref, ki_ts, kp, vq_lim)
     if vd_speed_shift >= 0:
         vd_now = vd_schedule_f32(delta, v_q, vd_table, vd_n_vq, vd_speed_shift, vd_vq_scale)
     else:
         vd_now = vd  # a scalar set-point, or V_d per member
-    integ_new = select(fault_new, integ, integ_new)
-    position_new = (position + delta) % cpr
+    integ_new = np.where(faulted, integ, integ_new)
     alpha = electric_angle_f32(
         position_new + offset, omega_meas, cpr, k, angle_scale, advance_s, angle_offset
     )
     s, c = sincos_core_f32(alpha)
     v_x = c * vd_now - s * v_q
     v_y = s * vd_now + c * v_q
-    zero = F32(0.0)
+    h_x, h_y = hold_output_f32(hold_new, cpr, k, angle_scale, angle_offset, hold_v, v_lim)
     return (
-        select(fault_new, zero, np.minimum(np.maximum(v_x, -v_lim), v_lim)),
-        select(fault_new, zero, np.minimum(np.maximum(v_y, -v_lim), v_lim)),
-        select(fault_new, zero, v_q),
+        np.where(faulted, h_x, np.minimum(np.maximum(v_x, -v_lim), v_lim)),
+        np.where(faulted, h_y, np.minimum(np.maximum(v_y, -v_lim), v_lim)),
+        np.where(faulted, F32(0.0), v_q),
         integ_new,
         position_new,
         fault_new,
+        hold_new,
+        stuck_new,
     )
 
 

@@ -15,6 +15,7 @@ import numpy as np
 
 from pad_design.controller.float_step import (
     F32,
+    clear_fault,
     electric_angle_f32,
     sincos_core_f32,
     speed_law_f32,
@@ -28,8 +29,18 @@ if TYPE_CHECKING:  # fixed_step refers back to SpeedController (annotation only)
 
 __all__ = ["ControllerState", "SpeedController"]
 
+#: the stuck-encoder check runs only while the reference asks for this many counts per
+#: stuck window (so that a held load at rest never trips it)
+STUCK_WINDOW_COUNTS = 4
+#: the encoder-jump threshold: this factor on the verified top count rate, plus
+#: GLITCH_MARGIN_COUNTS (the count quantisation and the speed ripple)
+GLITCH_RATE_FACTOR = 1.25
+GLITCH_MARGIN_COUNTS = 2
+
 #: step_f32's schedule arguments when V_d is the set-point (the speed shift −1: no table)
 _NO_SCHEDULE = (np.zeros(4, F32), 2, -1, F32(0.0))
+#: the largest float32 (the "no clamp" of the reference, printable in C)
+FLOAT32_MAX = float(np.finfo(np.float32).max)
 
 
 @dataclass
@@ -37,8 +48,10 @@ class ControllerState:
     """Mutable state of a batch of controllers (arrays of shape ``(batch,)``).
 
     ``position`` is the shaft position mod CPR, tracked through the count increments
-    (so counter wraps and re-initialisation keep it); ``offset`` the electric offset
-    the alignment found (counts); ``fault`` the latched fault flag (outputs 0).
+    (so counter wraps, faults and re-initialisation keep it); ``offset`` the electric
+    offset the alignment found (counts); ``fault`` the fault word (uint8 bits,
+    :data:`~.float_step.FAULT_NAMES`; 0 clear), ``hold`` the position (from the
+    electric zero) latched with it, ``stuck`` the stuck-encoder sample count.
     """
 
     integrator_v: np.ndarray
@@ -46,6 +59,14 @@ class ControllerState:
     position: np.ndarray
     offset: np.ndarray
     fault: np.ndarray
+    hold: np.ndarray
+    stuck: np.ndarray
+
+    def clear_fault(self) -> None:
+        """Clear the faults as ``pad_ctrl_clear_fault`` does (:func:`~.float_step.clear_fault`):
+        an encoder fault leaves :data:`~.float_step.FAULT_NEEDS_ALIGNMENT`."""
+        self.fault = clear_fault(self.fault)
+        self.stuck = np.zeros_like(self.stuck)
 
 
 @dataclass(frozen=True)
@@ -84,7 +105,20 @@ class SpeedController:
         modulus (0: free-running; N: it counts 0 … N − 1).
     max_delta_counts
         The largest plausible count increment per sample; a larger one latches the
-        fault (0: one electric turn, CPR/k).
+        encoder-jump fault (0: one electric turn, CPR/k; :func:`pad_design.tune` sets
+        it from the verified top speed, :func:`glitch_threshold_counts`).
+    omega_ref_max_rad_s
+        The step clamps the speed reference to ±this (the verified range; ``inf``:
+        no clamp).
+    fault_hold_v
+        The fault reaction: V_d held along the electric angle of the fault, V_q = 0, so
+        that the ring stays in mesh as a detent (None: the amplifier limit); 0 writes
+        every output 0 (which drops a hanging load).
+    stuck_vq_v, stuck_time_s
+        The stuck-encoder fault: no count for ``stuck_time_s`` while |integrator| >
+        ``stuck_vq_v`` and |Ω_ref| asks for at least :data:`STUCK_WINDOW_COUNTS`
+        counts in that time (``from_params``: twice the Coulomb breakaway V_q,
+        2·T_C/(k N ρ)).
     vd_schedule
         A V_d schedule (:class:`~pad_design.controller.vd_schedule.VdSchedule`): each
         step takes V_d from it at (|Ω_meas|, |V_q|) instead of ``vd_v``, V_q being the
@@ -113,6 +147,10 @@ class SpeedController:
     counter_bits: int = 32
     counter_modulus: int = 0
     max_delta_counts: int = 0
+    omega_ref_max_rad_s: float = math.inf
+    fault_hold_v: float | None = None
+    stuck_vq_v: float = 0.0
+    stuck_time_s: float = 0.025
     align_frequency_hz: float = 10.0
     align_turns: int = 2
     align_hold_s: float = 0.1
@@ -127,7 +165,8 @@ class SpeedController:
         vd_v: float | None = None,
     ) -> SpeedController:
         """Build the controller for a parameter set and gains."""
-        d = params.drive
+        d, m = params.drive, params.motor
+        torque_per_v = m.gear_ratio * m.force_factor_n_per_v * m.orbit_radius_m  # k N ρ
         return cls(
             ki_v_per_rad=float(ki_v_per_rad),
             kp_v_s_per_rad=float(kp_v_s_per_rad),
@@ -143,6 +182,7 @@ class SpeedController:
             encoder_direction=d.encoder_direction,
             counter_bits=d.counter_bits,
             counter_modulus=d.counter_modulus,
+            stuck_vq_v=2.0 * m.coulomb_nm / torque_per_v,
         )
 
     # ---- the float32 constants the step uses (also printed into the C header) ----
@@ -175,7 +215,18 @@ class SpeedController:
             "angle_scale": 2.0 * math.pi / self.counts_per_rev,
             "advance_s": float(adv),
             "angle_offset": math.pi * self.gear_ratio / self.counts_per_rev,
+            "hold_v": float(self.v_limit_v if self.fault_hold_v is None else self.fault_hold_v),
+            "ref_max": min(float(self.omega_ref_max_rad_s), FLOAT32_MAX),
+            "stuck_vq": float(self.stuck_vq_v),
+            "stuck_ref_min": STUCK_WINDOW_COUNTS
+            * (2.0 * math.pi / (self.counts_per_rev * self.ts_s))
+            / self.stuck_samples,
         }
+
+    @property
+    def stuck_samples(self) -> int:
+        """Samples without a count that raise the stuck-encoder fault (≥ 1)."""
+        return max(round(self.stuck_time_s / self.ts_s), 1)
 
     def vd_at(self, omega_rad_s: float, vq_v: float) -> float:
         """The V_d (V) the step applies at shaft speed ``omega_rad_s`` and V_q ``vq_v``.
@@ -215,7 +266,9 @@ class SpeedController:
             last_counts=counts,
             position=np.broadcast_to(np.mod(pos, self.counts_per_rev), (batch,)).copy(),
             offset=np.broadcast_to(np.asarray(offset, np.int64), (batch,)).copy(),
-            fault=np.zeros(batch, bool),
+            fault=np.zeros(batch, np.uint8),
+            hold=np.zeros(batch, np.int64),
+            stuck=np.zeros(batch, np.int64),
         )
 
     def speed_law(
@@ -272,6 +325,11 @@ class SpeedController:
             self.counter_modulus,
             self.encoder_direction,
             self.max_delta,
+            c["hold_v"],
+            c["ref_max"],
+            c["stuck_vq"],
+            c["stuck_ref_min"],
+            self.stuck_samples,
             *self.schedule_constants,
         )
 
@@ -289,6 +347,22 @@ class SpeedController:
         if sch is None:
             return _NO_SCHEDULE
         return (sch.flat_f32(), sch.shape[1], sch.speed_shift, F32(sch.vq_scale))
+
+    def with_speed_range(self, top_electric_hz: float) -> SpeedController:
+        """This controller for a verified speed range |f_e| ≤ ``top_electric_hz``: the
+        reference clamped to it (Ω = 2π f_e / k) and the encoder-jump threshold set to
+        :data:`GLITCH_RATE_FACTOR` times its count rate plus :data:`GLITCH_MARGIN_COUNTS`
+        (never above one electric turn)."""
+        from dataclasses import replace
+
+        top = abs(float(top_electric_hz))
+        omega = 2.0 * math.pi * top / self.gear_ratio
+        rate = omega * self.counts_per_rev * self.ts_s / (2.0 * math.pi)  # counts/sample
+        threshold = math.ceil(GLITCH_RATE_FACTOR * rate) + GLITCH_MARGIN_COUNTS
+        turn = max_counts_per_sample(self.counts_per_rev, self.gear_ratio)
+        return replace(
+            self, max_delta_counts=min(threshold, turn), omega_ref_max_rad_s=omega
+        )
 
     @property
     def max_delta(self) -> int:
@@ -373,12 +447,15 @@ class SpeedController:
         if vd_v is not None:  # a V_d per member and sample instead of the set-point
             vd = np.ascontiguousarray(np.broadcast_to(np.asarray(vd_v, F32), counts.shape))
             constants = (*constants[:4], vd, *self.vd_override_constants[5:])
-        v_x, v_y, v_q, state.integrator_v, state.position, state.fault = impl(
+        (v_x, v_y, v_q, state.integrator_v, state.position, state.fault, state.hold,
+         state.stuck) = impl(
             state.integrator_v,
             state.last_counts,
             state.position,
             state.offset,
             state.fault,
+            state.hold,
+            state.stuck,
             counts,
             omega_ref,
             *constants,

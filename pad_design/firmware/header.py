@@ -574,8 +574,19 @@ def render_header(
     w.define(
         "PAD_MAX_DELTA_COUNTS",
         f"{c.max_delta}L",
-        "a count increment larger than this in one sample (one electric turn) latches the "
-        "fault: outputs 0 until cleared",
+        "a count increment larger than this in one sample latches PAD_FAULT_ENCODER_JUMP "
+        "(1.25 x the verified top count rate + 2, at most one electric turn)",
+    )
+    w.section("faults and the verified range")
+    w.loop_constant(c, "hold_v")
+    w.loop_constant(c, "ref_max")
+    w.loop_constant(c, "stuck_vq")
+    w.loop_constant(c, "stuck_ref_min")
+    w.define(
+        "PAD_STUCK_SAMPLES",
+        f"{c.stuck_samples}L",
+        f"stuck encoder: this many samples ({c.stuck_time_s * 1e3:g} ms) without a count "
+        "latch PAD_FAULT_ENCODER_STUCK",
     )
     for macro, value, what in (
         ("ENCODER_CPR", c.counts_per_rev, "its encoder's counts per revolution"),

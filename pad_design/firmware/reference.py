@@ -21,7 +21,7 @@ import numpy as np
 
 from pad_design import __version__
 from pad_design.controller import sincos_q30_constants
-from pad_design.controller.float_step import SINCOS_F32_CONSTANTS
+from pad_design.controller.float_step import FAULT_ENCODER, FAULT_NAMES, SINCOS_F32_CONSTANTS
 from pad_design.firmware.header import format_f32
 from pad_design.io import atomic_write_text
 from pad_design.qformat import c_integer
@@ -59,11 +59,15 @@ def reference_sources(q_bits: int | None = None) -> dict[str, str]:
     # the counter arithmetic is one snippet, in both controllers under their own name
     delta = templates.joinpath("count_delta.c.in").read_text("utf-8").rstrip("\n")
     delta = delta.replace("@NAME@", "pad_count_delta" if q_bits is None else "pad_q_count_delta")
+    faults = "\n".join(
+        [f"#define PAD_FAULT_{n.upper()} {bit}U" for bit, n in FAULT_NAMES.items()]
+        + [f"#define PAD_FAULT_ENCODER {FAULT_ENCODER}U /* clearing these asks for an alignment */"]
+    )
     out = {}
     for name in names:
         text = templates.joinpath(name).read_text("utf-8")
         text = text.replace("@VERSION@", __version__).replace(key, consts)
-        out[name] = text.replace("@COUNT_DELTA@", delta)
+        out[name] = text.replace("@COUNT_DELTA@", delta).replace("@FAULT_DEFINES@", faults)
     return out
 
 

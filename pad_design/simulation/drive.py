@@ -189,11 +189,14 @@ class KernelPlan:
             state.integrator_v, state.fault = self.integrator.copy(), self.fault.copy()
             state.last_counts = self.cstate[lay.CS_LAST].copy()
             state.position = self.cstate[lay.CS_POSITION].copy()
+            state.hold = self.cstate[lay.CS_HOLD].copy()
+            state.stuck = self.cstate[lay.CS_STUCK].copy()
             if self.fixed is not None:
                 q = drive.q_state
                 q.integrator_q = self.q_integrator.astype(np.int64)
                 q.fault, q.last_counts = self.fault.copy(), state.last_counts.copy()
-                q.position = state.position.copy()
+                q.position, q.hold = state.position.copy(), state.hold.copy()
+                q.stuck = state.stuck.copy()
         elif self.kind == lay.DRIVE_OPEN:
             drive.psi = psi.copy()
 
@@ -224,13 +227,14 @@ def _plan(kind, batch, schedules, queue=(), *, v_limit=math.inf, vq_limit=math.i
     if state is not None:
         cstate[lay.CS_LAST], cstate[lay.CS_POSITION] = state.last_counts, state.position
         cstate[lay.CS_OFFSET] = state.offset
+        cstate[lay.CS_HOLD], cstate[lay.CS_STUCK] = state.hold, state.stuck
         cstate[lay.CS_ZERO] = zero
         cstate[lay.CS_DIRECTION] = controller.encoder_direction
         sc, sc_vd = controller.step_constants, controller.vd_override_constants
-        integ, fault = state.integrator_v.copy(), state.fault.copy()
+        integ, fault = state.integrator_v.copy(), state.fault.astype(np.uint8)
     else:
         sc = sc_vd = _no_step()
-        integ, fault = np.zeros(batch, np.float32), np.zeros(batch, bool)
+        integ, fault = np.zeros(batch, np.float32), np.zeros(batch, np.uint8)
     q = np.zeros((lay.Q_COUNT, len(queue), batch))
     for j, held in enumerate(queue):
         q[lay.Q_V_X, j], q[lay.Q_V_Y, j], q[lay.Q_ANGLE, j] = held.v_x, held.v_y, held.angle_rad

@@ -66,11 +66,12 @@ class _Gains(ctypes.Structure):
     _fields_ = [
         *((name, ctypes.c_float) for name in (
             "ki_ts", "kp", "vq_limit", "v_limit", "vd", "speed_scale", "angle_scale",
-            "advance_s", "angle_offset", "vd_vq_scale",
+            "advance_s", "angle_offset", "vd_vq_scale", "hold_v", "ref_max", "stuck_vq",
+            "stuck_ref_min",
         )),
         *((name, ctypes.c_int32) for name in (
             "cpr", "gear_ratio", "counter_bits", "counter_modulus", "direction", "max_delta",
-            "vd_speed_nodes", "vd_vq_nodes", "vd_speed_shift",
+            "stuck_samples", "vd_speed_nodes", "vd_vq_nodes", "vd_speed_shift",
         )),
         ("vd_table", _P),
     ]  # fmt: skip
@@ -81,7 +82,8 @@ class _QGains(ctypes.Structure):
 
     _fields_ = [
         *((name, ctypes.c_int32) for name in (
-            "q_bits", "ki_ts", "kp", "vd", "vq_limit", "v_limit", "speed_scale", "cpr",
+            "q_bits", "ki_ts", "kp", "vd", "vq_limit", "v_limit", "speed_scale", "hold_v",
+            "ref_max", "stuck_vq", "stuck_ref_min", "stuck_samples", "cpr",
             "gear_ratio", "counter_bits", "counter_modulus", "direction", "max_delta",
             "delay", "angle_compensation", "vd_speed_nodes", "vd_vq_nodes", "vd_speed_shift",
             "vd_vq_shift",
@@ -119,8 +121,8 @@ def _library(lib=None):
         lib.pad_core_run_periods.argtypes = [_P, _I64, _I64, _I64, _I64]
         lib.pad_core_derivatives.argtypes = [_P, _P, _P, _P]
         lib.pad_core_contact.argtypes = [_P, _P, _P, _P]
-        lib.pad_core_step_batch.argtypes = [_P, _P, _I64, *([_P] * 11)]
-        lib.pad_core_step_q_batch.argtypes = [_P, _I64, *([_P] * 11)]
+        lib.pad_core_step_batch.argtypes = [_P, _P, _I64, *([_P] * 9)]
+        lib.pad_core_step_q_batch.argtypes = [_P, _I64, *([_P] * 9)]
         lib.pad_core_struct_size.argtypes = [ctypes.c_int]
         lib.pad_core_struct_size.restype = _I64
         for which, struct in enumerate((_Run, _Gains, _QGains)):
@@ -217,14 +219,16 @@ def gains_struct(constants: tuple) -> tuple[ctypes.Structure, tuple]:
     <pad_design.controller.SpeedController.step_constants>`; returns the structure and
     the arrays it points into (keep them alive while it is used)."""
     (ki_ts, kp, vq_lim, v_lim, vd, speed_scale, angle_scale, advance_s, angle_offset,
-     cpr, k, counter_bits, counter_modulus, direction, max_delta,
-     table, n_vq, speed_shift, vq_scale) = constants  # fmt: skip
+     cpr, k, counter_bits, counter_modulus, direction, max_delta, hold_v, ref_max, stuck_vq,
+     stuck_ref_min, stuck_samples, table, n_vq, speed_shift, vq_scale) = constants  # fmt: skip
     table = np.ascontiguousarray(table, np.float32)
     g = _Gains()
     g.ki_ts, g.kp, g.vq_limit, g.v_limit = ki_ts, kp, vq_lim, v_lim
     g.vd = float(np.asarray(vd, np.float32).flat[0])
     g.speed_scale, g.angle_scale, g.advance_s = speed_scale, angle_scale, advance_s
     g.angle_offset, g.vd_vq_scale = angle_offset, vq_scale
+    g.hold_v, g.ref_max, g.stuck_vq, g.stuck_ref_min = hold_v, ref_max, stuck_vq, stuck_ref_min
+    g.stuck_samples = int(stuck_samples)
     g.cpr, g.gear_ratio, g.counter_bits = int(cpr), int(k), int(counter_bits)
     g.counter_modulus, g.direction, g.max_delta = (
         int(counter_modulus),
@@ -246,6 +250,8 @@ def q_gains_struct(fixed) -> tuple[ctypes.Structure, tuple]:
     g.q_bits = fixed.q_bits
     g.ki_ts, g.kp, g.vd, g.vq_limit = i["ki_ts"], i["kp"], i["vd"], i["vq_limit"]
     g.v_limit, g.speed_scale = i["v_limit"], i["speed_scale"]
+    g.hold_v, g.ref_max, g.stuck_vq = i["hold_v"], i["ref_max"], i["stuck_vq"]
+    g.stuck_ref_min, g.stuck_samples = i["stuck_ref_min"], c.stuck_samples
     g.cpr, g.gear_ratio, g.counter_bits = c.counts_per_rev, c.gear_ratio, c.counter_bits
     g.counter_modulus, g.direction, g.max_delta = (
         c.counter_modulus, c.encoder_direction, c.max_delta,
@@ -272,25 +278,32 @@ def q_controller_step(fixed, state, counts, omega_ref, firmware=None):
     batch = np.shape(counts)[0]
     gains, keep = q_gains_struct(fixed)
     integ = np.ascontiguousarray(state.integrator_q, np.int32).copy()
-    position = np.array(state.position, np.int64, copy=True).reshape(batch)
-    fault = np.array(state.fault, np.bool_, copy=True).reshape(batch)
-    last, offset, cnt = (
-        np.ascontiguousarray(np.broadcast_to(np.asarray(a, np.int64), (batch,)))
-        for a in (state.last_counts, state.offset, counts)
-    )
+    ints = _ctrl_ints(state, batch)
+    fault = np.array(state.fault, np.uint8, copy=True).reshape(batch)
+    cnt = np.ascontiguousarray(np.broadcast_to(np.asarray(counts, np.int64), (batch,)))
     ref = np.ascontiguousarray(np.broadcast_to(np.asarray(omega_ref, np.float32), (batch,)))
     v_x, v_y, v_q = (np.empty(batch, np.float32) for _ in range(3))
     _library(firmware).pad_core_step_q_batch(
-        ctypes.byref(gains), batch, integ.ctypes.data, last.ctypes.data, position.ctypes.data,
-        offset.ctypes.data, fault.ctypes.data, cnt.ctypes.data, ref.ctypes.data,
-        v_x.ctypes.data, v_y.ctypes.data, v_q.ctypes.data,
+        ctypes.byref(gains), batch, integ.ctypes.data, ints.ctypes.data, fault.ctypes.data,
+        cnt.ctypes.data, ref.ctypes.data, v_x.ctypes.data, v_y.ctypes.data, v_q.ctypes.data,
         None if firmware is None else firmware_step(firmware),
     )  # fmt: skip
     del keep
     state.integrator_q = integ.astype(np.int64)
-    state.position, state.fault = position, fault
+    state.position, state.fault = ints[layout.CS_POSITION].copy(), fault
+    state.hold, state.stuck = ints[layout.CS_HOLD].copy(), ints[layout.CS_STUCK].copy()
     state.last_counts = cnt.copy()
     return v_x, v_y, v_q
+
+
+def _ctrl_ints(state, batch: int) -> np.ndarray:
+    """A controller state's integer rows in the core's ``cstate`` layout (``CS_*``)."""
+    ints = np.zeros((layout.CS_COUNT, batch), np.int64)
+    for row, name in ((layout.CS_LAST, "last_counts"), (layout.CS_POSITION, "position"),
+                      (layout.CS_OFFSET, "offset"), (layout.CS_HOLD, "hold"),
+                      (layout.CS_STUCK, "stuck")):  # fmt: skip
+        ints[row] = np.broadcast_to(np.asarray(getattr(state, name), np.int64), (batch,))
+    return ints
 
 
 def advance_period(
@@ -351,7 +364,7 @@ def run_periods(
     run.step = firmware_step(firmware) if firmware is not None else None
     run.cstate = _ptr(cstate, np.int64, "cstate")
     run.integrator = _ptr(integ, np.float32, "integrator")
-    run.fault = _ptr(fault, np.bool_, "fault")
+    run.fault = _ptr(fault, np.uint8, "fault")
     tables = [np.ascontiguousarray(t, np.float64) for t in sched]
     for i in range(3):
         table, scale = tables[2 * i], tables[2 * i + 1]
@@ -412,34 +425,34 @@ def _voltages(v_x, v_y, batch):
 
 
 def controller_step(
-    integ, last, position, offset, fault, counts, omega_ref, *constants, firmware=None
-):
+    integ, last, position, offset, fault, hold, stuck, counts, omega_ref, *constants,
+    firmware=None,
+):  # fmt: skip
     """The firmware's step (the core's built-in ``pad_controller.c``, or ``firmware``'s:
     a library from :func:`~pad_design.simulation.build.firmware_library`) over a batch,
     with the arguments of :func:`~pad_design.controller.float_step.step_f32`; pass it as
     ``impl`` to :meth:`~pad_design.controller.SpeedController.step`. The built-in step is
     bit-identical to the numpy step (tests/test_core.py)."""
+    from types import SimpleNamespace
+
     batch = np.shape(counts)[0]
     vd = np.ascontiguousarray(np.broadcast_to(np.asarray(constants[4], np.float32), (batch,)))
     gains, keep = gains_struct(constants)
     integ_new = np.array(integ, np.float32, copy=True).reshape(batch)
-    position_new = np.array(position, np.int64, copy=True).reshape(batch)
-    fault_new = np.array(fault, np.bool_, copy=True).reshape(batch)
-    arrays = [
-        np.ascontiguousarray(np.broadcast_to(np.asarray(a, t), (batch,)))
-        for a, t in ((last, np.int64), (offset, np.int64), (counts, np.int64),
-                     (omega_ref, np.float32))
-    ]  # fmt: skip
+    fault_new = np.array(fault, np.uint8, copy=True).reshape(batch)
+    ints = _ctrl_ints(SimpleNamespace(last_counts=last, position=position, offset=offset,
+                                      hold=hold, stuck=stuck), batch)  # fmt: skip
+    cnt = np.ascontiguousarray(np.broadcast_to(np.asarray(counts, np.int64), (batch,)))
+    ref = np.ascontiguousarray(np.broadcast_to(np.asarray(omega_ref, np.float32), (batch,)))
     v_x, v_y, v_q = (np.empty(batch, np.float32) for _ in range(3))
     _library(firmware).pad_core_step_batch(
-        ctypes.byref(gains), vd.ctypes.data, batch, integ_new.ctypes.data,
-        arrays[0].ctypes.data, position_new.ctypes.data, arrays[1].ctypes.data,
-        fault_new.ctypes.data, arrays[2].ctypes.data, arrays[3].ctypes.data,
-        v_x.ctypes.data, v_y.ctypes.data, v_q.ctypes.data,
-        None if firmware is None else firmware_step(firmware),
+        ctypes.byref(gains), vd.ctypes.data, batch, integ_new.ctypes.data, ints.ctypes.data,
+        fault_new.ctypes.data, cnt.ctypes.data, ref.ctypes.data, v_x.ctypes.data,
+        v_y.ctypes.data, v_q.ctypes.data, None if firmware is None else firmware_step(firmware),
     )  # fmt: skip
     del keep
-    return v_x, v_y, v_q, integ_new, position_new, fault_new
+    return (v_x, v_y, v_q, integ_new, ints[layout.CS_POSITION].copy(), fault_new,
+            ints[layout.CS_HOLD].copy(), ints[layout.CS_STUCK].copy())  # fmt: skip
 
 
 def is_compiled() -> bool:

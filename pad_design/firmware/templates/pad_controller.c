@@ -13,6 +13,13 @@
 #include "pad_controller.h"
 #include "pad_gains.h"
 
+/* -ffast-math lets the compiler assume no NaN and no infinity, and reorders the float
+   arithmetic the bit-exact check relies on. The finiteness check below reads the bits and
+   survives it; define PAD_ALLOW_FAST_MATH to build so anyway. */
+#if defined(__FAST_MATH__) && !defined(PAD_ALLOW_FAST_MATH)
+#error "pad_controller.c: built with -ffast-math (define PAD_ALLOW_FAST_MATH to accept it)"
+#endif
+
 /* sincos_f32: two-term pi/2 reduction and Cephes single-precision polynomials */
 @SINCOS_CONSTANTS@
 
@@ -20,6 +27,17 @@
 static float pad_maxf(float a, float b) { return (a > b) ? a : b; }
 static float pad_minf(float a, float b) { return (a < b) ? a : b; }
 static float pad_clampf(float x, float lo, float hi) { return pad_minf(pad_maxf(x, lo), hi); }
+
+/* x is finite: its exponent bits are not all ones (an integer test -ffast-math keeps) */
+static int pad_is_finite(float x)
+{
+    union {
+        float f;
+        uint32_t u;
+    } bits;
+    bits.f = x;
+    return (bits.u & 0x7F800000UL) != 0x7F800000UL;
+}
 
 @COUNT_DELTA@
 
@@ -95,6 +113,8 @@ void pad_ctrl_init(pad_ctrl_state_t *state, uint32_t counts, int32_t position_co
     state->last_counts = counts;
     state->shaft_counts_mod = pad_mod_cpr(position_counts);
     state->offset_counts = 0;
+    state->hold_counts = 0;
+    state->stuck_samples = 0;
     state->fault = 0U;
 }
 
@@ -114,7 +134,15 @@ void pad_ctrl_align_finish(pad_ctrl_state_t *state)
     state->offset_counts = pad_mod_cpr(-state->shaft_counts_mod);
 }
 
-void pad_ctrl_clear_fault(pad_ctrl_state_t *state) { state->fault = 0U; }
+uint16_t pad_ctrl_clear_fault(pad_ctrl_state_t *state)
+{
+    /* the angle was tracked throughout; after an encoder fault it is not trusted */
+    state->fault = ((state->fault & (PAD_FAULT_ENCODER | PAD_FAULT_NEEDS_ALIGNMENT)) != 0U)
+                       ? (uint16_t)PAD_FAULT_NEEDS_ALIGNMENT
+                       : (uint16_t)0U;
+    state->stuck_samples = 0;
+    return state->fault;
+}
 
 void pad_ctrl_step(pad_ctrl_state_t *state, uint32_t counts, float omega_ref_rad_s,
                    pad_ctrl_output_t *out)
@@ -124,27 +152,61 @@ void pad_ctrl_step(pad_ctrl_state_t *state, uint32_t counts, float omega_ref_rad
     float v_d = PAD_VD_V;
     int32_t delta;
     int32_t m;
+    uint16_t bits;
     uint32_t e_counts;
     float omega_meas, err, p, integ, v_q, angle, adv, s, co, v_x, v_y;
 
-    /* 1. speed from counts: backward difference, wrap-safe; a jump larger than one
-       electric turn or a non-finite reference latches the fault: outputs 0 */
+    /* 1. speed from counts: backward difference, wrap-safe; the position is tracked
+       through every increment, faulted or not. A jump beyond the verified top speed, a
+       non-finite reference or a stuck counter latches a fault bit */
     delta = pad_count_delta(counts, state->last_counts);
     state->last_counts = counts;
-    if (delta > PAD_MAX_DELTA_COUNTS || delta < -PAD_MAX_DELTA_COUNTS ||
-        !(omega_ref_rad_s - omega_ref_rad_s == 0.0f)) {
-        state->fault = 1U;
+    bits = 0U;
+    if (delta > PAD_MAX_DELTA_COUNTS || delta < -PAD_MAX_DELTA_COUNTS) {
+        bits |= (uint16_t)PAD_FAULT_ENCODER_JUMP;
     }
+    if (!pad_is_finite(omega_ref_rad_s)) {
+        bits |= (uint16_t)PAD_FAULT_REFERENCE;
+    }
+    if (delta == 0 && fabsf(state->integrator_v) > PAD_STUCK_VQ_V &&
+        fabsf(omega_ref_rad_s) >= PAD_STUCK_REF_MIN_RAD_S) {
+        if (state->stuck_samples < PAD_STUCK_SAMPLES) {
+            state->stuck_samples += 1;
+        }
+    } else {
+        state->stuck_samples = 0;
+    }
+    if (state->stuck_samples >= PAD_STUCK_SAMPLES) {
+        bits |= (uint16_t)PAD_FAULT_ENCODER_STUCK;
+    }
+    if (state->fault == 0U && bits != 0U) { /* the angle of the last trusted sample */
+        m = state->shaft_counts_mod + state->offset_counts;
+        state->hold_counts = (m >= PAD_ENCODER_COUNTS_PER_REV) ? m - PAD_ENCODER_COUNTS_PER_REV : m;
+    }
+    state->fault |= bits;
+    m = pad_mod_cpr(delta);
+    m = state->shaft_counts_mod + m; /* both in [0, CPR): no overflow */
+    if (m >= PAD_ENCODER_COUNTS_PER_REV) {
+        m -= PAD_ENCODER_COUNTS_PER_REV;
+    }
+    state->shaft_counts_mod = m;
     if (state->fault != 0U) {
-        out->v_x_v = 0.0f;
-        out->v_y_v = 0.0f;
+        /* the reaction: V_d = PAD_FAULT_HOLD_V along the latched angle, V_q = 0 (a detent
+           that keeps the ring in mesh; PAD_FAULT_HOLD_V 0: every output 0) */
+        e_counts = ((uint32_t)state->hold_counts * (uint32_t)PAD_GEAR_RATIO) %
+                   (uint32_t)PAD_ENCODER_COUNTS_PER_REV;
+        pad_sincosf((float)e_counts * PAD_ANGLE_SCALE_RAD_PER_COUNT + PAD_ANGLE_OFFSET_RAD, &s,
+                    &co);
+        out->v_x_v = pad_clampf(co * PAD_FAULT_HOLD_V, -vlim, vlim);
+        out->v_y_v = pad_clampf(s * PAD_FAULT_HOLD_V, -vlim, vlim);
         out->v_q_v = 0.0f;
         return;
     }
     omega_meas = (float)delta * PAD_SPEED_SCALE_RAD_S_PER_COUNT;
 
-    /* 2. speed law with clamping anti-windup */
-    err = omega_ref_rad_s - omega_meas;
+    /* 2. speed law with clamping anti-windup; the reference clamped to the verified range */
+    err = pad_clampf(omega_ref_rad_s, -PAD_OMEGA_REF_MAX_RAD_S, PAD_OMEGA_REF_MAX_RAD_S) -
+          omega_meas;
     p = PAD_KP_V_S_PER_RAD * err;
     integ = state->integrator_v + PAD_KI_TS_V_S_PER_RAD * err;
     integ = pad_clampf(integ, -lim - p, lim - p);
@@ -157,12 +219,7 @@ void pad_ctrl_step(pad_ctrl_state_t *state, uint32_t counts, float omega_ref_rad
 #endif
 
     /* 3. electric angle alpha = k*theta mod 2*pi in integers, then the advance */
-    m = pad_mod_cpr(delta);
-    m = state->shaft_counts_mod + m; /* both in [0, CPR): no overflow */
-    if (m >= PAD_ENCODER_COUNTS_PER_REV) {
-        m -= PAD_ENCODER_COUNTS_PER_REV;
-    }
-    state->shaft_counts_mod = m;
+    m = state->shaft_counts_mod;
     m = m + state->offset_counts; /* the alignment's electric offset, both in [0, CPR) */
     if (m >= PAD_ENCODER_COUNTS_PER_REV) {
         m -= PAD_ENCODER_COUNTS_PER_REV;

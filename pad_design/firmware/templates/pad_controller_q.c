@@ -37,6 +37,8 @@ static int64_t pad_q_clamp(int64_t x, int64_t lo, int64_t hi)
     return (y < hi) ? y : hi;
 }
 
+static int64_t pad_q_abs64(int64_t x) { return (x < 0) ? -x : x; }
+
 static int32_t pad_q_sat32(int64_t x)
 {
     return (int32_t)pad_q_clamp(x, -(int64_t)0x7FFFFFFF - 1, (int64_t)0x7FFFFFFF);
@@ -131,6 +133,8 @@ void pad_ctrl_q_init(pad_ctrl_q_state_t *state, uint32_t counts, int32_t positio
     state->last_counts = counts;
     state->shaft_counts_mod = pad_q_mod_cpr(position_counts);
     state->offset_counts = 0;
+    state->hold_counts = 0;
+    state->stuck_samples = 0;
     state->fault = 0U;
 }
 
@@ -150,7 +154,27 @@ void pad_ctrl_q_align_finish(pad_ctrl_q_state_t *state)
     state->offset_counts = pad_q_mod_cpr(-state->shaft_counts_mod);
 }
 
-void pad_ctrl_q_clear_fault(pad_ctrl_q_state_t *state) { state->fault = 0U; }
+uint16_t pad_ctrl_q_clear_fault(pad_ctrl_q_state_t *state)
+{
+    /* the angle was tracked throughout; after an encoder fault it is not trusted */
+    state->fault = ((state->fault & (PAD_FAULT_ENCODER | PAD_FAULT_NEEDS_ALIGNMENT)) != 0U)
+                       ? (uint16_t)PAD_FAULT_NEEDS_ALIGNMENT
+                       : (uint16_t)0U;
+    state->stuck_samples = 0;
+    return state->fault;
+}
+
+/* the binary angle (2^32 = one turn) of a = 2*e + k + adv half counts of 2*pi/(2*CPR) */
+static uint32_t pad_q_turns(int64_t a)
+{
+    const int64_t cpr = PAD_ENCODER_COUNTS_PER_REV;
+    a %= 2 * cpr;
+    if (a < 0) {
+        a += 2 * cpr;
+    }
+    /* round(a * 2^32 / (2 CPR)); 2^32 wraps to 0 */
+    return (uint32_t)((((uint64_t)a << 32) + (uint64_t)cpr) / (uint64_t)(2 * cpr));
+}
 
 void pad_ctrl_q_step(pad_ctrl_q_state_t *state, uint32_t counts, int32_t omega_ref_q,
                      pad_ctrl_q_output_t *out)
@@ -162,22 +186,61 @@ void pad_ctrl_q_step(pad_ctrl_q_state_t *state, uint32_t counts, int32_t omega_r
     const int64_t i32_min = -(int64_t)0x7FFFFFFF - 1;
     const int64_t i32_max = (int64_t)0x7FFFFFFF;
     int32_t delta, m, err, p, s, co;
+    uint16_t bits;
     uint32_t e_counts, turns;
-    int64_t integ, v_q, a, v_x, v_y;
+    int64_t integ, v_q, a, v_x, v_y, ref;
 
-    /* 1. speed error from counts: backward difference, wrap-safe; QN rad/s */
+    /* 1. speed error from counts: backward difference, wrap-safe; QN rad/s. The position
+       is tracked through every increment, faulted or not. A jump beyond the verified top
+       speed, a saturated reference (the float-to-QN conversion of NaN, +-inf or a value
+       out of range) or a stuck counter latches a fault bit */
     delta = pad_q_count_delta(counts, state->last_counts);
     state->last_counts = counts;
+    bits = 0U;
     if (delta > PAD_MAX_DELTA_COUNTS || delta < -PAD_MAX_DELTA_COUNTS) {
-        state->fault = 1U; /* an implausible jump: outputs 0 until cleared */
+        bits |= (uint16_t)PAD_FAULT_ENCODER_JUMP;
     }
+    if ((int64_t)omega_ref_q <= i32_min || (int64_t)omega_ref_q >= i32_max) {
+        bits |= (uint16_t)PAD_FAULT_REFERENCE;
+    }
+    if (delta == 0 && pad_q_abs64(state->integrator_q) > PAD_STUCK_VQ_V_Q &&
+        pad_q_abs64(omega_ref_q) >= PAD_STUCK_REF_MIN_RAD_S_Q) {
+        if (state->stuck_samples < PAD_STUCK_SAMPLES) {
+            state->stuck_samples += 1;
+        }
+    } else {
+        state->stuck_samples = 0;
+    }
+    if (state->stuck_samples >= PAD_STUCK_SAMPLES) {
+        bits |= (uint16_t)PAD_FAULT_ENCODER_STUCK;
+    }
+    if (state->fault == 0U && bits != 0U) { /* the angle of the last trusted sample */
+        m = state->shaft_counts_mod + state->offset_counts;
+        state->hold_counts = (m >= PAD_ENCODER_COUNTS_PER_REV) ? m - PAD_ENCODER_COUNTS_PER_REV : m;
+    }
+    state->fault |= bits;
+    m = pad_q_mod_cpr(delta);
+    m = state->shaft_counts_mod + m; /* both in [0, CPR): no overflow */
+    if (m >= PAD_ENCODER_COUNTS_PER_REV) {
+        m -= PAD_ENCODER_COUNTS_PER_REV;
+    }
+    state->shaft_counts_mod = m;
     if (state->fault != 0U) {
-        out->v_x_q = 0;
-        out->v_y_q = 0;
+        /* the reaction: V_d = PAD_FAULT_HOLD_V_Q along the latched angle, V_q = 0 (a detent
+           that keeps the ring in mesh; 0: every output 0) */
+        e_counts = ((uint32_t)state->hold_counts * (uint32_t)PAD_GEAR_RATIO) %
+                   (uint32_t)PAD_ENCODER_COUNTS_PER_REV;
+        pad_sincos_q30(pad_q_turns(2 * (int64_t)e_counts + PAD_GEAR_RATIO), &s, &co);
+        out->v_x_q = (int32_t)pad_q_clamp(
+            pad_q_round_shift((int64_t)co * PAD_FAULT_HOLD_V_Q, 30), -vlim, vlim);
+        out->v_y_q = (int32_t)pad_q_clamp(
+            pad_q_round_shift((int64_t)s * PAD_FAULT_HOLD_V_Q, 30), -vlim, vlim);
         out->v_q_q = 0;
         return;
     }
-    err = pad_q_sat32((int64_t)omega_ref_q - (int64_t)delta * PAD_SPEED_SCALE_RAD_S_PER_COUNT_Q);
+    ref = pad_q_clamp(omega_ref_q, -(int64_t)PAD_OMEGA_REF_MAX_RAD_S_Q,
+                      (int64_t)PAD_OMEGA_REF_MAX_RAD_S_Q); /* the verified range */
+    err = pad_q_sat32(ref - (int64_t)delta * PAD_SPEED_SCALE_RAD_S_PER_COUNT_Q);
 
     /* 2. speed law with clamping anti-windup; QN V */
     p = pad_q_sat32(pad_q_round_shift((int64_t)PAD_KP_V_S_PER_RAD_Q * err, PAD_GAINS_Q_BITS));
@@ -194,13 +257,7 @@ void pad_ctrl_q_step(pad_ctrl_q_state_t *state, uint32_t counts, int32_t omega_r
 
     /* 3. electric angle exactly, in half counts of 2*pi/(2*CPR), at the middle of the count:
        a = 2*((theta mod CPR)*k mod CPR) + k + clamp(delta*k*(2d + 1), +-CPR) */
-    m = pad_q_mod_cpr(delta);
-    m = state->shaft_counts_mod + m; /* both in [0, CPR): no overflow */
-    if (m >= PAD_ENCODER_COUNTS_PER_REV) {
-        m -= PAD_ENCODER_COUNTS_PER_REV;
-    }
-    state->shaft_counts_mod = m;
-    m = m + state->offset_counts; /* the alignment's electric offset, both in [0, CPR) */
+    m = state->shaft_counts_mod + state->offset_counts; /* both in [0, CPR) */
     if (m >= PAD_ENCODER_COUNTS_PER_REV) {
         m -= PAD_ENCODER_COUNTS_PER_REV;
     }
@@ -209,12 +266,7 @@ void pad_ctrl_q_step(pad_ctrl_q_state_t *state, uint32_t counts, int32_t omega_r
 #if PAD_ANGLE_COMPENSATION
     a += pad_q_clamp((int64_t)delta * ((int64_t)PAD_GEAR_RATIO * (2 * PAD_DELAY_SAMPLES + 1)), -cpr, cpr);
 #endif
-    a %= 2 * cpr;
-    if (a < 0) {
-        a += 2 * cpr;
-    }
-    /* binary angle round(a * 2^32 / (2 CPR)); 2^32 wraps to 0 */
-    turns = (uint32_t)((((uint64_t)a << 32) + (uint64_t)cpr) / (uint64_t)(2 * cpr));
+    turns = pad_q_turns(a);
 
     /* 4. inverse transform (12) (corrected) in Q30 x QN, and the per-channel limit */
     pad_sincos_q30(turns, &s, &co);

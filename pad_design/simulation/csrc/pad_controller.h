@@ -20,13 +20,24 @@
 extern "C" {
 #endif
 
+/* the fault word's bits (pad_ctrl_state_t.fault; pad_design.controller.float_step) */
+#define PAD_FAULT_REFERENCE 1U
+#define PAD_FAULT_ENCODER_JUMP 2U
+#define PAD_FAULT_ENCODER_STUCK 4U
+#define PAD_FAULT_DIRECTION 8U
+#define PAD_FAULT_ALIGNMENT 16U
+#define PAD_FAULT_NEEDS_ALIGNMENT 32U
+#define PAD_FAULT_ENCODER 30U /* clearing these asks for an alignment */
+
 /** Controller state; initialise with pad_ctrl_init. */
 typedef struct {
     float integrator_v;        /**< integrator I [V] */
     uint32_t last_counts;      /**< counter reading at the previous step */
-    int32_t shaft_counts_mod;  /**< shaft position mod CPR, tracked through counter wraps */
+    int32_t shaft_counts_mod;  /**< shaft position mod CPR, tracked through wraps and faults */
     int32_t offset_counts;     /**< electric offset [counts] set by the alignment */
-    uint16_t fault;            /**< 1: latched fault, outputs 0 until pad_ctrl_clear_fault */
+    int32_t hold_counts;       /**< position from the electric zero latched with a fault */
+    int32_t stuck_samples;     /**< samples without a count while the loop pushes */
+    uint16_t fault;            /**< PAD_FAULT_* bits; 0: closed loop */
 } pad_ctrl_state_t;
 
 /** Outputs of one step. */
@@ -58,12 +69,24 @@ void pad_ctrl_align_output(uint32_t n, pad_ctrl_output_t *out);
  */
 void pad_ctrl_align_finish(pad_ctrl_state_t *state);
 
-/** Clear a latched fault (after the cause is understood). */
-void pad_ctrl_clear_fault(pad_ctrl_state_t *state);
+/**
+ * Clear the latched faults (after the cause is understood); returns the fault word left.
+ * After a reference fault it is 0: the angle was tracked throughout and the loop closes
+ * again at the next step, the integrator as it was (bumpless). After an encoder fault
+ * (PAD_FAULT_ENCODER) it is PAD_FAULT_NEEDS_ALIGNMENT: the step keeps holding until an
+ * alignment re-initialises it (pad_ctrl_init, pad_ctrl_align_output, pad_ctrl_align_finish).
+ */
+uint16_t pad_ctrl_clear_fault(pad_ctrl_state_t *state);
 
 /**
  * One control period: encoder counter and shaft speed reference [rad/s] in,
- * V_x, V_y, V_q out. The counter may wrap at 32 bits.
+ * V_x, V_y, V_q out. The counter may wrap at 32 bits. The reference is clamped to
+ * +-PAD_OMEGA_REF_MAX_RAD_S (the verified range). A count jump beyond
+ * PAD_MAX_DELTA_COUNTS, a non-finite reference, or PAD_STUCK_SAMPLES without a count
+ * while |I| > PAD_STUCK_VQ_V and |reference| >= PAD_STUCK_REF_MIN_RAD_S latch a fault
+ * bit; while faulted the output is V_d = PAD_FAULT_HOLD_V along the angle of the last
+ * trusted sample with V_q = 0 (the ring holds the gear as a detent), the integrator
+ * holds and the position keeps being tracked.
  */
 void pad_ctrl_step(pad_ctrl_state_t *state, uint32_t counts, float omega_ref_rad_s,
                    pad_ctrl_output_t *out);

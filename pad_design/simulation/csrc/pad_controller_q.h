@@ -23,13 +23,24 @@
 extern "C" {
 #endif
 
+/* the fault word's bits (pad_ctrl_q_state_t.fault; pad_design.controller.float_step) */
+#define PAD_FAULT_REFERENCE 1U
+#define PAD_FAULT_ENCODER_JUMP 2U
+#define PAD_FAULT_ENCODER_STUCK 4U
+#define PAD_FAULT_DIRECTION 8U
+#define PAD_FAULT_ALIGNMENT 16U
+#define PAD_FAULT_NEEDS_ALIGNMENT 32U
+#define PAD_FAULT_ENCODER 30U /* clearing these asks for an alignment */
+
 /** Controller state; initialise with pad_ctrl_q_init. */
 typedef struct {
     int32_t integrator_q;      /**< integrator I [V, QN] */
     uint32_t last_counts;      /**< counter reading at the previous step */
-    int32_t shaft_counts_mod;  /**< shaft position mod CPR, tracked through counter wraps */
+    int32_t shaft_counts_mod;  /**< shaft position mod CPR, tracked through wraps and faults */
     int32_t offset_counts;     /**< electric offset [counts] set by the alignment */
-    uint16_t fault;            /**< 1: latched fault, outputs 0 until pad_ctrl_q_clear_fault */
+    int32_t hold_counts;       /**< position from the electric zero latched with a fault */
+    int32_t stuck_samples;     /**< samples without a count while the loop pushes */
+    uint16_t fault;            /**< PAD_FAULT_* bits; 0: closed loop */
 } pad_ctrl_q_state_t;
 
 /** Outputs of one step, in QN volts. */
@@ -53,8 +64,12 @@ void pad_ctrl_q_align_output(uint32_t n, pad_ctrl_q_output_t *out);
 /** Alignment, step 2: the shaft is still at electric angle 0; store the offset. */
 void pad_ctrl_q_align_finish(pad_ctrl_q_state_t *state);
 
-/** Clear a latched fault. */
-void pad_ctrl_q_clear_fault(pad_ctrl_q_state_t *state);
+/**
+ * Clear the latched faults; returns the fault word left: 0 after a reference fault (the
+ * loop closes again, bumpless), PAD_FAULT_NEEDS_ALIGNMENT after an encoder fault (hold
+ * until an alignment re-initialises the state), as pad_ctrl_clear_fault.
+ */
+uint16_t pad_ctrl_q_clear_fault(pad_ctrl_q_state_t *state);
 
 /**
  * One control period: encoder counter and shaft speed reference [rad/s, QN]

@@ -746,21 +746,39 @@ static int32_t mod_cpr(int64_t x, int32_t cpr)
     return (int32_t)(r < 0 ? r + cpr : r);
 }
 
+/* member b's controller state from / to the integer rows (PAD_CS_*, cstate's layout) and
+   the fault word; the integrators are the callers' */
+static void ctrl_load(pad_core_ctrl_t *ctrl, const pad_rt_gains_t *g, const int64_t *ints,
+                      const uint8_t *fault, int64_t batch, int64_t b)
+{
+    ctrl->last_counts = counter_reading(g, ints[PAD_CS_LAST * batch + b]);
+    ctrl->position_counts = mod_cpr(ints[PAD_CS_POSITION * batch + b], g->cpr);
+    ctrl->offset_counts = mod_cpr(ints[PAD_CS_OFFSET * batch + b], g->cpr);
+    ctrl->hold_counts = mod_cpr(ints[PAD_CS_HOLD * batch + b], g->cpr);
+    ctrl->stuck_samples = (int32_t)ints[PAD_CS_STUCK * batch + b];
+    ctrl->fault = fault[b];
+}
+
+static void ctrl_store(const pad_core_ctrl_t *ctrl, int64_t *ints, uint8_t *fault,
+                       int64_t batch, int64_t b, int64_t c_now)
+{
+    ints[PAD_CS_POSITION * batch + b] = ctrl->position_counts;
+    ints[PAD_CS_HOLD * batch + b] = ctrl->hold_counts;
+    ints[PAD_CS_STUCK * batch + b] = ctrl->stuck_samples;
+    ints[PAD_CS_LAST * batch + b] = c_now;
+    fault[b] = (uint8_t)ctrl->fault;
+}
+
 /* one step of member b's controller on the run's state arrays; out = (V_x, V_y, V_q);
    with q_gains the fixed-point step, its integrator in the run's q_integrator */
 static void controller_step(const pad_run_t *run, pad_core_step_fn step,
                             const pad_rt_gains_t *g, int64_t b, int64_t c_now, float ref,
                             float *out)
 {
-    int64_t batch = run->batch;
-    int64_t *cs = run->cstate;
     pad_core_ctrl_t ctrl;
+    ctrl_load(&ctrl, g, run->cstate, run->fault, run->batch, b);
     ctrl.integrator_q = run->q_gains ? run->q_integrator[b] : 0;
     ctrl.integrator_v = run->integrator[b];
-    ctrl.last_counts = counter_reading(g, cs[PAD_CS_LAST * batch + b]);
-    ctrl.position_counts = mod_cpr(cs[PAD_CS_POSITION * batch + b], g->cpr);
-    ctrl.offset_counts = mod_cpr(cs[PAD_CS_OFFSET * batch + b], g->cpr);
-    ctrl.fault = run->fault[b] ? 1U : 0U;
     pad_rt = g;
     pad_rt_q = run->q_gains;
     pad_rt_modulus_less_1 = g->counter_modulus - 1;
@@ -769,9 +787,7 @@ static void controller_step(const pad_run_t *run, pad_core_step_fn step,
     if (run->q_gains) {
         run->q_integrator[b] = ctrl.integrator_q;
     }
-    cs[PAD_CS_POSITION * batch + b] = ctrl.position_counts;
-    run->fault[b] = ctrl.fault != 0U;
-    cs[PAD_CS_LAST * batch + b] = c_now;
+    ctrl_store(&ctrl, run->cstate, run->fault, run->batch, b, c_now);
 }
 
 static void member_trajectory(const pad_run_t *run, int64_t b, int64_t n0, int64_t n1,
@@ -926,9 +942,9 @@ void pad_core_contact(const pad_run_t *run, const double *v_x, const double *v_y
 }
 
 void pad_core_step_q_batch(const pad_rt_q_gains_t *gains, int64_t batch, int32_t *integrator,
-                           const int64_t *last, int64_t *position, const int64_t *offset,
-                           uint8_t *fault, const int64_t *counts, const float *omega_ref,
-                           float *v_x, float *v_y, float *v_q, pad_core_step_fn step)
+                           int64_t *ints, uint8_t *fault, const int64_t *counts,
+                           const float *omega_ref, float *v_x, float *v_y, float *v_q,
+                           pad_core_step_fn step)
 {
     pad_rt_gains_t g; /* the counter's reading, as the float step's */
     g.counter_modulus = gains->counter_modulus;
@@ -941,16 +957,12 @@ void pad_core_step_q_batch(const pad_rt_q_gains_t *gains, int64_t batch, int32_t
     for (int64_t b = 0; b < batch; b++) {
         pad_core_ctrl_t ctrl;
         float out[3];
+        ctrl_load(&ctrl, &g, ints, fault, batch, b);
         ctrl.integrator_q = integrator[b];
         ctrl.integrator_v = 0.0f;
-        ctrl.last_counts = counter_reading(&g, last[b]);
-        ctrl.position_counts = mod_cpr(position[b], g.cpr);
-        ctrl.offset_counts = mod_cpr(offset[b], g.cpr);
-        ctrl.fault = fault[b] ? 1U : 0U;
         step(&ctrl, counter_reading(&g, counts[b]), omega_ref[b], out);
         integrator[b] = ctrl.integrator_q;
-        position[b] = ctrl.position_counts;
-        fault[b] = ctrl.fault != 0U;
+        ctrl_store(&ctrl, ints, fault, batch, b, counts[b]);
         v_x[b] = out[0];
         v_y[b] = out[1];
         v_q[b] = out[2];
@@ -958,28 +970,24 @@ void pad_core_step_q_batch(const pad_rt_q_gains_t *gains, int64_t batch, int32_t
 }
 
 void pad_core_step_batch(const pad_rt_gains_t *gains, const float *vd, int64_t batch,
-                         float *integrator, const int64_t *last, int64_t *position,
-                         const int64_t *offset, uint8_t *fault, const int64_t *counts,
-                         const float *omega_ref, float *v_x, float *v_y, float *v_q,
-                         pad_core_step_fn step)
+                         float *integrator, int64_t *ints, uint8_t *fault,
+                         const int64_t *counts, const float *omega_ref, float *v_x, float *v_y,
+                         float *v_q, pad_core_step_fn step)
 {
     pad_rt_gains_t g = *gains;
     for (int64_t b = 0; b < batch; b++) {
         pad_core_ctrl_t ctrl;
         float out[3];
         g.vd = vd[b];
+        ctrl_load(&ctrl, &g, ints, fault, batch, b);
+        ctrl.integrator_q = 0;
         ctrl.integrator_v = integrator[b];
-        ctrl.last_counts = counter_reading(&g, last[b]);
-        ctrl.position_counts = mod_cpr(position[b], g.cpr);
-        ctrl.offset_counts = mod_cpr(offset[b], g.cpr);
-        ctrl.fault = fault[b] ? 1U : 0U;
         pad_rt = &g;
         pad_rt_modulus_less_1 = g.counter_modulus - 1;
         (step ? step : pad_core_builtin_step(&g))(&ctrl, counter_reading(&g, counts[b]),
                                                  omega_ref[b], out);
         integrator[b] = ctrl.integrator_v;
-        position[b] = ctrl.position_counts;
-        fault[b] = ctrl.fault != 0U;
+        ctrl_store(&ctrl, ints, fault, batch, b, counts[b]);
         v_x[b] = out[0];
         v_y[b] = out[1];
         v_q[b] = out[2];

@@ -16,8 +16,8 @@
 /* the constants of pad_design.controller.float_step.step_f32, at run time */
 typedef struct {
     float ki_ts, kp, vq_limit, v_limit, vd, speed_scale, angle_scale, advance_s,
-        angle_offset, vd_vq_scale;
-    int32_t cpr, gear_ratio, counter_bits, counter_modulus, direction, max_delta;
+        angle_offset, vd_vq_scale, hold_v, ref_max, stuck_vq, stuck_ref_min;
+    int32_t cpr, gear_ratio, counter_bits, counter_modulus, direction, max_delta, stuck_samples;
     int32_t vd_speed_nodes, vd_vq_nodes, vd_speed_shift; /* shift < 0: no schedule */
     const float *vd_table;
 } pad_rt_gains_t;
@@ -25,6 +25,7 @@ typedef struct {
 /* the constants of pad_design.controller.FixedPointController.step (QN), at run time */
 typedef struct {
     int32_t q_bits, ki_ts, kp, vd, vq_limit, v_limit, speed_scale;
+    int32_t hold_v, ref_max, stuck_vq, stuck_ref_min, stuck_samples;
     int32_t cpr, gear_ratio, counter_bits, counter_modulus, direction, max_delta;
     int32_t delay, angle_compensation;
     int32_t vd_speed_nodes, vd_vq_nodes, vd_speed_shift, vd_vq_shift; /* shift < 0: none */
@@ -38,7 +39,9 @@ typedef struct {
     uint32_t last_counts;
     int32_t position_counts; /* shaft position mod CPR */
     int32_t offset_counts;
-    uint16_t fault;
+    int32_t hold_counts; /* position from the electric zero latched with a fault */
+    int32_t stuck_samples;
+    uint16_t fault; /* PAD_FAULT_* bits */
 } pad_core_ctrl_t;
 
 /* one controller step through pad_ctrl_step: out = (V_x, V_y, V_q) */
@@ -88,7 +91,7 @@ typedef struct {
     int64_t *cstate;       /* (CS_COUNT, batch) */
     float *integrator;     /* (batch) */
     int32_t *q_integrator; /* (batch): the fixed-point step's, with q_gains */
-    uint8_t *fault;        /* (batch) */
+    uint8_t *fault;        /* (batch): the fault word */
     const double *table[3];
     const double *scale[3];
     int64_t table_rows[3], table_cols[3];
@@ -106,14 +109,15 @@ void pad_core_run_periods(const pad_run_t *run, int64_t n0, int64_t n1, int64_t 
 void pad_core_derivatives(const pad_run_t *run, const double *v_x, const double *v_y,
                           double *out);
 void pad_core_contact(const pad_run_t *run, const double *v_x, const double *v_y, double *out);
+/* the steps over a batch: ints (PAD_CS_COUNT, batch) the controller's integer state as
+   cstate (last, position, offset, hold, stuck rows; position, hold, stuck updated) */
 void pad_core_step_q_batch(const pad_rt_q_gains_t *gains, int64_t batch, int32_t *integrator,
-                           const int64_t *last, int64_t *position, const int64_t *offset,
-                           uint8_t *fault, const int64_t *counts, const float *omega_ref,
-                           float *v_x, float *v_y, float *v_q, pad_core_step_fn step);
+                           int64_t *ints, uint8_t *fault, const int64_t *counts,
+                           const float *omega_ref, float *v_x, float *v_y, float *v_q,
+                           pad_core_step_fn step);
 void pad_core_step_batch(const pad_rt_gains_t *gains, const float *vd, int64_t batch,
-                         float *integrator, const int64_t *last, int64_t *position,
-                         const int64_t *offset, uint8_t *fault, const int64_t *counts,
-                         const float *omega_ref, float *v_x, float *v_y, float *v_q,
-                         pad_core_step_fn step);
+                         float *integrator, int64_t *ints, uint8_t *fault,
+                         const int64_t *counts, const float *omega_ref, float *v_x, float *v_y,
+                         float *v_q, pad_core_step_fn step);
 
 #endif /* PAD_CORE_H */

@@ -64,7 +64,9 @@
 #define PAD_CS_OFFSET 2
 #define PAD_CS_ZERO 3
 #define PAD_CS_DIRECTION 4
-#define PAD_CS_COUNT 5
+#define PAD_CS_HOLD 5
+#define PAD_CS_STUCK 6
+#define PAD_CS_COUNT 7
 #define PAD_Q_V_X 0
 #define PAD_Q_V_Y 1
 #define PAD_Q_ANGLE 2

@@ -16,10 +16,14 @@ void pad_sil_step(pad_core_ctrl_t *ctrl, uint32_t counts, float omega_ref, float
     s.last_counts = ctrl->last_counts;
     s.shaft_counts_mod = ctrl->position_counts;
     s.offset_counts = ctrl->offset_counts;
+    s.hold_counts = ctrl->hold_counts;
+    s.stuck_samples = ctrl->stuck_samples;
     s.fault = ctrl->fault;
     pad_ctrl_step(&s, counts, omega_ref, &o);
     ctrl->integrator_v = s.integrator_v;
     ctrl->position_counts = s.shaft_counts_mod;
+    ctrl->hold_counts = s.hold_counts;
+    ctrl->stuck_samples = s.stuck_samples;
     ctrl->fault = s.fault;
     out[0] = o.v_x_v;
     out[1] = o.v_y_v;

@@ -18,10 +18,14 @@ void pad_sil_step(pad_core_ctrl_t *ctrl, uint32_t counts, float omega_ref, float
     s.last_counts = ctrl->last_counts;
     s.shaft_counts_mod = ctrl->position_counts;
     s.offset_counts = ctrl->offset_counts;
+    s.hold_counts = ctrl->hold_counts;
+    s.stuck_samples = ctrl->stuck_samples;
     s.fault = ctrl->fault;
     pad_ctrl_q_step(&s, counts, pad_core_to_q(omega_ref, PAD_GAINS_Q_BITS), &o);
     ctrl->integrator_q = s.integrator_q;
     ctrl->position_counts = s.shaft_counts_mod;
+    ctrl->hold_counts = s.hold_counts;
+    ctrl->stuck_samples = s.stuck_samples;
     ctrl->fault = s.fault;
     out[0] = (float)((double)o.v_x_q * lsb);
     out[1] = (float)((double)o.v_y_q * lsb);

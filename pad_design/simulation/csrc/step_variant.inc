@@ -7,6 +7,7 @@
 #define pad_maxf PAD_SIM_SUFFIX(pad_maxf)
 #define pad_minf PAD_SIM_SUFFIX(pad_minf)
 #define pad_clampf PAD_SIM_SUFFIX(pad_clampf)
+#define pad_is_finite PAD_SIM_SUFFIX(pad_is_finite)
 #define pad_count_delta PAD_SIM_SUFFIX(pad_count_delta)
 #define pad_mod_cpr PAD_SIM_SUFFIX(pad_mod_cpr)
 #define pad_vd_schedule PAD_SIM_SUFFIX(pad_vd_schedule)
@@ -28,10 +29,14 @@ static void PAD_SIM_SUFFIX(pad_core_step)(pad_core_ctrl_t *ctrl, uint32_t counts
     s.last_counts = ctrl->last_counts;
     s.shaft_counts_mod = ctrl->position_counts;
     s.offset_counts = ctrl->offset_counts;
+    s.hold_counts = ctrl->hold_counts;
+    s.stuck_samples = ctrl->stuck_samples;
     s.fault = ctrl->fault;
     pad_ctrl_step(&s, counts, omega_ref, &o);
     ctrl->integrator_v = s.integrator_v;
     ctrl->position_counts = s.shaft_counts_mod;
+    ctrl->hold_counts = s.hold_counts;
+    ctrl->stuck_samples = s.stuck_samples;
     ctrl->fault = s.fault;
     out[0] = o.v_x_v;
     out[1] = o.v_y_v;
@@ -41,6 +46,7 @@ static void PAD_SIM_SUFFIX(pad_core_step)(pad_core_ctrl_t *ctrl, uint32_t counts
 #undef pad_maxf
 #undef pad_minf
 #undef pad_clampf
+#undef pad_is_finite
 #undef pad_count_delta
 #undef pad_mod_cpr
 #undef pad_vd_schedule

@@ -8,6 +8,8 @@
 #define pad_q_round_shift PAD_SIM_SUFFIX(pad_q_round_shift)
 #define pad_q_clamp PAD_SIM_SUFFIX(pad_q_clamp)
 #define pad_q_sat32 PAD_SIM_SUFFIX(pad_q_sat32)
+#define pad_q_abs64 PAD_SIM_SUFFIX(pad_q_abs64)
+#define pad_q_turns PAD_SIM_SUFFIX(pad_q_turns)
 #define pad_q_count_delta PAD_SIM_SUFFIX(pad_q_count_delta)
 #define pad_q_vd_schedule PAD_SIM_SUFFIX(pad_q_vd_schedule)
 #define pad_q_mod_cpr PAD_SIM_SUFFIX(pad_q_mod_cpr)
@@ -30,10 +32,14 @@ static void PAD_SIM_SUFFIX(pad_core_q_step)(pad_core_ctrl_t *ctrl, uint32_t coun
     s.last_counts = ctrl->last_counts;
     s.shaft_counts_mod = ctrl->position_counts;
     s.offset_counts = ctrl->offset_counts;
+    s.hold_counts = ctrl->hold_counts;
+    s.stuck_samples = ctrl->stuck_samples;
     s.fault = ctrl->fault;
     pad_ctrl_q_step(&s, counts, pad_core_to_q(omega_ref, pad_rt_q->q_bits), &o);
     ctrl->integrator_q = s.integrator_q;
     ctrl->position_counts = s.shaft_counts_mod;
+    ctrl->hold_counts = s.hold_counts;
+    ctrl->stuck_samples = s.stuck_samples;
     ctrl->fault = s.fault;
     out[0] = (float)((double)o.v_x_q * lsb); /* (QN to float32: exact for N >= 8) */
     out[1] = (float)((double)o.v_y_q * lsb);
@@ -43,6 +49,8 @@ static void PAD_SIM_SUFFIX(pad_core_q_step)(pad_core_ctrl_t *ctrl, uint32_t coun
 #undef pad_q_round_shift
 #undef pad_q_clamp
 #undef pad_q_sat32
+#undef pad_q_abs64
+#undef pad_q_turns
 #undef pad_q_count_delta
 #undef pad_q_vd_schedule
 #undef pad_vd_table_q
