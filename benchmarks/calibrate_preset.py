@@ -216,6 +216,8 @@ def fig7_under_lever(p: PadParams, lever: Load) -> dict[str, float]:
         drive={"limit_strategy": "channel", "vd_setpoint_v": 50.0},
     )
     ctrl, _ = tuned_controller(lp, 13.0, controller="pi")
+    # the speed-range protection off: the question is what the lever does to the shaft
+    ctrl = replace(ctrl, max_delta_counts=0, omega_ref_max_rad_s=math.inf)
     ref = 2 * math.pi * 500 / k
     res = simulate(
         PadModel(p, 1, loads=lever), VectorDrive(ctrl, lambda t: ref * min(t / 0.5, 1.0)), 4.0

@@ -445,9 +445,9 @@ def tune(
         raise InputError(f"criteria must be a Criteria, got {criteria!r}")
     _check_criteria(criteria)
     ctrl = design_controller(params, bandwidth_hz, controller, design_speed_hz)
-    # the step clamps the reference to the verified range and flags count jumps beyond it
-    # (the time-domain step test runs at STEP_ELECTRIC_HZ: verified too)
-    ctrl = ctrl.with_speed_range(max(max(abs(s) for s in speeds), STEP_ELECTRIC_HZ))
+    # the step clamps the reference to the verified range and flags count jumps beyond it:
+    # the grid's top plus the time-domain step test's STEP_ELECTRIC_HZ above each speed
+    ctrl = ctrl.with_speed_range(max(abs(s) for s in speeds) + STEP_ELECTRIC_HZ)
     check = None
     if vd_schedule:
         top = max(speeds)

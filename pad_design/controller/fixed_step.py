@@ -319,6 +319,22 @@ class FixedPointController:
         a = np.mod(half_counts, 2 * cpr)
         return ((a << 32) + cpr) // (2 * cpr) & 0xFFFFFFFF
 
+    def align_step(self, state: FixedPointState, align, counts: np.ndarray):
+        """One alignment sample in Q\\ *N* (as :meth:`SpeedController.align_step`): returns
+        (V_x, V_y) in Q\\ *N* and the status."""
+        from pad_design.controller.alignment import align_logic
+
+        c = self.controller
+        status, steps, which = align_logic(c, state, align, counts)
+        step = np.where(which == 1, c.align_direction_step_turns, c.align_step_turns)
+        s, co = sincos_q30((np.asarray(steps, np.int64) * step) & 0xFFFFFFFF)
+        vlim = self.ints["v_limit"]
+        return (
+            round_shift(co * vlim, SINCOS_Q_BITS),
+            round_shift(s * vlim, SINCOS_Q_BITS),
+            status,
+        )
+
     def alignment_output(self, n: np.ndarray | int) -> tuple[np.ndarray, np.ndarray]:
         """The alignment's (V_x, V_y) in Q\\ *N* at sample ``n`` (as the float step's)."""
         c = self.controller

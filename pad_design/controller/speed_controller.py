@@ -13,6 +13,13 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
+from pad_design.controller.alignment import (
+    QUARTER_TURN_RAD,
+    AlignmentState,
+    align_logic,
+    align_output_f32,
+    direction_counts,
+)
 from pad_design.controller.float_step import (
     F32,
     clear_fault,
@@ -126,10 +133,16 @@ class SpeedController:
         the V_q limit is then the one at the table's largest V_d, so that the two never
         depend on each other within a step. None: V_d is ``vd_v``.
     align_frequency_hz, align_turns, align_hold_s
-        The alignment (:meth:`alignment_output`): the voltage vector, at the
-        amplifier limit, turns ``align_turns`` electric turns at
-        ``align_frequency_hz`` in open loop (the PAD runs synchronous there,
-        whatever its start), then holds at electric angle 0 for ``align_hold_s``.
+        The alignment's sweep (:mod:`~pad_design.controller.alignment`): the voltage
+        vector, at the amplifier limit, turns ``align_turns`` electric turns at
+        ``align_frequency_hz`` in open loop (the PAD runs synchronous there, whatever
+        its start); ``align_hold_s`` is the fixed hold at electric angle 0 of
+        :meth:`alignment_output` (the simulator's :class:`AlignmentDrive`).
+    align_rest_s, align_timeout_s, align_direction_s
+        The alignment's state machine (:meth:`align_step`): the rotor counts as at rest
+        after ``align_rest_s`` without a count; ``align_timeout_s`` without rest is the
+        alignment fault; the direction test turns the vector a quarter electric turn
+        forward in ``align_direction_s``.
     """
 
     ki_v_per_rad: float
@@ -154,6 +167,9 @@ class SpeedController:
     align_frequency_hz: float = 10.0
     align_turns: int = 2
     align_hold_s: float = 0.1
+    align_rest_s: float = 0.05
+    align_timeout_s: float = 3.0
+    align_direction_s: float = 0.02
     vd_schedule: VdSchedule | None = None
 
     @classmethod
@@ -388,6 +404,49 @@ class SpeedController:
     def align_step_turns(self) -> int:
         """The sweep's step as a binary angle (2^32 = one turn), for the integer step."""
         return round(2**32 * self.align_turns / self.align_sweep_samples) % 2**32
+
+    @property
+    def align_rest_samples(self) -> int:
+        """Samples without a count that make the rotor at rest (≥ 1)."""
+        return max(round(self.align_rest_s / self.ts_s), 1)
+
+    @property
+    def align_timeout_samples(self) -> int:
+        """Samples of a phase without rest that raise the alignment fault."""
+        return max(round(self.align_timeout_s / self.ts_s), 1)
+
+    @property
+    def align_direction_samples(self) -> int:
+        """Samples of the direction test's quarter turn (≥ 1)."""
+        return max(round(self.align_direction_s / self.ts_s), 1)
+
+    @property
+    def align_direction_counts(self) -> int:
+        """The shaft counts a quarter electric turn is, CPR/(4k) rounded (≥ 1): the test
+        passes when the counter moved forward by at least half of it."""
+        return direction_counts(self.counts_per_rev, self.gear_ratio)
+
+    @property
+    def align_direction_step_rad(self) -> np.float32:
+        """The direction test's electric angle step per sample, (π/2)/samples, float32."""
+        return F32(QUARTER_TURN_RAD / self.align_direction_samples)
+
+    @property
+    def align_direction_step_turns(self) -> int:
+        """The same step as a binary angle (2^32 = one turn), for the integer step."""
+        return round(2**32 / (4 * self.align_direction_samples)) % 2**32
+
+    def align_step(
+        self, state: ControllerState, align: AlignmentState, counts: np.ndarray
+    ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """One sample of the alignment (:mod:`~pad_design.controller.alignment`):
+        returns (V_x, V_y, status) with status ``ALIGN_RUNNING``, ``ALIGN_DONE`` (the
+        loop may close from the next sample) or ``ALIGN_FAILED`` (a fault latched: the
+        output stays at the vector of the failure). ``state`` is initialised for the
+        alignment with :meth:`init_state` (the counter now, the tracked position)."""
+        status, steps, which = align_logic(self, state, align, counts)
+        v_x, v_y = align_output_f32(self, steps, which)
+        return v_x, v_y, status
 
     def alignment_output(self, n: np.ndarray | int) -> tuple[np.ndarray, np.ndarray]:
         """The alignment's (V_x, V_y) at sample ``n`` (float32; V_q is 0).

@@ -622,6 +622,40 @@ def render_header(
         f"{c.align_step_turns}UL",
         "the same step as a binary angle (2^32 = one turn), for the Q controller",
     )
+    w.define(
+        "PAD_ALIGN_REST_SAMPLES",
+        f"{c.align_rest_samples}L",
+        f"alignment: the rotor is at rest after this many samples ({c.align_rest_s * 1e3:g} ms) "
+        "without a count; the offset is read then",
+    )
+    w.define(
+        "PAD_ALIGN_TIMEOUT_SAMPLES",
+        f"{c.align_timeout_samples}L",
+        f"alignment: no rest within this many samples ({c.align_timeout_s:g} s) latches "
+        "PAD_FAULT_ALIGNMENT",
+    )
+    w.define(
+        "PAD_ALIGN_DIRECTION_SAMPLES",
+        f"{c.align_direction_samples}L",
+        "alignment: the direction test turns the vector a quarter electric turn forward "
+        "in this many samples",
+    )
+    w.define(
+        "PAD_ALIGN_DIRECTION_COUNTS",
+        f"{c.align_direction_counts}L",
+        "alignment: the shaft counts of that quarter turn, CPR/(4k); the counter must move "
+        "forward by half of it, else PAD_FAULT_DIRECTION",
+    )
+    w.define(
+        "PAD_ALIGN_DIRECTION_STEP_RAD",
+        format_f32(c.align_direction_step_rad),
+        "alignment: the direction test's electric angle step per sample [rad]",
+    )
+    w.define(
+        "PAD_ALIGN_DIRECTION_STEP_TURNS",
+        f"{c.align_direction_step_turns}UL",
+        "the same step as a binary angle (2^32 = one turn), for the Q controller",
+    )
     w.loop_constant(c, "speed_scale")
     w.loop_constant(c, "angle_scale")
     w.define(

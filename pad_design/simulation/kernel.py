@@ -39,6 +39,7 @@ from pad_design.simulation.layout import M_COUNT, P_COUNT, W_ROWS
 __all__ = [
     "PARALLEL_MIN_BATCH",
     "advance_period",
+    "align_step",
     "contact_batch",
     "controller_step",
     "derivatives",
@@ -71,7 +72,13 @@ class _Gains(ctypes.Structure):
         )),
         *((name, ctypes.c_int32) for name in (
             "cpr", "gear_ratio", "counter_bits", "counter_modulus", "direction", "max_delta",
-            "stuck_samples", "vd_speed_nodes", "vd_vq_nodes", "vd_speed_shift",
+            "stuck_samples",
+        )),
+        ("align_step", ctypes.c_float),
+        ("align_direction_step", ctypes.c_float),
+        *((name, ctypes.c_int32) for name in (
+            "align_sweep", "align_rest", "align_timeout", "align_direction",
+            "align_direction_counts", "vd_speed_nodes", "vd_vq_nodes", "vd_speed_shift",
         )),
         ("vd_table", _P),
     ]  # fmt: skip
@@ -85,8 +92,13 @@ class _QGains(ctypes.Structure):
             "q_bits", "ki_ts", "kp", "vd", "vq_limit", "v_limit", "speed_scale", "hold_v",
             "ref_max", "stuck_vq", "stuck_ref_min", "stuck_samples", "cpr",
             "gear_ratio", "counter_bits", "counter_modulus", "direction", "max_delta",
-            "delay", "angle_compensation", "vd_speed_nodes", "vd_vq_nodes", "vd_speed_shift",
-            "vd_vq_shift",
+        )),
+        ("align_step_turns", ctypes.c_uint32),
+        ("align_direction_step_turns", ctypes.c_uint32),
+        *((name, ctypes.c_int32) for name in (
+            "align_sweep", "align_rest", "align_timeout", "align_direction",
+            "align_direction_counts", "delay", "angle_compensation", "vd_speed_nodes",
+            "vd_vq_nodes", "vd_speed_shift", "vd_vq_shift",
         )),
         ("vd_table", _P),
     ]  # fmt: skip
@@ -123,6 +135,7 @@ def _library(lib=None):
         lib.pad_core_contact.argtypes = [_P, _P, _P, _P]
         lib.pad_core_step_batch.argtypes = [_P, _P, _I64, *([_P] * 9)]
         lib.pad_core_step_q_batch.argtypes = [_P, _I64, *([_P] * 9)]
+        lib.pad_core_align_batch.argtypes = [_P, _P, _I64, *([_P] * 10)]
         lib.pad_core_struct_size.argtypes = [ctypes.c_int]
         lib.pad_core_struct_size.restype = _I64
         for which, struct in enumerate((_Run, _Gains, _QGains)):
@@ -134,7 +147,7 @@ def _library(lib=None):
                 )
         for fn in ("pad_core_advance_period", "pad_core_run_periods", "pad_core_derivatives",
                    "pad_core_contact", "pad_core_step_batch",
-                   "pad_core_step_q_batch"):  # fmt: skip
+                   "pad_core_step_q_batch", "pad_core_align_batch"):  # fmt: skip
             getattr(lib, fn).restype = None
         lib._pad_typed = True
     return lib
@@ -294,6 +307,64 @@ def q_controller_step(fixed, state, counts, omega_ref, firmware=None):
     state.hold, state.stuck = ints[layout.CS_HOLD].copy(), ints[layout.CS_STUCK].copy()
     state.last_counts = cnt.copy()
     return v_x, v_y, v_q
+
+
+def _set_alignment(g, controller, q: bool) -> None:
+    """The alignment's constants of ``controller`` into a gains structure."""
+    c = controller
+    g.align_sweep, g.align_rest = c.align_sweep_samples, c.align_rest_samples
+    g.align_timeout, g.align_direction = c.align_timeout_samples, c.align_direction_samples
+    g.align_direction_counts = c.align_direction_counts
+    if q:
+        g.align_step_turns = c.align_step_turns
+        g.align_direction_step_turns = c.align_direction_step_turns
+    else:
+        g.align_step, g.align_direction_step = c.align_step_rad, c.align_direction_step_rad
+
+
+def align_step(controller, state, align, counts, *, fixed=None, firmware=None):
+    """The firmware's alignment (``pad_ctrl_align_step``, or with ``fixed`` a
+    :class:`~pad_design.controller.FixedPointController` ``pad_ctrl_q_align_step``; the
+    core's built-in, or ``firmware``'s) over a batch: ``state`` the controller's state
+    (float or fixed point) and ``align`` an
+    :class:`~pad_design.controller.alignment.AlignmentState`, both updated in place;
+    returns (V_x, V_y, status) as :meth:`SpeedController.align_step
+    <pad_design.controller.SpeedController.align_step>` (the Q\ *N* volts exactly)."""
+    batch = np.shape(counts)[0]
+    gains, keep = gains_struct(controller.step_constants)
+    _set_alignment(gains, controller, q=False)
+    q_gains, q_keep = (None, ()) if fixed is None else q_gains_struct(fixed)
+    if q_gains is not None:
+        _set_alignment(q_gains, controller, q=True)
+    integ = np.zeros(batch, np.float32)
+    q_integ = np.zeros(batch, np.int32)
+    if fixed is None:
+        integ[:] = state.integrator_v
+    else:
+        q_integ[:] = state.integrator_q
+    ints = _ctrl_ints(state, batch)
+    fault = np.array(state.fault, np.uint8, copy=True).reshape(batch)
+    al = np.ascontiguousarray(np.stack([align.phase, align.n, align.rest, align.mark]), np.int64)
+    cnt = np.ascontiguousarray(np.broadcast_to(np.asarray(counts, np.int64), (batch,)))
+    v_x, v_y = np.empty(batch, np.float32), np.empty(batch, np.float32)
+    status = np.empty(batch, np.int32)
+    fn = None if firmware is None else ctypes.cast(firmware.pad_sil_align, ctypes.c_void_p).value
+    _library(firmware).pad_core_align_batch(
+        ctypes.byref(gains), None if q_gains is None else ctypes.byref(q_gains), batch,
+        integ.ctypes.data, q_integ.ctypes.data, ints.ctypes.data, fault.ctypes.data,
+        al.ctypes.data, cnt.ctypes.data, v_x.ctypes.data, v_y.ctypes.data, status.ctypes.data,
+        fn,
+    )  # fmt: skip
+    del keep, q_keep
+    if fixed is None:
+        state.integrator_v = integ
+    else:
+        state.integrator_q = q_integ.astype(np.int64)
+    state.position, state.offset = ints[layout.CS_POSITION].copy(), ints[layout.CS_OFFSET].copy()
+    state.hold, state.stuck = ints[layout.CS_HOLD].copy(), ints[layout.CS_STUCK].copy()
+    state.fault, state.last_counts = fault, cnt.copy()
+    align.phase, align.n, align.rest, align.mark = (al[i].copy() for i in range(4))
+    return v_x, v_y, status.astype(np.int64)
 
 
 def _ctrl_ints(state, batch: int) -> np.ndarray:

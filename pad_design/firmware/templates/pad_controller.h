@@ -34,6 +34,14 @@ typedef struct {
     uint16_t fault;            /**< PAD_FAULT_* bits; 0: closed loop */
 } pad_ctrl_state_t;
 
+/** The alignment's state (pad_ctrl_align_start, pad_ctrl_align_step). */
+typedef struct {
+    uint16_t phase; /**< PAD_ALIGN_PHASE_* */
+    int32_t n;      /**< samples in the phase */
+    int32_t rest;   /**< samples without a count */
+    int32_t mark;   /**< the position where the offset was read */
+} pad_align_state_t;
+
 /** Outputs of one step. */
 typedef struct {
     float v_x_v;  /**< x-channel voltage [V], clipped to +-PAD_V_LIMIT_V */
@@ -62,6 +70,21 @@ void pad_ctrl_align_output(uint32_t n, pad_ctrl_output_t *out);
  * read electric zero. Verify it: a positive V_q must turn the shaft forward.
  */
 void pad_ctrl_align_finish(pad_ctrl_state_t *state);
+
+/**
+ * The alignment as a state machine, one call per sample instead of pad_ctrl_step: the
+ * open-loop sweep, the hold at electric 0 until the counter has not moved for
+ * PAD_ALIGN_REST_SAMPLES (then the offset is read), a quarter electric turn forward in
+ * PAD_ALIGN_DIRECTION_SAMPLES and, at rest again, the check that the counter moved
+ * forward by at least PAD_ALIGN_DIRECTION_COUNTS / 2. Returns PAD_ALIGN_RUNNING,
+ * PAD_ALIGN_DONE (fault, integrator and stuck count cleared: call pad_ctrl_step from the
+ * next sample) or PAD_ALIGN_FAILED (PAD_FAULT_DIRECTION, or PAD_FAULT_ALIGNMENT after
+ * PAD_ALIGN_TIMEOUT_SAMPLES without rest; the vector stays where it failed). Start with
+ * pad_ctrl_init (the counter now, the tracked position) and pad_ctrl_align_start.
+ */
+void pad_ctrl_align_start(pad_align_state_t *align);
+uint16_t pad_ctrl_align_step(pad_ctrl_state_t *state, pad_align_state_t *align, uint32_t counts,
+                             pad_ctrl_output_t *out);
 
 /**
  * Clear the latched faults (after the cause is understood); returns the fault word left.

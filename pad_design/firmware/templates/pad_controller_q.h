@@ -37,6 +37,14 @@ typedef struct {
     uint16_t fault;            /**< PAD_FAULT_* bits; 0: closed loop */
 } pad_ctrl_q_state_t;
 
+/** The alignment's state (pad_ctrl_q_align_start, pad_ctrl_q_align_step). */
+typedef struct {
+    uint16_t phase; /**< PAD_ALIGN_PHASE_* */
+    int32_t n;      /**< samples in the phase */
+    int32_t rest;   /**< samples without a count */
+    int32_t mark;   /**< the position where the offset was read */
+} pad_align_q_state_t;
+
 /** Outputs of one step, in QN volts. */
 typedef struct {
     int32_t v_x_q;  /**< x-channel voltage [V, QN], clamped to +-PAD_V_LIMIT_V_Q */
@@ -57,6 +65,11 @@ void pad_ctrl_q_align_output(uint32_t n, pad_ctrl_q_output_t *out);
 
 /** Alignment, step 2: the shaft is still at electric angle 0; store the offset. */
 void pad_ctrl_q_align_finish(pad_ctrl_q_state_t *state);
+
+/** The alignment state machine in QN, as pad_ctrl_align_step (pad_controller.h). */
+void pad_ctrl_q_align_start(pad_align_q_state_t *align);
+uint16_t pad_ctrl_q_align_step(pad_ctrl_q_state_t *state, pad_align_q_state_t *align,
+                               uint32_t counts, pad_ctrl_q_output_t *out);
 
 /**
  * Clear the latched faults; returns the fault word left: 0 after a reference fault (the

@@ -28,6 +28,15 @@ extern "C" {
 #define PAD_FAULT_ALIGNMENT 16U
 #define PAD_FAULT_NEEDS_ALIGNMENT 32U
 #define PAD_FAULT_ENCODER 30U /* clearing these asks for an alignment */
+#define PAD_ALIGN_RUNNING 0U
+#define PAD_ALIGN_DONE 1U
+#define PAD_ALIGN_FAILED 2U
+#define PAD_ALIGN_PHASE_DONE 0U
+#define PAD_ALIGN_PHASE_SWEEP 1U
+#define PAD_ALIGN_PHASE_SETTLE 2U
+#define PAD_ALIGN_PHASE_MOVE 3U
+#define PAD_ALIGN_PHASE_FAILED_AT_ZERO 4U
+#define PAD_ALIGN_PHASE_FAILED_AT_TEST 5U
 
 /** Controller state; initialise with pad_ctrl_init. */
 typedef struct {
@@ -39,6 +48,14 @@ typedef struct {
     int32_t stuck_samples;     /**< samples without a count while the loop pushes */
     uint16_t fault;            /**< PAD_FAULT_* bits; 0: closed loop */
 } pad_ctrl_state_t;
+
+/** The alignment's state (pad_ctrl_align_start, pad_ctrl_align_step). */
+typedef struct {
+    uint16_t phase; /**< PAD_ALIGN_PHASE_* */
+    int32_t n;      /**< samples in the phase */
+    int32_t rest;   /**< samples without a count */
+    int32_t mark;   /**< the position where the offset was read */
+} pad_align_state_t;
 
 /** Outputs of one step. */
 typedef struct {
@@ -68,6 +85,21 @@ void pad_ctrl_align_output(uint32_t n, pad_ctrl_output_t *out);
  * read electric zero. Verify it: a positive V_q must turn the shaft forward.
  */
 void pad_ctrl_align_finish(pad_ctrl_state_t *state);
+
+/**
+ * The alignment as a state machine, one call per sample instead of pad_ctrl_step: the
+ * open-loop sweep, the hold at electric 0 until the counter has not moved for
+ * PAD_ALIGN_REST_SAMPLES (then the offset is read), a quarter electric turn forward in
+ * PAD_ALIGN_DIRECTION_SAMPLES and, at rest again, the check that the counter moved
+ * forward by at least PAD_ALIGN_DIRECTION_COUNTS / 2. Returns PAD_ALIGN_RUNNING,
+ * PAD_ALIGN_DONE (fault, integrator and stuck count cleared: call pad_ctrl_step from the
+ * next sample) or PAD_ALIGN_FAILED (PAD_FAULT_DIRECTION, or PAD_FAULT_ALIGNMENT after
+ * PAD_ALIGN_TIMEOUT_SAMPLES without rest; the vector stays where it failed). Start with
+ * pad_ctrl_init (the counter now, the tracked position) and pad_ctrl_align_start.
+ */
+void pad_ctrl_align_start(pad_align_state_t *align);
+uint16_t pad_ctrl_align_step(pad_ctrl_state_t *state, pad_align_state_t *align, uint32_t counts,
+                             pad_ctrl_output_t *out);
 
 /**
  * Clear the latched faults (after the cause is understood); returns the fault word left.

@@ -31,6 +31,15 @@ extern "C" {
 #define PAD_FAULT_ALIGNMENT 16U
 #define PAD_FAULT_NEEDS_ALIGNMENT 32U
 #define PAD_FAULT_ENCODER 30U /* clearing these asks for an alignment */
+#define PAD_ALIGN_RUNNING 0U
+#define PAD_ALIGN_DONE 1U
+#define PAD_ALIGN_FAILED 2U
+#define PAD_ALIGN_PHASE_DONE 0U
+#define PAD_ALIGN_PHASE_SWEEP 1U
+#define PAD_ALIGN_PHASE_SETTLE 2U
+#define PAD_ALIGN_PHASE_MOVE 3U
+#define PAD_ALIGN_PHASE_FAILED_AT_ZERO 4U
+#define PAD_ALIGN_PHASE_FAILED_AT_TEST 5U
 
 /** Controller state; initialise with pad_ctrl_q_init. */
 typedef struct {
@@ -42,6 +51,14 @@ typedef struct {
     int32_t stuck_samples;     /**< samples without a count while the loop pushes */
     uint16_t fault;            /**< PAD_FAULT_* bits; 0: closed loop */
 } pad_ctrl_q_state_t;
+
+/** The alignment's state (pad_ctrl_q_align_start, pad_ctrl_q_align_step). */
+typedef struct {
+    uint16_t phase; /**< PAD_ALIGN_PHASE_* */
+    int32_t n;      /**< samples in the phase */
+    int32_t rest;   /**< samples without a count */
+    int32_t mark;   /**< the position where the offset was read */
+} pad_align_q_state_t;
 
 /** Outputs of one step, in QN volts. */
 typedef struct {
@@ -63,6 +80,11 @@ void pad_ctrl_q_align_output(uint32_t n, pad_ctrl_q_output_t *out);
 
 /** Alignment, step 2: the shaft is still at electric angle 0; store the offset. */
 void pad_ctrl_q_align_finish(pad_ctrl_q_state_t *state);
+
+/** The alignment state machine in QN, as pad_ctrl_align_step (pad_controller.h). */
+void pad_ctrl_q_align_start(pad_align_q_state_t *align);
+uint16_t pad_ctrl_q_align_step(pad_ctrl_q_state_t *state, pad_align_q_state_t *align,
+                               uint32_t counts, pad_ctrl_q_output_t *out);
 
 /**
  * Clear the latched faults; returns the fault word left: 0 after a reference fault (the

@@ -993,3 +993,44 @@ void pad_core_step_batch(const pad_rt_gains_t *gains, const float *vd, int64_t b
         v_q[b] = out[2];
     }
 }
+
+void pad_core_align_batch(const pad_rt_gains_t *gains, const pad_rt_q_gains_t *q_gains,
+                          int64_t batch, float *integrator, int32_t *q_integrator,
+                          int64_t *ints, uint8_t *fault, int64_t *align, const int64_t *counts,
+                          float *v_x, float *v_y, int32_t *status, pad_core_align_fn fn)
+{
+    pad_rt_gains_t g = *gains;
+    if (q_gains != NULL) { /* the counter's reading, as the float step's */
+        g.counter_modulus = q_gains->counter_modulus;
+        g.cpr = q_gains->cpr;
+        pad_rt_q = q_gains;
+    }
+    pad_rt = &g;
+    pad_rt_modulus_less_1 = g.counter_modulus - 1;
+    if (fn == NULL) {
+        fn = (q_gains != NULL) ? pad_core_builtin_q_align(q_gains) : pad_core_builtin_align(&g);
+    }
+    for (int64_t b = 0; b < batch; b++) {
+        pad_core_ctrl_t ctrl;
+        pad_core_align_t al;
+        float out[2];
+        ctrl_load(&ctrl, &g, ints, fault, batch, b);
+        ctrl.integrator_v = integrator[b];
+        ctrl.integrator_q = q_integrator[b];
+        al.phase = align[0 * batch + b];
+        al.n = align[1 * batch + b];
+        al.rest = align[2 * batch + b];
+        al.mark = align[3 * batch + b];
+        status[b] = fn(&ctrl, &al, counter_reading(&g, counts[b]), out);
+        integrator[b] = ctrl.integrator_v;
+        q_integrator[b] = ctrl.integrator_q;
+        ints[PAD_CS_OFFSET * batch + b] = ctrl.offset_counts;
+        ctrl_store(&ctrl, ints, fault, batch, b, counts[b]);
+        align[0 * batch + b] = al.phase;
+        align[1 * batch + b] = al.n;
+        align[2 * batch + b] = al.rest;
+        align[3 * batch + b] = al.mark;
+        v_x[b] = out[0];
+        v_y[b] = out[1];
+    }
+}

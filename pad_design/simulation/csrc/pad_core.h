@@ -18,6 +18,8 @@ typedef struct {
     float ki_ts, kp, vq_limit, v_limit, vd, speed_scale, angle_scale, advance_s,
         angle_offset, vd_vq_scale, hold_v, ref_max, stuck_vq, stuck_ref_min;
     int32_t cpr, gear_ratio, counter_bits, counter_modulus, direction, max_delta, stuck_samples;
+    float align_step, align_direction_step;
+    int32_t align_sweep, align_rest, align_timeout, align_direction, align_direction_counts;
     int32_t vd_speed_nodes, vd_vq_nodes, vd_speed_shift; /* shift < 0: no schedule */
     const float *vd_table;
 } pad_rt_gains_t;
@@ -27,6 +29,8 @@ typedef struct {
     int32_t q_bits, ki_ts, kp, vd, vq_limit, v_limit, speed_scale;
     int32_t hold_v, ref_max, stuck_vq, stuck_ref_min, stuck_samples;
     int32_t cpr, gear_ratio, counter_bits, counter_modulus, direction, max_delta;
+    uint32_t align_step_turns, align_direction_step_turns;
+    int32_t align_sweep, align_rest, align_timeout, align_direction, align_direction_counts;
     int32_t delay, angle_compensation;
     int32_t vd_speed_nodes, vd_vq_nodes, vd_speed_shift, vd_vq_shift; /* shift < 0: none */
     const int32_t *vd_table;
@@ -44,9 +48,55 @@ typedef struct {
     uint16_t fault; /* PAD_FAULT_* bits */
 } pad_core_ctrl_t;
 
+/* the copies between pad_core_ctrl_t and the firmware's pad_ctrl_state_t (or its
+   pad_ctrl_q_state_t: the same names), the integrators aside */
+#define PAD_CORE_CTRL_IN(s, ctrl)                                                             \
+    do {                                                                                      \
+        (s).last_counts = (ctrl)->last_counts;                                                \
+        (s).shaft_counts_mod = (ctrl)->position_counts;                                       \
+        (s).offset_counts = (ctrl)->offset_counts;                                            \
+        (s).hold_counts = (ctrl)->hold_counts;                                                \
+        (s).stuck_samples = (ctrl)->stuck_samples;                                            \
+        (s).fault = (ctrl)->fault;                                                            \
+    } while (0)
+#define PAD_CORE_CTRL_OUT(s, ctrl)                                                            \
+    do {                                                                                      \
+        (ctrl)->last_counts = (s).last_counts;                                                \
+        (ctrl)->position_counts = (s).shaft_counts_mod;                                       \
+        (ctrl)->offset_counts = (s).offset_counts;                                            \
+        (ctrl)->hold_counts = (s).hold_counts;                                                \
+        (ctrl)->stuck_samples = (s).stuck_samples;                                            \
+        (ctrl)->fault = (s).fault;                                                            \
+    } while (0)
+
 /* one controller step through pad_ctrl_step: out = (V_x, V_y, V_q) */
 typedef void (*pad_core_step_fn)(pad_core_ctrl_t *ctrl, uint32_t counts, float omega_ref,
                                  float *out);
+
+/* the alignment's state (pad_align_state_t) as the simulator keeps it */
+typedef struct {
+    int64_t phase, n, rest, mark;
+} pad_core_align_t;
+
+/* one alignment sample through pad_ctrl_align_step: out = (V_x, V_y); its status */
+typedef int32_t (*pad_core_align_fn)(pad_core_ctrl_t *ctrl, pad_core_align_t *align,
+                                     uint32_t counts, float *out);
+
+/* the alignment's state copies (pad_align_state_t or pad_align_q_state_t) */
+#define PAD_CORE_ALIGN_IN(a, al)                                                              \
+    do {                                                                                      \
+        (a).phase = (uint16_t)(al)->phase;                                                    \
+        (a).n = (int32_t)(al)->n;                                                             \
+        (a).rest = (int32_t)(al)->rest;                                                       \
+        (a).mark = (int32_t)(al)->mark;                                                       \
+    } while (0)
+#define PAD_CORE_ALIGN_OUT(a, al)                                                             \
+    do {                                                                                      \
+        (al)->phase = (a).phase;                                                              \
+        (al)->n = (a).n;                                                                      \
+        (al)->rest = (a).rest;                                                                \
+        (al)->mark = (a).mark;                                                                \
+    } while (0)
 
 /* the gains the built-in steps read (pad_gains.h), per thread: members run in parallel */
 extern _Thread_local const pad_rt_gains_t *pad_rt;
@@ -58,6 +108,9 @@ pad_core_step_fn pad_core_builtin_step(const pad_rt_gains_t *gains);
 /* the built-in fixed-point step (pad_controller_q.c): Omega_ref in rad/s rounded to QN,
    out = (V_x, V_y, V_q) in volts (QN times 2^-N, exact) */
 pad_core_step_fn pad_core_builtin_q_step(const pad_rt_q_gains_t *gains);
+/* the built-in alignments for these gains' counter (float and fixed point) */
+pad_core_align_fn pad_core_builtin_align(const pad_rt_gains_t *gains);
+pad_core_align_fn pad_core_builtin_q_align(const pad_rt_q_gains_t *gains);
 
 /* Omega_ref [rad/s] in QN for the fixed-point step: rounded half away from zero, saturated
    to int32 (NaN: the most negative, as numpy's cast in FixedPointController.to_q) */
@@ -115,6 +168,12 @@ void pad_core_step_q_batch(const pad_rt_q_gains_t *gains, int64_t batch, int32_t
                            int64_t *ints, uint8_t *fault, const int64_t *counts,
                            const float *omega_ref, float *v_x, float *v_y, float *v_q,
                            pad_core_step_fn step);
+/* the alignment over a batch: q_gains not NULL: the fixed-point one (q_integrator);
+   align (4, batch): phase, n, rest, mark rows; status (batch) */
+void pad_core_align_batch(const pad_rt_gains_t *gains, const pad_rt_q_gains_t *q_gains,
+                          int64_t batch, float *integrator, int32_t *q_integrator,
+                          int64_t *ints, uint8_t *fault, int64_t *align, const int64_t *counts,
+                          float *v_x, float *v_y, int32_t *status, pad_core_align_fn fn);
 void pad_core_step_batch(const pad_rt_gains_t *gains, const float *vd, int64_t batch,
                          float *integrator, int64_t *ints, uint8_t *fault,
                          const int64_t *counts, const float *omega_ref, float *v_x, float *v_y,

@@ -56,8 +56,13 @@
 #define PAD_VD_SCHEDULE_SPEED_SHIFT (pad_rt_q->vd_speed_shift)
 #define PAD_VD_SCHEDULE_VQ_SHIFT_Q (pad_rt_q->vd_vq_shift)
 #define PAD_VD_SCHEDULE_TABLE_Q_PTR (pad_rt_q->vd_table)
-#define PAD_ALIGN_SWEEP_SAMPLES 1
-#define PAD_ALIGN_STEP_TURNS 0UL
+#define PAD_ALIGN_SWEEP_SAMPLES (pad_rt_q->align_sweep)
+#define PAD_ALIGN_STEP_TURNS (pad_rt_q->align_step_turns)
+#define PAD_ALIGN_REST_SAMPLES (pad_rt_q->align_rest)
+#define PAD_ALIGN_TIMEOUT_SAMPLES (pad_rt_q->align_timeout)
+#define PAD_ALIGN_DIRECTION_SAMPLES (pad_rt_q->align_direction)
+#define PAD_ALIGN_DIRECTION_COUNTS (pad_rt_q->align_direction_counts)
+#define PAD_ALIGN_DIRECTION_STEP_TURNS (pad_rt_q->align_direction_step_turns)
 #endif
 
 #ifndef PAD_CORE_GAINS_DEFINED
@@ -87,7 +92,11 @@
 #define PAD_VD_SCHEDULE_SPEED_SHIFT (pad_rt->vd_speed_shift)
 #define PAD_VD_SCHEDULE_VQ_SCALE (pad_rt->vd_vq_scale)
 #define PAD_VD_SCHEDULE_TABLE_PTR (pad_rt->vd_table)
-/* the alignment runs in Python (pad_design.simulation.drive.AlignmentDrive) */
-#define PAD_ALIGN_SWEEP_SAMPLES 1
-#define PAD_ALIGN_STEP_RAD 0.0f
+#define PAD_ALIGN_SWEEP_SAMPLES (pad_rt->align_sweep)
+#define PAD_ALIGN_STEP_RAD (pad_rt->align_step)
+#define PAD_ALIGN_REST_SAMPLES (pad_rt->align_rest)
+#define PAD_ALIGN_TIMEOUT_SAMPLES (pad_rt->align_timeout)
+#define PAD_ALIGN_DIRECTION_SAMPLES (pad_rt->align_direction)
+#define PAD_ALIGN_DIRECTION_COUNTS (pad_rt->align_direction_counts)
+#define PAD_ALIGN_DIRECTION_STEP_RAD (pad_rt->align_direction_step)
 #endif

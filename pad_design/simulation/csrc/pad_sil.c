@@ -12,20 +12,30 @@ void pad_sil_step(pad_core_ctrl_t *ctrl, uint32_t counts, float omega_ref, float
 {
     pad_ctrl_state_t s;
     pad_ctrl_output_t o;
+    PAD_CORE_CTRL_IN(s, ctrl);
     s.integrator_v = ctrl->integrator_v;
-    s.last_counts = ctrl->last_counts;
-    s.shaft_counts_mod = ctrl->position_counts;
-    s.offset_counts = ctrl->offset_counts;
-    s.hold_counts = ctrl->hold_counts;
-    s.stuck_samples = ctrl->stuck_samples;
-    s.fault = ctrl->fault;
     pad_ctrl_step(&s, counts, omega_ref, &o);
+    PAD_CORE_CTRL_OUT(s, ctrl);
     ctrl->integrator_v = s.integrator_v;
-    ctrl->position_counts = s.shaft_counts_mod;
-    ctrl->hold_counts = s.hold_counts;
-    ctrl->stuck_samples = s.stuck_samples;
-    ctrl->fault = s.fault;
     out[0] = o.v_x_v;
     out[1] = o.v_y_v;
     out[2] = o.v_q_v;
+}
+
+int32_t pad_sil_align(pad_core_ctrl_t *ctrl, pad_core_align_t *al, uint32_t counts, float *out)
+{
+    pad_ctrl_state_t s;
+    pad_align_state_t a;
+    pad_ctrl_output_t o;
+    uint16_t status;
+    PAD_CORE_CTRL_IN(s, ctrl);
+    s.integrator_v = ctrl->integrator_v;
+    PAD_CORE_ALIGN_IN(a, al);
+    status = pad_ctrl_align_step(&s, &a, counts, &o);
+    PAD_CORE_CTRL_OUT(s, ctrl);
+    ctrl->integrator_v = s.integrator_v;
+    PAD_CORE_ALIGN_OUT(a, al);
+    out[0] = o.v_x_v;
+    out[1] = o.v_y_v;
+    return status;
 }

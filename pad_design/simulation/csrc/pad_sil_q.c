@@ -14,20 +14,31 @@ void pad_sil_step(pad_core_ctrl_t *ctrl, uint32_t counts, float omega_ref, float
     pad_ctrl_q_state_t s;
     pad_ctrl_q_output_t o;
     double lsb = ldexp(1.0, -(int)PAD_GAINS_Q_BITS);
+    PAD_CORE_CTRL_IN(s, ctrl);
     s.integrator_q = ctrl->integrator_q;
-    s.last_counts = ctrl->last_counts;
-    s.shaft_counts_mod = ctrl->position_counts;
-    s.offset_counts = ctrl->offset_counts;
-    s.hold_counts = ctrl->hold_counts;
-    s.stuck_samples = ctrl->stuck_samples;
-    s.fault = ctrl->fault;
     pad_ctrl_q_step(&s, counts, pad_core_to_q(omega_ref, PAD_GAINS_Q_BITS), &o);
+    PAD_CORE_CTRL_OUT(s, ctrl);
     ctrl->integrator_q = s.integrator_q;
-    ctrl->position_counts = s.shaft_counts_mod;
-    ctrl->hold_counts = s.hold_counts;
-    ctrl->stuck_samples = s.stuck_samples;
-    ctrl->fault = s.fault;
     out[0] = (float)((double)o.v_x_q * lsb);
     out[1] = (float)((double)o.v_y_q * lsb);
     out[2] = (float)((double)o.v_q_q * lsb);
+}
+
+int32_t pad_sil_align(pad_core_ctrl_t *ctrl, pad_core_align_t *al, uint32_t counts, float *out)
+{
+    pad_ctrl_q_state_t s;
+    pad_align_q_state_t a;
+    pad_ctrl_q_output_t o;
+    uint16_t status;
+    double lsb = ldexp(1.0, -(int)PAD_GAINS_Q_BITS);
+    PAD_CORE_CTRL_IN(s, ctrl);
+    s.integrator_q = ctrl->integrator_q;
+    PAD_CORE_ALIGN_IN(a, al);
+    status = pad_ctrl_q_align_step(&s, &a, counts, &o);
+    PAD_CORE_CTRL_OUT(s, ctrl);
+    ctrl->integrator_q = s.integrator_q;
+    PAD_CORE_ALIGN_OUT(a, al);
+    out[0] = (float)((double)o.v_x_q * lsb);
+    out[1] = (float)((double)o.v_y_q * lsb);
+    return status;
 }

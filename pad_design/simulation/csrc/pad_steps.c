@@ -48,3 +48,10 @@ pad_core_step_fn pad_core_builtin_step(const pad_rt_gains_t *gains)
     int kind = (gains->counter_modulus > 0) ? 0 : (gains->counter_bits == 16) ? 1 : 2;
     return variants[kind][gains->vd_speed_shift >= 0 ? 1 : 0];
 }
+
+pad_core_align_fn pad_core_builtin_align(const pad_rt_gains_t *gains)
+{
+    static const pad_core_align_fn variants[3] = {pad_core_align_modular, pad_core_align_16,
+                                                  pad_core_align_32};
+    return variants[(gains->counter_modulus > 0) ? 0 : (gains->counter_bits == 16) ? 1 : 2];
+}

@@ -16,6 +16,9 @@
 #define pad_ctrl_align_output PAD_SIM_SUFFIX(pad_ctrl_align_output)
 #define pad_ctrl_align_finish PAD_SIM_SUFFIX(pad_ctrl_align_finish)
 #define pad_ctrl_clear_fault PAD_SIM_SUFFIX(pad_ctrl_clear_fault)
+#define pad_signed_mod_cpr PAD_SIM_SUFFIX(pad_signed_mod_cpr)
+#define pad_ctrl_align_step PAD_SIM_SUFFIX(pad_ctrl_align_step)
+#define pad_ctrl_align_start PAD_SIM_SUFFIX(pad_ctrl_align_start)
 #define pad_ctrl_step PAD_SIM_SUFFIX(pad_ctrl_step)
 
 #include "pad_controller.c"
@@ -25,22 +28,33 @@ static void PAD_SIM_SUFFIX(pad_core_step)(pad_core_ctrl_t *ctrl, uint32_t counts
 {
     pad_ctrl_state_t s;
     pad_ctrl_output_t o;
+    PAD_CORE_CTRL_IN(s, ctrl);
     s.integrator_v = ctrl->integrator_v;
-    s.last_counts = ctrl->last_counts;
-    s.shaft_counts_mod = ctrl->position_counts;
-    s.offset_counts = ctrl->offset_counts;
-    s.hold_counts = ctrl->hold_counts;
-    s.stuck_samples = ctrl->stuck_samples;
-    s.fault = ctrl->fault;
     pad_ctrl_step(&s, counts, omega_ref, &o);
+    PAD_CORE_CTRL_OUT(s, ctrl);
     ctrl->integrator_v = s.integrator_v;
-    ctrl->position_counts = s.shaft_counts_mod;
-    ctrl->hold_counts = s.hold_counts;
-    ctrl->stuck_samples = s.stuck_samples;
-    ctrl->fault = s.fault;
     out[0] = o.v_x_v;
     out[1] = o.v_y_v;
     out[2] = o.v_q_v;
+}
+
+static int32_t PAD_SIM_SUFFIX(pad_core_align)(pad_core_ctrl_t *ctrl, pad_core_align_t *al,
+                                              uint32_t counts, float *out)
+{
+    pad_ctrl_state_t s;
+    pad_align_state_t a;
+    pad_ctrl_output_t o;
+    uint16_t status;
+    PAD_CORE_CTRL_IN(s, ctrl);
+    s.integrator_v = ctrl->integrator_v;
+    PAD_CORE_ALIGN_IN(a, al);
+    status = pad_ctrl_align_step(&s, &a, counts, &o);
+    PAD_CORE_CTRL_OUT(s, ctrl);
+    ctrl->integrator_v = s.integrator_v;
+    PAD_CORE_ALIGN_OUT(a, al);
+    out[0] = o.v_x_v;
+    out[1] = o.v_y_v;
+    return status;
 }
 
 #undef pad_maxf
@@ -56,6 +70,9 @@ static void PAD_SIM_SUFFIX(pad_core_step)(pad_core_ctrl_t *ctrl, uint32_t counts
 #undef pad_ctrl_align_output
 #undef pad_ctrl_align_finish
 #undef pad_ctrl_clear_fault
+#undef pad_signed_mod_cpr
+#undef pad_ctrl_align_step
+#undef pad_ctrl_align_start
 #undef pad_ctrl_step
 #undef PAD_SIM_COUNTER
 #undef PAD_SIM_SCHEDULE

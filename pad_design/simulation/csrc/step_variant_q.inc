@@ -18,6 +18,9 @@
 #define pad_ctrl_q_align_output PAD_SIM_SUFFIX(pad_ctrl_q_align_output)
 #define pad_ctrl_q_align_finish PAD_SIM_SUFFIX(pad_ctrl_q_align_finish)
 #define pad_ctrl_q_clear_fault PAD_SIM_SUFFIX(pad_ctrl_q_clear_fault)
+#define pad_q_signed_mod_cpr PAD_SIM_SUFFIX(pad_q_signed_mod_cpr)
+#define pad_ctrl_q_align_step PAD_SIM_SUFFIX(pad_ctrl_q_align_step)
+#define pad_ctrl_q_align_start PAD_SIM_SUFFIX(pad_ctrl_q_align_start)
 #define pad_ctrl_q_step PAD_SIM_SUFFIX(pad_ctrl_q_step)
 
 #include "pad_controller_q.c"
@@ -28,22 +31,34 @@ static void PAD_SIM_SUFFIX(pad_core_q_step)(pad_core_ctrl_t *ctrl, uint32_t coun
     pad_ctrl_q_state_t s;
     pad_ctrl_q_output_t o;
     double lsb = ldexp(1.0, -pad_rt_q->q_bits);
+    PAD_CORE_CTRL_IN(s, ctrl);
     s.integrator_q = ctrl->integrator_q;
-    s.last_counts = ctrl->last_counts;
-    s.shaft_counts_mod = ctrl->position_counts;
-    s.offset_counts = ctrl->offset_counts;
-    s.hold_counts = ctrl->hold_counts;
-    s.stuck_samples = ctrl->stuck_samples;
-    s.fault = ctrl->fault;
     pad_ctrl_q_step(&s, counts, pad_core_to_q(omega_ref, pad_rt_q->q_bits), &o);
+    PAD_CORE_CTRL_OUT(s, ctrl);
     ctrl->integrator_q = s.integrator_q;
-    ctrl->position_counts = s.shaft_counts_mod;
-    ctrl->hold_counts = s.hold_counts;
-    ctrl->stuck_samples = s.stuck_samples;
-    ctrl->fault = s.fault;
     out[0] = (float)((double)o.v_x_q * lsb); /* (QN to float32: exact for N >= 8) */
     out[1] = (float)((double)o.v_y_q * lsb);
     out[2] = (float)((double)o.v_q_q * lsb);
+}
+
+static int32_t PAD_SIM_SUFFIX(pad_core_q_align)(pad_core_ctrl_t *ctrl, pad_core_align_t *al,
+                                                uint32_t counts, float *out)
+{
+    pad_ctrl_q_state_t s;
+    pad_align_q_state_t a;
+    pad_ctrl_q_output_t o;
+    uint16_t status;
+    double lsb = ldexp(1.0, -pad_rt_q->q_bits);
+    PAD_CORE_CTRL_IN(s, ctrl);
+    s.integrator_q = ctrl->integrator_q;
+    PAD_CORE_ALIGN_IN(a, al);
+    status = pad_ctrl_q_align_step(&s, &a, counts, &o);
+    PAD_CORE_CTRL_OUT(s, ctrl);
+    ctrl->integrator_q = s.integrator_q;
+    PAD_CORE_ALIGN_OUT(a, al);
+    out[0] = (float)((double)o.v_x_q * lsb);
+    out[1] = (float)((double)o.v_y_q * lsb);
+    return status;
 }
 
 #undef pad_q_round_shift
@@ -60,6 +75,9 @@ static void PAD_SIM_SUFFIX(pad_core_q_step)(pad_core_ctrl_t *ctrl, uint32_t coun
 #undef pad_ctrl_q_align_output
 #undef pad_ctrl_q_align_finish
 #undef pad_ctrl_q_clear_fault
+#undef pad_q_signed_mod_cpr
+#undef pad_ctrl_q_align_step
+#undef pad_ctrl_q_align_start
 #undef pad_ctrl_q_step
 #undef PAD_SIM_COUNTER
 #undef PAD_SIM_SCHEDULE
