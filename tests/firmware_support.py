@@ -107,12 +107,19 @@ def sequences(rng: np.random.Generator, n_seq: int, n_steps: int):
     return starts, integ0, counts, omega_ref
 
 
+#: the harness (and the tests that mirror it) clear every fault this often (steps)
+CLEAR_EVERY = 251
+
+
 def python_outputs(controller, state, counts, omega_ref, dtype) -> np.ndarray:
-    """(V_x, V_y, V_q) per sequence and step from ``controller.step`` (float or fixed point)."""
+    """(V_x, V_y, V_q) per sequence and step from ``controller.step`` (float or fixed point),
+    the faults cleared every :data:`CLEAR_EVERY` steps as the harness does."""
     out = np.empty((counts.shape[0], counts.shape[1], 3), dtype)
     for n in range(counts.shape[1]):
         v_x, v_y, v_q = controller.step(state, counts[:, n], omega_ref[:, n])
         out[:, n, 0], out[:, n, 1], out[:, n, 2] = v_x, v_y, v_q
+        if n % CLEAR_EVERY == CLEAR_EVERY - 1:
+            state.clear_fault()
     return out
 
 

@@ -83,7 +83,7 @@ def test_open_loop_compiled_equals_the_per_period_loop_through_pull_out():
 
 
 def test_vector_drives_compiled_equal_the_per_period_loop(tuned):
-    ctl = tuned.controller
+    ctl = tuned.controller.with_speed_range(1200.0)  # the reference clamp past 30 rad/s
     cases = {
         # V_d per member, the first too low to hold the ring in the gear
         "vector, V_d per member": lambda: VectorDrive(
@@ -183,7 +183,7 @@ def test_the_c_comparator_of_the_same_model_agrees(tuned, tmp_path):
     finally:
         sys.path.pop(0)
     exe = c_comparator.build(tuned, tmp_path)
-    refs = np.array([3.0, 11.0, 19.0, 25.0])
+    refs = np.array([3.0, 11.0, 19.0, 21.0])  # within the verified 600 Hz (21.2 rad/s)
     c_out, _ = c_comparator.run_c(exe, refs, 0.4, TS)
     run = simulate(
         PadModel(P, refs.size), VectorDrive(tuned.controller, Ramp(refs, 0.0, 0.1)), 0.4

@@ -20,7 +20,7 @@ from dataclasses import replace
 
 import numpy as np
 import pytest
-from firmware_support import controllers, header_inputs, sequences
+from firmware_support import CLEAR_EVERY, controllers, header_inputs, sequences
 
 from pad_design.controller import SpeedController
 from pad_design.controller.float_step import (
@@ -44,11 +44,9 @@ LEVER = P.replace(
 ).load
 
 #: the state the C and Python steps must agree on, beside the integrator
-STATE_FIELDS = ("position", "fault", "hold", "stuck", "last_counts")
+STATE_FIELDS = ("position", "fault", "hold", "stuck", "last_delta", "last_counts")
 #: the faults the step itself raises (the alignment raises the others)
 ALL_STEP_FAULTS = FAULT_REFERENCE | FAULT_ENCODER_JUMP | FAULT_ENCODER_STUCK
-#: the test's supervisor clears every fault this often (samples)
-CLEAR_EVERY = 251
 
 pytestmark = pytest.mark.skipif(shutil.which("cc") is None and shutil.which("gcc") is None,
                                 reason="needs a C compiler")  # fmt: skip

@@ -288,9 +288,12 @@ def _ensemble_step(f_e, step_rad_s=4.0, n=16, t_on=0.05, duration=0.25, p=None):
     result = tune(p, 13.0, speeds_hz=(f_e,))
     w0 = 2 * math.pi * f_e / K
     op = operating_point(p, 2 * math.pi * f_e, VD)
+    # the step may go past the range tune verified (f_e + 100 Hz), where the step clamps the
+    # reference: widened, the linear claim is the test's
+    ctrl = result.controller.with_speed_range(f_e + 2 * step_rad_s * K / (2 * math.pi))
     res = simulate(
         PadModel(p, n),
-        VectorDrive(result.controller, lambda t: w0 + (step_rad_s if t >= t_on else 0.0)),
+        VectorDrive(ctrl, lambda t: w0 + (step_rad_s if t >= t_on else 0.0)),
         t_on + duration,
         omega0_rad_s=op.omega_sample_rad_s,
         theta0_rad=spread_angles(n, p.drive.counts_per_rev),

@@ -34,7 +34,7 @@ def test_import_pad_design_loads_no_heavy_package():
 def test_the_docstring_example_runs_and_tracks(tmp_path):
     """The module docstring's example, end to end: tuned, simulated, header written."""
     p = pd.preset()
-    result = pd.tune(p, bandwidth_hz=13.0, speeds_hz=(0.0, 100.0))
+    result = pd.tune(p, bandwidth_hz=13.0, speeds_hz=(0.0, 500.0))  # 17 rad/s: 481 Hz
     assert result.passed and "result: PASS" in result.table()
     run = pd.simulate(pd.PadModel(p), pd.VectorDrive(result.controller, 17.0), 0.5)
     speed = np.diff(run["theta"][:, 0]) / np.diff(run.t_s)

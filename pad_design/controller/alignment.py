@@ -97,6 +97,7 @@ def align_logic(controller, state, align: AlignmentState, counts: np.ndarray):
         state.last_counts, counts, c.counter_bits, c.counter_modulus, c.encoder_direction
     )
     state.last_counts = counts.copy()
+    state.last_delta = np.asarray(delta, np.int64).copy()
     state.position = np.mod(state.position + delta, cpr)
     phase, n = align.phase, align.n
     n_dir = c.align_direction_samples

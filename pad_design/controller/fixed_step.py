@@ -14,6 +14,7 @@ from typing import Any
 import numpy as np
 
 from pad_design.controller.float_step import (
+    DELTA_UNKNOWN,
     FAULT_ENCODER_JUMP,
     FAULT_ENCODER_STUCK,
     FAULT_REFERENCE,
@@ -139,6 +140,7 @@ class FixedPointState:
     fault: np.ndarray
     hold: np.ndarray
     stuck: np.ndarray
+    last_delta: np.ndarray
 
     def clear_fault(self) -> None:
         """Clear the faults as ``pad_ctrl_q_clear_fault`` does
@@ -304,6 +306,7 @@ class FixedPointController:
             fault=np.zeros(batch, np.uint8),
             hold=np.zeros(batch, np.int64),
             stuck=np.zeros(batch, np.int64),
+            last_delta=np.full(batch, DELTA_UNKNOWN, np.int64),
         )
 
     def angle_turns_q32(self, counts: np.ndarray, delta: np.ndarray | None) -> np.ndarray:
@@ -379,8 +382,13 @@ class FixedPointController:
         state.stuck = np.where(
             (delta == 0) & push, np.minimum(state.stuck + 1, c.stuck_samples), 0
         )
+        change = np.abs(delta - state.last_delta)
+        jump = (np.abs(delta) > c.max_delta) | (
+            (state.last_delta != DELTA_UNKNOWN) & (change > c.max_delta_change)
+        )
+        state.last_delta = delta.copy()
         bits = (
-            np.where(np.abs(delta) > c.max_delta, FAULT_ENCODER_JUMP, 0)
+            np.where(jump, FAULT_ENCODER_JUMP, 0)
             | np.where((ref_q <= INT32_MIN) | (ref_q >= INT32_MAX), FAULT_REFERENCE, 0)
             | np.where(state.stuck >= c.stuck_samples, FAULT_ENCODER_STUCK, 0)
         )

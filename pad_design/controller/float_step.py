@@ -23,6 +23,7 @@ __all__ = [
     "FAULT_NAMES",
     "FAULT_NEEDS_ALIGNMENT",
     "FAULT_REFERENCE",
+    "DELTA_UNKNOWN",
     "clear_fault",
     "fault_names",
     "hold_output_f32",
@@ -81,6 +82,8 @@ FAULT_NEEDS_ALIGNMENT = 32
 #: the faults after which the electric angle cannot be trusted: clearing them asks for an
 #: alignment (:func:`clear_fault`)
 FAULT_ENCODER = FAULT_ENCODER_JUMP | FAULT_ENCODER_STUCK | FAULT_DIRECTION | FAULT_ALIGNMENT
+#: ``last_delta`` before the first step (after ``pad_ctrl_init``): no change to check
+DELTA_UNKNOWN = -(2**31)
 #: bit -> name, in bit order
 FAULT_NAMES = {
     FAULT_REFERENCE: "reference",
@@ -144,11 +147,13 @@ def measure_f32(delta: np.ndarray, speed_scale: np.float32):
     return F32(np.int32(delta)) * speed_scale
 
 
-def fault_f32(fault, stuck, integ, delta, omega_ref, max_delta, stuck_vq, stuck_ref_min,
-              stuck_samples):
+def fault_f32(fault, stuck, integ, delta, last_delta, omega_ref, max_delta, max_change,
+              stuck_vq, stuck_ref_min, stuck_samples):  # fmt: skip
     """Step 1c: (fault word, stuck-sample count) after this sample's checks.
 
-    A count increment beyond ``max_delta`` (the verified top speed plus a margin) raises
+    A count increment beyond ``max_delta`` (twice the verified top speed plus a margin),
+    or one that differs from the last by more than ``max_change`` (more than the motor's
+    torque can accelerate its inertia in a sample, :data:`DELTA_UNKNOWN` skips it) raises
     :data:`FAULT_ENCODER_JUMP`; a non-finite reference :data:`FAULT_REFERENCE`; and
     ``stuck_samples`` samples in a row with no count while the loop pushes
     (|integrator| > ``stuck_vq``, twice the Coulomb breakaway V_q) and the reference asks
@@ -156,8 +161,10 @@ def fault_f32(fault, stuck, integ, delta, omega_ref, max_delta, stuck_vq, stuck_
     """
     push = (np.abs(integ) > stuck_vq) & (np.abs(omega_ref) >= stuck_ref_min)
     stuck_new = np.where((delta == 0) & push, np.minimum(stuck + 1, stuck_samples), 0)
+    change = np.abs(np.asarray(delta, np.int64) - last_delta)
+    jump = (np.abs(delta) > max_delta) | ((last_delta != DELTA_UNKNOWN) & (change > max_change))
     bits = (
-        np.where(np.abs(delta) > max_delta, FAULT_ENCODER_JUMP, 0)
+        np.where(jump, FAULT_ENCODER_JUMP, 0)
         | np.where(np.isfinite(omega_ref), 0, FAULT_REFERENCE)
         | np.where(stuck_new >= stuck_samples, FAULT_ENCODER_STUCK, 0)
     )
@@ -236,6 +243,7 @@ def step_f32(
     fault,
     hold,
     stuck,
+    last_delta,
     counts,
     omega_ref,
     ki_ts,
@@ -253,6 +261,7 @@ def step_f32(
     counter_modulus,
     direction,
     max_delta,
+    max_change,
     hold_v,
     ref_max,
     stuck_vq,
@@ -263,7 +272,8 @@ def step_f32(
     vd_speed_shift,
     vd_vq_scale,
 ):
-    """One period: returns (V_x, V_y, V_q, integrator, position, fault, hold, stuck).
+    """One period: returns (V_x, V_y, V_q, integrator, position, fault, hold, stuck,
+    last_delta).
 
     ``position`` is the shaft position mod CPR, tracked through every increment, faulted
     or not (so that a fault's clear finds the angle right); ``offset`` the alignment's
@@ -276,8 +286,10 @@ def step_f32(
     """
     delta = count_delta(last_counts, counts, counter_bits, counter_modulus, direction)
     fault_new, stuck_new = fault_f32(
-        fault, stuck, integ, delta, omega_ref, max_delta, stuck_vq, stuck_ref_min, stuck_samples
-    )
+        fault, stuck, integ, delta, last_delta, omega_ref, max_delta, max_change, stuck_vq,
+        stuck_ref_min, stuck_samples,
+    )  # fmt: skip
+    last_delta_new = np.asarray(delta, np.int64)
     faulted = fault_new != 0
     # the angle of the last trusted sample: the position before this increment
     hold_new = np.where((fault == 0) & faulted, (position + offset) % cpr, hold)
@@ -308,6 +320,7 @@ def step_f32(
         fault_new,
         hold_new,
         stuck_new,
+        last_delta_new,
     )
 
 

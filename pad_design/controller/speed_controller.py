@@ -21,6 +21,7 @@ from pad_design.controller.alignment import (
     direction_counts,
 )
 from pad_design.controller.float_step import (
+    DELTA_UNKNOWN,
     F32,
     clear_fault,
     electric_angle_f32,
@@ -34,15 +35,33 @@ from pad_design.params import PadParams, max_counts_per_sample
 if TYPE_CHECKING:  # fixed_step refers back to SpeedController (annotation only)
     from pad_design.controller.fixed_step import FixedPointController
 
-__all__ = ["ControllerState", "SpeedController"]
+__all__ = ["ControllerState", "SpeedController", "max_delta_change_counts"]
 
 #: the stuck-encoder check runs only while the reference asks for this many counts per
 #: stuck window (so that a held load at rest never trips it)
 STUCK_WINDOW_COUNTS = 4
-#: the encoder-jump threshold: this factor on the verified top count rate, plus
-#: GLITCH_MARGIN_COUNTS (the count quantisation and the speed ripple)
-GLITCH_RATE_FACTOR = 1.25
+#: the encoder-jump threshold on the count rate: this factor on the verified top rate (a
+#: transient overshoots the range: a full load let go), plus GLITCH_MARGIN_COUNTS (the
+#: count quantisation and the speed ripple)
+OVERSPEED_FACTOR = 2.0
 GLITCH_MARGIN_COUNTS = 2
+#: and on its change in a sample: this factor on what the torque can do, plus the margin
+ACCELERATION_FACTOR = 1.5
+
+
+def max_delta_change_counts(params: PadParams) -> int:
+    """The largest change of the count increment in one sample the motor can make: the
+    amplifier limit's torque k N ρ V_limit plus the rated load over the inertia (shaft,
+    ring reflected, load), times T_s² CPR / 2π, times :data:`ACCELERATION_FACTOR`, plus
+    :data:`GLITCH_MARGIN_COUNTS` (a count's quantisation moves Δcounts by ±1 each side)."""
+    m, d, load = params.motor, params.drive, params.load
+    torque = m.gear_ratio * m.force_factor_n_per_v * m.orbit_radius_m * (
+        d.voltage_limit_v
+    ) + abs(m.rated_torque_nm)
+    ring = (m.actuator_mass_kg + m.ring_mass_kg) * (m.gear_ratio * m.orbit_radius_m) ** 2
+    inertia = m.shaft_inertia_kgm2 + ring + load.total_inertia_kgm2
+    per_sample = torque / inertia * d.sample_time_s**2 * d.counts_per_rev / (2 * math.pi)
+    return math.ceil(ACCELERATION_FACTOR * per_sample) + GLITCH_MARGIN_COUNTS
 
 #: step_f32's schedule arguments when V_d is the set-point (the speed shift −1: no table)
 _NO_SCHEDULE = (np.zeros(4, F32), 2, -1, F32(0.0))
@@ -68,6 +87,7 @@ class ControllerState:
     fault: np.ndarray
     hold: np.ndarray
     stuck: np.ndarray
+    last_delta: np.ndarray
 
     def clear_fault(self) -> None:
         """Clear the faults as ``pad_ctrl_clear_fault`` does (:func:`~.float_step.clear_fault`):
@@ -114,6 +134,11 @@ class SpeedController:
         The largest plausible count increment per sample; a larger one latches the
         encoder-jump fault (0: one electric turn, CPR/k; :func:`pad_design.tune` sets
         it from the verified top speed, :func:`glitch_threshold_counts`).
+    max_delta_change_counts
+        The largest plausible change of the count increment from one sample to the next;
+        a larger one latches the encoder-jump fault (0: no such check; ``from_params``:
+        :func:`max_delta_change_counts`, what the amplifier limit's torque plus the rated
+        load can do to the inertia in a sample).
     omega_ref_max_rad_s
         The step clamps the speed reference to ±this (the verified range; ``inf``:
         no clamp).
@@ -160,6 +185,7 @@ class SpeedController:
     counter_bits: int = 32
     counter_modulus: int = 0
     max_delta_counts: int = 0
+    max_delta_change_counts: int = 0
     omega_ref_max_rad_s: float = math.inf
     fault_hold_v: float | None = None
     stuck_vq_v: float = 0.0
@@ -199,6 +225,7 @@ class SpeedController:
             counter_bits=d.counter_bits,
             counter_modulus=d.counter_modulus,
             stuck_vq_v=2.0 * m.coulomb_nm / torque_per_v,
+            max_delta_change_counts=max_delta_change_counts(params),
         )
 
     # ---- the float32 constants the step uses (also printed into the C header) ----
@@ -285,6 +312,7 @@ class SpeedController:
             fault=np.zeros(batch, np.uint8),
             hold=np.zeros(batch, np.int64),
             stuck=np.zeros(batch, np.int64),
+            last_delta=np.full(batch, DELTA_UNKNOWN, np.int64),
         )
 
     def speed_law(
@@ -341,6 +369,7 @@ class SpeedController:
             self.counter_modulus,
             self.encoder_direction,
             self.max_delta,
+            self.max_delta_change,
             c["hold_v"],
             c["ref_max"],
             c["stuck_vq"],
@@ -374,11 +403,16 @@ class SpeedController:
         top = abs(float(top_electric_hz))
         omega = 2.0 * math.pi * top / self.gear_ratio
         rate = omega * self.counts_per_rev * self.ts_s / (2.0 * math.pi)  # counts/sample
-        threshold = math.ceil(GLITCH_RATE_FACTOR * rate) + GLITCH_MARGIN_COUNTS
+        threshold = math.ceil(OVERSPEED_FACTOR * rate) + GLITCH_MARGIN_COUNTS
         turn = max_counts_per_sample(self.counts_per_rev, self.gear_ratio)
         return replace(
             self, max_delta_counts=min(threshold, turn), omega_ref_max_rad_s=omega
         )
+
+    @property
+    def max_delta_change(self) -> int:
+        """The fault threshold on the change of Δcounts per sample (int32 max: none)."""
+        return self.max_delta_change_counts or 2**31 - 1
 
     @property
     def max_delta(self) -> int:
@@ -507,7 +541,7 @@ class SpeedController:
             vd = np.ascontiguousarray(np.broadcast_to(np.asarray(vd_v, F32), counts.shape))
             constants = (*constants[:4], vd, *self.vd_override_constants[5:])
         (v_x, v_y, v_q, state.integrator_v, state.position, state.fault, state.hold,
-         state.stuck) = impl(
+         state.stuck, state.last_delta) = impl(
             state.integrator_v,
             state.last_counts,
             state.position,
@@ -515,6 +549,7 @@ class SpeedController:
             state.fault,
             state.hold,
             state.stuck,
+            state.last_delta,
             counts,
             omega_ref,
             *constants,

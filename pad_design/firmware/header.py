@@ -575,7 +575,13 @@ def render_header(
         "PAD_MAX_DELTA_COUNTS",
         f"{c.max_delta}L",
         "a count increment larger than this in one sample latches PAD_FAULT_ENCODER_JUMP "
-        "(1.25 x the verified top count rate + 2, at most one electric turn)",
+        "(2 x the verified top count rate + 2, at most one electric turn)",
+    )
+    w.define(
+        "PAD_MAX_DELTA_CHANGE_COUNTS",
+        f"{c.max_delta_change}L",
+        "so does a count increment that differs from the last by more than this: 1.5 x what "
+        "the limit's torque plus the rated load can do to the inertia in a sample, + 2",
     )
     w.section("faults and the verified range")
     w.loop_constant(c, "hold_v")

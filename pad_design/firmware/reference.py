@@ -22,7 +22,12 @@ import numpy as np
 from pad_design import __version__
 from pad_design.controller import sincos_q30_constants
 from pad_design.controller.alignment import alignment_defines
-from pad_design.controller.float_step import FAULT_ENCODER, FAULT_NAMES, SINCOS_F32_CONSTANTS
+from pad_design.controller.float_step import (
+    DELTA_UNKNOWN,
+    FAULT_ENCODER,
+    FAULT_NAMES,
+    SINCOS_F32_CONSTANTS,
+)
 from pad_design.firmware.header import format_f32
 from pad_design.io import atomic_write_text
 from pad_design.qformat import c_integer
@@ -64,6 +69,7 @@ def reference_sources(q_bits: int | None = None) -> dict[str, str]:
         [f"#define PAD_FAULT_{n.upper()} {bit}U" for bit, n in FAULT_NAMES.items()]
         + [f"#define PAD_FAULT_ENCODER {FAULT_ENCODER}U /* clearing these asks for an alignment */"]
         + [f"#define PAD_{name} {value}U" for name, value in alignment_defines().items()]
+        + [f"#define PAD_DELTA_UNKNOWN (-{-DELTA_UNKNOWN - 1}L - 1L) /* no last increment */"]
     )
     out = {}
     for name in names:

@@ -191,12 +191,13 @@ class KernelPlan:
             state.position = self.cstate[lay.CS_POSITION].copy()
             state.hold = self.cstate[lay.CS_HOLD].copy()
             state.stuck = self.cstate[lay.CS_STUCK].copy()
+            state.last_delta = self.cstate[lay.CS_LAST_DELTA].copy()
             if self.fixed is not None:
                 q = drive.q_state
                 q.integrator_q = self.q_integrator.astype(np.int64)
                 q.fault, q.last_counts = self.fault.copy(), state.last_counts.copy()
                 q.position, q.hold = state.position.copy(), state.hold.copy()
-                q.stuck = state.stuck.copy()
+                q.stuck, q.last_delta = state.stuck.copy(), state.last_delta.copy()
         elif self.kind == lay.DRIVE_OPEN:
             drive.psi = psi.copy()
 
@@ -228,6 +229,7 @@ def _plan(kind, batch, schedules, queue=(), *, v_limit=math.inf, vq_limit=math.i
         cstate[lay.CS_LAST], cstate[lay.CS_POSITION] = state.last_counts, state.position
         cstate[lay.CS_OFFSET] = state.offset
         cstate[lay.CS_HOLD], cstate[lay.CS_STUCK] = state.hold, state.stuck
+        cstate[lay.CS_LAST_DELTA] = state.last_delta
         cstate[lay.CS_ZERO] = zero
         cstate[lay.CS_DIRECTION] = controller.encoder_direction
         sc, sc_vd = controller.step_constants, controller.vd_override_constants

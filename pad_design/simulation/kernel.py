@@ -72,7 +72,7 @@ class _Gains(ctypes.Structure):
         )),
         *((name, ctypes.c_int32) for name in (
             "cpr", "gear_ratio", "counter_bits", "counter_modulus", "direction", "max_delta",
-            "stuck_samples",
+            "stuck_samples", "max_delta_change",
         )),
         ("align_step", ctypes.c_float),
         ("align_direction_step", ctypes.c_float),
@@ -92,6 +92,7 @@ class _QGains(ctypes.Structure):
             "q_bits", "ki_ts", "kp", "vd", "vq_limit", "v_limit", "speed_scale", "hold_v",
             "ref_max", "stuck_vq", "stuck_ref_min", "stuck_samples", "cpr",
             "gear_ratio", "counter_bits", "counter_modulus", "direction", "max_delta",
+            "max_delta_change",
         )),
         ("align_step_turns", ctypes.c_uint32),
         ("align_direction_step_turns", ctypes.c_uint32),
@@ -232,8 +233,8 @@ def gains_struct(constants: tuple) -> tuple[ctypes.Structure, tuple]:
     <pad_design.controller.SpeedController.step_constants>`; returns the structure and
     the arrays it points into (keep them alive while it is used)."""
     (ki_ts, kp, vq_lim, v_lim, vd, speed_scale, angle_scale, advance_s, angle_offset,
-     cpr, k, counter_bits, counter_modulus, direction, max_delta, hold_v, ref_max, stuck_vq,
-     stuck_ref_min, stuck_samples, table, n_vq, speed_shift, vq_scale) = constants  # fmt: skip
+     cpr, k, counter_bits, counter_modulus, direction, max_delta, max_change, hold_v, ref_max,
+     stuck_vq, stuck_ref_min, stuck_samples, table, n_vq, speed_shift, vq_scale) = constants  # fmt: skip
     table = np.ascontiguousarray(table, np.float32)
     g = _Gains()
     g.ki_ts, g.kp, g.vq_limit, g.v_limit = ki_ts, kp, vq_lim, v_lim
@@ -241,7 +242,7 @@ def gains_struct(constants: tuple) -> tuple[ctypes.Structure, tuple]:
     g.speed_scale, g.angle_scale, g.advance_s = speed_scale, angle_scale, advance_s
     g.angle_offset, g.vd_vq_scale = angle_offset, vq_scale
     g.hold_v, g.ref_max, g.stuck_vq, g.stuck_ref_min = hold_v, ref_max, stuck_vq, stuck_ref_min
-    g.stuck_samples = int(stuck_samples)
+    g.stuck_samples, g.max_delta_change = int(stuck_samples), int(max_change)
     g.cpr, g.gear_ratio, g.counter_bits = int(cpr), int(k), int(counter_bits)
     g.counter_modulus, g.direction, g.max_delta = (
         int(counter_modulus),
@@ -265,6 +266,7 @@ def q_gains_struct(fixed) -> tuple[ctypes.Structure, tuple]:
     g.v_limit, g.speed_scale = i["v_limit"], i["speed_scale"]
     g.hold_v, g.ref_max, g.stuck_vq = i["hold_v"], i["ref_max"], i["stuck_vq"]
     g.stuck_ref_min, g.stuck_samples = i["stuck_ref_min"], c.stuck_samples
+    g.max_delta_change = c.max_delta_change
     g.cpr, g.gear_ratio, g.counter_bits = c.counts_per_rev, c.gear_ratio, c.counter_bits
     g.counter_modulus, g.direction, g.max_delta = (
         c.counter_modulus, c.encoder_direction, c.max_delta,
@@ -305,6 +307,7 @@ def q_controller_step(fixed, state, counts, omega_ref, firmware=None):
     state.integrator_q = integ.astype(np.int64)
     state.position, state.fault = ints[layout.CS_POSITION].copy(), fault
     state.hold, state.stuck = ints[layout.CS_HOLD].copy(), ints[layout.CS_STUCK].copy()
+    state.last_delta = ints[layout.CS_LAST_DELTA].copy()
     state.last_counts = cnt.copy()
     return v_x, v_y, v_q
 
@@ -362,6 +365,7 @@ def align_step(controller, state, align, counts, *, fixed=None, firmware=None):
         state.integrator_q = q_integ.astype(np.int64)
     state.position, state.offset = ints[layout.CS_POSITION].copy(), ints[layout.CS_OFFSET].copy()
     state.hold, state.stuck = ints[layout.CS_HOLD].copy(), ints[layout.CS_STUCK].copy()
+    state.last_delta = ints[layout.CS_LAST_DELTA].copy()
     state.fault, state.last_counts = fault, cnt.copy()
     align.phase, align.n, align.rest, align.mark = (al[i].copy() for i in range(4))
     return v_x, v_y, status.astype(np.int64)
@@ -372,7 +376,8 @@ def _ctrl_ints(state, batch: int) -> np.ndarray:
     ints = np.zeros((layout.CS_COUNT, batch), np.int64)
     for row, name in ((layout.CS_LAST, "last_counts"), (layout.CS_POSITION, "position"),
                       (layout.CS_OFFSET, "offset"), (layout.CS_HOLD, "hold"),
-                      (layout.CS_STUCK, "stuck")):  # fmt: skip
+                      (layout.CS_STUCK, "stuck"),
+                      (layout.CS_LAST_DELTA, "last_delta")):  # fmt: skip
         ints[row] = np.broadcast_to(np.asarray(getattr(state, name), np.int64), (batch,))
     return ints
 
@@ -496,8 +501,8 @@ def _voltages(v_x, v_y, batch):
 
 
 def controller_step(
-    integ, last, position, offset, fault, hold, stuck, counts, omega_ref, *constants,
-    firmware=None,
+    integ, last, position, offset, fault, hold, stuck, last_delta, counts, omega_ref,
+    *constants, firmware=None,
 ):  # fmt: skip
     """The firmware's step (the core's built-in ``pad_controller.c``, or ``firmware``'s:
     a library from :func:`~pad_design.simulation.build.firmware_library`) over a batch,
@@ -512,7 +517,8 @@ def controller_step(
     integ_new = np.array(integ, np.float32, copy=True).reshape(batch)
     fault_new = np.array(fault, np.uint8, copy=True).reshape(batch)
     ints = _ctrl_ints(SimpleNamespace(last_counts=last, position=position, offset=offset,
-                                      hold=hold, stuck=stuck), batch)  # fmt: skip
+                                      hold=hold, stuck=stuck, last_delta=last_delta),
+                      batch)  # fmt: skip
     cnt = np.ascontiguousarray(np.broadcast_to(np.asarray(counts, np.int64), (batch,)))
     ref = np.ascontiguousarray(np.broadcast_to(np.asarray(omega_ref, np.float32), (batch,)))
     v_x, v_y, v_q = (np.empty(batch, np.float32) for _ in range(3))
@@ -523,7 +529,8 @@ def controller_step(
     )  # fmt: skip
     del keep
     return (v_x, v_y, v_q, integ_new, ints[layout.CS_POSITION].copy(), fault_new,
-            ints[layout.CS_HOLD].copy(), ints[layout.CS_STUCK].copy())  # fmt: skip
+            ints[layout.CS_HOLD].copy(), ints[layout.CS_STUCK].copy(),
+            ints[layout.CS_LAST_DELTA].copy())  # fmt: skip
 
 
 def is_compiled() -> bool:

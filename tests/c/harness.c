@@ -8,7 +8,11 @@
  *        per sequence: uint32 counts0, value integrator0,
  *                      n_steps x uint32 counts, n_steps x value omega_ref
  * output: per sequence, n_steps x (value v_x, value v_y, value v_q)
+ *
+ * Every CLEAR_EVERY steps the faults are cleared (firmware_support.CLEAR_EVERY), so that
+ * the fault paths and the recovery from them alternate.
  */
+#define CLEAR_EVERY 251u
 #include <stdio.h>
 #include <stdlib.h>
 
@@ -19,6 +23,7 @@ typedef pad_ctrl_q_state_t state_t;
 typedef pad_ctrl_q_output_t output_t;
 #define CTRL_INIT pad_ctrl_q_init
 #define CTRL_STEP pad_ctrl_q_step
+#define CTRL_CLEAR pad_ctrl_q_clear_fault
 #define OUT_X(o) ((o).v_x_q)
 #define OUT_Y(o) ((o).v_y_q)
 #define OUT_Q(o) ((o).v_q_q)
@@ -29,6 +34,7 @@ typedef pad_ctrl_state_t state_t;
 typedef pad_ctrl_output_t output_t;
 #define CTRL_INIT pad_ctrl_init
 #define CTRL_STEP pad_ctrl_step
+#define CTRL_CLEAR pad_ctrl_clear_fault
 #define OUT_X(o) ((o).v_x_v)
 #define OUT_Y(o) ((o).v_y_v)
 #define OUT_Q(o) ((o).v_q_v)
@@ -83,6 +89,9 @@ int main(int argc, char **argv)
             out[3u * i] = OUT_X(o);
             out[3u * i + 1u] = OUT_Y(o);
             out[3u * i + 2u] = OUT_Q(o);
+            if ((i + 1u) % CLEAR_EVERY == 0u) {
+                (void)CTRL_CLEAR(&st);
+            }
         }
         if (fwrite(out, sizeof *out, 3u * head[1], fout) != 3u * head[1]) {
             fprintf(stderr, "harness: cannot write output\n");

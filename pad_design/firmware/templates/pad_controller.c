@@ -115,6 +115,7 @@ void pad_ctrl_init(pad_ctrl_state_t *state, uint32_t counts, int32_t position_co
     state->offset_counts = 0;
     state->hold_counts = 0;
     state->stuck_samples = 0;
+    state->last_delta = PAD_DELTA_UNKNOWN;
     state->fault = 0U;
 }
 
@@ -161,6 +162,7 @@ uint16_t pad_ctrl_align_step(pad_ctrl_state_t *state, pad_align_state_t *align, 
     /* the tracked position, as in pad_ctrl_step */
     delta = pad_count_delta(counts, state->last_counts);
     state->last_counts = counts;
+    state->last_delta = delta;
     m = state->shaft_counts_mod + pad_mod_cpr(delta);
     if (m >= PAD_ENCODER_COUNTS_PER_REV) {
         m -= PAD_ENCODER_COUNTS_PER_REV;
@@ -268,6 +270,7 @@ void pad_ctrl_step(pad_ctrl_state_t *state, uint32_t counts, float omega_ref_rad
     int32_t delta;
     int32_t m;
     uint16_t bits;
+    int64_t change;
     uint32_t e_counts;
     float omega_meas, err, p, integ, v_q, angle, adv, s, co, v_x, v_y;
 
@@ -277,9 +280,13 @@ void pad_ctrl_step(pad_ctrl_state_t *state, uint32_t counts, float omega_ref_rad
     delta = pad_count_delta(counts, state->last_counts);
     state->last_counts = counts;
     bits = 0U;
-    if (delta > PAD_MAX_DELTA_COUNTS || delta < -PAD_MAX_DELTA_COUNTS) {
+    change = (int64_t)delta - (int64_t)state->last_delta;
+    change = (change < 0) ? -change : change;
+    if (delta > PAD_MAX_DELTA_COUNTS || delta < -PAD_MAX_DELTA_COUNTS ||
+        (state->last_delta != PAD_DELTA_UNKNOWN && change > PAD_MAX_DELTA_CHANGE_COUNTS)) {
         bits |= (uint16_t)PAD_FAULT_ENCODER_JUMP;
     }
+    state->last_delta = delta;
     if (!pad_is_finite(omega_ref_rad_s)) {
         bits |= (uint16_t)PAD_FAULT_REFERENCE;
     }

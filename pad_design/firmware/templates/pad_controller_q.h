@@ -34,6 +34,7 @@ typedef struct {
     int32_t offset_counts;     /**< electric offset [counts] set by the alignment */
     int32_t hold_counts;       /**< position from the electric zero latched with a fault */
     int32_t stuck_samples;     /**< samples without a count while the loop pushes */
+    int32_t last_delta;        /**< the last count increment (PAD_DELTA_UNKNOWN after init) */
     uint16_t fault;            /**< PAD_FAULT_* bits; 0: closed loop */
 } pad_ctrl_q_state_t;
 

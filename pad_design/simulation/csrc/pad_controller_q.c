@@ -160,6 +160,7 @@ void pad_ctrl_q_init(pad_ctrl_q_state_t *state, uint32_t counts, int32_t positio
     state->offset_counts = 0;
     state->hold_counts = 0;
     state->stuck_samples = 0;
+    state->last_delta = PAD_DELTA_UNKNOWN;
     state->fault = 0U;
 }
 
@@ -207,6 +208,7 @@ uint16_t pad_ctrl_q_align_step(pad_ctrl_q_state_t *state, pad_align_q_state_t *a
     /* the tracked position, as in pad_ctrl_step */
     delta = pad_q_count_delta(counts, state->last_counts);
     state->last_counts = counts;
+    state->last_delta = delta;
     m = state->shaft_counts_mod + pad_q_mod_cpr(delta);
     if (m >= PAD_ENCODER_COUNTS_PER_REV) {
         m -= PAD_ENCODER_COUNTS_PER_REV;
@@ -324,13 +326,12 @@ void pad_ctrl_q_step(pad_ctrl_q_state_t *state, uint32_t counts, int32_t omega_r
     const int64_t lim = PAD_VQ_LIMIT_V_Q;
     const int64_t vlim = PAD_V_LIMIT_V_Q;
     int64_t v_d = PAD_VD_V_Q;
-    const int64_t cpr = PAD_ENCODER_COUNTS_PER_REV;
     const int64_t i32_min = -(int64_t)0x7FFFFFFF - 1;
     const int64_t i32_max = (int64_t)0x7FFFFFFF;
     int32_t delta, m, err, p, s, co;
     uint16_t bits;
     uint32_t e_counts, turns;
-    int64_t integ, v_q, a, v_x, v_y, ref;
+    int64_t integ, v_q, a, v_x, v_y, ref, change;
 
     /* 1. speed error from counts: backward difference, wrap-safe; QN rad/s. The position
        is tracked through every increment, faulted or not. A jump beyond the verified top
@@ -339,9 +340,13 @@ void pad_ctrl_q_step(pad_ctrl_q_state_t *state, uint32_t counts, int32_t omega_r
     delta = pad_q_count_delta(counts, state->last_counts);
     state->last_counts = counts;
     bits = 0U;
-    if (delta > PAD_MAX_DELTA_COUNTS || delta < -PAD_MAX_DELTA_COUNTS) {
+    change = (int64_t)delta - (int64_t)state->last_delta;
+    change = (change < 0) ? -change : change;
+    if (delta > PAD_MAX_DELTA_COUNTS || delta < -PAD_MAX_DELTA_COUNTS ||
+        (state->last_delta != PAD_DELTA_UNKNOWN && change > PAD_MAX_DELTA_CHANGE_COUNTS)) {
         bits |= (uint16_t)PAD_FAULT_ENCODER_JUMP;
     }
+    state->last_delta = delta;
     if ((int64_t)omega_ref_q <= i32_min || (int64_t)omega_ref_q >= i32_max) {
         bits |= (uint16_t)PAD_FAULT_REFERENCE;
     }
@@ -406,7 +411,8 @@ void pad_ctrl_q_step(pad_ctrl_q_state_t *state, uint32_t counts, int32_t omega_r
     e_counts = ((uint32_t)m * (uint32_t)PAD_GEAR_RATIO) % (uint32_t)PAD_ENCODER_COUNTS_PER_REV;
     a = 2 * (int64_t)e_counts + PAD_GEAR_RATIO;
 #if PAD_ANGLE_COMPENSATION
-    a += pad_q_clamp((int64_t)delta * ((int64_t)PAD_GEAR_RATIO * (2 * PAD_DELAY_SAMPLES + 1)), -cpr, cpr);
+    a += pad_q_clamp((int64_t)delta * ((int64_t)PAD_GEAR_RATIO * (2 * PAD_DELAY_SAMPLES + 1)),
+                     -(int64_t)PAD_ENCODER_COUNTS_PER_REV, (int64_t)PAD_ENCODER_COUNTS_PER_REV);
 #endif
     turns = pad_q_turns(a);
 

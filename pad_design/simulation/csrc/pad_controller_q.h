@@ -40,6 +40,7 @@ extern "C" {
 #define PAD_ALIGN_PHASE_MOVE 3U
 #define PAD_ALIGN_PHASE_FAILED_AT_ZERO 4U
 #define PAD_ALIGN_PHASE_FAILED_AT_TEST 5U
+#define PAD_DELTA_UNKNOWN (-2147483647L - 1L) /* no last increment */
 
 /** Controller state; initialise with pad_ctrl_q_init. */
 typedef struct {
@@ -49,6 +50,7 @@ typedef struct {
     int32_t offset_counts;     /**< electric offset [counts] set by the alignment */
     int32_t hold_counts;       /**< position from the electric zero latched with a fault */
     int32_t stuck_samples;     /**< samples without a count while the loop pushes */
+    int32_t last_delta;        /**< the last count increment (PAD_DELTA_UNKNOWN after init) */
     uint16_t fault;            /**< PAD_FAULT_* bits; 0: closed loop */
 } pad_ctrl_q_state_t;
 

@@ -66,7 +66,8 @@
 #define PAD_CS_DIRECTION 4
 #define PAD_CS_HOLD 5
 #define PAD_CS_STUCK 6
-#define PAD_CS_COUNT 7
+#define PAD_CS_LAST_DELTA 7
+#define PAD_CS_COUNT 8
 #define PAD_Q_V_X 0
 #define PAD_Q_V_Y 1
 #define PAD_Q_ANGLE 2
