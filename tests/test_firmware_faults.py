@@ -15,6 +15,7 @@ import numpy as np
 import pytest
 from firmware_support import (
     C_FLAGS,
+    CLEAR_EVERY,
     FIRMWARE,
     GCC,
     HARNESS_C,
@@ -80,34 +81,67 @@ def _bitwise_equal(a, b):
 
 
 # ------------------------------------------------------------------------- faults
+def _assert_holds(out, ctl, hold_counts, lsb=1.0):
+    """From the fault on: V_q = 0 and (V_x, V_y) = V_hold along the electric angle of
+    ``hold_counts`` (the last trusted position, from the electric zero), every sample."""
+    v_x, v_y = out[..., 0] * lsb, out[..., 1] * lsb
+    assert np.all(out[..., 2] == 0)
+    assert np.allclose(np.hypot(v_x, v_y), ctl.constants["hold_v"], rtol=1e-6, atol=1e-4)
+    want = (np.mod(np.mod(hold_counts, CPR) * K, CPR) + 0.5 * K) * 2 * math.pi / CPR
+    err = np.angle(np.exp(1j * (np.arctan2(v_y, v_x) - want[:, None])))
+    assert np.all(np.abs(err) < 1e-5)
+
+
 @pytest.mark.parametrize("ctl", [BASE, PI], ids=["I", "PI"])
-def test_a_glitch_latches_the_fault_and_the_outputs_go_to_zero(tmp_path, ctl):
+def test_a_glitch_latches_the_fault_and_the_output_holds_the_last_trusted_angle(tmp_path, ctl):
+    """One corrupted reading: the fault latches, and the output is the detent (V_d held at
+    the amplifier limit along the angle of the sample before, V_q = 0), not zero: zero
+    lets a hanging load fall (tests/test_fault_campaign.py shows it)."""
     starts, counts, ref = _ramp()
     counts[:, 300] += 10_000  # one corrupted reading, gone at the next sample
     py, c = _both(tmp_path, ctl, starts, counts, ref)
     assert _bitwise_equal(py, c)
-    assert np.all(py[:, 300:] == 0)  # latched: zero even after the glitch has gone
-    assert np.all(np.abs(py[:, 100:300, 0]) > 0)  # and it was running before
+    _assert_holds(py[:, 300:], ctl, counts[:, 299])  # latched: after the glitch too
+    assert np.all(np.abs(py[:, 100:300, 2]) > 0)  # and it was running before
+    zero = replace(ctl, fault_hold_v=0.0)  # the explicit all-zero reaction
+    py0, c0 = _both(tmp_path, zero, starts, counts, ref)
+    assert _bitwise_equal(py0, c0) and np.all(py0[:, 300:] == 0)
 
 
-def test_a_jump_within_one_electric_turn_is_not_a_fault():
-    starts, counts, ref = _ramp(n_seq=2)
-    jump = BASE.max_delta - (counts[:, 300] - counts[:, 299])
-    counts[:, 300:] += jump[:, None]  # the largest plausible increment, exactly
-    py = python_outputs(BASE, BASE.init_state(2, starts), counts, ref, np.float32)
-    assert BASE.max_delta == math.ceil(CPR / K) == 225
-    assert np.all(np.abs(py[:, 310:, 0]) > 0)
+def test_a_jump_or_a_rate_change_within_the_bounds_is_not_a_fault():
+    """The two thresholds, at the edge: an increment of exactly ``max_delta`` reached by
+    changes of exactly ``max_delta_change`` passes; one count more on either latches."""
+    ctl = BASE
+    lim, change = ctl.max_delta, ctl.max_delta_change
+    assert lim == math.ceil(CPR / K) == 225  # untuned: one electric turn
+    rate = np.minimum(np.arange(1, 400) * change, lim)  # up at the largest change, then top
+    for extra_rate, extra_change, faulted in ((0, 0, False), (1, 0, True), (0, 1, True)):
+        steps = rate.copy()
+        steps[-50:] += extra_rate  # one count above the top rate
+        steps[1] += extra_change  # one count above the largest change (and back)
+        counts = np.cumsum(steps)[None, :]
+        state = ctl.init_state(1, 0)
+        ref = np.full((1, counts.shape[1]), 1.0, np.float32)
+        python_outputs(ctl, state, counts, ref, np.float32)
+        assert bool(state.fault[0]) == faulted, (extra_rate, extra_change)
 
 
 def test_a_non_finite_reference_is_a_fault_in_python_and_in_c(tmp_path):
+    """One bad sample latches the fault; the harness's clear (after step CLEAR_EVERY - 1)
+    closes the loop again at once, where the position was tracked throughout."""
     starts, counts, ref = _ramp(n_seq=3)
-    ref[0, 200] = np.nan
-    ref[1, 250] = np.inf
-    ref[2, 260] = -np.inf
+    ref[0, 100] = np.nan
+    ref[1, 150] = np.inf
+    ref[2, 200] = -np.inf
     py, c = _both(tmp_path, BASE, starts, counts, ref)
     assert _bitwise_equal(py, c)
-    for i, n in enumerate((200, 250, 260)):
-        assert np.all(py[i, n:] == 0) and np.all(np.isfinite(py[i]))
+    cleared = CLEAR_EVERY  # the first step after the clear
+    for i, n in enumerate((100, 150, 200)):
+        assert np.all(np.isfinite(py[i]))
+        # the hold is at the angle of the sample before, until the clear
+        _assert_holds(py[i : i + 1, n:cleared], BASE, counts[i : i + 1, n - 1])
+        # then closed loop, from the integrator it held: V_q as before the fault
+        assert abs(py[i, cleared, 2] - py[i, n - 1, 2]) < 0.2 * abs(py[i, n - 1, 2])
 
 
 def test_the_pi_integrator_is_bounded_by_its_limit(tmp_path):
@@ -134,7 +168,8 @@ def test_the_fixed_point_step_faults_on_the_same_glitch(tmp_path):
     exe = _harness(tmp_path, BASE, 24)
     c = c_outputs(exe, tmp_path, starts, integ0, counts, ref_q, "<i4")
     assert np.array_equal(py.astype(np.int32), c)
-    assert np.all(py[:, 300:] == 0) and np.all(np.abs(py[:, 100:300, 0]) > 0)
+    assert np.all(np.abs(py[:, 100:300, 2]) > 0)
+    _assert_holds(py[:, 300:].astype(float), BASE, counts[:, 299], fpc.lsb)
 
 
 # -------------------------------------------------------------- counters and re-init
@@ -170,8 +205,10 @@ def test_a_16_bit_counter_read_as_32_bit_drives_v_q_into_its_limit():
     """Why the width matters (the failure the option prevents)."""
     starts, counts, ref = _ramp(n_seq=2, n_steps=3000, speed=60)
     wrong = BASE  # 32-bit arithmetic on a 16-bit register
-    py = python_outputs(wrong, wrong.init_state(2, starts), np.mod(counts, 2**16), ref, np.float32)
-    assert np.all(py[:, -1] == 0)  # the first 16-bit wrap looks like a 65 536-count jump
+    state = wrong.init_state(2, starts)
+    py = python_outputs(wrong, state, np.mod(counts, 2**16), ref, np.float32)
+    assert np.all(state.fault != 0)  # the first 16-bit wrap looks like a 65 536-count jump
+    assert np.all(py[:, -1, 2] == 0)
 
 
 def test_re_initialising_after_the_counter_passed_2_31_keeps_the_angle(tmp_path):

@@ -141,6 +141,10 @@ def test_header_carries_the_loop_constants_of_the_step():
         "angle_scale": "PAD_ANGLE_SCALE_RAD_PER_COUNT",
         "advance_s": "PAD_ANGLE_ADVANCE_S",
         "angle_offset": "PAD_ANGLE_OFFSET_RAD",
+        "hold_v": "PAD_FAULT_HOLD_V",
+        "ref_max": "PAD_OMEGA_REF_MAX_RAD_S",
+        "stuck_vq": "PAD_STUCK_VQ_V",
+        "stuck_ref_min": "PAD_STUCK_REF_MIN_RAD_S",
     }
     assert set(names) == set(consts)  # every constant of the step is in the header
     for key, name in names.items():

@@ -100,7 +100,10 @@ def test_q_constants_are_rounded_from_the_design_values_not_their_float32_images
     q = quantised_constants(CTL, 24)
     design = CTL.design_constants
     for key in LOOP_CONSTANTS:
-        assert q[key].integer == round(design[key] * 2**24), key
+        want = design[key]
+        if key == "ref_max":  # "no clamp" (float32's largest) is the largest Q value
+            want = min(want, (2**31 - 1) * 2.0**-24)
+        assert q[key].integer == round(want * 2**24), key
     assert q["pi"].integer == round(math.pi * 2**24)  # not float32(π)·2^24, one LSB more
 
 

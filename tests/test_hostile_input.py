@@ -444,12 +444,13 @@ def test_a_non_finite_state_is_an_error_not_a_verdict():
     with pytest.raises(PadDesignError, match="must be finite"):
         pd.VectorDrive(ctrl, math.nan)
     # a reference that turns NaN during the run latches the controller's fault, as on
-    # the target: the outputs go to 0 and stay there (tests/test_firmware_faults.py)
-    drive = pd.VectorDrive(ctrl, lambda t: 17.0 if t < 0.02 else math.nan)
+    # the target: V_q goes to 0 and the V_d hold stays (tests/test_firmware_faults.py)
+    drive = pd.VectorDrive(ctrl, lambda t: 3.0 if t < 0.02 else math.nan)
     run = pd.simulate(pd.PadModel(P), drive, 0.05)
     assert drive.state.fault.all() and np.isfinite(run.final_state).all()
     late = run.t_s > 0.021
-    assert np.all(run["v_x"][late] == 0) and np.all(run["v_y"][late] == 0)
+    assert np.all(run["v_q"][late] == 0)
+    assert np.allclose(np.hypot(run["v_x"][late], run["v_y"][late]), ctrl.constants["hold_v"])
 
 
 def test_a_drive_that_cannot_carry_its_load_fails_naming_the_limit(capsys, tmp_path):
@@ -629,7 +630,7 @@ def test_unambiguous_spellings_are_read_exactly(text, dimension, si):
 
 def test_a_tracked_pass_is_never_built_on_nan():
     """Whatever the run, a PASS report has finite speeds and forces."""
-    ctrl = pd.tune(P, 13.0, speeds_hz=(0.0,)).controller
+    ctrl = pd.tune(P, 13.0, speeds_hz=(0.0, 500.0)).controller  # 17 rad/s: 481 Hz
     run = pd.simulate(pd.PadModel(P), pd.VectorDrive(ctrl, 17.0), 0.3)
     report = pd.pullout_report(run)
     assert report.passed

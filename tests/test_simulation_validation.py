@@ -1,6 +1,7 @@
 """The simulator against the paper's experiments (sec. IV-V) and the rigid model (13)."""
 
 import math
+from dataclasses import replace
 
 import numpy as np
 import pytest
@@ -184,6 +185,10 @@ def braking_load(t_s, theta, omega):
 def test_500hz_full_load_saturates_vq_without_a_slip_and_recovers():
     params = P.replace(drive={"limit_strategy": "channel", "vd_setpoint_v": 50.0})
     ctrl, _ = tuned_controller(params, 13.0)
+    # the claim is the paper's physics, not the firmware's protection: the shaft stands for
+    # 0.24 s under the load (the stuck check would latch), and when the load lets go it is
+    # thrown to 2.5x the reference (past twice the verified range: an encoder jump)
+    ctrl = replace(ctrl.with_speed_range(2000.0), stuck_time_s=10.0)
     ref = 2 * math.pi * 500 / K  # 2.5 × the rated 200 Hz
     drive = VectorDrive(ctrl, lambda t: ref * min(t / 0.05, 1.0))
     res = simulate(PadModel(params, torque_fn=braking_load), drive, 0.5)

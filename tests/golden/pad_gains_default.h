@@ -36,7 +36,7 @@
 /** 1: every criterion held at every grid speed; 0: written with --allow-unverified */
 #define PAD_GAINS_VERIFIED 1
 /** CRC-32 (zlib) of this file without this line; report it over telemetry */
-#define PAD_GAINS_CRC32 0xE8B8A666UL
+#define PAD_GAINS_CRC32 0xA512F8C1UL
 
 /* ---- loop rate, and the firmware's own (build fails on a mismatch) ----- */
 
@@ -118,8 +118,23 @@
 #define PAD_COUNTER_BITS 32L
 /** 0: the counter runs free; N: it counts 0 .. N-1 (eQEP QPOSMAX = N-1) */
 #define PAD_COUNTER_MODULUS 0UL
-/** a count increment larger than this in one sample (one electric turn) latches the fault: outputs 0 until cleared */
-#define PAD_MAX_DELTA_COUNTS 225L
+/** a count increment larger than this in one sample latches PAD_FAULT_ENCODER_JUMP (2 x the verified top count rate + 2, at most one electric turn) */
+#define PAD_MAX_DELTA_COUNTS 70L
+/** so does a count increment that differs from the last by more than this: 1.5 x what the limit's torque plus the rated load can do to the inertia in a sample, + 2 */
+#define PAD_MAX_DELTA_CHANGE_COUNTS 79L
+
+/* ---- faults and the verified range ------------------------------------- */
+
+/** fault reaction: V_d held along the angle latched with the fault, V_q = 0, so that the ring keeps the gear as a detent (0: every output 0, which drops a hanging load) [V] */
+#define PAD_FAULT_HOLD_V 50.0f
+/** the speed reference is clamped to +-this: the top of the verified speed range [rad/s] */
+#define PAD_OMEGA_REF_MAX_RAD_S 21.1792755f
+/** stuck encoder: counted only while |I| exceeds this (twice the Coulomb breakaway V_q) [V] */
+#define PAD_STUCK_VQ_V 1.61964381f
+/** stuck encoder: counted only while |Omega_ref| asks for 4 counts in PAD_STUCK_SAMPLES [rad/s] */
+#define PAD_STUCK_REF_MIN_RAD_S 0.0251327418f
+/** stuck encoder: this many samples (25 ms) without a count latch PAD_FAULT_ENCODER_STUCK */
+#define PAD_STUCK_SAMPLES 100L
 #if !defined(PAD_FIRMWARE_ENCODER_CPR)
 #error "pad_gains.h: define PAD_FIRMWARE_ENCODER_CPR (its encoder's counts per revolution) before including it"
 #elif (PAD_FIRMWARE_ENCODER_CPR) != 40000
@@ -143,6 +158,18 @@
 #define PAD_ALIGN_STEP_RAD 0.0157079641f
 /** the same step as a binary angle (2^32 = one turn), for the Q controller */
 #define PAD_ALIGN_STEP_TURNS 10737418UL
+/** alignment: the rotor is at rest after this many samples (50 ms) without a count; the offset is read then */
+#define PAD_ALIGN_REST_SAMPLES 200L
+/** alignment: no rest within this many samples (3 s) latches PAD_FAULT_ALIGNMENT */
+#define PAD_ALIGN_TIMEOUT_SAMPLES 12000L
+/** alignment: the direction test turns the vector a quarter electric turn forward in this many samples */
+#define PAD_ALIGN_DIRECTION_SAMPLES 80L
+/** alignment: the shaft counts of that quarter turn, CPR/(4k); the counter must move forward by half of it, else PAD_FAULT_DIRECTION */
+#define PAD_ALIGN_DIRECTION_COUNTS 56L
+/** alignment: the direction test's electric angle step per sample [rad] */
+#define PAD_ALIGN_DIRECTION_STEP_RAD 0.0196349546f
+/** the same step as a binary angle (2^32 = one turn), for the Q controller */
+#define PAD_ALIGN_DIRECTION_STEP_TURNS 13421773UL
 /** 2*pi/(CPR*Ts): Omega_meas = (int32 count difference) * this [rad/s per count] */
 #define PAD_SPEED_SCALE_RAD_S_PER_COUNT 0.628318548f
 /** 2*pi/CPR: alpha = (((counts mod CPR)*k) mod CPR) * this, integer first (CPR/k is not an integer) [rad per count] */
@@ -163,8 +190,8 @@
 /* ---- integrity of the numbers (independent of the file's bytes) -------- */
 
 /** the float loop constants in this order, as a float initialiser */
-#define PAD_GAINS_F32_CONSTANTS { PAD_KI_TS_V_S_PER_RAD, PAD_KP_V_S_PER_RAD, PAD_VD_V, PAD_VQ_LIMIT_V, PAD_V_LIMIT_V, PAD_SPEED_SCALE_RAD_S_PER_COUNT, PAD_ANGLE_SCALE_RAD_PER_COUNT, PAD_ANGLE_ADVANCE_S, PAD_ANGLE_OFFSET_RAD }
+#define PAD_GAINS_F32_CONSTANTS { PAD_KI_TS_V_S_PER_RAD, PAD_KP_V_S_PER_RAD, PAD_VD_V, PAD_VQ_LIMIT_V, PAD_V_LIMIT_V, PAD_SPEED_SCALE_RAD_S_PER_COUNT, PAD_ANGLE_SCALE_RAD_PER_COUNT, PAD_ANGLE_ADVANCE_S, PAD_ANGLE_OFFSET_RAD, PAD_FAULT_HOLD_V, PAD_OMEGA_REF_MAX_RAD_S, PAD_STUCK_VQ_V, PAD_STUCK_REF_MIN_RAD_S }
 /** CRC-32 (IEEE 802.3, as zlib) of PAD_GAINS_F32_CONSTANTS as little-endian IEEE-754 float32 bytes: check it on the target against what is in flash */
-#define PAD_GAINS_F32_CONSTANTS_CRC32 0xC5B246DBUL
+#define PAD_GAINS_F32_CONSTANTS_CRC32 0x807F3B93UL
 
 #endif /* PAD_GAINS_H */
