@@ -44,7 +44,7 @@ LEVER = P.replace(
 ).load
 
 #: the state the C and Python steps must agree on, beside the integrator
-STATE_FIELDS = ("position", "fault", "hold", "stuck", "last_delta", "last_counts")
+STATE_FIELDS = ("position", "fault", "hold", "hold_frac", "hold_rate", "stuck", "last_delta", "last_counts")
 #: the faults the step itself raises (the alignment raises the others)
 ALL_STEP_FAULTS = FAULT_REFERENCE | FAULT_ENCODER_JUMP | FAULT_ENCODER_STUCK
 

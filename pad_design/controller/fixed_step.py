@@ -21,6 +21,7 @@ from pad_design.controller.float_step import (
     SINCOS_F32_CONSTANTS,
     clear_fault,
     count_delta,
+    hold_update,
 )
 from pad_design.qformat import (
     DEFAULT_MAX_QUANTISATION_ERROR,
@@ -139,6 +140,8 @@ class FixedPointState:
     offset: np.ndarray
     fault: np.ndarray
     hold: np.ndarray
+    hold_frac: np.ndarray
+    hold_rate: np.ndarray
     stuck: np.ndarray
     last_delta: np.ndarray
 
@@ -305,6 +308,8 @@ class FixedPointController:
             offset=np.broadcast_to(np.asarray(offset, np.int64), (batch,)).copy(),
             fault=np.zeros(batch, np.uint8),
             hold=np.zeros(batch, np.int64),
+            hold_frac=np.zeros(batch, np.int64),
+            hold_rate=np.zeros(batch, np.int64),
             stuck=np.zeros(batch, np.int64),
             last_delta=np.full(batch, DELTA_UNKNOWN, np.int64),
         )
@@ -379,13 +384,13 @@ class FixedPointController:
         push = (np.abs(state.integrator_q) > i["stuck_vq"]) & (
             np.abs(ref_q) >= i["stuck_ref_min"]
         )
-        state.stuck = np.where(
-            (delta == 0) & push, np.minimum(state.stuck + 1, c.stuck_samples), 0
-        )
+        stalled = push & np.where(ref_q > 0, delta <= 0, delta >= 0)  # no count forward
+        state.stuck = np.where(stalled, np.minimum(state.stuck + 1, c.stuck_samples), 0)
         change = np.abs(delta - state.last_delta)
         jump = (np.abs(delta) > c.max_delta) | (
             (state.last_delta != DELTA_UNKNOWN) & (change > c.max_delta_change)
         )
+        prev_delta = state.last_delta
         state.last_delta = delta.copy()
         bits = (
             np.where(jump, FAULT_ENCODER_JUMP, 0)
@@ -393,10 +398,13 @@ class FixedPointController:
             | np.where(state.stuck >= c.stuck_samples, FAULT_ENCODER_STUCK, 0)
         )
         cpr = c.counts_per_rev
-        fresh = (state.fault == 0) & (bits != 0)
-        state.hold = np.where(fresh, (state.position + state.offset) % cpr, state.hold)
-        state.fault = (state.fault | bits).astype(np.uint8)
-        fault = state.fault != 0
+        fault_new = (state.fault | bits).astype(np.uint8)
+        fault = fault_new != 0
+        state.hold, state.hold_frac, state.hold_rate = hold_update(
+            state.fault, fault, state.position, state.offset, prev_delta, state.hold,
+            state.hold_frac, state.hold_rate, cpr, c.max_delta, c.stop_decel_q16,
+        )  # fmt: skip
+        state.fault = fault_new
         state.position = np.mod(state.position + delta, cpr)
         delta = np.where(fault, 0, delta)
         ref = np.where(fault, 0, np.minimum(np.maximum(ref_q, -i["ref_max"]), i["ref_max"]))

@@ -27,6 +27,7 @@ __all__ = [
     "clear_fault",
     "fault_names",
     "hold_output_f32",
+    "hold_update",
     "SINCOS_F32_CONSTANTS",
     "count_delta",
     "electric_angle_f32",
@@ -155,12 +156,15 @@ def fault_f32(fault, stuck, integ, delta, last_delta, omega_ref, max_delta, max_
     or one that differs from the last by more than ``max_change`` (more than the motor's
     torque can accelerate its inertia in a sample, :data:`DELTA_UNKNOWN` skips it) raises
     :data:`FAULT_ENCODER_JUMP`; a non-finite reference :data:`FAULT_REFERENCE`; and
-    ``stuck_samples`` samples in a row with no count while the loop pushes
-    (|integrator| > ``stuck_vq``, twice the Coulomb breakaway V_q) and the reference asks
-    for motion (|Ω_ref| ≥ ``stuck_ref_min``) :data:`FAULT_ENCODER_STUCK`. Bits latch.
+    ``stuck_samples`` samples in a row with no count in the reference's direction while
+    the loop pushes (|integrator| > ``stuck_vq``, twice the Coulomb breakaway V_q) and the
+    reference asks for motion (|Ω_ref| ≥ ``stuck_ref_min``): a stuck counter, or a shaft
+    stalled or driven back by a load it cannot carry, :data:`FAULT_ENCODER_STUCK`. Bits
+    latch.
     """
     push = (np.abs(integ) > stuck_vq) & (np.abs(omega_ref) >= stuck_ref_min)
-    stuck_new = np.where((delta == 0) & push, np.minimum(stuck + 1, stuck_samples), 0)
+    stalled = push & np.where(omega_ref > 0, delta <= 0, delta >= 0)  # no count forward
+    stuck_new = np.where(stalled, np.minimum(stuck + 1, stuck_samples), 0)
     change = np.abs(np.asarray(delta, np.int64) - last_delta)
     jump = (np.abs(delta) > max_delta) | ((last_delta != DELTA_UNKNOWN) & (change > max_change))
     bits = (
@@ -171,10 +175,35 @@ def fault_f32(fault, stuck, integ, delta, last_delta, omega_ref, max_delta, max_
     return (np.asarray(fault, np.uint8) | bits).astype(np.uint8), stuck_new
 
 
+def hold_update(fault, faulted, position, offset, prev_delta, hold, hold_frac, hold_rate,
+                cpr, max_delta, decel_q16):  # fmt: skip
+    """The fault reaction's vector position (integers, the same in every step): latched at
+    the last trusted position (``position`` + ``offset``, counts from the electric zero)
+    with the last trusted count rate, it then turns in open loop, the rate brought to 0 by
+    ``decel_q16`` (counts per sample², × 2^16) each sample: the PAD follows a turning vector
+    synchronously (the alignment's sweep), so the shaft is stopped, not caught at speed by a
+    detent it would slip through, and then held by it. Returns (hold, hold_frac, hold_rate):
+    counts mod CPR, the fraction × 2^16 in [0, 2^16), the rate × 2^16."""
+    prev = np.asarray(prev_delta, np.int64)
+    fresh = (np.asarray(fault) == 0) & faulted
+    rate0 = np.where(prev == DELTA_UNKNOWN, 0, np.clip(prev, -max_delta, max_delta)) * 65536
+    hold = np.where(fresh, (position + offset) % cpr, hold)
+    hold_frac = np.where(fresh, 0, hold_frac)
+    hold_rate = np.where(fresh, rate0, hold_rate)
+    slower = np.where(
+        hold_rate > 0, np.maximum(hold_rate - decel_q16, 0), np.minimum(hold_rate + decel_q16, 0)
+    )
+    rate = np.where(faulted, slower, hold_rate)
+    acc = hold_frac + rate
+    hold = np.where(faulted, (hold + np.floor_divide(acc, 65536)) % cpr, hold)
+    hold_frac = np.where(faulted, np.mod(acc, 65536), hold_frac)
+    return hold, hold_frac, rate
+
+
 def hold_output_f32(hold, cpr, k, angle_scale, angle_offset, hold_v, v_lim):
-    """The fault reaction: V_d = ``hold_v`` along the electric angle latched with the fault
-    (``hold``: counts from the electric zero), V_q = 0, so that the ring stays in mesh
-    and the gear is held as by a detent (``hold_v`` 0: every output 0)."""
+    """The fault reaction's output: V_d = ``hold_v`` along the electric angle of the hold
+    position (:func:`hold_update`), V_q = 0 (``hold_v`` 0: every output 0, which lets a
+    hanging load fall)."""
     e_counts = ((hold % cpr) * k) % cpr
     s, c = sincos_core_f32(F32(e_counts) * angle_scale + angle_offset)
     return (
@@ -242,6 +271,8 @@ def step_f32(
     offset,
     fault,
     hold,
+    hold_frac,
+    hold_rate,
     stuck,
     last_delta,
     counts,
@@ -262,6 +293,7 @@ def step_f32(
     direction,
     max_delta,
     max_change,
+    stop_decel,
     hold_v,
     ref_max,
     stuck_vq,
@@ -272,8 +304,8 @@ def step_f32(
     vd_speed_shift,
     vd_vq_scale,
 ):
-    """One period: returns (V_x, V_y, V_q, integrator, position, fault, hold, stuck,
-    last_delta).
+    """One period: returns (V_x, V_y, V_q, integrator, position, fault, hold, hold_frac,
+    hold_rate, stuck, last_delta).
 
     ``position`` is the shaft position mod CPR, tracked through every increment, faulted
     or not (so that a fault's clear finds the angle right); ``offset`` the alignment's
@@ -291,8 +323,11 @@ def step_f32(
     )  # fmt: skip
     last_delta_new = np.asarray(delta, np.int64)
     faulted = fault_new != 0
-    # the angle of the last trusted sample: the position before this increment
-    hold_new = np.where((fault == 0) & faulted, (position + offset) % cpr, hold)
+    # the reaction starts from the last trusted sample: the position before this increment
+    hold_new, frac_new, rate_new = hold_update(
+        fault, faulted, position, offset, last_delta, hold, hold_frac, hold_rate, cpr,
+        max_delta, stop_decel,
+    )  # fmt: skip
     position_new = (position + delta) % cpr
     delta = np.where(faulted, 0, delta)
     omega_meas = measure_f32(delta, speed_scale)
@@ -319,6 +354,8 @@ def step_f32(
         position_new,
         fault_new,
         hold_new,
+        frac_new,
+        rate_new,
         stuck_new,
         last_delta_new,
     )

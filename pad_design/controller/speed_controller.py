@@ -35,7 +35,12 @@ from pad_design.params import PadParams, max_counts_per_sample
 if TYPE_CHECKING:  # fixed_step refers back to SpeedController (annotation only)
     from pad_design.controller.fixed_step import FixedPointController
 
-__all__ = ["ControllerState", "SpeedController", "max_delta_change_counts"]
+__all__ = [
+    "ControllerState",
+    "SpeedController",
+    "fault_stop_decel_q16",
+    "max_delta_change_counts",
+]
 
 #: the stuck-encoder check runs only while the reference asks for this many counts per
 #: stuck window (so that a held load at rest never trips it)
@@ -47,6 +52,27 @@ OVERSPEED_FACTOR = 2.0
 GLITCH_MARGIN_COUNTS = 2
 #: and on its change in a sample: this factor on what the torque can do, plus the margin
 ACCELERATION_FACTOR = 1.5
+
+
+#: the fault reaction's deceleration without a parameter set: 1 count per sample in 0.1 s
+DEFAULT_STOP_DECEL_Q16 = 164
+
+
+def _inertia_kgm2(params: PadParams) -> float:
+    m = params.motor
+    ring = (m.actuator_mass_kg + m.ring_mass_kg) * (m.gear_ratio * m.orbit_radius_m) ** 2
+    return m.shaft_inertia_kgm2 + ring + params.load.total_inertia_kgm2
+
+
+def fault_stop_decel_q16(params: PadParams) -> int:
+    """The fault reaction's deceleration: half of what the amplifier limit's torque
+    k N ρ V_limit leaves over the rated load (at least a tenth of that torque), over the
+    inertia, in counts per sample² × 2^16 (≥ 1)."""
+    m, d = params.motor, params.drive
+    torque = m.gear_ratio * m.force_factor_n_per_v * m.orbit_radius_m * d.voltage_limit_v
+    spare = max(0.5 * (torque - abs(m.rated_torque_nm)), 0.1 * torque)
+    per_sample = spare / _inertia_kgm2(params) * d.sample_time_s**2 * d.counts_per_rev
+    return max(round(per_sample / (2 * math.pi) * 65536), 1)
 
 
 def max_delta_change_counts(params: PadParams) -> int:
@@ -86,6 +112,8 @@ class ControllerState:
     offset: np.ndarray
     fault: np.ndarray
     hold: np.ndarray
+    hold_frac: np.ndarray
+    hold_rate: np.ndarray
     stuck: np.ndarray
     last_delta: np.ndarray
 
@@ -139,6 +167,10 @@ class SpeedController:
         a larger one latches the encoder-jump fault (0: no such check; ``from_params``:
         :func:`max_delta_change_counts`, what the amplifier limit's torque plus the rated
         load can do to the inertia in a sample).
+    fault_stop_decel_q16
+        The fault reaction's deceleration of its open-loop vector, counts per sample² ×
+        2^16 (0: :data:`DEFAULT_STOP_DECEL_Q16`; ``from_params``:
+        :func:`fault_stop_decel_q16`, half the torque the limit leaves over the rated load).
     omega_ref_max_rad_s
         The step clamps the speed reference to ±this (the verified range; ``inf``:
         no clamp).
@@ -186,6 +218,7 @@ class SpeedController:
     counter_modulus: int = 0
     max_delta_counts: int = 0
     max_delta_change_counts: int = 0
+    fault_stop_decel_q16: int = 0
     omega_ref_max_rad_s: float = math.inf
     fault_hold_v: float | None = None
     stuck_vq_v: float = 0.0
@@ -226,6 +259,7 @@ class SpeedController:
             counter_modulus=d.counter_modulus,
             stuck_vq_v=2.0 * m.coulomb_nm / torque_per_v,
             max_delta_change_counts=max_delta_change_counts(params),
+            fault_stop_decel_q16=fault_stop_decel_q16(params),
         )
 
     # ---- the float32 constants the step uses (also printed into the C header) ----
@@ -311,6 +345,8 @@ class SpeedController:
             offset=np.broadcast_to(np.asarray(offset, np.int64), (batch,)).copy(),
             fault=np.zeros(batch, np.uint8),
             hold=np.zeros(batch, np.int64),
+            hold_frac=np.zeros(batch, np.int64),
+            hold_rate=np.zeros(batch, np.int64),
             stuck=np.zeros(batch, np.int64),
             last_delta=np.full(batch, DELTA_UNKNOWN, np.int64),
         )
@@ -370,6 +406,7 @@ class SpeedController:
             self.encoder_direction,
             self.max_delta,
             self.max_delta_change,
+            self.stop_decel_q16,
             c["hold_v"],
             c["ref_max"],
             c["stuck_vq"],
@@ -408,6 +445,11 @@ class SpeedController:
         return replace(
             self, max_delta_counts=min(threshold, turn), omega_ref_max_rad_s=omega
         )
+
+    @property
+    def stop_decel_q16(self) -> int:
+        """The fault reaction's deceleration (counts per sample² × 2^16, ≥ 1)."""
+        return max(int(self.fault_stop_decel_q16 or DEFAULT_STOP_DECEL_Q16), 1)
 
     @property
     def max_delta_change(self) -> int:
@@ -541,13 +583,15 @@ class SpeedController:
             vd = np.ascontiguousarray(np.broadcast_to(np.asarray(vd_v, F32), counts.shape))
             constants = (*constants[:4], vd, *self.vd_override_constants[5:])
         (v_x, v_y, v_q, state.integrator_v, state.position, state.fault, state.hold,
-         state.stuck, state.last_delta) = impl(
+         state.hold_frac, state.hold_rate, state.stuck, state.last_delta) = impl(
             state.integrator_v,
             state.last_counts,
             state.position,
             state.offset,
             state.fault,
             state.hold,
+            state.hold_frac,
+            state.hold_rate,
             state.stuck,
             state.last_delta,
             counts,

@@ -67,6 +67,10 @@ MAX_CLEARS = 3
 #: the rig: Fig. 8's lever (30 g at 5 cm, hanging at θ = 0), 100 Hz electric
 LEVER = Load(0.0, 0.0, 0.03, 0.05, math.pi / 2)
 REFERENCE_HZ = 100.0
+#: the PI's crossover: the 13 Hz design's position stiffness G·Ki (12 mN·m/rad) is weaker
+#: than the lever's 14.7 mN·m, and its speed swings to 1.72 x the reference with no fault at
+#: all (notes sec. 7); at 20 Hz the swing is 1.47 x, within the runaway criterion
+BANDWIDTH_HZ = 20.0
 RAMP_S = 0.2
 DURATION_S = 3.0
 T_INJECT_S = 1.5
@@ -167,3 +171,355 @@ SCENARIOS: tuple[Scenario, ...] = (
     Scenario("over_torque", "a 30 mN·m load step: twice what the motor can give", "fault",
              holdable=False, torque_nm=-0.03),
 )  # fmt: skip
+
+
+#: the step implementations: the numpy step, the firmware's C (the core's built-in
+#: pad_controller.c, or a directory's)
+STEPS = ("python", "c")
+#: the supervisor's modes of a member
+_RUN, _ALIGN, _FAILED = 0, 1, 2
+
+
+@dataclass(frozen=True)
+class Criteria:
+    """The campaign's pass criteria (see the module's docstring)."""
+
+    runaway_factor: float = 1.5
+    max_teeth_slipped: int = 1
+    recovered_band: float = 0.2
+    recovered_window_s: float = 0.25
+
+    def lines(self) -> list[str]:
+        """The criteria as printed with the table."""
+        return [
+            f"no runaway: |Omega| <= {self.runaway_factor:g} |Omega_ref| + one count per sample",
+            f"teeth slipped <= {self.max_teeth_slipped}, unless the scenario cannot be held "
+            "(then: the fault latched at the end)",
+            "a fault latched when, and only when, the scenario warrants it",
+            f"recovered: closed loop at the end, mean speed over the last "
+            f"{self.recovered_window_s:g} s within {self.recovered_band:.0%} of the reference",
+        ]
+
+
+class SupervisedDrive:
+    """The rig of the campaign: the controller's step (or its alignment) each sample, the
+    faults injected at the counter, the reference and the amplifiers, and the supervisor
+    that clears and re-aligns; a member per scenario (all with the same controller)."""
+
+    mode = "vector"
+
+    def __init__(self, controller, scenarios, step="python", q_bits=None, firmware=None):
+        from pad_design.simulation import kernel
+
+        self.controller, self.scenarios = controller, tuple(scenarios)
+        self.step_kind, self.firmware = step, firmware
+        self.fixed = None if q_bits is None else controller.fixed_point(q_bits)
+        self.ts_s = controller.ts_s
+        self.initial_vd_v = controller.vd_v
+        self.top_rad_s = 2 * math.pi * REFERENCE_HZ / controller.gear_ratio
+        self.speed_ref = self.top_rad_s
+        self._kernel = kernel
+        s = self.scenarios
+        self.zero = np.array([x.encoder_zero_counts for x in s], np.int64)
+        self.wiring = np.array([-1 if x.reversed_encoder else 1 for x in s], np.int64)
+        n_inject = round(T_INJECT_S / self.ts_s)
+        self.window = [
+            (n_inject, n_inject + max(round(x.window_s / self.ts_s), 1)) for x in s
+        ]  # fmt: skip
+
+    # ---- the counter as wired, and the faults injected into it
+    def _counter(self, theta):
+        shaft = np.floor(theta * (self.controller.counts_per_rev / (2 * math.pi))).astype(np.int64)
+        return shaft * self.wiring * self.controller.encoder_direction + self.zero
+
+    def start(self, theta0_rad: np.ndarray) -> None:
+        """Reset the run: aligned members with the offset of the true zero, the others at
+        the start of their alignment."""
+        ctl, b = self.controller, theta0_rad.shape[0]
+        self.batch = b
+        c0 = self._counter(theta0_rad)
+        pos0 = c0 * ctl.encoder_direction
+        offset = np.mod(-self.zero * ctl.encoder_direction, ctl.counts_per_rev)
+        make = ctl.init_state if self.fixed is None else self.fixed.init_state
+        self.state = make(b, counts=c0, position=pos0, offset=offset)
+        self.mode_now = np.array([_ALIGN if x.align else _RUN for x in self.scenarios])
+        self.state.offset = np.where(self.mode_now == _ALIGN, 0, self.state.offset)
+        self.align = AlignmentState.start(b)
+        self.frozen = c0.copy()
+        self.since = np.full(b, np.nan)
+        self.clears = np.zeros(b, np.int64)
+        # before t = 0 the drive held V_d along the measured angle (the aligned members)
+        alpha = np.asarray(ctl.electric_angle(self.state.position + self.state.offset,
+                                              np.zeros(b, np.float32)), float)  # fmt: skip
+        held = np.where(self.mode_now == _RUN, ctl.vd_v, 0.0)
+        hold = (held * np.cos(alpha), held * np.sin(alpha), np.zeros(b))
+        self.queue = deque([hold] * ctl.delay_samples)
+        self.log_fault: list[np.ndarray] = []
+        self.log_mode: list[np.ndarray] = []
+
+    def _reading(self, n, theta):
+        counts = self._counter(theta)
+        for i, x in enumerate(self.scenarios):
+            lo, hi = self.window[i]
+            if x.glitch_counts and n == lo:
+                counts[i] += x.glitch_counts
+            if x.stuck:
+                if n == lo:
+                    self.frozen[i] = counts[i]
+                if lo <= n < hi:
+                    counts[i] = self.frozen[i]
+        return counts
+
+    def _reference(self, n, t_s):
+        ref = np.full(self.batch, self.top_rad_s * min(t_s / RAMP_S, 1.0), np.float32)
+        for i, x in enumerate(self.scenarios):
+            lo, hi = self.window[i]
+            if x.ref_value is not None and lo <= n < hi:
+                ref[i] = np.float32(x.ref_value)
+        return ref
+
+    def _supervise(self, counts):
+        """Clear a fault CLEAR_DELAY_S after it latched (at most MAX_CLEARS times); an
+        encoder fault's clear starts an alignment (the state re-initialised first, as the
+        firmware does with pad_ctrl_init: the counter now, the tracked position)."""
+        st, t = self.state, self._t
+        run = self.mode_now == _RUN
+        faulted = run & (st.fault != 0)
+        self.since = np.where(faulted & np.isnan(self.since), t, self.since)
+        due = faulted & (t - self.since >= CLEAR_DELAY_S - 1e-12) & (self.clears < MAX_CLEARS)
+        if not due.any():
+            return
+        before = st.fault.copy()
+        st.clear_fault()
+        st.fault = np.where(due, st.fault, before).astype(np.uint8)
+        self.clears += due
+        self.since = np.where(due, np.nan, self.since)
+        realign = due & ((st.fault & FAULT_NEEDS_ALIGNMENT) != 0)
+        if realign.any():
+            st.last_counts = np.where(realign, counts, st.last_counts)
+            self.mode_now = np.where(realign, _ALIGN, self.mode_now)
+            fresh = AlignmentState.start(self.batch)
+            for name in ("phase", "n", "rest", "mark"):
+                setattr(self.align, name, np.where(realign, getattr(fresh, name),
+                                                   getattr(self.align, name)))  # fmt: skip
+
+    def _copy(self):
+        return replace(self.state, **{
+            f: np.array(getattr(self.state, f), copy=True)
+            for f in self.state.__dataclass_fields__
+        })  # fmt: skip
+
+    def _closed_loop(self, state, counts, ref):
+        ctl, k = self.controller, self._kernel
+        if self.fixed is None:
+            impl = step_f32
+            if self.step_kind == "c":
+                from functools import partial
+
+                impl = partial(k.controller_step, firmware=self.firmware)
+            return ctl.step(state, counts, ref, impl=impl)
+        if self.step_kind == "c":
+            return k.q_controller_step(self.fixed, state, counts, ref, firmware=self.firmware)
+        q = self.fixed
+        out = q.step(state, counts, q.to_q(ref))
+        return tuple(np.float32(np.asarray(o, np.float64) * q.lsb) for o in out)
+
+    def _alignment(self, state, counts):
+        ctl, k = self.controller, self._kernel
+        if self.step_kind == "c":
+            v_x, v_y, status = k.align_step(ctl, state, self.align, counts, fixed=self.fixed,
+                                            firmware=self.firmware)  # fmt: skip
+            return v_x, v_y, status
+        if self.fixed is None:
+            return ctl.align_step(state, self.align, counts)
+        v_x, v_y, status = self.fixed.align_step(state, self.align, counts)
+        lsb = self.fixed.lsb
+        return np.float32(v_x * lsb), np.float32(v_y * lsb), status
+
+    def sample(self, n: int, t_s: float, theta_rad: np.ndarray):
+        """One sample: read, supervise, step (or align), inject at the amplifiers."""
+        from pad_design.simulation.drive import DriveSample
+
+        self._t = t_s
+        counts = self._reading(n, theta_rad)
+        ref = self._reference(n, t_s)
+        self._supervise(counts)
+        run = self.mode_now == _RUN
+        run_state, align_state = self._copy(), self._copy()
+        v_x, v_y, v_q = (np.asarray(v, float) for v in self._closed_loop(run_state, counts, ref))
+        a_x, a_y, status = self._alignment(align_state, counts)
+        for f in self.state.__dataclass_fields__:
+            setattr(self.state, f, np.where(run, getattr(run_state, f), getattr(align_state, f)))
+        self.state.fault = self.state.fault.astype(np.uint8)
+        v_x = np.where(run, v_x, a_x)
+        v_y = np.where(run, v_y, a_y)
+        v_q = np.where(run, v_q, 0.0)
+        done = ~run & (status == 1)
+        failed = ~run & (status == 2)
+        self.mode_now = np.where(done, _RUN, np.where(failed, _FAILED, self.mode_now))
+        # the amplifiers: a channel at its rail, the supply's limit lowered
+        lim = self.controller.v_limit_v
+        for i, x in enumerate(self.scenarios):
+            lo, hi = self.window[i]
+            if lo <= n < hi:
+                if x.channel_rail:
+                    v_x[i] = lim
+                if x.supply_factor != 1.0:
+                    v_x[i] = np.clip(v_x[i], -lim * x.supply_factor, lim * x.supply_factor)
+                    v_y[i] = np.clip(v_y[i], -lim * x.supply_factor, lim * x.supply_factor)
+        self.log_fault.append(self.state.fault.copy())
+        self.log_mode.append(self.mode_now.copy())
+        self.queue.append((v_x, v_y, v_q))
+        o_x, o_y, o_q = self.queue.popleft()
+        in_limit = (np.abs(o_x) >= lim) | (np.abs(o_y) >= lim)
+        return DriveSample(o_x, o_y, np.arctan2(o_y, o_x), in_limit, o_q)
+
+
+@dataclass(frozen=True)
+class ScenarioResult:
+    """One scenario's run and verdict."""
+
+    scenario: Scenario
+    step: str
+    passed: bool
+    reasons: tuple[str, ...]
+    max_speed_ratio: float
+    teeth_slipped: int
+    contact_losses: int
+    faults_seen: tuple[str, ...]
+    fault_at_end: tuple[str, ...]
+    closed_loop_at_end: bool
+    mean_speed_ratio_end: float
+    recover_s: float
+    """From the injection to the loop closed for good (NaN: never left it, or never back)."""
+    t_s: np.ndarray = field(repr=False)
+    speed_rad_s: np.ndarray = field(repr=False)
+    fault_word: np.ndarray = field(repr=False)
+    reference_rad_s: float = 0.0
+
+    def to_dict(self) -> dict:
+        """The verdict as JSON-ready values (NaN as None)."""
+
+        def num(x):
+            return None if not math.isfinite(x) else float(x)
+
+        return {
+            "scenario": self.scenario.name,
+            "models": self.scenario.models,
+            "expect": self.scenario.expect,
+            "holdable": self.scenario.holdable,
+            "step": self.step,
+            "passed": self.passed,
+            "reasons": list(self.reasons),
+            "max_speed_ratio": num(self.max_speed_ratio),
+            "teeth_slipped": self.teeth_slipped,
+            "contact_losses": self.contact_losses,
+            "faults_seen": list(self.faults_seen),
+            "fault_at_end": list(self.fault_at_end),
+            "closed_loop_at_end": self.closed_loop_at_end,
+            "mean_speed_ratio_end": num(self.mean_speed_ratio_end),
+            "recover_s": num(self.recover_s),
+        }
+
+
+def _verdict(sc: Scenario, step: str, criteria: Criteria, ts: float, ref: float, speed_scale,
+             theta, teeth, losses, faults, modes) -> ScenarioResult:  # fmt: skip
+    t = np.arange(theta.size) * ts
+    speed = np.diff(theta, prepend=theta[0]) / ts
+    window = max(round(1e-3 / ts), 1)  # 1 ms mean: the encoder-free shaft speed
+    smooth = np.convolve(speed, np.ones(window) / window, mode="same")
+    limit = criteria.runaway_factor * ref + speed_scale
+    max_ratio = float(np.max(np.abs(smooth)) / ref)
+    seen_word = int(np.bitwise_or.reduce(faults))
+    end_word = int(faults[-1])
+    closed = bool(modes[-1] == _RUN and end_word == 0)
+    tail = t > t[-1] - criteria.recovered_window_s
+    mean_end = float(np.mean(speed[tail]) / ref)
+    n0 = round(T_INJECT_S / ts)
+    good = (modes == _RUN) & (faults == 0)
+    bad_after = np.flatnonzero(~good[n0:])
+    if bad_after.size == 0:
+        recover = math.nan  # never left closed loop
+    elif closed:
+        recover = float((n0 + bad_after[-1] + 1) * ts - T_INJECT_S)
+    else:
+        recover = math.inf
+    reasons = []
+    if np.max(np.abs(smooth)) > limit:
+        reasons.append(f"runaway: |Omega| reached {max_ratio:.2f} x the reference")
+    if sc.holdable and teeth > criteria.max_teeth_slipped:
+        reasons.append(f"{teeth} teeth slipped")
+    if not sc.holdable and end_word == 0:
+        reasons.append("cannot be held, but no fault latched at the end")
+    if sc.expect == "fault" and seen_word == 0:
+        reasons.append("no fault latched")
+    if sc.expect == "none" and seen_word != 0:
+        reasons.append(f"a fault latched: {', '.join(fault_names(seen_word))}")
+    if sc.holdable:
+        if not closed:
+            reasons.append("not back in closed loop at the end")
+        elif abs(mean_end - 1) > criteria.recovered_band:
+            reasons.append(f"the speed at the end is {mean_end:.2f} x the reference")
+    return ScenarioResult(
+        sc, step, not reasons, tuple(reasons), max_ratio, int(teeth), int(losses),
+        tuple(fault_names(seen_word)), tuple(fault_names(end_word)), closed, mean_end,
+        recover, t, speed, faults, ref,
+    )  # fmt: skip
+
+
+def _group(scenarios):
+    groups: dict[tuple, list[Scenario]] = {}
+    for sc in scenarios:
+        groups.setdefault(sc.drive, []).append(sc)
+    return groups
+
+
+def rig_controller(params: PadParams, drive: tuple = ()):
+    """The campaign's controller: a PI tuned for :data:`BANDWIDTH_HZ` on Fig. 8's rig (V_d
+    10 V, the lever) over 0 and 100 Hz electric, with the scenario's drive settings."""
+    from pad_design.tuning import tune
+
+    rig = params.replace(load={"lever_mass_kg": LEVER.lever_mass_kg,
+                               "lever_length_m": LEVER.lever_length_m},
+                         drive=dict(drive))  # fmt: skip
+    return tune(rig, BANDWIDTH_HZ, controller="pi", speeds_hz=(0.0, REFERENCE_HZ)).controller
+
+
+def run_scenarios(scenarios, step: str = "python", q_bits: int | None = None,
+                  firmware_dir: str | os.PathLike[str] | None = None,
+                  params: PadParams | None = None, criteria: Criteria | None = None,
+                  duration_s: float = DURATION_S) -> list[ScenarioResult]:  # fmt: skip
+    """Run ``scenarios`` on one step implementation; see :func:`fault_campaign`."""
+    from pad_design.simulation.drive import _firmware
+    from pad_design.simulation.integrate import simulate
+    from pad_design.simulation.model import PadModel
+
+    params = preset() if params is None else params
+    criteria = criteria or Criteria()
+    out = {}
+    for drive_set, group in _group(scenarios).items():
+        ctl = rig_controller(params, drive_set)
+        firmware = None
+        if firmware_dir is not None:
+            firmware = _firmware(ctl, firmware_dir, q_bits)
+        kind = "c" if (step == "c" or firmware is not None) else "python"
+        drive = SupervisedDrive(ctl, group, kind, q_bits, firmware)
+        torques = np.array([sc.torque_nm for sc in group])
+
+        def torque_fn(t_s, theta, omega, torques=torques):
+            return np.where(t_s >= T_INJECT_S, torques, 0.0)
+
+        model = PadModel(params, len(group), loads=LEVER,
+                         torque_fn=torque_fn if np.any(torques) else None)  # fmt: skip
+        theta0 = np.array([sc.theta0_rad for sc in group])
+        run = simulate(model, drive, duration_s, theta0_rad=theta0)
+        faults = np.array(drive.log_fault)
+        modes = np.array(drive.log_mode)
+        scale = float(ctl.constants["speed_scale"])
+        for i, sc in enumerate(group):
+            out[sc.name] = _verdict(
+                sc, step if firmware is None else f"firmware:{firmware_dir}", criteria,
+                ctl.ts_s, drive.top_rad_s, scale, run["theta"][:, i],
+                run.teeth_slipped_abs[i], run.contact_losses[i], faults[:, i], modes[:, i],
+            )  # fmt: skip
+    return [out[sc.name] for sc in scenarios]

@@ -589,6 +589,12 @@ def render_header(
     w.loop_constant(c, "stuck_vq")
     w.loop_constant(c, "stuck_ref_min")
     w.define(
+        "PAD_FAULT_STOP_DECEL_Q16",
+        f"{c.stop_decel_q16}L",
+        "fault reaction: the open-loop vector's deceleration, counts per sample^2 x 2^16 (half "
+        "of what the limit's torque leaves over the rated load, over the inertia)",
+    )
+    w.define(
         "PAD_STUCK_SAMPLES",
         f"{c.stuck_samples}L",
         f"stuck encoder: this many samples ({c.stuck_time_s * 1e3:g} ms) without a count "

@@ -72,7 +72,7 @@ class _Gains(ctypes.Structure):
         )),
         *((name, ctypes.c_int32) for name in (
             "cpr", "gear_ratio", "counter_bits", "counter_modulus", "direction", "max_delta",
-            "stuck_samples", "max_delta_change",
+            "stuck_samples", "max_delta_change", "stop_decel",
         )),
         ("align_step", ctypes.c_float),
         ("align_direction_step", ctypes.c_float),
@@ -92,7 +92,7 @@ class _QGains(ctypes.Structure):
             "q_bits", "ki_ts", "kp", "vd", "vq_limit", "v_limit", "speed_scale", "hold_v",
             "ref_max", "stuck_vq", "stuck_ref_min", "stuck_samples", "cpr",
             "gear_ratio", "counter_bits", "counter_modulus", "direction", "max_delta",
-            "max_delta_change",
+            "max_delta_change", "stop_decel",
         )),
         ("align_step_turns", ctypes.c_uint32),
         ("align_direction_step_turns", ctypes.c_uint32),
@@ -233,8 +233,9 @@ def gains_struct(constants: tuple) -> tuple[ctypes.Structure, tuple]:
     <pad_design.controller.SpeedController.step_constants>`; returns the structure and
     the arrays it points into (keep them alive while it is used)."""
     (ki_ts, kp, vq_lim, v_lim, vd, speed_scale, angle_scale, advance_s, angle_offset,
-     cpr, k, counter_bits, counter_modulus, direction, max_delta, max_change, hold_v, ref_max,
-     stuck_vq, stuck_ref_min, stuck_samples, table, n_vq, speed_shift, vq_scale) = constants  # fmt: skip
+     cpr, k, counter_bits, counter_modulus, direction, max_delta, max_change, stop_decel,
+     hold_v, ref_max, stuck_vq, stuck_ref_min, stuck_samples,
+     table, n_vq, speed_shift, vq_scale) = constants  # fmt: skip
     table = np.ascontiguousarray(table, np.float32)
     g = _Gains()
     g.ki_ts, g.kp, g.vq_limit, g.v_limit = ki_ts, kp, vq_lim, v_lim
@@ -243,6 +244,7 @@ def gains_struct(constants: tuple) -> tuple[ctypes.Structure, tuple]:
     g.angle_offset, g.vd_vq_scale = angle_offset, vq_scale
     g.hold_v, g.ref_max, g.stuck_vq, g.stuck_ref_min = hold_v, ref_max, stuck_vq, stuck_ref_min
     g.stuck_samples, g.max_delta_change = int(stuck_samples), int(max_change)
+    g.stop_decel = int(stop_decel)
     g.cpr, g.gear_ratio, g.counter_bits = int(cpr), int(k), int(counter_bits)
     g.counter_modulus, g.direction, g.max_delta = (
         int(counter_modulus),
@@ -266,7 +268,7 @@ def q_gains_struct(fixed) -> tuple[ctypes.Structure, tuple]:
     g.v_limit, g.speed_scale = i["v_limit"], i["speed_scale"]
     g.hold_v, g.ref_max, g.stuck_vq = i["hold_v"], i["ref_max"], i["stuck_vq"]
     g.stuck_ref_min, g.stuck_samples = i["stuck_ref_min"], c.stuck_samples
-    g.max_delta_change = c.max_delta_change
+    g.max_delta_change, g.stop_decel = c.max_delta_change, c.stop_decel_q16
     g.cpr, g.gear_ratio, g.counter_bits = c.counts_per_rev, c.gear_ratio, c.counter_bits
     g.counter_modulus, g.direction, g.max_delta = (
         c.counter_modulus, c.encoder_direction, c.max_delta,
@@ -308,6 +310,8 @@ def q_controller_step(fixed, state, counts, omega_ref, firmware=None):
     state.position, state.fault = ints[layout.CS_POSITION].copy(), fault
     state.hold, state.stuck = ints[layout.CS_HOLD].copy(), ints[layout.CS_STUCK].copy()
     state.last_delta = ints[layout.CS_LAST_DELTA].copy()
+    state.hold_frac = ints[layout.CS_HOLD_FRAC].copy()
+    state.hold_rate = ints[layout.CS_HOLD_RATE].copy()
     state.last_counts = cnt.copy()
     return v_x, v_y, v_q
 
@@ -366,6 +370,8 @@ def align_step(controller, state, align, counts, *, fixed=None, firmware=None):
     state.position, state.offset = ints[layout.CS_POSITION].copy(), ints[layout.CS_OFFSET].copy()
     state.hold, state.stuck = ints[layout.CS_HOLD].copy(), ints[layout.CS_STUCK].copy()
     state.last_delta = ints[layout.CS_LAST_DELTA].copy()
+    state.hold_frac = ints[layout.CS_HOLD_FRAC].copy()
+    state.hold_rate = ints[layout.CS_HOLD_RATE].copy()
     state.fault, state.last_counts = fault, cnt.copy()
     align.phase, align.n, align.rest, align.mark = (al[i].copy() for i in range(4))
     return v_x, v_y, status.astype(np.int64)
@@ -376,8 +382,9 @@ def _ctrl_ints(state, batch: int) -> np.ndarray:
     ints = np.zeros((layout.CS_COUNT, batch), np.int64)
     for row, name in ((layout.CS_LAST, "last_counts"), (layout.CS_POSITION, "position"),
                       (layout.CS_OFFSET, "offset"), (layout.CS_HOLD, "hold"),
-                      (layout.CS_STUCK, "stuck"),
-                      (layout.CS_LAST_DELTA, "last_delta")):  # fmt: skip
+                      (layout.CS_STUCK, "stuck"), (layout.CS_LAST_DELTA, "last_delta"),
+                      (layout.CS_HOLD_FRAC, "hold_frac"),
+                      (layout.CS_HOLD_RATE, "hold_rate")):  # fmt: skip
         ints[row] = np.broadcast_to(np.asarray(getattr(state, name), np.int64), (batch,))
     return ints
 
@@ -501,8 +508,8 @@ def _voltages(v_x, v_y, batch):
 
 
 def controller_step(
-    integ, last, position, offset, fault, hold, stuck, last_delta, counts, omega_ref,
-    *constants, firmware=None,
+    integ, last, position, offset, fault, hold, hold_frac, hold_rate, stuck, last_delta, counts,
+    omega_ref, *constants, firmware=None,
 ):  # fmt: skip
     """The firmware's step (the core's built-in ``pad_controller.c``, or ``firmware``'s:
     a library from :func:`~pad_design.simulation.build.firmware_library`) over a batch,
@@ -517,7 +524,8 @@ def controller_step(
     integ_new = np.array(integ, np.float32, copy=True).reshape(batch)
     fault_new = np.array(fault, np.uint8, copy=True).reshape(batch)
     ints = _ctrl_ints(SimpleNamespace(last_counts=last, position=position, offset=offset,
-                                      hold=hold, stuck=stuck, last_delta=last_delta),
+                                      hold=hold, hold_frac=hold_frac, hold_rate=hold_rate,
+                                      stuck=stuck, last_delta=last_delta),
                       batch)  # fmt: skip
     cnt = np.ascontiguousarray(np.broadcast_to(np.asarray(counts, np.int64), (batch,)))
     ref = np.ascontiguousarray(np.broadcast_to(np.asarray(omega_ref, np.float32), (batch,)))
@@ -529,8 +537,9 @@ def controller_step(
     )  # fmt: skip
     del keep
     return (v_x, v_y, v_q, integ_new, ints[layout.CS_POSITION].copy(), fault_new,
-            ints[layout.CS_HOLD].copy(), ints[layout.CS_STUCK].copy(),
-            ints[layout.CS_LAST_DELTA].copy())  # fmt: skip
+            *(ints[row].copy() for row in (layout.CS_HOLD, layout.CS_HOLD_FRAC,
+                                           layout.CS_HOLD_RATE, layout.CS_STUCK,
+                                           layout.CS_LAST_DELTA)))  # fmt: skip
 
 
 def is_compiled() -> bool:

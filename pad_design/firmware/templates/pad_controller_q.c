@@ -134,6 +134,8 @@ void pad_ctrl_q_init(pad_ctrl_q_state_t *state, uint32_t counts, int32_t positio
     state->shaft_counts_mod = pad_q_mod_cpr(position_counts);
     state->offset_counts = 0;
     state->hold_counts = 0;
+    state->hold_frac = 0;
+    state->hold_rate = 0;
     state->stuck_samples = 0;
     state->last_delta = PAD_DELTA_UNKNOWN;
     state->fault = 0U;
@@ -306,7 +308,8 @@ void pad_ctrl_q_step(pad_ctrl_q_state_t *state, uint32_t counts, int32_t omega_r
     int32_t delta, m, err, p, s, co;
     uint16_t bits;
     uint32_t e_counts, turns;
-    int64_t integ, v_q, a, v_x, v_y, ref, change;
+    int64_t integ, v_q, a, v_x, v_y, ref, change, acc, whole;
+    int32_t prev_delta, rate;
 
     /* 1. speed error from counts: backward difference, wrap-safe; QN rad/s. The position
        is tracked through every increment, faulted or not. A jump beyond the verified top
@@ -321,12 +324,13 @@ void pad_ctrl_q_step(pad_ctrl_q_state_t *state, uint32_t counts, int32_t omega_r
         (state->last_delta != PAD_DELTA_UNKNOWN && change > PAD_MAX_DELTA_CHANGE_COUNTS)) {
         bits |= (uint16_t)PAD_FAULT_ENCODER_JUMP;
     }
+    prev_delta = state->last_delta;
     state->last_delta = delta;
     if ((int64_t)omega_ref_q <= i32_min || (int64_t)omega_ref_q >= i32_max) {
         bits |= (uint16_t)PAD_FAULT_REFERENCE;
     }
-    if (delta == 0 && pad_q_abs64(state->integrator_q) > PAD_STUCK_VQ_V_Q &&
-        pad_q_abs64(omega_ref_q) >= PAD_STUCK_REF_MIN_RAD_S_Q) {
+    if (pad_q_abs64(state->integrator_q) > PAD_STUCK_VQ_V_Q && pad_q_abs64(omega_ref_q) >= PAD_STUCK_REF_MIN_RAD_S_Q &&
+        ((omega_ref_q > 0) ? (delta <= 0) : (delta >= 0))) { /* no count forward */
         if (state->stuck_samples < PAD_STUCK_SAMPLES) {
             state->stuck_samples += 1;
         }
@@ -336,9 +340,15 @@ void pad_ctrl_q_step(pad_ctrl_q_state_t *state, uint32_t counts, int32_t omega_r
     if (state->stuck_samples >= PAD_STUCK_SAMPLES) {
         bits |= (uint16_t)PAD_FAULT_ENCODER_STUCK;
     }
-    if (state->fault == 0U && bits != 0U) { /* the angle of the last trusted sample */
+    if (state->fault == 0U && bits != 0U) {
+        /* the reaction starts at the last trusted sample: its position and count rate */
         m = state->shaft_counts_mod + state->offset_counts;
         state->hold_counts = (m >= PAD_ENCODER_COUNTS_PER_REV) ? m - PAD_ENCODER_COUNTS_PER_REV : m;
+        state->hold_frac = 0;
+        rate = (prev_delta == PAD_DELTA_UNKNOWN) ? 0
+               : (prev_delta > PAD_MAX_DELTA_COUNTS) ? PAD_MAX_DELTA_COUNTS
+               : (prev_delta < -PAD_MAX_DELTA_COUNTS) ? -PAD_MAX_DELTA_COUNTS : prev_delta;
+        state->hold_rate = rate * 65536;
     }
     state->fault |= bits;
     m = pad_q_mod_cpr(delta);
@@ -348,8 +358,26 @@ void pad_ctrl_q_step(pad_ctrl_q_state_t *state, uint32_t counts, int32_t omega_r
     }
     state->shaft_counts_mod = m;
     if (state->fault != 0U) {
-        /* the reaction: V_d = PAD_FAULT_HOLD_V_Q along the latched angle, V_q = 0 (a detent
-           that keeps the ring in mesh; 0: every output 0) */
+        /* the reaction: the vector turns on in open loop from the last trusted position,
+           its rate brought to 0 by PAD_FAULT_STOP_DECEL_Q16 a sample (the PAD follows it:
+           the shaft is stopped, then held as by a detent), V_d = the hold voltage along
+           it and V_q = 0 (a hold voltage of 0: every output 0) */
+        if (state->hold_rate > 0) {
+            state->hold_rate = (state->hold_rate > PAD_FAULT_STOP_DECEL_Q16)
+                                   ? state->hold_rate - PAD_FAULT_STOP_DECEL_Q16 : 0;
+        } else {
+            state->hold_rate = (state->hold_rate < -PAD_FAULT_STOP_DECEL_Q16)
+                                   ? state->hold_rate + PAD_FAULT_STOP_DECEL_Q16 : 0;
+        }
+        acc = (int64_t)state->hold_frac + state->hold_rate;
+        whole = acc / 65536; /* floor division: C rounds towards zero */
+        acc -= whole * 65536;
+        if (acc < 0) {
+            acc += 65536;
+            whole -= 1;
+        }
+        state->hold_frac = (int32_t)acc;
+        state->hold_counts = pad_q_mod_cpr(state->hold_counts + (int32_t)whole);
         e_counts = ((uint32_t)state->hold_counts * (uint32_t)PAD_GEAR_RATIO) %
                    (uint32_t)PAD_ENCODER_COUNTS_PER_REV;
         pad_sincos_q30(pad_q_turns(2 * (int64_t)e_counts + PAD_GEAR_RATIO), &s, &co);

@@ -48,7 +48,9 @@ typedef struct {
     uint32_t last_counts;      /**< counter reading at the previous step */
     int32_t shaft_counts_mod;  /**< shaft position mod CPR, tracked through wraps and faults */
     int32_t offset_counts;     /**< electric offset [counts] set by the alignment */
-    int32_t hold_counts;       /**< position from the electric zero latched with a fault */
+    int32_t hold_counts;       /**< the fault reaction's vector position from the electric zero */
+    int32_t hold_frac;         /**< its fraction of a count, x 2^16 */
+    int32_t hold_rate;         /**< its rate, counts per sample x 2^16 */
     int32_t stuck_samples;     /**< samples without a count while the loop pushes */
     int32_t last_delta;        /**< the last count increment (PAD_DELTA_UNKNOWN after init) */
     uint16_t fault;            /**< PAD_FAULT_* bits; 0: closed loop */

@@ -18,7 +18,7 @@ typedef struct {
     float ki_ts, kp, vq_limit, v_limit, vd, speed_scale, angle_scale, advance_s,
         angle_offset, vd_vq_scale, hold_v, ref_max, stuck_vq, stuck_ref_min;
     int32_t cpr, gear_ratio, counter_bits, counter_modulus, direction, max_delta, stuck_samples,
-        max_delta_change;
+        max_delta_change, stop_decel;
     float align_step, align_direction_step;
     int32_t align_sweep, align_rest, align_timeout, align_direction, align_direction_counts;
     int32_t vd_speed_nodes, vd_vq_nodes, vd_speed_shift; /* shift < 0: no schedule */
@@ -29,7 +29,8 @@ typedef struct {
 typedef struct {
     int32_t q_bits, ki_ts, kp, vd, vq_limit, v_limit, speed_scale;
     int32_t hold_v, ref_max, stuck_vq, stuck_ref_min, stuck_samples;
-    int32_t cpr, gear_ratio, counter_bits, counter_modulus, direction, max_delta, max_delta_change;
+    int32_t cpr, gear_ratio, counter_bits, counter_modulus, direction, max_delta, max_delta_change,
+        stop_decel;
     uint32_t align_step_turns, align_direction_step_turns;
     int32_t align_sweep, align_rest, align_timeout, align_direction, align_direction_counts;
     int32_t delay, angle_compensation;
@@ -44,7 +45,7 @@ typedef struct {
     uint32_t last_counts;
     int32_t position_counts; /* shaft position mod CPR */
     int32_t offset_counts;
-    int32_t hold_counts; /* position from the electric zero latched with a fault */
+    int32_t hold_counts, hold_frac, hold_rate; /* the fault reaction's vector */
     int32_t stuck_samples;
     int32_t last_delta;
     uint16_t fault; /* PAD_FAULT_* bits */
@@ -58,6 +59,8 @@ typedef struct {
         (s).shaft_counts_mod = (ctrl)->position_counts;                                       \
         (s).offset_counts = (ctrl)->offset_counts;                                            \
         (s).hold_counts = (ctrl)->hold_counts;                                                \
+        (s).hold_frac = (ctrl)->hold_frac;                                                    \
+        (s).hold_rate = (ctrl)->hold_rate;                                                    \
         (s).stuck_samples = (ctrl)->stuck_samples;                                            \
         (s).last_delta = (ctrl)->last_delta;                                                  \
         (s).fault = (ctrl)->fault;                                                            \
@@ -68,6 +71,8 @@ typedef struct {
         (ctrl)->position_counts = (s).shaft_counts_mod;                                       \
         (ctrl)->offset_counts = (s).offset_counts;                                            \
         (ctrl)->hold_counts = (s).hold_counts;                                                \
+        (ctrl)->hold_frac = (s).hold_frac;                                                    \
+        (ctrl)->hold_rate = (s).hold_rate;                                                    \
         (ctrl)->stuck_samples = (s).stuck_samples;                                            \
         (ctrl)->last_delta = (s).last_delta;                                                  \
         (ctrl)->fault = (s).fault;                                                            \
