@@ -14,9 +14,16 @@ least half of the CPR/(4k) counts that turn is: otherwise the encoder is wired t
 way (or does not count) and :data:`~.float_step.FAULT_DIRECTION` latches. On success the
 fault word, the integrator and the stuck count are cleared and the loop may close.
 
-A load torque τ shifts the rest position behind the vector by asin(τ / (k N ρ V_limit))
-electric (the detent's stiffness): the offset then carries that error; align with the
-load at its smallest torque (a lever hanging) where that matters.
+A load torque τ holds the rotor behind the vector by e₁ = asin(τ / (k N ρ V)) electric
+(the detent: up to 53° under the paper's lever at the amplifier limit), which a single rest
+position cannot tell from the offset. So the rest is read twice (:data:`PHASE_SETTLE` at
+V_limit, :data:`PHASE_SETTLE_LOW` at r·V_limit, r = :data:`ALIGN_LOW_RATIO`): with d the
+electric angle the rotor fell back by, sin(e₁ + d) = sin(e₁)/r gives, exactly,
+
+    tan e₁ = sin d / (1/r − cos d),
+
+and the offset is read at the rotor, e₁ behind the vector (:func:`load_angle_counts_f32`,
+:func:`load_angle_counts_q`; the fixed-point step computes the arctangent by CORDIC).
 """
 
 from __future__ import annotations
@@ -44,9 +51,14 @@ __all__ = [
     "PHASE_FAILED_AT_ZERO",
     "PHASE_MOVE",
     "PHASE_SETTLE",
+    "PHASE_SETTLE_LOW",
     "PHASE_SWEEP",
     "align_logic",
     "align_output_f32",
+    "atan_f32",
+    "cordic_atan2_turns",
+    "load_angle_counts_f32",
+    "load_angle_counts_q",
     "alignment_defines",
     "direction_counts",
 ]
@@ -57,6 +69,27 @@ ALIGN_RUNNING, ALIGN_DONE, ALIGN_FAILED = 0, 1, 2
 PHASE_DONE, PHASE_SWEEP, PHASE_SETTLE, PHASE_MOVE = 0, 1, 2, 3
 #: failed, holding the vector at electric 0 / at the test angle
 PHASE_FAILED_AT_ZERO, PHASE_FAILED_AT_TEST = 4, 5
+#: the second rest, at ALIGN_LOW_RATIO of the limit
+PHASE_SETTLE_LOW = 6
+#: the second rest's voltage, a fraction of the limit: low enough that the load angle
+#: grows measurably, high enough that the detent still carries the rated load
+#: (k N ρ · 0.85 · 50 V = 15.7 mN·m on the preset, above its 15)
+ALIGN_LOW_RATIO = 0.85
+#: the CORDIC arctangent's iterations (its last angle 2^-23 rad: below a count)
+CORDIC_STEPS = 24
+#: atan(2^-i) as binary angles (2^32 = one turn), the CORDIC's table
+ATAN_TURNS_Q32 = tuple(round(math.atan(2.0**-i) / (2 * math.pi) * 2**32) for i in range(CORDIC_STEPS))
+#: Cephes single-precision atanf: the range reduction's bounds and the polynomial
+ATAN_F32_CONSTANTS = {
+    "PAD_TAN_3PI_8": F32(2.414213562373095),
+    "PAD_TAN_PI_8": F32(0.4142135623730950),
+    "PAD_PIO2_F": F32(math.pi / 2),
+    "PAD_PIO4_F": F32(math.pi / 4),
+    "PAD_AT1": F32(8.05374449538e-2),
+    "PAD_AT2": F32(1.38776856032e-1),
+    "PAD_AT3": F32(1.99777106478e-1),
+    "PAD_AT4": F32(3.33329491539e-1),
+}
 
 
 @dataclass
@@ -81,14 +114,77 @@ def _signed_mod(x: np.ndarray, cpr: int) -> np.ndarray:
     return np.mod(x + cpr // 2, cpr) - cpr // 2
 
 
-def align_logic(controller, state, align: AlignmentState, counts: np.ndarray):
+def atan_f32(t: np.ndarray) -> np.ndarray:
+    """arctan(t) for t ≥ 0 in float32 (Cephes atanf), as ``pad_atanf`` computes it."""
+    c = ATAN_F32_CONSTANTS
+    t = np.asarray(t, F32)
+    big, mid = t > c["PAD_TAN_3PI_8"], t > c["PAD_TAN_PI_8"]
+    safe = np.where(big, t, F32(1.0))
+    x = np.where(big, F32(-1.0) / safe, np.where(mid, (t - F32(1.0)) / (t + F32(1.0)), t))
+    y0 = np.where(big, c["PAD_PIO2_F"], np.where(mid, c["PAD_PIO4_F"], F32(0.0)))
+    z = x * x
+    poly = (((c["PAD_AT1"] * z - c["PAD_AT2"]) * z + c["PAD_AT3"]) * z - c["PAD_AT4"]) * z * x
+    return y0 + (poly + x)
+
+
+def load_angle_counts_f32(controller, d_counts: np.ndarray) -> np.ndarray:
+    """The load angle e₁ in shaft counts from the fall-back ``d_counts`` (float32 step):
+    tan e₁ = sin d / (1/r − cos d), rounded half up to a count."""
+    c = controller.constants
+    k = controller.gear_ratio
+    d = np.asarray(d_counts, np.int64)
+    s, co = sincos_core_f32(F32(d * k) * c["angle_scale"])
+    den = controller.align_inv_ratio_f32 - co  # > 0: 1/r > 1
+    e1 = atan_f32(np.abs(s) / den)
+    e1 = np.where(s < 0, -e1, e1)
+    counts = e1 * controller.align_counts_per_electric_rad_f32
+    return np.floor(counts + F32(0.5)).astype(np.int64)
+
+
+def _floor_shift(v, s: int):
+    return np.asarray(v, np.int64) >> s
+
+
+def cordic_atan2_turns(y: np.ndarray, x: np.ndarray) -> np.ndarray:
+    """atan2(y, x) for x > 0 as a signed binary angle (2^32 = one turn), by CORDIC in
+    integers (``pad_q_atan2_turns``): x, y int64, |x|, |y| < 2^32."""
+    x, y = np.asarray(x, np.int64), np.asarray(y, np.int64)
+    ang = np.zeros(np.broadcast(x, y).shape, np.int64)
+    for i, a in enumerate(ATAN_TURNS_Q32):
+        xs, ys = _floor_shift(x, i), _floor_shift(y, i)
+        up = y >= 0
+        x, y = np.where(up, x + ys, x - ys), np.where(up, y - xs, y + xs)
+        ang = np.where(up, ang + a, ang - a)
+    return ang
+
+
+def load_angle_counts_q(controller, d_counts: np.ndarray) -> np.ndarray:
+    """The load angle e₁ in shaft counts from ``d_counts`` (fixed-point step): the Q30
+    sine and cosine of d, the CORDIC arctangent, and turns·CPR/(k·2^32) rounded half up."""
+    from pad_design.controller.fixed_step import sincos_q30
+
+    cpr, k = controller.counts_per_rev, controller.gear_ratio
+    d = np.asarray(d_counts, np.int64)
+    half = 2 * np.mod(np.mod(d, cpr) * k, cpr)  # half counts of 2π/(2 CPR), from 0
+    turns = ((np.mod(half, 2 * cpr) << 32) + cpr) // (2 * cpr) & 0xFFFFFFFF
+    s, co = sincos_q30(turns)
+    e1 = cordic_atan2_turns(s, controller.align_inv_ratio_q30 - co)
+    num = e1 * cpr
+    den = k << 32
+    return (2 * num + den) // (2 * den)
+
+
+def align_logic(controller, state, align: AlignmentState, counts: np.ndarray, load_angle):
     """One alignment sample's integer logic, shared by the float and the fixed-point step.
 
     Updates ``state`` (a :class:`~.speed_controller.ControllerState` or
     :class:`~.fixed_step.FixedPointState`: the counter, the tracked position, and at the
     end the offset, the fault word, the integrator and the stuck count) and ``align`` in
-    place. Returns (status, angle steps, which step): the output's electric angle is
-    ``steps`` times the sweep's step (``which`` 0) or the direction test's (``which`` 1).
+    place; ``load_angle`` (:func:`load_angle_counts_f32` or :func:`load_angle_counts_q`)
+    turns the second rest's fall-back into the load angle. Returns (status, angle steps,
+    which step, low): the output's electric angle is ``steps`` times the sweep's step
+    (``which`` 0) or the direction test's (``which`` 1), at ALIGN_LOW_RATIO of the limit
+    where ``low``.
     """
     c = controller
     cpr = c.counts_per_rev
@@ -122,18 +218,22 @@ def align_logic(controller, state, align: AlignmentState, counts: np.ndarray):
     sweep = phase == PHASE_SWEEP
     sweep_end = sweep & (n + 1 >= c.align_sweep_samples)
     # at rest: counted in the settle, and in the test move once the vector stopped
-    counting = (phase == PHASE_SETTLE) | ((phase == PHASE_MOVE) & (n >= n_dir))
+    settling = (phase == PHASE_SETTLE) | (phase == PHASE_SETTLE_LOW)
+    counting = settling | ((phase == PHASE_MOVE) & (n >= n_dir))
     rest = np.where(counting, np.where(still, align.rest + 1, 0), align.rest)
     at_rest = counting & (rest >= c.align_rest_samples)
     settled = (phase == PHASE_SETTLE) & at_rest
-    settle_timeout = (phase == PHASE_SETTLE) & ~at_rest & (n + 1 >= c.align_timeout_samples)
+    settled_low = (phase == PHASE_SETTLE_LOW) & at_rest
+    settle_timeout = settling & ~at_rest & (n + 1 >= c.align_timeout_samples)
     tested = (phase == PHASE_MOVE) & at_rest
     moved = _signed_mod(state.position - align.mark, cpr)
     forward = 2 * moved >= c.align_direction_counts
     move_timeout = (phase == PHASE_MOVE) & ~at_rest & (n + 1 >= n_dir + c.align_timeout_samples)
-    # the offset that makes the rest position read electric zero
-    state.offset = np.where(settled, np.mod(-state.position, cpr), state.offset)
+    # the first rest is marked; at the second the rotor's angle, the load angle e1 behind
+    # the vector, is read as electric zero
     align.mark = np.where(settled, state.position, align.mark)
+    e1 = load_angle(c, _signed_mod(align.mark - state.position, cpr))
+    state.offset = np.where(settled_low, np.mod(-align.mark - e1, cpr), state.offset)
     done = tested & forward
     wrong_way = tested & ~forward
     fault = np.asarray(state.fault, np.uint8)
@@ -145,25 +245,27 @@ def align_logic(controller, state, align: AlignmentState, counts: np.ndarray):
     setattr(state, integ_name, np.where(done, np.zeros_like(integ), integ))
     state.stuck = np.where(done, 0, state.stuck)
     new_phase = np.select(
-        [sweep_end, settled, done, wrong_way | move_timeout, settle_timeout],
-        [PHASE_SETTLE, PHASE_MOVE, PHASE_DONE, PHASE_FAILED_AT_TEST, PHASE_FAILED_AT_ZERO],
+        [sweep_end, settled, settled_low, done, wrong_way | move_timeout, settle_timeout],
+        [PHASE_SETTLE, PHASE_SETTLE_LOW, PHASE_MOVE, PHASE_DONE, PHASE_FAILED_AT_TEST,
+         PHASE_FAILED_AT_ZERO],
         phase,
-    )
+    )  # fmt: skip
     changed = new_phase != phase
     align.n = np.where(changed, 0, np.where(status == ALIGN_RUNNING, n + 1, n))
     align.rest = np.where(changed, 0, rest)
     align.phase = new_phase
-    status = np.where(done, ALIGN_DONE, np.where(new_phase >= PHASE_FAILED_AT_ZERO,
-                                                  ALIGN_FAILED, status))  # fmt: skip
-    return status, steps, which
+    failed = (new_phase == PHASE_FAILED_AT_ZERO) | (new_phase == PHASE_FAILED_AT_TEST)
+    status = np.where(done, ALIGN_DONE, np.where(failed, ALIGN_FAILED, status))
+    return status, steps, which, phase == PHASE_SETTLE_LOW
 
 
-def align_output_f32(controller, steps: np.ndarray, which: np.ndarray):
-    """The alignment's (V_x, V_y) in float32: the amplifier limit along ``steps`` times the
-    sweep's (``which`` 0) or the direction test's (``which`` 1) angle step."""
+def align_output_f32(controller, steps: np.ndarray, which: np.ndarray, low: np.ndarray):
+    """The alignment's (V_x, V_y) in float32: the amplifier limit (or ALIGN_LOW_RATIO of
+    it where ``low``) along ``steps`` times the sweep's (``which`` 0) or the direction
+    test's (``which`` 1) angle step."""
     step = np.where(which == 1, controller.align_direction_step_rad, controller.align_step_rad)
     s, c = sincos_core_f32(F32(steps) * step.astype(F32))
-    amp = F32(controller.v_limit_v)
+    amp = np.where(low, controller.align_low_v_f32, F32(controller.v_limit_v))
     return amp * c, amp * s
 
 
@@ -178,5 +280,6 @@ QUARTER_TURN_RAD = math.pi / 2
 def alignment_defines() -> dict[str, int]:
     """The status and phase numbers by the C name they get (``PAD_`` + key)."""
     names = ("ALIGN_RUNNING", "ALIGN_DONE", "ALIGN_FAILED", "PHASE_DONE", "PHASE_SWEEP",
-             "PHASE_SETTLE", "PHASE_MOVE", "PHASE_FAILED_AT_ZERO", "PHASE_FAILED_AT_TEST")  # fmt: skip
+             "PHASE_SETTLE", "PHASE_MOVE", "PHASE_FAILED_AT_ZERO", "PHASE_FAILED_AT_TEST",
+             "PHASE_SETTLE_LOW")  # fmt: skip
     return {(n if n.startswith("ALIGN") else "ALIGN_" + n): globals()[n] for n in names}

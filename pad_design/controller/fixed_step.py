@@ -330,18 +330,26 @@ class FixedPointController:
     def align_step(self, state: FixedPointState, align, counts: np.ndarray):
         """One alignment sample in Q\\ *N* (as :meth:`SpeedController.align_step`): returns
         (V_x, V_y) in Q\\ *N* and the status."""
-        from pad_design.controller.alignment import align_logic
+        from pad_design.controller.alignment import align_logic, load_angle_counts_q
 
         c = self.controller
-        status, steps, which = align_logic(c, state, align, counts)
+        status, steps, which, low = align_logic(c, state, align, counts, load_angle_counts_q)
         step = np.where(which == 1, c.align_direction_step_turns, c.align_step_turns)
         s, co = sincos_q30((np.asarray(steps, np.int64) * step) & 0xFFFFFFFF)
-        vlim = self.ints["v_limit"]
+        vlim = np.where(low, self.align_low_v_q, self.ints["v_limit"])
         return (
             round_shift(co * vlim, SINCOS_Q_BITS),
             round_shift(s * vlim, SINCOS_Q_BITS),
             status,
         )
+
+    @property
+    def align_low_v_q(self) -> int:
+        """The alignment's second rest voltage in Q\\ *N*, rounded half away from zero."""
+        from pad_design.controller.alignment import ALIGN_LOW_RATIO
+
+        v = ALIGN_LOW_RATIO * self.controller.v_limit_v * 2.0**self.q_bits
+        return int(round_half_away(np.float64(v)))
 
     def alignment_output(self, n: np.ndarray | int) -> tuple[np.ndarray, np.ndarray]:
         """The alignment's (V_x, V_y) in Q\\ *N* at sample ``n`` (as the float step's)."""

@@ -14,11 +14,13 @@ from typing import TYPE_CHECKING
 import numpy as np
 
 from pad_design.controller.alignment import (
+    ALIGN_LOW_RATIO,
     QUARTER_TURN_RAD,
     AlignmentState,
     align_logic,
     align_output_f32,
     direction_counts,
+    load_angle_counts_f32,
 )
 from pad_design.controller.float_step import (
     DELTA_UNKNOWN,
@@ -520,9 +522,30 @@ class SpeedController:
         loop may close from the next sample) or ``ALIGN_FAILED`` (a fault latched: the
         output stays at the vector of the failure). ``state`` is initialised for the
         alignment with :meth:`init_state` (the counter now, the tracked position)."""
-        status, steps, which = align_logic(self, state, align, counts)
-        v_x, v_y = align_output_f32(self, steps, which)
+        status, steps, which, low = align_logic(self, state, align, counts,
+                                                load_angle_counts_f32)  # fmt: skip
+        v_x, v_y = align_output_f32(self, steps, which, low)
         return v_x, v_y, status
+
+    @property
+    def align_low_v_f32(self) -> np.float32:
+        """The alignment's second rest voltage, ALIGN_LOW_RATIO of the limit (float32)."""
+        return F32(ALIGN_LOW_RATIO * self.v_limit_v)
+
+    @property
+    def align_inv_ratio_f32(self) -> np.float32:
+        """1/ALIGN_LOW_RATIO in float32 (the load angle's 1/r)."""
+        return F32(1.0 / ALIGN_LOW_RATIO)
+
+    @property
+    def align_inv_ratio_q30(self) -> int:
+        """1/ALIGN_LOW_RATIO in Q30 (the fixed-point step's)."""
+        return round(2**30 / ALIGN_LOW_RATIO)
+
+    @property
+    def align_counts_per_electric_rad_f32(self) -> np.float32:
+        """CPR/(2π k): shaft counts per electric radian, float32."""
+        return F32(self.counts_per_rev / (2 * math.pi * self.gear_ratio))
 
     def alignment_output(self, n: np.ndarray | int) -> tuple[np.ndarray, np.ndarray]:
         """The alignment's (V_x, V_y) at sample ``n`` (float32; V_q is 0).

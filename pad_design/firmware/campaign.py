@@ -186,8 +186,10 @@ class Criteria:
 
     runaway_factor: float = 1.5
     max_teeth_slipped: int = 1
-    recovered_band: float = 0.2
-    recovered_window_s: float = 0.25
+    #: the lever swings the speed ±47 % over a turn in the nominal run: the window's mean
+    #: is judged within this band of the reference
+    recovered_band: float = 0.35
+    recovered_window_s: float = 0.5
 
     def lines(self) -> list[str]:
         """The criteria as printed with the table."""

@@ -659,6 +659,27 @@ def render_header(
         "forward by half of it, else PAD_FAULT_DIRECTION",
     )
     w.define(
+        "PAD_ALIGN_LOW_V",
+        format_f32(c.align_low_v_f32),
+        "alignment: the second rest's voltage (0.85 x the limit): the load angle is read "
+        "from how far the rotor falls back [V]",
+    )
+    w.define(
+        "PAD_ALIGN_INV_RATIO",
+        format_f32(c.align_inv_ratio_f32),
+        "alignment: the limit over that voltage, 1/0.85 (tan e1 = sin d / (this - cos d))",
+    )
+    w.define(
+        "PAD_ALIGN_INV_RATIO_Q30",
+        f"{c.align_inv_ratio_q30}L",
+        "the same in Q30, for the Q controller",
+    )
+    w.define(
+        "PAD_ALIGN_COUNTS_PER_ELECTRIC_RAD",
+        format_f32(c.align_counts_per_electric_rad_f32),
+        "CPR/(2 pi k): shaft counts per electric radian [counts/rad]",
+    )
+    w.define(
         "PAD_ALIGN_DIRECTION_STEP_RAD",
         format_f32(c.align_direction_step_rad),
         "alignment: the direction test's electric angle step per sample [rad]",
@@ -713,6 +734,11 @@ def render_header(
                 c_integer(qv.integer),
                 f"{qv.name} in Q{q_bits}: {qv.quantised:.9g} (rel. error {qv.rel_error:+.2e})",
             )
+        w.define(
+            "PAD_ALIGN_LOW_V_Q",
+            c_integer(c.fixed_point(q_bits, 1.0).align_low_v_q),
+            f"PAD_ALIGN_LOW_V in Q{q_bits}",
+        )
         xq = fx["crossover_after_quantisation_hz"]
         if xq is not None:
             w.define(

@@ -21,7 +21,12 @@ import numpy as np
 
 from pad_design import __version__
 from pad_design.controller import sincos_q30_constants
-from pad_design.controller.alignment import alignment_defines
+from pad_design.controller.alignment import (
+    ATAN_F32_CONSTANTS,
+    ATAN_TURNS_Q32,
+    CORDIC_STEPS,
+    alignment_defines,
+)
 from pad_design.controller.float_step import (
     DELTA_UNKNOWN,
     FAULT_ENCODER,
@@ -54,13 +59,16 @@ def reference_sources(q_bits: int | None = None) -> dict[str, str]:
         names, key = SOURCE_NAMES, "@SINCOS_CONSTANTS@"
         consts = "\n".join(
             f"#define {name} {format_f32(np.float32(v))}"
-            for name, v in SINCOS_F32_CONSTANTS.items()
+            for name, v in {**SINCOS_F32_CONSTANTS, **ATAN_F32_CONSTANTS}.items()
         )
     else:
         names, key = Q_SOURCE_NAMES, "@SINCOS_Q30_CONSTANTS@"
         consts = "\n".join(
-            f"#define {name} {c_integer(v)}" for name, v in sincos_q30_constants().items()
-        )
+            [f"#define {name} {c_integer(v)}" for name, v in sincos_q30_constants().items()]
+            + [f"#define PAD_CORDIC_STEPS {CORDIC_STEPS}",
+               "#define PAD_ATAN_TURNS_Q32 { " + ", ".join(f"{v}LL" for v in ATAN_TURNS_Q32)
+               + " }"]
+        )  # fmt: skip
     templates = resources.files("pad_design.firmware").joinpath("templates")
     # the counter arithmetic is one snippet, in both controllers under their own name
     delta = templates.joinpath("count_delta.c.in").read_text("utf-8").rstrip("\n")

@@ -74,8 +74,10 @@ class _Gains(ctypes.Structure):
             "cpr", "gear_ratio", "counter_bits", "counter_modulus", "direction", "max_delta",
             "stuck_samples", "max_delta_change", "stop_decel",
         )),
-        ("align_step", ctypes.c_float),
-        ("align_direction_step", ctypes.c_float),
+        *((name, ctypes.c_float) for name in (
+            "align_step", "align_direction_step", "align_low_v", "align_inv_ratio",
+            "align_counts_per_rad",
+        )),
         *((name, ctypes.c_int32) for name in (
             "align_sweep", "align_rest", "align_timeout", "align_direction",
             "align_direction_counts", "vd_speed_nodes", "vd_vq_nodes", "vd_speed_shift",
@@ -96,6 +98,8 @@ class _QGains(ctypes.Structure):
         )),
         ("align_step_turns", ctypes.c_uint32),
         ("align_direction_step_turns", ctypes.c_uint32),
+        ("align_low_v", ctypes.c_int32),
+        ("align_inv_ratio_q30", ctypes.c_int32),
         *((name, ctypes.c_int32) for name in (
             "align_sweep", "align_rest", "align_timeout", "align_direction",
             "align_direction_counts", "delay", "angle_compensation", "vd_speed_nodes",
@@ -316,8 +320,8 @@ def q_controller_step(fixed, state, counts, omega_ref, firmware=None):
     return v_x, v_y, v_q
 
 
-def _set_alignment(g, controller, q: bool) -> None:
-    """The alignment's constants of ``controller`` into a gains structure."""
+def _set_alignment(g, controller, q: bool, fixed=None) -> None:
+    """The alignment's constants of ``controller`` (and ``fixed``'s) into a gains structure."""
     c = controller
     g.align_sweep, g.align_rest = c.align_sweep_samples, c.align_rest_samples
     g.align_timeout, g.align_direction = c.align_timeout_samples, c.align_direction_samples
@@ -325,8 +329,11 @@ def _set_alignment(g, controller, q: bool) -> None:
     if q:
         g.align_step_turns = c.align_step_turns
         g.align_direction_step_turns = c.align_direction_step_turns
+        g.align_low_v, g.align_inv_ratio_q30 = fixed.align_low_v_q, c.align_inv_ratio_q30
     else:
         g.align_step, g.align_direction_step = c.align_step_rad, c.align_direction_step_rad
+        g.align_low_v, g.align_inv_ratio = c.align_low_v_f32, c.align_inv_ratio_f32
+        g.align_counts_per_rad = c.align_counts_per_electric_rad_f32
 
 
 def align_step(controller, state, align, counts, *, fixed=None, firmware=None):
@@ -342,7 +349,7 @@ def align_step(controller, state, align, counts, *, fixed=None, firmware=None):
     _set_alignment(gains, controller, q=False)
     q_gains, q_keep = (None, ()) if fixed is None else q_gains_struct(fixed)
     if q_gains is not None:
-        _set_alignment(q_gains, controller, q=True)
+        _set_alignment(q_gains, controller, q=True, fixed=fixed)
     integ = np.zeros(batch, np.float32)
     q_integ = np.zeros(batch, np.int32)
     if fixed is None:

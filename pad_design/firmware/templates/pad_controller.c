@@ -137,6 +137,34 @@ void pad_ctrl_align_finish(pad_ctrl_state_t *state)
     state->offset_counts = pad_mod_cpr(-state->shaft_counts_mod);
 }
 
+/* arctan(t) for t >= 0, Cephes single-precision (alignment.atan_f32) */
+static float pad_atanf(float t)
+{
+    float y0 = 0.0f, x = t, z;
+    if (t > PAD_TAN_3PI_8) {
+        y0 = PAD_PIO2_F;
+        x = -1.0f / t;
+    } else if (t > PAD_TAN_PI_8) {
+        y0 = PAD_PIO4_F;
+        x = (t - 1.0f) / (t + 1.0f);
+    }
+    z = x * x;
+    return y0 + ((((PAD_AT1 * z - PAD_AT2) * z + PAD_AT3) * z - PAD_AT4) * z * x + x);
+}
+
+/* the load angle e1 in shaft counts from the fall-back d (counts) between the rests at the
+   limit and at PAD_ALIGN_LOW_V: tan e1 = sin d / (1/r - cos d), rounded half up */
+static int32_t pad_load_angle_counts(int32_t d)
+{
+    float s, co, e1;
+    pad_sincosf((float)(d * PAD_GEAR_RATIO) * PAD_ANGLE_SCALE_RAD_PER_COUNT, &s, &co);
+    e1 = pad_atanf(fabsf(s) / (PAD_ALIGN_INV_RATIO - co));
+    if (s < 0.0f) {
+        e1 = -e1;
+    }
+    return (int32_t)floorf(e1 * PAD_ALIGN_COUNTS_PER_ELECTRIC_RAD + 0.5f);
+}
+
 /* x mod CPR into [-CPR/2, CPR/2) for |x| < CPR */
 static int32_t pad_signed_mod_cpr(int32_t x)
 {
@@ -159,7 +187,7 @@ uint16_t pad_ctrl_align_step(pad_ctrl_state_t *state, pad_align_state_t *align, 
     int which = 0; /* 0: the sweep's angle step, 1: the direction test's */
     uint16_t status = PAD_ALIGN_RUNNING;
     int at_rest;
-    float psi, s, co;
+    float psi, s, co, amp;
 
     /* the tracked position, as in pad_ctrl_step */
     delta = pad_count_delta(counts, state->last_counts);
@@ -189,8 +217,9 @@ uint16_t pad_ctrl_align_step(pad_ctrl_state_t *state, pad_align_state_t *align, 
     }
     psi = (float)steps * ((which != 0) ? PAD_ALIGN_DIRECTION_STEP_RAD : PAD_ALIGN_STEP_RAD);
     pad_sincosf(psi, &s, &co);
-    out->v_x_v = PAD_V_LIMIT_V * co;
-    out->v_y_v = PAD_V_LIMIT_V * s;
+    amp = (align->phase == PAD_ALIGN_PHASE_SETTLE_LOW) ? PAD_ALIGN_LOW_V : PAD_V_LIMIT_V;
+    out->v_x_v = amp * co;
+    out->v_y_v = amp * s;
     out->v_q_v = 0.0f;
 
     /* the phase's next state */
@@ -202,12 +231,18 @@ uint16_t pad_ctrl_align_step(pad_ctrl_state_t *state, pad_align_state_t *align, 
         } else {
             align->n += 1;
         }
-    } else if (align->phase == PAD_ALIGN_PHASE_SETTLE) {
+    } else if (align->phase == PAD_ALIGN_PHASE_SETTLE || align->phase == PAD_ALIGN_PHASE_SETTLE_LOW) {
         align->rest = (delta == 0) ? align->rest + 1 : 0;
-        if (align->rest >= PAD_ALIGN_REST_SAMPLES) { /* at rest: read the offset */
-            state->offset_counts = pad_mod_cpr(-state->shaft_counts_mod);
-            align->mark = state->shaft_counts_mod;
+        if (align->phase == PAD_ALIGN_PHASE_SETTLE_LOW && align->rest >= PAD_ALIGN_REST_SAMPLES) {
+            /* the second rest: the rotor, the load angle e1 behind the vector, is zero */
+            state->offset_counts = pad_mod_cpr(-align->mark - pad_load_angle_counts(pad_signed_mod_cpr(align->mark - state->shaft_counts_mod)));
             align->phase = PAD_ALIGN_PHASE_MOVE;
+            align->n = 0;
+            align->rest = 0;
+        } else
+        if (align->rest >= PAD_ALIGN_REST_SAMPLES) { /* at rest: marked */
+            align->mark = state->shaft_counts_mod;
+            align->phase = PAD_ALIGN_PHASE_SETTLE_LOW;
             align->n = 0;
             align->rest = 0;
         } else if (align->n + 1 >= PAD_ALIGN_TIMEOUT_SAMPLES) {

@@ -24,6 +24,8 @@
 #define PAD_Q30_C2 (-1491139L)
 #define PAD_Q30_C3 26235L
 #define PAD_Q28_TWO_PI 1686629713L
+#define PAD_CORDIC_STEPS 24
+#define PAD_ATAN_TURNS_Q32 { 536870912LL, 316933406LL, 167458907LL, 85004756LL, 42667331LL, 21354465LL, 10679838LL, 5340245LL, 2670163LL, 1335087LL, 667544LL, 333772LL, 166886LL, 83443LL, 41722LL, 20861LL, 10430LL, 5215LL, 2608LL, 1304LL, 652LL, 326LL, 163LL, 81LL }
 
 #define PAD_Q30_ONE ((int64_t)1 << 30)
 
@@ -182,6 +184,68 @@ void pad_ctrl_q_align_finish(pad_ctrl_q_state_t *state)
     state->offset_counts = pad_q_mod_cpr(-state->shaft_counts_mod);
 }
 
+/* the binary angle (2^32 = one turn) of a = 2*e + k + adv half counts of 2*pi/(2*CPR) */
+static uint32_t pad_q_turns(int64_t a)
+{
+    const int64_t cpr = PAD_ENCODER_COUNTS_PER_REV;
+    a %= 2 * cpr;
+    if (a < 0) {
+        a += 2 * cpr;
+    }
+    /* round(a * 2^32 / (2 CPR)); 2^32 wraps to 0 */
+    return (uint32_t)((((uint64_t)a << 32) + (uint64_t)cpr) / (uint64_t)(2 * cpr));
+}
+
+/* floor(v / 2^s) (the shift of a negative value is not portable C) */
+static int64_t pad_q_floor_shift(int64_t v, int s)
+{
+    return (v >= 0) ? (v >> s) : -((-v + ((int64_t)1 << s) - 1) >> s);
+}
+
+/* floor(a / b) for b > 0 */
+static int64_t pad_q_floor_div(int64_t a, int64_t b)
+{
+    int64_t q = a / b;
+    return (a % b != 0 && a < 0) ? q - 1 : q;
+}
+
+static const int64_t pad_atan_turns_q32[PAD_CORDIC_STEPS] = PAD_ATAN_TURNS_Q32;
+
+/* atan2(y, x), x > 0, as a signed binary angle (2^32 = one turn), by CORDIC */
+static int64_t pad_q_atan2_turns(int64_t y, int64_t x)
+{
+    int64_t ang = 0, xs, ys;
+    int i;
+    for (i = 0; i < PAD_CORDIC_STEPS; i++) {
+        xs = pad_q_floor_shift(x, i);
+        ys = pad_q_floor_shift(y, i);
+        if (y >= 0) {
+            x += ys;
+            y -= xs;
+            ang += pad_atan_turns_q32[i];
+        } else {
+            x -= ys;
+            y += xs;
+            ang -= pad_atan_turns_q32[i];
+        }
+    }
+    return ang;
+}
+
+/* the load angle e1 in shaft counts from the fall-back d (counts), as the float step's:
+   the Q30 sine and cosine of d, the CORDIC arctangent, turns*CPR/(k*2^32) rounded */
+static int32_t pad_q_load_angle_counts(int32_t d)
+{
+    int32_t s, co;
+    uint32_t e_counts = ((uint32_t)pad_q_mod_cpr(d) * (uint32_t)PAD_GEAR_RATIO) %
+                        (uint32_t)PAD_ENCODER_COUNTS_PER_REV;
+    int64_t e1, den;
+    pad_sincos_q30(pad_q_turns(2 * (int64_t)e_counts), &s, &co);
+    e1 = pad_q_atan2_turns(s, (int64_t)PAD_ALIGN_INV_RATIO_Q30 - co);
+    den = (int64_t)PAD_GEAR_RATIO << 32;
+    return (int32_t)pad_q_floor_div(2 * e1 * PAD_ENCODER_COUNTS_PER_REV + den, 2 * den);
+}
+
 /* x mod CPR into [-CPR/2, CPR/2) for |x| < CPR */
 static int32_t pad_q_signed_mod_cpr(int32_t x)
 {
@@ -206,6 +270,7 @@ uint16_t pad_ctrl_q_align_step(pad_ctrl_q_state_t *state, pad_align_q_state_t *a
     int at_rest;
     uint32_t turns;
     int32_t s, co;
+    int64_t amp;
 
     /* the tracked position, as in pad_ctrl_step */
     delta = pad_q_count_delta(counts, state->last_counts);
@@ -236,8 +301,9 @@ uint16_t pad_ctrl_q_align_step(pad_ctrl_q_state_t *state, pad_align_q_state_t *a
     turns = (uint32_t)steps *
             ((which != 0) ? (uint32_t)PAD_ALIGN_DIRECTION_STEP_TURNS : (uint32_t)PAD_ALIGN_STEP_TURNS);
     pad_sincos_q30(turns, &s, &co);
-    out->v_x_q = (int32_t)pad_q_round_shift((int64_t)co * PAD_V_LIMIT_V_Q, 30);
-    out->v_y_q = (int32_t)pad_q_round_shift((int64_t)s * PAD_V_LIMIT_V_Q, 30);
+    amp = (align->phase == PAD_ALIGN_PHASE_SETTLE_LOW) ? PAD_ALIGN_LOW_V_Q : PAD_V_LIMIT_V_Q;
+    out->v_x_q = (int32_t)pad_q_round_shift((int64_t)co * amp, 30);
+    out->v_y_q = (int32_t)pad_q_round_shift((int64_t)s * amp, 30);
     out->v_q_q = 0;
 
     /* the phase's next state */
@@ -249,12 +315,18 @@ uint16_t pad_ctrl_q_align_step(pad_ctrl_q_state_t *state, pad_align_q_state_t *a
         } else {
             align->n += 1;
         }
-    } else if (align->phase == PAD_ALIGN_PHASE_SETTLE) {
+    } else if (align->phase == PAD_ALIGN_PHASE_SETTLE || align->phase == PAD_ALIGN_PHASE_SETTLE_LOW) {
         align->rest = (delta == 0) ? align->rest + 1 : 0;
-        if (align->rest >= PAD_ALIGN_REST_SAMPLES) { /* at rest: read the offset */
-            state->offset_counts = pad_q_mod_cpr(-state->shaft_counts_mod);
-            align->mark = state->shaft_counts_mod;
+        if (align->phase == PAD_ALIGN_PHASE_SETTLE_LOW && align->rest >= PAD_ALIGN_REST_SAMPLES) {
+            /* the second rest: the rotor, the load angle e1 behind the vector, is zero */
+            state->offset_counts = pad_q_mod_cpr(-align->mark - pad_q_load_angle_counts(pad_q_signed_mod_cpr(align->mark - state->shaft_counts_mod)));
             align->phase = PAD_ALIGN_PHASE_MOVE;
+            align->n = 0;
+            align->rest = 0;
+        } else
+        if (align->rest >= PAD_ALIGN_REST_SAMPLES) { /* at rest: marked */
+            align->mark = state->shaft_counts_mod;
+            align->phase = PAD_ALIGN_PHASE_SETTLE_LOW;
             align->n = 0;
             align->rest = 0;
         } else if (align->n + 1 >= PAD_ALIGN_TIMEOUT_SAMPLES) {
@@ -308,18 +380,6 @@ uint16_t pad_ctrl_q_clear_fault(pad_ctrl_q_state_t *state)
                        : (uint16_t)0U;
     state->stuck_samples = 0;
     return state->fault;
-}
-
-/* the binary angle (2^32 = one turn) of a = 2*e + k + adv half counts of 2*pi/(2*CPR) */
-static uint32_t pad_q_turns(int64_t a)
-{
-    const int64_t cpr = PAD_ENCODER_COUNTS_PER_REV;
-    a %= 2 * cpr;
-    if (a < 0) {
-        a += 2 * cpr;
-    }
-    /* round(a * 2^32 / (2 CPR)); 2^32 wraps to 0 */
-    return (uint32_t)((((uint64_t)a << 32) + (uint64_t)cpr) / (uint64_t)(2 * cpr));
 }
 
 void pad_ctrl_q_step(pad_ctrl_q_state_t *state, uint32_t counts, int32_t omega_ref_q,

@@ -40,6 +40,7 @@ extern "C" {
 #define PAD_ALIGN_PHASE_MOVE 3U
 #define PAD_ALIGN_PHASE_FAILED_AT_ZERO 4U
 #define PAD_ALIGN_PHASE_FAILED_AT_TEST 5U
+#define PAD_ALIGN_PHASE_SETTLE_LOW 6U
 #define PAD_DELTA_UNKNOWN (-2147483647L - 1L) /* no last increment */
 
 /** Controller state; initialise with pad_ctrl_q_init. */

@@ -19,7 +19,7 @@ typedef struct {
         angle_offset, vd_vq_scale, hold_v, ref_max, stuck_vq, stuck_ref_min;
     int32_t cpr, gear_ratio, counter_bits, counter_modulus, direction, max_delta, stuck_samples,
         max_delta_change, stop_decel;
-    float align_step, align_direction_step;
+    float align_step, align_direction_step, align_low_v, align_inv_ratio, align_counts_per_rad;
     int32_t align_sweep, align_rest, align_timeout, align_direction, align_direction_counts;
     int32_t vd_speed_nodes, vd_vq_nodes, vd_speed_shift; /* shift < 0: no schedule */
     const float *vd_table;
@@ -32,6 +32,7 @@ typedef struct {
     int32_t cpr, gear_ratio, counter_bits, counter_modulus, direction, max_delta, max_delta_change,
         stop_decel;
     uint32_t align_step_turns, align_direction_step_turns;
+    int32_t align_low_v, align_inv_ratio_q30;
     int32_t align_sweep, align_rest, align_timeout, align_direction, align_direction_counts;
     int32_t delay, angle_compensation;
     int32_t vd_speed_nodes, vd_vq_nodes, vd_speed_shift, vd_vq_shift; /* shift < 0: none */

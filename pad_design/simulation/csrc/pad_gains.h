@@ -65,6 +65,8 @@
 #define PAD_ALIGN_DIRECTION_SAMPLES (pad_rt_q->align_direction)
 #define PAD_ALIGN_DIRECTION_COUNTS (pad_rt_q->align_direction_counts)
 #define PAD_ALIGN_DIRECTION_STEP_TURNS (pad_rt_q->align_direction_step_turns)
+#define PAD_ALIGN_LOW_V_Q (pad_rt_q->align_low_v)
+#define PAD_ALIGN_INV_RATIO_Q30 (pad_rt_q->align_inv_ratio_q30)
 #endif
 
 #ifndef PAD_CORE_GAINS_DEFINED
@@ -103,4 +105,7 @@
 #define PAD_ALIGN_DIRECTION_SAMPLES (pad_rt->align_direction)
 #define PAD_ALIGN_DIRECTION_COUNTS (pad_rt->align_direction_counts)
 #define PAD_ALIGN_DIRECTION_STEP_RAD (pad_rt->align_direction_step)
+#define PAD_ALIGN_LOW_V (pad_rt->align_low_v)
+#define PAD_ALIGN_INV_RATIO (pad_rt->align_inv_ratio)
+#define PAD_ALIGN_COUNTS_PER_ELECTRIC_RAD (pad_rt->align_counts_per_rad)
 #endif

@@ -18,6 +18,11 @@
 #define pad_ctrl_q_align_output PAD_SIM_SUFFIX(pad_ctrl_q_align_output)
 #define pad_ctrl_q_align_finish PAD_SIM_SUFFIX(pad_ctrl_q_align_finish)
 #define pad_ctrl_q_clear_fault PAD_SIM_SUFFIX(pad_ctrl_q_clear_fault)
+#define pad_q_load_angle_counts PAD_SIM_SUFFIX(pad_q_load_angle_counts)
+#define pad_q_atan2_turns PAD_SIM_SUFFIX(pad_q_atan2_turns)
+#define pad_atan_turns_q32 PAD_SIM_SUFFIX(pad_atan_turns_q32)
+#define pad_q_floor_div PAD_SIM_SUFFIX(pad_q_floor_div)
+#define pad_q_floor_shift PAD_SIM_SUFFIX(pad_q_floor_shift)
 #define pad_q_signed_mod_cpr PAD_SIM_SUFFIX(pad_q_signed_mod_cpr)
 #define pad_ctrl_q_align_step PAD_SIM_SUFFIX(pad_ctrl_q_align_step)
 #define pad_ctrl_q_align_start PAD_SIM_SUFFIX(pad_ctrl_q_align_start)
@@ -75,6 +80,11 @@ static int32_t PAD_SIM_SUFFIX(pad_core_q_align)(pad_core_ctrl_t *ctrl, pad_core_
 #undef pad_ctrl_q_align_output
 #undef pad_ctrl_q_align_finish
 #undef pad_ctrl_q_clear_fault
+#undef pad_q_load_angle_counts
+#undef pad_q_atan2_turns
+#undef pad_atan_turns_q32
+#undef pad_q_floor_div
+#undef pad_q_floor_shift
 #undef pad_q_signed_mod_cpr
 #undef pad_ctrl_q_align_step
 #undef pad_ctrl_q_align_start
