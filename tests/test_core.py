@@ -28,6 +28,7 @@ from pad_design.controller.float_step import (
     FAULT_ENCODER_JUMP,
     FAULT_ENCODER_STUCK,
     FAULT_REFERENCE,
+    FAULT_STALL,
 )
 from pad_design.errors import InputError
 from pad_design.firmware.header import render_header
@@ -44,9 +45,11 @@ LEVER = P.replace(
 ).load
 
 #: the state the C and Python steps must agree on, beside the integrator
-STATE_FIELDS = ("position", "fault", "hold", "hold_frac", "hold_rate", "stuck", "last_delta", "last_counts")
+STATE_FIELDS = (
+    "position", "fault", "hold", "hold_frac", "hold_rate", "stuck", "stall", "last_delta", "last_counts"
+)
 #: the faults the step itself raises (the alignment raises the others)
-ALL_STEP_FAULTS = FAULT_REFERENCE | FAULT_ENCODER_JUMP | FAULT_ENCODER_STUCK
+ALL_STEP_FAULTS = FAULT_REFERENCE | FAULT_ENCODER_JUMP | FAULT_ENCODER_STUCK | FAULT_STALL
 
 pytestmark = pytest.mark.skipif(shutil.which("cc") is None and shutil.which("gcc") is None,
                                 reason="needs a C compiler")  # fmt: skip

@@ -244,6 +244,7 @@ def align_logic(controller, state, align: AlignmentState, counts: np.ndarray, lo
     integ = getattr(state, integ_name)
     setattr(state, integ_name, np.where(done, np.zeros_like(integ), integ))
     state.stuck = np.where(done, 0, state.stuck)
+    state.stall = np.where(done, 0, state.stall)
     new_phase = np.select(
         [sweep_end, settled, settled_low, done, wrong_way | move_timeout, settle_timeout],
         [PHASE_SETTLE, PHASE_SETTLE_LOW, PHASE_MOVE, PHASE_DONE, PHASE_FAILED_AT_TEST,

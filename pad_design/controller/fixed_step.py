@@ -18,6 +18,7 @@ from pad_design.controller.float_step import (
     FAULT_ENCODER_JUMP,
     FAULT_ENCODER_STUCK,
     FAULT_REFERENCE,
+    FAULT_STALL,
     SINCOS_F32_CONSTANTS,
     clear_fault,
     count_delta,
@@ -143,6 +144,7 @@ class FixedPointState:
     hold_frac: np.ndarray
     hold_rate: np.ndarray
     stuck: np.ndarray
+    stall: np.ndarray
     last_delta: np.ndarray
 
     def clear_fault(self) -> None:
@@ -150,6 +152,7 @@ class FixedPointState:
         (:func:`~.float_step.clear_fault`)."""
         self.fault = clear_fault(self.fault)
         self.stuck = np.zeros_like(self.stuck)
+        self.stall = np.zeros_like(self.stall)
 
 
 @dataclass(frozen=True)
@@ -311,6 +314,7 @@ class FixedPointController:
             hold_frac=np.zeros(batch, np.int64),
             hold_rate=np.zeros(batch, np.int64),
             stuck=np.zeros(batch, np.int64),
+            stall=np.zeros(batch, np.int64),
             last_delta=np.full(batch, DELTA_UNKNOWN, np.int64),
         )
 
@@ -392,8 +396,9 @@ class FixedPointController:
         push = (np.abs(state.integrator_q) > i["stuck_vq"]) & (
             np.abs(ref_q) >= i["stuck_ref_min"]
         )
-        stalled = push & np.where(ref_q > 0, delta <= 0, delta >= 0)  # no count forward
-        state.stuck = np.where(stalled, np.minimum(state.stuck + 1, c.stuck_samples), 0)
+        state.stuck = np.where(push & (delta == 0), np.minimum(state.stuck + 1, c.stuck_samples), 0)
+        backward = push & np.where(ref_q > 0, delta <= 0, delta >= 0)  # no count forward
+        state.stall = np.where(backward, np.minimum(state.stall + 1, c.stall_samples), 0)
         change = np.abs(delta - state.last_delta)
         jump = (np.abs(delta) > c.max_delta) | (
             (state.last_delta != DELTA_UNKNOWN) & (change > c.max_delta_change)
@@ -404,6 +409,7 @@ class FixedPointController:
             np.where(jump, FAULT_ENCODER_JUMP, 0)
             | np.where((ref_q <= INT32_MIN) | (ref_q >= INT32_MAX), FAULT_REFERENCE, 0)
             | np.where(state.stuck >= c.stuck_samples, FAULT_ENCODER_STUCK, 0)
+            | np.where(state.stall >= c.stall_samples, FAULT_STALL, 0)
         )
         cpr = c.counts_per_rev
         fault_new = (state.fault | bits).astype(np.uint8)

@@ -23,6 +23,7 @@ __all__ = [
     "FAULT_NAMES",
     "FAULT_NEEDS_ALIGNMENT",
     "FAULT_REFERENCE",
+    "FAULT_STALL",
     "DELTA_UNKNOWN",
     "clear_fault",
     "fault_names",
@@ -80,6 +81,9 @@ FAULT_DIRECTION = 8
 FAULT_ALIGNMENT = 16
 #: an encoder fault was cleared: the step holds until an alignment ends
 FAULT_NEEDS_ALIGNMENT = 32
+#: no progress in the reference's direction for ``stall_samples`` while the loop pushes:
+#: a load the drive cannot carry (the angle is still right: clearing closes the loop)
+FAULT_STALL = 64
 #: the faults after which the electric angle cannot be trusted: clearing them asks for an
 #: alignment (:func:`clear_fault`)
 FAULT_ENCODER = FAULT_ENCODER_JUMP | FAULT_ENCODER_STUCK | FAULT_DIRECTION | FAULT_ALIGNMENT
@@ -93,6 +97,7 @@ FAULT_NAMES = {
     FAULT_DIRECTION: "direction",
     FAULT_ALIGNMENT: "alignment",
     FAULT_NEEDS_ALIGNMENT: "needs_alignment",
+    FAULT_STALL: "stall",
 }
 
 
@@ -148,31 +153,33 @@ def measure_f32(delta: np.ndarray, speed_scale: np.float32):
     return F32(np.int32(delta)) * speed_scale
 
 
-def fault_f32(fault, stuck, integ, delta, last_delta, omega_ref, max_delta, max_change,
-              stuck_vq, stuck_ref_min, stuck_samples):  # fmt: skip
-    """Step 1c: (fault word, stuck-sample count) after this sample's checks.
+def fault_f32(fault, stuck, stall, integ, delta, last_delta, omega_ref, max_delta, max_change,
+              stuck_vq, stuck_ref_min, stuck_samples, stall_samples):  # fmt: skip
+    """Step 1c: (fault word, stuck count, stall count) after this sample's checks.
 
     A count increment beyond ``max_delta`` (twice the verified top speed plus a margin),
     or one that differs from the last by more than ``max_change`` (more than the motor's
     torque can accelerate its inertia in a sample, :data:`DELTA_UNKNOWN` skips it) raises
     :data:`FAULT_ENCODER_JUMP`; a non-finite reference :data:`FAULT_REFERENCE`; and
-    ``stuck_samples`` samples in a row with no count in the reference's direction while
-    the loop pushes (|integrator| > ``stuck_vq``, twice the Coulomb breakaway V_q) and the
-    reference asks for motion (|Ω_ref| ≥ ``stuck_ref_min``): a stuck counter, or a shaft
-    stalled or driven back by a load it cannot carry, :data:`FAULT_ENCODER_STUCK`. Bits
-    latch.
+    while the loop pushes (|integrator| > ``stuck_vq``, twice the Coulomb breakaway V_q)
+    and the reference asks for motion (|Ω_ref| ≥ ``stuck_ref_min``): ``stuck_samples`` in a
+    row without a count (a frozen counter) :data:`FAULT_ENCODER_STUCK`, and ``stall_samples``
+    in a row without a count in the reference's direction (a load that holds the shaft or
+    drives it back) :data:`FAULT_STALL`. Bits latch.
     """
     push = (np.abs(integ) > stuck_vq) & (np.abs(omega_ref) >= stuck_ref_min)
-    stalled = push & np.where(omega_ref > 0, delta <= 0, delta >= 0)  # no count forward
-    stuck_new = np.where(stalled, np.minimum(stuck + 1, stuck_samples), 0)
+    stuck_new = np.where(push & (delta == 0), np.minimum(stuck + 1, stuck_samples), 0)
+    backward = push & np.where(omega_ref > 0, delta <= 0, delta >= 0)  # no count forward
+    stall_new = np.where(backward, np.minimum(stall + 1, stall_samples), 0)
     change = np.abs(np.asarray(delta, np.int64) - last_delta)
     jump = (np.abs(delta) > max_delta) | ((last_delta != DELTA_UNKNOWN) & (change > max_change))
     bits = (
         np.where(jump, FAULT_ENCODER_JUMP, 0)
         | np.where(np.isfinite(omega_ref), 0, FAULT_REFERENCE)
         | np.where(stuck_new >= stuck_samples, FAULT_ENCODER_STUCK, 0)
+        | np.where(stall_new >= stall_samples, FAULT_STALL, 0)
     )
-    return (np.asarray(fault, np.uint8) | bits).astype(np.uint8), stuck_new
+    return (np.asarray(fault, np.uint8) | bits).astype(np.uint8), stuck_new, stall_new
 
 
 def hold_update(fault, faulted, position, offset, prev_delta, hold, hold_frac, hold_rate,
@@ -274,6 +281,7 @@ def step_f32(
     hold_frac,
     hold_rate,
     stuck,
+    stall,
     last_delta,
     counts,
     omega_ref,
@@ -299,13 +307,14 @@ def step_f32(
     stuck_vq,
     stuck_ref_min,
     stuck_samples,
+    stall_samples,
     vd_table,
     vd_n_vq,
     vd_speed_shift,
     vd_vq_scale,
 ):
     """One period: returns (V_x, V_y, V_q, integrator, position, fault, hold, hold_frac,
-    hold_rate, stuck, last_delta).
+    hold_rate, stuck, stall, last_delta).
 
     ``position`` is the shaft position mod CPR, tracked through every increment, faulted
     or not (so that a fault's clear finds the angle right); ``offset`` the alignment's
@@ -317,9 +326,9 @@ def step_f32(
     from the schedule ``vd_table`` (:func:`vd_schedule_f32`) instead of ``vd``.
     """
     delta = count_delta(last_counts, counts, counter_bits, counter_modulus, direction)
-    fault_new, stuck_new = fault_f32(
-        fault, stuck, integ, delta, last_delta, omega_ref, max_delta, max_change, stuck_vq,
-        stuck_ref_min, stuck_samples,
+    fault_new, stuck_new, stall_new = fault_f32(
+        fault, stuck, stall, integ, delta, last_delta, omega_ref, max_delta, max_change,
+        stuck_vq, stuck_ref_min, stuck_samples, stall_samples,
     )  # fmt: skip
     last_delta_new = np.asarray(delta, np.int64)
     faulted = fault_new != 0
@@ -357,6 +366,7 @@ def step_f32(
         frac_new,
         rate_new,
         stuck_new,
+        stall_new,
         last_delta_new,
     )
 

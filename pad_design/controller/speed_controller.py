@@ -117,6 +117,7 @@ class ControllerState:
     hold_frac: np.ndarray
     hold_rate: np.ndarray
     stuck: np.ndarray
+    stall: np.ndarray
     last_delta: np.ndarray
 
     def clear_fault(self) -> None:
@@ -124,6 +125,7 @@ class ControllerState:
         an encoder fault leaves :data:`~.float_step.FAULT_NEEDS_ALIGNMENT`."""
         self.fault = clear_fault(self.fault)
         self.stuck = np.zeros_like(self.stuck)
+        self.stall = np.zeros_like(self.stall)
 
 
 @dataclass(frozen=True)
@@ -185,6 +187,10 @@ class SpeedController:
         ``stuck_vq_v`` and |Ω_ref| asks for at least :data:`STUCK_WINDOW_COUNTS`
         counts in that time (``from_params``: twice the Coulomb breakaway V_q,
         2·T_C/(k N ρ)).
+    stall_time_s
+        The stall fault: no count in the reference's direction for this long while the loop
+        pushes (a load it cannot carry; the paper's lever released horizontal drives the
+        shaft back for 0.16 s before the loop catches it).
     vd_schedule
         A V_d schedule (:class:`~pad_design.controller.vd_schedule.VdSchedule`): each
         step takes V_d from it at (|Ω_meas|, |V_q|) instead of ``vd_v``, V_q being the
@@ -225,6 +231,7 @@ class SpeedController:
     fault_hold_v: float | None = None
     stuck_vq_v: float = 0.0
     stuck_time_s: float = 0.025
+    stall_time_s: float = 0.3
     align_frequency_hz: float = 10.0
     align_turns: int = 2
     align_hold_s: float = 0.1
@@ -303,6 +310,11 @@ class SpeedController:
         }
 
     @property
+    def stall_samples(self) -> int:
+        """Samples without forward progress that raise the stall fault (≥ 1)."""
+        return max(round(self.stall_time_s / self.ts_s), 1)
+
+    @property
     def stuck_samples(self) -> int:
         """Samples without a count that raise the stuck-encoder fault (≥ 1)."""
         return max(round(self.stuck_time_s / self.ts_s), 1)
@@ -350,6 +362,7 @@ class SpeedController:
             hold_frac=np.zeros(batch, np.int64),
             hold_rate=np.zeros(batch, np.int64),
             stuck=np.zeros(batch, np.int64),
+            stall=np.zeros(batch, np.int64),
             last_delta=np.full(batch, DELTA_UNKNOWN, np.int64),
         )
 
@@ -414,6 +427,7 @@ class SpeedController:
             c["stuck_vq"],
             c["stuck_ref_min"],
             self.stuck_samples,
+            self.stall_samples,
             *self.schedule_constants,
         )
 
@@ -606,7 +620,7 @@ class SpeedController:
             vd = np.ascontiguousarray(np.broadcast_to(np.asarray(vd_v, F32), counts.shape))
             constants = (*constants[:4], vd, *self.vd_override_constants[5:])
         (v_x, v_y, v_q, state.integrator_v, state.position, state.fault, state.hold,
-         state.hold_frac, state.hold_rate, state.stuck, state.last_delta) = impl(
+         state.hold_frac, state.hold_rate, state.stuck, state.stall, state.last_delta) = impl(
             state.integrator_v,
             state.last_counts,
             state.position,
@@ -616,6 +630,7 @@ class SpeedController:
             state.hold_frac,
             state.hold_rate,
             state.stuck,
+            state.stall,
             state.last_delta,
             counts,
             omega_ref,

@@ -595,6 +595,12 @@ def render_header(
         "of what the limit's torque leaves over the rated load, over the inertia)",
     )
     w.define(
+        "PAD_STALL_SAMPLES",
+        f"{c.stall_samples}L",
+        f"stall: this many samples ({c.stall_time_s * 1e3:g} ms) without a count in the "
+        "reference's direction while the loop pushes latch PAD_FAULT_STALL",
+    )
+    w.define(
         "PAD_STUCK_SAMPLES",
         f"{c.stuck_samples}L",
         f"stuck encoder: this many samples ({c.stuck_time_s * 1e3:g} ms) without a count "

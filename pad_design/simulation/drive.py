@@ -194,6 +194,7 @@ class KernelPlan:
             state.last_delta = self.cstate[lay.CS_LAST_DELTA].copy()
             state.hold_frac = self.cstate[lay.CS_HOLD_FRAC].copy()
             state.hold_rate = self.cstate[lay.CS_HOLD_RATE].copy()
+            state.stall = self.cstate[lay.CS_STALL].copy()
             if self.fixed is not None:
                 q = drive.q_state
                 q.integrator_q = self.q_integrator.astype(np.int64)
@@ -201,6 +202,7 @@ class KernelPlan:
                 q.position, q.hold = state.position.copy(), state.hold.copy()
                 q.stuck, q.last_delta = state.stuck.copy(), state.last_delta.copy()
                 q.hold_frac, q.hold_rate = state.hold_frac.copy(), state.hold_rate.copy()
+                q.stall = state.stall.copy()
         elif self.kind == lay.DRIVE_OPEN:
             drive.psi = psi.copy()
 
@@ -234,6 +236,7 @@ def _plan(kind, batch, schedules, queue=(), *, v_limit=math.inf, vq_limit=math.i
         cstate[lay.CS_HOLD], cstate[lay.CS_STUCK] = state.hold, state.stuck
         cstate[lay.CS_LAST_DELTA] = state.last_delta
         cstate[lay.CS_HOLD_FRAC], cstate[lay.CS_HOLD_RATE] = state.hold_frac, state.hold_rate
+        cstate[lay.CS_STALL] = state.stall
         cstate[lay.CS_ZERO] = zero
         cstate[lay.CS_DIRECTION] = controller.encoder_direction
         sc, sc_vd = controller.step_constants, controller.vd_override_constants

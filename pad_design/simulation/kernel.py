@@ -72,7 +72,7 @@ class _Gains(ctypes.Structure):
         )),
         *((name, ctypes.c_int32) for name in (
             "cpr", "gear_ratio", "counter_bits", "counter_modulus", "direction", "max_delta",
-            "stuck_samples", "max_delta_change", "stop_decel",
+            "stuck_samples", "max_delta_change", "stop_decel", "stall_samples",
         )),
         *((name, ctypes.c_float) for name in (
             "align_step", "align_direction_step", "align_low_v", "align_inv_ratio",
@@ -92,7 +92,7 @@ class _QGains(ctypes.Structure):
     _fields_ = [
         *((name, ctypes.c_int32) for name in (
             "q_bits", "ki_ts", "kp", "vd", "vq_limit", "v_limit", "speed_scale", "hold_v",
-            "ref_max", "stuck_vq", "stuck_ref_min", "stuck_samples", "cpr",
+            "ref_max", "stuck_vq", "stuck_ref_min", "stuck_samples", "stall_samples", "cpr",
             "gear_ratio", "counter_bits", "counter_modulus", "direction", "max_delta",
             "max_delta_change", "stop_decel",
         )),
@@ -238,7 +238,7 @@ def gains_struct(constants: tuple) -> tuple[ctypes.Structure, tuple]:
     the arrays it points into (keep them alive while it is used)."""
     (ki_ts, kp, vq_lim, v_lim, vd, speed_scale, angle_scale, advance_s, angle_offset,
      cpr, k, counter_bits, counter_modulus, direction, max_delta, max_change, stop_decel,
-     hold_v, ref_max, stuck_vq, stuck_ref_min, stuck_samples,
+     hold_v, ref_max, stuck_vq, stuck_ref_min, stuck_samples, stall_samples,
      table, n_vq, speed_shift, vq_scale) = constants  # fmt: skip
     table = np.ascontiguousarray(table, np.float32)
     g = _Gains()
@@ -248,7 +248,7 @@ def gains_struct(constants: tuple) -> tuple[ctypes.Structure, tuple]:
     g.angle_offset, g.vd_vq_scale = angle_offset, vq_scale
     g.hold_v, g.ref_max, g.stuck_vq, g.stuck_ref_min = hold_v, ref_max, stuck_vq, stuck_ref_min
     g.stuck_samples, g.max_delta_change = int(stuck_samples), int(max_change)
-    g.stop_decel = int(stop_decel)
+    g.stop_decel, g.stall_samples = int(stop_decel), int(stall_samples)
     g.cpr, g.gear_ratio, g.counter_bits = int(cpr), int(k), int(counter_bits)
     g.counter_modulus, g.direction, g.max_delta = (
         int(counter_modulus),
@@ -272,6 +272,7 @@ def q_gains_struct(fixed) -> tuple[ctypes.Structure, tuple]:
     g.v_limit, g.speed_scale = i["v_limit"], i["speed_scale"]
     g.hold_v, g.ref_max, g.stuck_vq = i["hold_v"], i["ref_max"], i["stuck_vq"]
     g.stuck_ref_min, g.stuck_samples = i["stuck_ref_min"], c.stuck_samples
+    g.stall_samples = c.stall_samples
     g.max_delta_change, g.stop_decel = c.max_delta_change, c.stop_decel_q16
     g.cpr, g.gear_ratio, g.counter_bits = c.counts_per_rev, c.gear_ratio, c.counter_bits
     g.counter_modulus, g.direction, g.max_delta = (
@@ -316,6 +317,7 @@ def q_controller_step(fixed, state, counts, omega_ref, firmware=None):
     state.last_delta = ints[layout.CS_LAST_DELTA].copy()
     state.hold_frac = ints[layout.CS_HOLD_FRAC].copy()
     state.hold_rate = ints[layout.CS_HOLD_RATE].copy()
+    state.stall = ints[layout.CS_STALL].copy()
     state.last_counts = cnt.copy()
     return v_x, v_y, v_q
 
@@ -379,6 +381,7 @@ def align_step(controller, state, align, counts, *, fixed=None, firmware=None):
     state.last_delta = ints[layout.CS_LAST_DELTA].copy()
     state.hold_frac = ints[layout.CS_HOLD_FRAC].copy()
     state.hold_rate = ints[layout.CS_HOLD_RATE].copy()
+    state.stall = ints[layout.CS_STALL].copy()
     state.fault, state.last_counts = fault, cnt.copy()
     align.phase, align.n, align.rest, align.mark = (al[i].copy() for i in range(4))
     return v_x, v_y, status.astype(np.int64)
@@ -391,7 +394,8 @@ def _ctrl_ints(state, batch: int) -> np.ndarray:
                       (layout.CS_OFFSET, "offset"), (layout.CS_HOLD, "hold"),
                       (layout.CS_STUCK, "stuck"), (layout.CS_LAST_DELTA, "last_delta"),
                       (layout.CS_HOLD_FRAC, "hold_frac"),
-                      (layout.CS_HOLD_RATE, "hold_rate")):  # fmt: skip
+                      (layout.CS_HOLD_RATE, "hold_rate"),
+                      (layout.CS_STALL, "stall")):  # fmt: skip
         ints[row] = np.broadcast_to(np.asarray(getattr(state, name), np.int64), (batch,))
     return ints
 
@@ -515,8 +519,8 @@ def _voltages(v_x, v_y, batch):
 
 
 def controller_step(
-    integ, last, position, offset, fault, hold, hold_frac, hold_rate, stuck, last_delta, counts,
-    omega_ref, *constants, firmware=None,
+    integ, last, position, offset, fault, hold, hold_frac, hold_rate, stuck, stall, last_delta,
+    counts, omega_ref, *constants, firmware=None,
 ):  # fmt: skip
     """The firmware's step (the core's built-in ``pad_controller.c``, or ``firmware``'s:
     a library from :func:`~pad_design.simulation.build.firmware_library`) over a batch,
@@ -532,7 +536,7 @@ def controller_step(
     fault_new = np.array(fault, np.uint8, copy=True).reshape(batch)
     ints = _ctrl_ints(SimpleNamespace(last_counts=last, position=position, offset=offset,
                                       hold=hold, hold_frac=hold_frac, hold_rate=hold_rate,
-                                      stuck=stuck, last_delta=last_delta),
+                                      stuck=stuck, stall=stall, last_delta=last_delta),
                       batch)  # fmt: skip
     cnt = np.ascontiguousarray(np.broadcast_to(np.asarray(counts, np.int64), (batch,)))
     ref = np.ascontiguousarray(np.broadcast_to(np.asarray(omega_ref, np.float32), (batch,)))
@@ -546,7 +550,7 @@ def controller_step(
     return (v_x, v_y, v_q, integ_new, ints[layout.CS_POSITION].copy(), fault_new,
             *(ints[row].copy() for row in (layout.CS_HOLD, layout.CS_HOLD_FRAC,
                                            layout.CS_HOLD_RATE, layout.CS_STUCK,
-                                           layout.CS_LAST_DELTA)))  # fmt: skip
+                                           layout.CS_STALL, layout.CS_LAST_DELTA)))  # fmt: skip
 
 
 def is_compiled() -> bool:

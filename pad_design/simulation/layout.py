@@ -45,8 +45,8 @@ D_K, D_CPR_OVER_2PI, D_V_LIMIT, D_VQ_LIMIT, D_TWO_PI_TS, D_USE_VD, D_USE_VQ = ra
 D_COUNT = 7
 #: rows of the controller's integer state ``cstate`` (int64, per member)
 CS_LAST, CS_POSITION, CS_OFFSET, CS_ZERO, CS_DIRECTION, CS_HOLD, CS_STUCK = range(7)
-CS_LAST_DELTA, CS_HOLD_FRAC, CS_HOLD_RATE = 7, 8, 9
-CS_COUNT = 10
+CS_LAST_DELTA, CS_HOLD_FRAC, CS_HOLD_RATE, CS_STALL = 7, 8, 9, 10
+CS_COUNT = 11
 #: rows of the output queue ``queue[row, slot, member]`` (the controller's delay)
 Q_V_X, Q_V_Y, Q_ANGLE, Q_LIMIT, Q_V_Q = range(5)
 Q_COUNT = 5

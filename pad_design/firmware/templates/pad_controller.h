@@ -33,6 +33,7 @@ typedef struct {
     int32_t hold_frac;         /**< its fraction of a count, x 2^16 */
     int32_t hold_rate;         /**< its rate, counts per sample x 2^16 */
     int32_t stuck_samples;     /**< samples without a count while the loop pushes */
+    int32_t stall_samples;     /**< samples without a count forward while the loop pushes */
     int32_t last_delta;        /**< the last count increment (PAD_DELTA_UNKNOWN after init) */
     uint16_t fault;            /**< PAD_FAULT_* bits; 0: closed loop */
 } pad_ctrl_state_t;

@@ -154,6 +154,7 @@ void pad_ctrl_init(pad_ctrl_state_t *state, uint32_t counts, int32_t position_co
     state->hold_frac = 0;
     state->hold_rate = 0;
     state->stuck_samples = 0;
+    state->stall_samples = 0;
     state->last_delta = PAD_DELTA_UNKNOWN;
     state->fault = 0U;
 }
@@ -303,6 +304,7 @@ uint16_t pad_ctrl_align_step(pad_ctrl_state_t *state, pad_align_state_t *align, 
                 state->fault = 0U;
                 state->integrator_v = 0.0f;
                 state->stuck_samples = 0;
+                state->stall_samples = 0;
                 align->phase = PAD_ALIGN_PHASE_DONE;
                 status = PAD_ALIGN_DONE;
             } else {
@@ -332,6 +334,7 @@ uint16_t pad_ctrl_clear_fault(pad_ctrl_state_t *state)
                        ? (uint16_t)PAD_FAULT_NEEDS_ALIGNMENT
                        : (uint16_t)0U;
     state->stuck_samples = 0;
+    state->stall_samples = 0;
     return state->fault;
 }
 
@@ -344,6 +347,7 @@ void pad_ctrl_step(pad_ctrl_state_t *state, uint32_t counts, float omega_ref_rad
     int32_t delta;
     int32_t m;
     uint16_t bits;
+    int push;
     int32_t prev_delta, rate;
     int64_t change, acc, whole;
     uint32_t e_counts;
@@ -366,8 +370,8 @@ void pad_ctrl_step(pad_ctrl_state_t *state, uint32_t counts, float omega_ref_rad
     if (!pad_is_finite(omega_ref_rad_s)) {
         bits |= (uint16_t)PAD_FAULT_REFERENCE;
     }
-    if (fabsf(state->integrator_v) > PAD_STUCK_VQ_V && fabsf(omega_ref_rad_s) >= PAD_STUCK_REF_MIN_RAD_S &&
-        ((omega_ref_rad_s > 0) ? (delta <= 0) : (delta >= 0))) { /* no count forward */
+    push = fabsf(state->integrator_v) > PAD_STUCK_VQ_V && fabsf(omega_ref_rad_s) >= PAD_STUCK_REF_MIN_RAD_S;
+    if (push && delta == 0) { /* no count */
         if (state->stuck_samples < PAD_STUCK_SAMPLES) {
             state->stuck_samples += 1;
         }
@@ -376,6 +380,16 @@ void pad_ctrl_step(pad_ctrl_state_t *state, uint32_t counts, float omega_ref_rad
     }
     if (state->stuck_samples >= PAD_STUCK_SAMPLES) {
         bits |= (uint16_t)PAD_FAULT_ENCODER_STUCK;
+    }
+    if (push && ((omega_ref_rad_s > 0) ? (delta <= 0) : (delta >= 0))) { /* no count forward */
+        if (state->stall_samples < PAD_STALL_SAMPLES) {
+            state->stall_samples += 1;
+        }
+    } else {
+        state->stall_samples = 0;
+    }
+    if (state->stall_samples >= PAD_STALL_SAMPLES) {
+        bits |= (uint16_t)PAD_FAULT_STALL;
     }
     if (state->fault == 0U && bits != 0U) {
         /* the reaction starts at the last trusted sample: its position and count rate */

@@ -164,6 +164,7 @@ void pad_ctrl_q_init(pad_ctrl_q_state_t *state, uint32_t counts, int32_t positio
     state->hold_frac = 0;
     state->hold_rate = 0;
     state->stuck_samples = 0;
+    state->stall_samples = 0;
     state->last_delta = PAD_DELTA_UNKNOWN;
     state->fault = 0U;
 }
@@ -350,6 +351,7 @@ uint16_t pad_ctrl_q_align_step(pad_ctrl_q_state_t *state, pad_align_q_state_t *a
                 state->fault = 0U;
                 state->integrator_q = 0;
                 state->stuck_samples = 0;
+                state->stall_samples = 0;
                 align->phase = PAD_ALIGN_PHASE_DONE;
                 status = PAD_ALIGN_DONE;
             } else {
@@ -379,6 +381,7 @@ uint16_t pad_ctrl_q_clear_fault(pad_ctrl_q_state_t *state)
                        ? (uint16_t)PAD_FAULT_NEEDS_ALIGNMENT
                        : (uint16_t)0U;
     state->stuck_samples = 0;
+    state->stall_samples = 0;
     return state->fault;
 }
 
@@ -392,6 +395,7 @@ void pad_ctrl_q_step(pad_ctrl_q_state_t *state, uint32_t counts, int32_t omega_r
     const int64_t i32_max = (int64_t)0x7FFFFFFF;
     int32_t delta, m, err, p, s, co;
     uint16_t bits;
+    int push;
     uint32_t e_counts, turns;
     int64_t integ, v_q, a, v_x, v_y, ref, change, acc, whole;
     int32_t prev_delta, rate;
@@ -414,8 +418,8 @@ void pad_ctrl_q_step(pad_ctrl_q_state_t *state, uint32_t counts, int32_t omega_r
     if ((int64_t)omega_ref_q <= i32_min || (int64_t)omega_ref_q >= i32_max) {
         bits |= (uint16_t)PAD_FAULT_REFERENCE;
     }
-    if (pad_q_abs64(state->integrator_q) > PAD_STUCK_VQ_V_Q && pad_q_abs64(omega_ref_q) >= PAD_STUCK_REF_MIN_RAD_S_Q &&
-        ((omega_ref_q > 0) ? (delta <= 0) : (delta >= 0))) { /* no count forward */
+    push = pad_q_abs64(state->integrator_q) > PAD_STUCK_VQ_V_Q && pad_q_abs64(omega_ref_q) >= PAD_STUCK_REF_MIN_RAD_S_Q;
+    if (push && delta == 0) { /* no count */
         if (state->stuck_samples < PAD_STUCK_SAMPLES) {
             state->stuck_samples += 1;
         }
@@ -424,6 +428,16 @@ void pad_ctrl_q_step(pad_ctrl_q_state_t *state, uint32_t counts, int32_t omega_r
     }
     if (state->stuck_samples >= PAD_STUCK_SAMPLES) {
         bits |= (uint16_t)PAD_FAULT_ENCODER_STUCK;
+    }
+    if (push && ((omega_ref_q > 0) ? (delta <= 0) : (delta >= 0))) { /* no count forward */
+        if (state->stall_samples < PAD_STALL_SAMPLES) {
+            state->stall_samples += 1;
+        }
+    } else {
+        state->stall_samples = 0;
+    }
+    if (state->stall_samples >= PAD_STALL_SAMPLES) {
+        bits |= (uint16_t)PAD_FAULT_STALL;
     }
     if (state->fault == 0U && bits != 0U) {
         /* the reaction starts at the last trusted sample: its position and count rate */

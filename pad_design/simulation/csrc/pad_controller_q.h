@@ -30,6 +30,7 @@ extern "C" {
 #define PAD_FAULT_DIRECTION 8U
 #define PAD_FAULT_ALIGNMENT 16U
 #define PAD_FAULT_NEEDS_ALIGNMENT 32U
+#define PAD_FAULT_STALL 64U
 #define PAD_FAULT_ENCODER 30U /* clearing these asks for an alignment */
 #define PAD_ALIGN_RUNNING 0U
 #define PAD_ALIGN_DONE 1U
@@ -53,6 +54,7 @@ typedef struct {
     int32_t hold_frac;         /**< its fraction of a count, x 2^16 */
     int32_t hold_rate;         /**< its rate, counts per sample x 2^16 */
     int32_t stuck_samples;     /**< samples without a count while the loop pushes */
+    int32_t stall_samples;     /**< samples without a count forward while the loop pushes */
     int32_t last_delta;        /**< the last count increment (PAD_DELTA_UNKNOWN after init) */
     uint16_t fault;            /**< PAD_FAULT_* bits; 0: closed loop */
 } pad_ctrl_q_state_t;

@@ -758,6 +758,7 @@ static void ctrl_load(pad_core_ctrl_t *ctrl, const pad_rt_gains_t *g, const int6
     ctrl->hold_frac = (int32_t)ints[PAD_CS_HOLD_FRAC * batch + b];
     ctrl->hold_rate = (int32_t)ints[PAD_CS_HOLD_RATE * batch + b];
     ctrl->stuck_samples = (int32_t)ints[PAD_CS_STUCK * batch + b];
+    ctrl->stall_samples = (int32_t)ints[PAD_CS_STALL * batch + b];
     ctrl->last_delta = (int32_t)ints[PAD_CS_LAST_DELTA * batch + b];
     ctrl->fault = fault[b];
 }
@@ -770,6 +771,7 @@ static void ctrl_store(const pad_core_ctrl_t *ctrl, int64_t *ints, uint8_t *faul
     ints[PAD_CS_HOLD_FRAC * batch + b] = ctrl->hold_frac;
     ints[PAD_CS_HOLD_RATE * batch + b] = ctrl->hold_rate;
     ints[PAD_CS_STUCK * batch + b] = ctrl->stuck_samples;
+    ints[PAD_CS_STALL * batch + b] = ctrl->stall_samples;
     ints[PAD_CS_LAST_DELTA * batch + b] = ctrl->last_delta;
     ints[PAD_CS_LAST * batch + b] = c_now;
     fault[b] = (uint8_t)ctrl->fault;

@@ -18,7 +18,7 @@ typedef struct {
     float ki_ts, kp, vq_limit, v_limit, vd, speed_scale, angle_scale, advance_s,
         angle_offset, vd_vq_scale, hold_v, ref_max, stuck_vq, stuck_ref_min;
     int32_t cpr, gear_ratio, counter_bits, counter_modulus, direction, max_delta, stuck_samples,
-        max_delta_change, stop_decel;
+        max_delta_change, stop_decel, stall_samples;
     float align_step, align_direction_step, align_low_v, align_inv_ratio, align_counts_per_rad;
     int32_t align_sweep, align_rest, align_timeout, align_direction, align_direction_counts;
     int32_t vd_speed_nodes, vd_vq_nodes, vd_speed_shift; /* shift < 0: no schedule */
@@ -28,7 +28,7 @@ typedef struct {
 /* the constants of pad_design.controller.FixedPointController.step (QN), at run time */
 typedef struct {
     int32_t q_bits, ki_ts, kp, vd, vq_limit, v_limit, speed_scale;
-    int32_t hold_v, ref_max, stuck_vq, stuck_ref_min, stuck_samples;
+    int32_t hold_v, ref_max, stuck_vq, stuck_ref_min, stuck_samples, stall_samples;
     int32_t cpr, gear_ratio, counter_bits, counter_modulus, direction, max_delta, max_delta_change,
         stop_decel;
     uint32_t align_step_turns, align_direction_step_turns;
@@ -47,7 +47,7 @@ typedef struct {
     int32_t position_counts; /* shaft position mod CPR */
     int32_t offset_counts;
     int32_t hold_counts, hold_frac, hold_rate; /* the fault reaction's vector */
-    int32_t stuck_samples;
+    int32_t stuck_samples, stall_samples;
     int32_t last_delta;
     uint16_t fault; /* PAD_FAULT_* bits */
 } pad_core_ctrl_t;
@@ -63,6 +63,7 @@ typedef struct {
         (s).hold_frac = (ctrl)->hold_frac;                                                    \
         (s).hold_rate = (ctrl)->hold_rate;                                                    \
         (s).stuck_samples = (ctrl)->stuck_samples;                                            \
+        (s).stall_samples = (ctrl)->stall_samples;                                            \
         (s).last_delta = (ctrl)->last_delta;                                                  \
         (s).fault = (ctrl)->fault;                                                            \
     } while (0)
@@ -75,6 +76,7 @@ typedef struct {
         (ctrl)->hold_frac = (s).hold_frac;                                                    \
         (ctrl)->hold_rate = (s).hold_rate;                                                    \
         (ctrl)->stuck_samples = (s).stuck_samples;                                            \
+        (ctrl)->stall_samples = (s).stall_samples;                                            \
         (ctrl)->last_delta = (s).last_delta;                                                  \
         (ctrl)->fault = (s).fault;                                                            \
     } while (0)

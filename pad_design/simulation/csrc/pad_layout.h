@@ -69,7 +69,8 @@
 #define PAD_CS_LAST_DELTA 7
 #define PAD_CS_HOLD_FRAC 8
 #define PAD_CS_HOLD_RATE 9
-#define PAD_CS_COUNT 10
+#define PAD_CS_STALL 10
+#define PAD_CS_COUNT 11
 #define PAD_Q_V_X 0
 #define PAD_Q_V_Y 1
 #define PAD_Q_ANGLE 2
