@@ -95,18 +95,32 @@ ATAN_F32_CONSTANTS = {
 @dataclass
 class AlignmentState:
     """A batch of alignments (int64 arrays of shape ``(batch,)``): the phase, the samples
-    in it, the samples at rest, and the position (counts) where the offset was read."""
+    in it, the samples at rest, the position (counts) of the first rest, and the base: the
+    vector turns about the electric angle of ``base`` counts (0 from power-up; the fault
+    reaction's hold position for a re-alignment)."""
 
     phase: np.ndarray
     n: np.ndarray
     rest: np.ndarray
     mark: np.ndarray
+    base: np.ndarray
 
     @classmethod
     def start(cls, batch: int) -> AlignmentState:
         """A fresh alignment for ``batch`` controllers (the sweep's first sample next)."""
         zeros = np.zeros(batch, np.int64)
-        return cls(np.full(batch, PHASE_SWEEP, np.int64), zeros.copy(), zeros.copy(), zeros)
+        return cls(np.full(batch, PHASE_SWEEP, np.int64), zeros.copy(), zeros.copy(),
+                   zeros.copy(), zeros)  # fmt: skip
+
+    @classmethod
+    def from_hold(cls, state) -> AlignmentState:
+        """A re-alignment after a fault (``pad_ctrl_align_from_hold``): the rotor sits in
+        the fault reaction's detent, so there is no sweep; the rests are read with the
+        vector where the hold left it (``state.hold``), and a load stays held."""
+        hold = np.asarray(state.hold, np.int64)
+        zeros = np.zeros(hold.shape, np.int64)
+        return cls(np.full(hold.shape, PHASE_SETTLE, np.int64), zeros.copy(), zeros.copy(),
+                   zeros, hold.copy())  # fmt: skip
 
 
 def _signed_mod(x: np.ndarray, cpr: int) -> np.ndarray:
@@ -233,7 +247,8 @@ def align_logic(controller, state, align: AlignmentState, counts: np.ndarray, lo
     # the vector, is read as electric zero
     align.mark = np.where(settled, state.position, align.mark)
     e1 = load_angle(c, _signed_mod(align.mark - state.position, cpr))
-    state.offset = np.where(settled_low, np.mod(-align.mark - e1, cpr), state.offset)
+    offset = np.mod(align.base - align.mark - e1, cpr)
+    state.offset = np.where(settled_low, offset, state.offset)
     done = tested & forward
     wrong_way = tested & ~forward
     fault = np.asarray(state.fault, np.uint8)
@@ -260,12 +275,16 @@ def align_logic(controller, state, align: AlignmentState, counts: np.ndarray, lo
     return status, steps, which, phase == PHASE_SETTLE_LOW
 
 
-def align_output_f32(controller, steps: np.ndarray, which: np.ndarray, low: np.ndarray):
+def align_output_f32(controller, steps, which, low, base):
     """The alignment's (V_x, V_y) in float32: the amplifier limit (or ALIGN_LOW_RATIO of
-    it where ``low``) along ``steps`` times the sweep's (``which`` 0) or the direction
-    test's (``which`` 1) angle step."""
+    it where ``low``) along the electric angle of ``base`` counts plus ``steps`` times the
+    sweep's (``which`` 0) or the direction test's (``which`` 1) angle step."""
+    c = controller.constants
+    cpr, k = controller.counts_per_rev, controller.gear_ratio
+    e_counts = ((np.asarray(base, np.int64) % cpr) * k) % cpr
+    start = F32(e_counts) * c["angle_scale"] + c["angle_offset"]
     step = np.where(which == 1, controller.align_direction_step_rad, controller.align_step_rad)
-    s, c = sincos_core_f32(F32(steps) * step.astype(F32))
+    s, c = sincos_core_f32(start + F32(steps) * step.astype(F32))
     amp = np.where(low, controller.align_low_v_f32, F32(controller.v_limit_v))
     return amp * c, amp * s
 

@@ -339,7 +339,8 @@ class FixedPointController:
         c = self.controller
         status, steps, which, low = align_logic(c, state, align, counts, load_angle_counts_q)
         step = np.where(which == 1, c.align_direction_step_turns, c.align_step_turns)
-        s, co = sincos_q30((np.asarray(steps, np.int64) * step) & 0xFFFFFFFF)
+        start = self.angle_turns_q32(align.base, None)
+        s, co = sincos_q30((start + np.asarray(steps, np.int64) * step) & 0xFFFFFFFF)
         vlim = np.where(low, self.align_low_v_q, self.ints["v_limit"])
         return (
             round_shift(co * vlim, SINCOS_Q_BITS),

@@ -538,7 +538,7 @@ class SpeedController:
         alignment with :meth:`init_state` (the counter now, the tracked position)."""
         status, steps, which, low = align_logic(self, state, align, counts,
                                                 load_angle_counts_f32)  # fmt: skip
-        v_x, v_y = align_output_f32(self, steps, which, low)
+        v_x, v_y = align_output_f32(self, steps, which, low, align.base)
         return v_x, v_y, status
 
     @property

@@ -282,8 +282,8 @@ class SupervisedDrive:
 
     def _supervise(self, counts):
         """Clear a fault CLEAR_DELAY_S after it latched (at most MAX_CLEARS times); an
-        encoder fault's clear starts an alignment (the state re-initialised first, as the
-        firmware does with pad_ctrl_init: the counter now, the tracked position)."""
+        encoder fault's clear starts a re-alignment from the hold
+        (``pad_ctrl_align_from_hold``)."""
         st, t = self.state, self._t
         run = self.mode_now == _RUN
         faulted = run & (st.fault != 0)
@@ -298,10 +298,9 @@ class SupervisedDrive:
         self.since = np.where(due, np.nan, self.since)
         realign = due & ((st.fault & FAULT_NEEDS_ALIGNMENT) != 0)
         if realign.any():
-            st.last_counts = np.where(realign, counts, st.last_counts)
             self.mode_now = np.where(realign, _ALIGN, self.mode_now)
-            fresh = AlignmentState.start(self.batch)
-            for name in ("phase", "n", "rest", "mark"):
+            fresh = AlignmentState.from_hold(st)
+            for name in ("phase", "n", "rest", "mark", "base"):
                 setattr(self.align, name, np.where(realign, getattr(fresh, name),
                                                    getattr(self.align, name)))  # fmt: skip
 

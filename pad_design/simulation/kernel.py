@@ -360,7 +360,9 @@ def align_step(controller, state, align, counts, *, fixed=None, firmware=None):
         q_integ[:] = state.integrator_q
     ints = _ctrl_ints(state, batch)
     fault = np.array(state.fault, np.uint8, copy=True).reshape(batch)
-    al = np.ascontiguousarray(np.stack([align.phase, align.n, align.rest, align.mark]), np.int64)
+    al = np.ascontiguousarray(
+        np.stack([align.phase, align.n, align.rest, align.mark, align.base]), np.int64
+    )
     cnt = np.ascontiguousarray(np.broadcast_to(np.asarray(counts, np.int64), (batch,)))
     v_x, v_y = np.empty(batch, np.float32), np.empty(batch, np.float32)
     status = np.empty(batch, np.int32)
@@ -383,7 +385,7 @@ def align_step(controller, state, align, counts, *, fixed=None, firmware=None):
     state.hold_rate = ints[layout.CS_HOLD_RATE].copy()
     state.stall = ints[layout.CS_STALL].copy()
     state.fault, state.last_counts = fault, cnt.copy()
-    align.phase, align.n, align.rest, align.mark = (al[i].copy() for i in range(4))
+    align.phase, align.n, align.rest, align.mark, align.base = (al[i].copy() for i in range(5))
     return v_x, v_y, status.astype(np.int64)
 
 

@@ -215,6 +215,17 @@ void pad_ctrl_align_start(pad_align_state_t *align)
     align->n = 0;
     align->rest = 0;
     align->mark = 0;
+    align->base = 0;
+}
+
+void pad_ctrl_align_from_hold(const pad_ctrl_state_t *state, pad_align_state_t *align)
+{
+    /* the rotor sits in the fault reaction's detent: no sweep, the vector stays there */
+    align->phase = PAD_ALIGN_PHASE_SETTLE;
+    align->n = 0;
+    align->rest = 0;
+    align->mark = 0;
+    align->base = state->hold_counts;
 }
 
 uint16_t pad_ctrl_align_step(pad_ctrl_state_t *state, pad_align_state_t *align, uint32_t counts,
@@ -225,7 +236,8 @@ uint16_t pad_ctrl_align_step(pad_ctrl_state_t *state, pad_align_state_t *align, 
     int which = 0; /* 0: the sweep's angle step, 1: the direction test's */
     uint16_t status = PAD_ALIGN_RUNNING;
     int at_rest;
-    float psi, s, co, amp;
+    float psi, s, co, amp, start;
+    uint32_t e_counts;
 
     /* the tracked position, as in pad_ctrl_step */
     delta = pad_count_delta(counts, state->last_counts);
@@ -253,8 +265,11 @@ uint16_t pad_ctrl_align_step(pad_ctrl_state_t *state, pad_align_state_t *align, 
     } else if (align->phase == PAD_ALIGN_PHASE_DONE) {
         status = PAD_ALIGN_DONE;
     }
+    e_counts = ((uint32_t)pad_mod_cpr(align->base) * (uint32_t)PAD_GEAR_RATIO) %
+               (uint32_t)PAD_ENCODER_COUNTS_PER_REV;
+    start = (float)e_counts * PAD_ANGLE_SCALE_RAD_PER_COUNT + PAD_ANGLE_OFFSET_RAD;
     psi = (float)steps * ((which != 0) ? PAD_ALIGN_DIRECTION_STEP_RAD : PAD_ALIGN_STEP_RAD);
-    pad_sincosf(psi, &s, &co);
+    pad_sincosf(start + psi, &s, &co);
     amp = (align->phase == PAD_ALIGN_PHASE_SETTLE_LOW) ? PAD_ALIGN_LOW_V : PAD_V_LIMIT_V;
     out->v_x_v = amp * co;
     out->v_y_v = amp * s;
@@ -273,7 +288,8 @@ uint16_t pad_ctrl_align_step(pad_ctrl_state_t *state, pad_align_state_t *align, 
         align->rest = (delta == 0) ? align->rest + 1 : 0;
         if (align->phase == PAD_ALIGN_PHASE_SETTLE_LOW && align->rest >= PAD_ALIGN_REST_SAMPLES) {
             /* the second rest: the rotor, the load angle e1 behind the vector, is zero */
-            state->offset_counts = pad_mod_cpr(-align->mark - pad_load_angle_counts(pad_signed_mod_cpr(align->mark - state->shaft_counts_mod)));
+            state->offset_counts = pad_mod_cpr(align->base - align->mark -
+                                               pad_load_angle_counts(pad_signed_mod_cpr(align->mark - state->shaft_counts_mod)));
             align->phase = PAD_ALIGN_PHASE_MOVE;
             align->n = 0;
             align->rest = 0;

@@ -61,7 +61,8 @@ typedef struct {
     uint16_t phase; /**< PAD_ALIGN_PHASE_* */
     int32_t n;      /**< samples in the phase */
     int32_t rest;   /**< samples without a count */
-    int32_t mark;   /**< the position where the offset was read */
+    int32_t mark;   /**< the position of the first rest */
+    int32_t base;   /**< the vector turns about the electric angle of this position */
 } pad_align_state_t;
 
 /** Outputs of one step. */
@@ -105,6 +106,9 @@ void pad_ctrl_align_finish(pad_ctrl_state_t *state);
  * pad_ctrl_init (the counter now, the tracked position) and pad_ctrl_align_start.
  */
 void pad_ctrl_align_start(pad_align_state_t *align);
+/** A re-alignment after an encoder fault's clear: from the fault reaction's hold (no
+    sweep: the rotor is in its detent, and a load stays held). */
+void pad_ctrl_align_from_hold(const pad_ctrl_state_t *state, pad_align_state_t *align);
 uint16_t pad_ctrl_align_step(pad_ctrl_state_t *state, pad_align_state_t *align, uint32_t counts,
                              pad_ctrl_output_t *out);
 

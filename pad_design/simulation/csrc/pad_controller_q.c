@@ -259,6 +259,17 @@ void pad_ctrl_q_align_start(pad_align_q_state_t *align)
     align->n = 0;
     align->rest = 0;
     align->mark = 0;
+    align->base = 0;
+}
+
+void pad_ctrl_q_align_from_hold(const pad_ctrl_q_state_t *state, pad_align_q_state_t *align)
+{
+    /* the rotor sits in the fault reaction's detent: no sweep, the vector stays there */
+    align->phase = PAD_ALIGN_PHASE_SETTLE;
+    align->n = 0;
+    align->rest = 0;
+    align->mark = 0;
+    align->base = state->hold_counts;
 }
 
 uint16_t pad_ctrl_q_align_step(pad_ctrl_q_state_t *state, pad_align_q_state_t *align,
@@ -269,7 +280,7 @@ uint16_t pad_ctrl_q_align_step(pad_ctrl_q_state_t *state, pad_align_q_state_t *a
     int which = 0; /* 0: the sweep's angle step, 1: the direction test's */
     uint16_t status = PAD_ALIGN_RUNNING;
     int at_rest;
-    uint32_t turns;
+    uint32_t turns, e_counts;
     int32_t s, co;
     int64_t amp;
 
@@ -299,8 +310,11 @@ uint16_t pad_ctrl_q_align_step(pad_ctrl_q_state_t *state, pad_align_q_state_t *a
     } else if (align->phase == PAD_ALIGN_PHASE_DONE) {
         status = PAD_ALIGN_DONE;
     }
-    turns = (uint32_t)steps *
-            ((which != 0) ? (uint32_t)PAD_ALIGN_DIRECTION_STEP_TURNS : (uint32_t)PAD_ALIGN_STEP_TURNS);
+    e_counts = ((uint32_t)pad_q_mod_cpr(align->base) * (uint32_t)PAD_GEAR_RATIO) %
+               (uint32_t)PAD_ENCODER_COUNTS_PER_REV;
+    turns = pad_q_turns(2 * (int64_t)e_counts + PAD_GEAR_RATIO) +
+            (uint32_t)steps *
+                ((which != 0) ? (uint32_t)PAD_ALIGN_DIRECTION_STEP_TURNS : (uint32_t)PAD_ALIGN_STEP_TURNS);
     pad_sincos_q30(turns, &s, &co);
     amp = (align->phase == PAD_ALIGN_PHASE_SETTLE_LOW) ? PAD_ALIGN_LOW_V_Q : PAD_V_LIMIT_V_Q;
     out->v_x_q = (int32_t)pad_q_round_shift((int64_t)co * amp, 30);
@@ -320,7 +334,8 @@ uint16_t pad_ctrl_q_align_step(pad_ctrl_q_state_t *state, pad_align_q_state_t *a
         align->rest = (delta == 0) ? align->rest + 1 : 0;
         if (align->phase == PAD_ALIGN_PHASE_SETTLE_LOW && align->rest >= PAD_ALIGN_REST_SAMPLES) {
             /* the second rest: the rotor, the load angle e1 behind the vector, is zero */
-            state->offset_counts = pad_q_mod_cpr(-align->mark - pad_q_load_angle_counts(pad_q_signed_mod_cpr(align->mark - state->shaft_counts_mod)));
+            state->offset_counts = pad_q_mod_cpr(align->base - align->mark -
+                                               pad_q_load_angle_counts(pad_q_signed_mod_cpr(align->mark - state->shaft_counts_mod)));
             align->phase = PAD_ALIGN_PHASE_MOVE;
             align->n = 0;
             align->rest = 0;

@@ -64,7 +64,8 @@ typedef struct {
     uint16_t phase; /**< PAD_ALIGN_PHASE_* */
     int32_t n;      /**< samples in the phase */
     int32_t rest;   /**< samples without a count */
-    int32_t mark;   /**< the position where the offset was read */
+    int32_t mark;   /**< the position of the first rest */
+    int32_t base;   /**< the vector turns about the electric angle of this position */
 } pad_align_q_state_t;
 
 /** Outputs of one step, in QN volts. */
@@ -90,6 +91,9 @@ void pad_ctrl_q_align_finish(pad_ctrl_q_state_t *state);
 
 /** The alignment state machine in QN, as pad_ctrl_align_step (pad_controller.h). */
 void pad_ctrl_q_align_start(pad_align_q_state_t *align);
+/** A re-alignment after an encoder fault's clear: from the fault reaction's hold (no
+    sweep: the rotor is in its detent, and a load stays held). */
+void pad_ctrl_q_align_from_hold(const pad_ctrl_q_state_t *state, pad_align_q_state_t *align);
 uint16_t pad_ctrl_q_align_step(pad_ctrl_q_state_t *state, pad_align_q_state_t *align,
                                uint32_t counts, pad_ctrl_q_output_t *out);
 

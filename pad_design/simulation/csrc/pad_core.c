@@ -1029,6 +1029,7 @@ void pad_core_align_batch(const pad_rt_gains_t *gains, const pad_rt_q_gains_t *q
         al.n = align[1 * batch + b];
         al.rest = align[2 * batch + b];
         al.mark = align[3 * batch + b];
+        al.base = align[4 * batch + b];
         status[b] = fn(&ctrl, &al, counter_reading(&g, counts[b]), out);
         integrator[b] = ctrl.integrator_v;
         q_integrator[b] = ctrl.integrator_q;
@@ -1038,6 +1039,7 @@ void pad_core_align_batch(const pad_rt_gains_t *gains, const pad_rt_q_gains_t *q
         align[1 * batch + b] = al.n;
         align[2 * batch + b] = al.rest;
         align[3 * batch + b] = al.mark;
+        align[4 * batch + b] = al.base;
         v_x[b] = out[0];
         v_y[b] = out[1];
     }

@@ -87,7 +87,7 @@ typedef void (*pad_core_step_fn)(pad_core_ctrl_t *ctrl, uint32_t counts, float o
 
 /* the alignment's state (pad_align_state_t) as the simulator keeps it */
 typedef struct {
-    int64_t phase, n, rest, mark;
+    int64_t phase, n, rest, mark, base;
 } pad_core_align_t;
 
 /* one alignment sample through pad_ctrl_align_step: out = (V_x, V_y); its status */
@@ -101,6 +101,7 @@ typedef int32_t (*pad_core_align_fn)(pad_core_ctrl_t *ctrl, pad_core_align_t *al
         (a).n = (int32_t)(al)->n;                                                             \
         (a).rest = (int32_t)(al)->rest;                                                       \
         (a).mark = (int32_t)(al)->mark;                                                       \
+        (a).base = (int32_t)(al)->base;                                                       \
     } while (0)
 #define PAD_CORE_ALIGN_OUT(a, al)                                                             \
     do {                                                                                      \
@@ -108,6 +109,7 @@ typedef int32_t (*pad_core_align_fn)(pad_core_ctrl_t *ctrl, pad_core_align_t *al
         (al)->n = (a).n;                                                                      \
         (al)->rest = (a).rest;                                                                \
         (al)->mark = (a).mark;                                                                \
+        (al)->base = (a).base;                                                                \
     } while (0)
 
 /* the gains the built-in steps read (pad_gains.h), per thread: members run in parallel */
@@ -181,7 +183,7 @@ void pad_core_step_q_batch(const pad_rt_q_gains_t *gains, int64_t batch, int32_t
                            const float *omega_ref, float *v_x, float *v_y, float *v_q,
                            pad_core_step_fn step);
 /* the alignment over a batch: q_gains not NULL: the fixed-point one (q_integrator);
-   align (4, batch): phase, n, rest, mark rows; status (batch) */
+   align (5, batch): phase, n, rest, mark, base rows; status (batch) */
 void pad_core_align_batch(const pad_rt_gains_t *gains, const pad_rt_q_gains_t *q_gains,
                           int64_t batch, float *integrator, int32_t *q_integrator,
                           int64_t *ints, uint8_t *fault, int64_t *align, const int64_t *counts,

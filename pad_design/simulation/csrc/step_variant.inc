@@ -21,6 +21,7 @@
 #define pad_signed_mod_cpr PAD_SIM_SUFFIX(pad_signed_mod_cpr)
 #define pad_ctrl_align_step PAD_SIM_SUFFIX(pad_ctrl_align_step)
 #define pad_ctrl_align_start PAD_SIM_SUFFIX(pad_ctrl_align_start)
+#define pad_ctrl_align_from_hold PAD_SIM_SUFFIX(pad_ctrl_align_from_hold)
 #define pad_ctrl_step PAD_SIM_SUFFIX(pad_ctrl_step)
 
 #include "pad_controller.c"
@@ -77,6 +78,7 @@ static int32_t PAD_SIM_SUFFIX(pad_core_align)(pad_core_ctrl_t *ctrl, pad_core_al
 #undef pad_signed_mod_cpr
 #undef pad_ctrl_align_step
 #undef pad_ctrl_align_start
+#undef pad_ctrl_align_from_hold
 #undef pad_ctrl_step
 #undef PAD_SIM_COUNTER
 #undef PAD_SIM_SCHEDULE

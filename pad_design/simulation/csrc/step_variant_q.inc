@@ -26,6 +26,7 @@
 #define pad_q_signed_mod_cpr PAD_SIM_SUFFIX(pad_q_signed_mod_cpr)
 #define pad_ctrl_q_align_step PAD_SIM_SUFFIX(pad_ctrl_q_align_step)
 #define pad_ctrl_q_align_start PAD_SIM_SUFFIX(pad_ctrl_q_align_start)
+#define pad_ctrl_q_align_from_hold PAD_SIM_SUFFIX(pad_ctrl_q_align_from_hold)
 #define pad_ctrl_q_step PAD_SIM_SUFFIX(pad_ctrl_q_step)
 
 #include "pad_controller_q.c"
@@ -88,6 +89,7 @@ static int32_t PAD_SIM_SUFFIX(pad_core_q_align)(pad_core_ctrl_t *ctrl, pad_core_
 #undef pad_q_signed_mod_cpr
 #undef pad_ctrl_q_align_step
 #undef pad_ctrl_q_align_start
+#undef pad_ctrl_q_align_from_hold
 #undef pad_ctrl_q_step
 #undef PAD_SIM_COUNTER
 #undef PAD_SIM_SCHEDULE
