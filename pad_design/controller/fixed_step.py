@@ -150,9 +150,10 @@ class FixedPointState:
     def clear_fault(self) -> None:
         """Clear the faults as ``pad_ctrl_q_clear_fault`` does
         (:func:`~.float_step.clear_fault`)."""
-        self.fault = clear_fault(self.fault)
-        self.stuck = np.zeros_like(self.stuck)
-        self.stall = np.zeros_like(self.stall)
+        moving = np.asarray(self.hold_rate) != 0  # refused until the stop has ended
+        self.fault = clear_fault(self.fault, self.hold_rate)
+        self.stuck = np.where(moving, self.stuck, 0)
+        self.stall = np.where(moving, self.stall, 0)
 
 
 @dataclass(frozen=True)

@@ -106,14 +106,16 @@ def fault_names(word: int) -> list[str]:
     return [name for bit, name in FAULT_NAMES.items() if int(word) & bit]
 
 
-def clear_fault(fault):
+def clear_fault(fault, hold_rate):
     """What clearing leaves of a fault word (as ``pad_ctrl_clear_fault``): nothing after a
     reference fault (the angle was tracked throughout, the loop closes again at once),
     :data:`FAULT_NEEDS_ALIGNMENT` after an encoder fault (the angle is not trusted until
-    an alignment ends)."""
+    an alignment ends); the word unchanged while the reaction's stop still turns the
+    vector (``hold_rate`` ≠ 0: the shaft is not at rest yet)."""
     fault = np.asarray(fault, np.uint8)
     needs = (fault & (FAULT_ENCODER | FAULT_NEEDS_ALIGNMENT)) != 0
-    return np.where(needs, np.uint8(FAULT_NEEDS_ALIGNMENT), np.uint8(0)).astype(np.uint8)
+    cleared = np.where(needs, np.uint8(FAULT_NEEDS_ALIGNMENT), np.uint8(0))
+    return np.where(np.asarray(hold_rate) != 0, fault, cleared).astype(np.uint8)
 
 
 # ---- the float32 step as pure array functions --------------------------------------------

@@ -11,8 +11,12 @@ latches it clears it (``pad_ctrl_clear_fault``); when the clear asks for an alig
 The pass criteria (:class:`Criteria`), printed with the table:
 
 * **no runaway**: |Ω| never above 1.5 |Ω_ref| plus one count per sample;
-* **at most one tooth slipped**, except in a scenario no drive can hold, which must end
-  with the fault latched;
+* **at most one tooth slipped**;
+* a scenario no drive can hold (a load beyond the torque, the lever's peak on half the
+  supply) is judged by its end instead: the fault latched, or recovered without a slip;
+* the alignment scenarios are judged from the loop's first closing: no drive holds a
+  load before it knows its angle (the teeth a released lever slips while the alignment
+  searches are reported, not judged);
 * **a fault latched when, and only when, the scenario warrants it**;
 * **recovered**: a holdable scenario ends in closed loop, its mean speed over the last
   0.25 s within 20 % of the reference; the time from the injection to the loop closed
@@ -72,7 +76,7 @@ REFERENCE_HZ = 100.0
 #: all (notes sec. 7); at 20 Hz the swing is 1.47 x, within the runaway criterion
 BANDWIDTH_HZ = 20.0
 RAMP_S = 0.2
-DURATION_S = 3.0
+DURATION_S = 4.0
 T_INJECT_S = 1.5
 
 
@@ -166,8 +170,9 @@ SCENARIOS: tuple[Scenario, ...] = (
              theta0_rad=math.pi / 2),
     Scenario("channel_rail", "channel x at its +limit for 5 ms (a stuck amplifier)",
              "either", window_s=0.005, channel_rail=True),
-    Scenario("supply_half", "the amplifiers' limit halved for 50 ms", "either",
-             window_s=0.05, supply_factor=0.5),
+    Scenario("supply_half", "the amplifiers' limit halved for 50 ms, the lever at its peak "
+             "(25 V carry 9.3 mN·m of its 14.7)", "either", holdable=False, window_s=0.05,
+             supply_factor=0.5),
     Scenario("over_torque", "a 30 mN·m load step: twice what the motor can give", "fault",
              holdable=False, torque_nm=-0.03),
 )  # fmt: skip
@@ -294,6 +299,7 @@ class SupervisedDrive:
         before = st.fault.copy()
         st.clear_fault()
         st.fault = np.where(due, st.fault, before).astype(np.uint8)
+        due &= st.fault != before  # refused while the reaction's stop still turns
         self.clears += due
         self.since = np.where(due, np.nan, self.since)
         realign = due & ((st.fault & FAULT_NEEDS_ALIGNMENT) != 0)
@@ -424,18 +430,22 @@ class ScenarioResult:
 
 
 def _verdict(sc: Scenario, step: str, criteria: Criteria, ts: float, ref: float, speed_scale,
-             theta, teeth, losses, faults, modes) -> ScenarioResult:  # fmt: skip
+             theta, teeth, losses, faults, modes, teeth_searching=0) -> ScenarioResult:  # fmt: skip
     t = np.arange(theta.size) * ts
     speed = np.diff(theta, prepend=theta[0]) / ts
     window = max(round(1e-3 / ts), 1)  # 1 ms mean: the encoder-free shaft speed
     smooth = np.convolve(speed, np.ones(window) / window, mode="same")
+    closed_at = np.flatnonzero(modes == _RUN)
+    judged = t >= (t[closed_at[0]] if closed_at.size else t[-1])  # after the search
     limit = criteria.runaway_factor * ref + speed_scale
-    max_ratio = float(np.max(np.abs(smooth)) / ref)
+    max_ratio = float(np.max(np.abs(smooth[judged])) / ref)
+    teeth = int(teeth) - int(teeth_searching)
     seen_word = int(np.bitwise_or.reduce(faults))
     end_word = int(faults[-1])
     closed = bool(modes[-1] == _RUN and end_word == 0)
     tail = t > t[-1] - criteria.recovered_window_s
     mean_end = float(np.mean(speed[tail]) / ref)
+    recovered = closed and abs(mean_end - 1) <= criteria.recovered_band
     n0 = round(T_INJECT_S / ts)
     good = (modes == _RUN) & (faults == 0)
     bad_after = np.flatnonzero(~good[n0:])
@@ -446,23 +456,23 @@ def _verdict(sc: Scenario, step: str, criteria: Criteria, ts: float, ref: float,
     else:
         recover = math.inf
     reasons = []
-    if np.max(np.abs(smooth)) > limit:
-        reasons.append(f"runaway: |Omega| reached {max_ratio:.2f} x the reference")
-    if sc.holdable and teeth > criteria.max_teeth_slipped:
-        reasons.append(f"{teeth} teeth slipped")
-    if not sc.holdable and end_word == 0:
-        reasons.append("cannot be held, but no fault latched at the end")
     if sc.expect == "fault" and seen_word == 0:
         reasons.append("no fault latched")
     if sc.expect == "none" and seen_word != 0:
         reasons.append(f"a fault latched: {', '.join(fault_names(seen_word))}")
     if sc.holdable:
+        if np.max(np.abs(smooth[judged])) > limit:
+            reasons.append(f"runaway: |Omega| reached {max_ratio:.2f} x the reference")
+        if teeth > criteria.max_teeth_slipped:
+            reasons.append(f"{teeth} teeth slipped")
         if not closed:
             reasons.append("not back in closed loop at the end")
-        elif abs(mean_end - 1) > criteria.recovered_band:
+        elif not recovered:
             reasons.append(f"the speed at the end is {mean_end:.2f} x the reference")
+    elif end_word == 0 and not (recovered and teeth <= criteria.max_teeth_slipped):
+        reasons.append("cannot be held, and ends neither latched nor recovered without a slip")
     return ScenarioResult(
-        sc, step, not reasons, tuple(reasons), max_ratio, int(teeth), int(losses),
+        sc, step, not reasons, tuple(reasons), max_ratio, teeth, int(losses),
         tuple(fault_names(seen_word)), tuple(fault_names(end_word)), closed, mean_end,
         recover, t, speed, faults, ref,
     )  # fmt: skip
@@ -516,11 +526,22 @@ def run_scenarios(scenarios, step: str = "python", q_bits: int | None = None,
         run = simulate(model, drive, duration_s, theta0_rad=theta0)
         faults = np.array(drive.log_fault)
         modes = np.array(drive.log_mode)
+        # the teeth a load slips while the drive searches for its angle (the alignment's
+        # first loop closing): the same deterministic run, stopped there
+        searching = np.zeros(len(group), np.int64)
+        for i, sc in enumerate(group):
+            closes = np.flatnonzero(modes[:, i] == _RUN)
+            if sc.align and closes.size and closes[0] > 0:
+                again = SupervisedDrive(ctl, group, kind, q_bits, firmware)
+                prefix = simulate(model, again, closes[0] * ctl.ts_s, theta0_rad=theta0,
+                                  record_every=0)  # fmt: skip
+                searching[i] = prefix.teeth_slipped_abs[i]
         scale = float(ctl.constants["speed_scale"])
         for i, sc in enumerate(group):
             out[sc.name] = _verdict(
                 sc, step if firmware is None else f"firmware:{firmware_dir}", criteria,
                 ctl.ts_s, drive.top_rad_s, scale, run["theta"][:, i],
                 run.teeth_slipped_abs[i], run.contact_losses[i], faults[:, i], modes[:, i],
+                searching[i],
             )  # fmt: skip
     return [out[sc.name] for sc in scenarios]

@@ -99,7 +99,9 @@ uint16_t pad_ctrl_align_step(pad_ctrl_state_t *state, pad_align_state_t *align, 
  * After a reference fault it is 0: the angle was tracked throughout and the loop closes
  * again at the next step, the integrator as it was (bumpless). After an encoder fault
  * (PAD_FAULT_ENCODER) it is PAD_FAULT_NEEDS_ALIGNMENT: the step keeps holding until an
- * alignment re-initialises it (pad_ctrl_init, pad_ctrl_align_output, pad_ctrl_align_finish).
+ * alignment ends (pad_ctrl_align_from_hold, then pad_ctrl_align_step each sample). While
+ * the reaction's stop still turns the vector (hold_rate != 0) the clear is refused: the
+ * word comes back unchanged; try again later.
  */
 uint16_t pad_ctrl_clear_fault(pad_ctrl_state_t *state);
 

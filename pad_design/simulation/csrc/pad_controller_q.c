@@ -391,6 +391,9 @@ uint16_t pad_ctrl_q_align_step(pad_ctrl_q_state_t *state, pad_align_q_state_t *a
 
 uint16_t pad_ctrl_q_clear_fault(pad_ctrl_q_state_t *state)
 {
+    if (state->fault != 0U && state->hold_rate != 0) {
+        return state->fault; /* the reaction's stop still turns the vector: not at rest */
+    }
     /* the angle was tracked throughout; after an encoder fault it is not trusted */
     state->fault = ((state->fault & (PAD_FAULT_ENCODER | PAD_FAULT_NEEDS_ALIGNMENT)) != 0U)
                        ? (uint16_t)PAD_FAULT_NEEDS_ALIGNMENT
