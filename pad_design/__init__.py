@@ -46,6 +46,8 @@ API = {
     "SimulationResult": "pad_design.simulation.integrate",
     "pullout_report": "pad_design.simulation.report",
     "pullout_map": "pad_design.simulation.sweep",
+    "fault_campaign": "pad_design.firmware.campaign",
+    "FaultCampaign": "pad_design.firmware.campaign",
     "identify": "pad_design.identification.result",
     "IdentificationResult": "pad_design.identification.result",
     "robustness_study": "pad_design.robustness",

@@ -29,7 +29,9 @@ from pad_design import __version__
 from pad_design.errors import InputError, PadDesignError
 
 #: subcommand modules, in the order --help lists them
-COMMANDS = ("derive", "tune", "simulate", "pullout_map", "identify", "robustness", "warm_up")
+COMMANDS = (
+    "derive", "tune", "simulate", "pullout_map", "identify", "robustness", "faults", "warm_up"
+)
 
 
 class _Parser(argparse.ArgumentParser):

@@ -200,8 +200,10 @@ class Criteria:
         """The criteria as printed with the table."""
         return [
             f"no runaway: |Omega| <= {self.runaway_factor:g} |Omega_ref| + one count per sample",
-            f"teeth slipped <= {self.max_teeth_slipped}, unless the scenario cannot be held "
-            "(then: the fault latched at the end)",
+            f"teeth slipped <= {self.max_teeth_slipped} (alignments: from the loop's first "
+            "closing)",
+            "a scenario no drive can hold: the fault latched at the end, or recovered "
+            "without a slip",
             "a fault latched when, and only when, the scenario warrants it",
             f"recovered: closed loop at the end, mean speed over the last "
             f"{self.recovered_window_s:g} s within {self.recovered_band:.0%} of the reference",
@@ -499,8 +501,10 @@ def rig_controller(params: PadParams, drive: tuple = ()):
 def run_scenarios(scenarios, step: str = "python", q_bits: int | None = None,
                   firmware_dir: str | os.PathLike[str] | None = None,
                   params: PadParams | None = None, criteria: Criteria | None = None,
-                  duration_s: float = DURATION_S) -> list[ScenarioResult]:  # fmt: skip
-    """Run ``scenarios`` on one step implementation; see :func:`fault_campaign`."""
+                  duration_s: float = DURATION_S,
+                  controller_fn=None) -> list[ScenarioResult]:  # fmt: skip
+    """Run ``scenarios`` on one step implementation; see :func:`fault_campaign`
+    (``controller_fn(params, drive)``: the controller instead of :func:`rig_controller`)."""
     from pad_design.simulation.drive import _firmware
     from pad_design.simulation.integrate import simulate
     from pad_design.simulation.model import PadModel
@@ -509,7 +513,7 @@ def run_scenarios(scenarios, step: str = "python", q_bits: int | None = None,
     criteria = criteria or Criteria()
     out = {}
     for drive_set, group in _group(scenarios).items():
-        ctl = rig_controller(params, drive_set)
+        ctl = (controller_fn or rig_controller)(params, drive_set)
         firmware = None
         if firmware_dir is not None:
             firmware = _firmware(ctl, firmware_dir, q_bits)
@@ -545,3 +549,134 @@ def run_scenarios(scenarios, step: str = "python", q_bits: int | None = None,
                 searching[i],
             )  # fmt: skip
     return [out[sc.name] for sc in scenarios]
+
+
+@dataclass(frozen=True)
+class FaultCampaign:
+    """The campaign's verdicts: one :class:`ScenarioResult` per scenario and step."""
+
+    results: tuple[ScenarioResult, ...]
+    criteria: Criteria
+
+    @property
+    def passed(self) -> bool:
+        """Every scenario passed on every step."""
+        return all(r.passed for r in self.results)
+
+    def same_verdicts(self) -> bool:
+        """Every scenario got the same verdict, faults seen and teeth on every step."""
+        by = {}
+        for r in self.results:
+            by.setdefault(r.scenario.name, set()).add(
+                (r.passed, r.faults_seen, r.fault_at_end, r.teeth_slipped)
+            )
+        return all(len(v) == 1 for v in by.values())
+
+    def table(self) -> str:
+        """The criteria and one line per scenario and step."""
+        lines = ["pass criteria:", *(f"  - {c}" for c in self.criteria.lines()), ""]
+        lines.append(
+            f"{'scenario':14} {'step':10} {'verdict':7} {'max|W|/ref':>10} {'slips':>5} "
+            f"{'faults seen':34} {'recover s':>9}  reasons"
+        )
+        for r in self.results:
+            rec = "-" if not math.isfinite(r.recover_s) else f"{r.recover_s:.3f}"
+            lines.append(
+                f"{r.scenario.name:14} {r.step[:10]:10} {'PASS' if r.passed else 'FAIL':7} "
+                f"{r.max_speed_ratio:10.2f} {r.teeth_slipped:5d} "
+                f"{','.join(r.faults_seen) or '-':34} {rec:>9}  {'; '.join(r.reasons)}"
+            )
+        lines.append("")
+        lines.append(f"result: {'PASS' if self.passed else 'FAIL'}"
+                     + ("" if self.same_verdicts() else " (the steps disagree)"))  # fmt: skip
+        return "\n".join(lines)
+
+    def to_dict(self) -> dict:
+        """JSON-ready: the criteria, the verdicts, pass."""
+        return {
+            "criteria": self.criteria.lines(),
+            "passed": self.passed,
+            "same_verdicts": self.same_verdicts(),
+            "scenarios": [r.to_dict() for r in self.results],
+        }
+
+    def plot(self, names=None, axes=None):
+        """Shaft speed over the reference, and the fault word, of ``names`` (default all
+        of the first step); returns the figure."""
+        import matplotlib.pyplot as plt
+
+        first = self.results[0].step
+        chosen = [r for r in self.results if r.step == first
+                  and (names is None or r.scenario.name in names)]  # fmt: skip
+        if axes is None:
+            fig, axes = plt.subplots(2, 1, sharex=True, figsize=(8, 5))
+        else:
+            fig = axes[0].figure
+        for r in chosen:
+            axes[0].plot(r.t_s, r.speed_rad_s / r.reference_rad_s, lw=0.7, label=r.scenario.name)
+            axes[1].step(r.t_s, r.fault_word, lw=0.7)
+        axes[0].axhline(self.criteria.runaway_factor, color="k", ls=":", lw=0.7)
+        axes[0].set_ylabel("Ω / Ω_ref")
+        axes[1].set_ylabel("fault word")
+        axes[1].set_xlabel("t (s)")
+        axes[0].legend(fontsize=6, ncol=3)
+        return fig
+
+
+def fault_campaign(
+    scenarios=None,
+    steps=STEPS,
+    q_bits: int | None = None,
+    firmware_dir: str | os.PathLike[str] | None = None,
+    params: PadParams | None = None,
+    criteria: Criteria | None = None,
+    duration_s: float = DURATION_S,
+) -> FaultCampaign:
+    """Inject every scenario into the simulated rig in closed loop and judge it.
+
+    Parameters
+    ----------
+    scenarios
+        :class:`Scenario` objects or names (default :data:`SCENARIOS`).
+    steps
+        ``"python"`` (the numpy step) and/or ``"c"`` (the firmware's C in the core).
+    q_bits
+        Run the fixed-point twin (Q\\ *q_bits*) instead of the float32 step.
+    firmware_dir
+        A firmware directory (``tune --header DIR/pad_gains.h --reference-c DIR``, float
+        or ``--format qN`` with ``q_bits``) whose C step and alignment run instead: the
+        rig's controller settings (loop rate, encoder, delay) must match its header.
+    params
+        The motor (default the preset).
+
+    Returns
+    -------
+    FaultCampaign
+
+    Raises
+    ------
+    InputError
+        An unknown scenario or step.
+    """
+    known = {s.name: s for s in SCENARIOS}
+    chosen = []
+    for s in SCENARIOS if scenarios is None else scenarios:
+        if isinstance(s, str):
+            if s not in known:
+                raise InputError(f"scenario {s!r} is not one of {', '.join(known)}")
+            s = known[s]
+        chosen.append(s)
+    if not chosen:
+        raise InputError("no scenario given")
+    steps = (steps,) if isinstance(steps, str) else tuple(steps)
+    bad = [s for s in steps if s not in STEPS]
+    if bad or not steps:
+        raise InputError(f"steps {bad or steps!r}: allowed {', '.join(STEPS)}")
+    if firmware_dir is not None:
+        steps = ("c",)
+    criteria = criteria or Criteria()
+    results = []
+    for step in steps:
+        results += run_scenarios(chosen, step, q_bits, firmware_dir, params, criteria,
+                                 duration_s)  # fmt: skip
+    return FaultCampaign(tuple(results), criteria)

@@ -339,7 +339,7 @@ def _set_alignment(g, controller, q: bool, fixed=None) -> None:
 
 
 def align_step(controller, state, align, counts, *, fixed=None, firmware=None):
-    """The firmware's alignment (``pad_ctrl_align_step``, or with ``fixed`` a
+    r"""The firmware's alignment (``pad_ctrl_align_step``, or with ``fixed`` a
     :class:`~pad_design.controller.FixedPointController` ``pad_ctrl_q_align_step``; the
     core's built-in, or ``firmware``'s) over a batch: ``state`` the controller's state
     (float or fixed point) and ``align`` an
