@@ -48,9 +48,9 @@ from pad_design.vd_schedule import (
     with_vd_schedule,
 )
 from pad_design.verification import (
-    STEP_ELECTRIC_HZ,
     DEFAULT_SPEEDS_HZ,
     SETTLING_BAND,
+    STEP_ELECTRIC_HZ,
     Criteria,
     SpeedPoint,
     horizon_s,

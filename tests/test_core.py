@@ -46,7 +46,15 @@ LEVER = P.replace(
 
 #: the state the C and Python steps must agree on, beside the integrator
 STATE_FIELDS = (
-    "position", "fault", "hold", "hold_frac", "hold_rate", "stuck", "stall", "last_delta", "last_counts"
+    "position",
+    "fault",
+    "hold",
+    "hold_frac",
+    "hold_rate",
+    "stuck",
+    "stall",
+    "last_delta",
+    "last_counts",
 )
 #: the faults the step itself raises (the alignment raises the others)
 ALL_STEP_FAULTS = FAULT_REFERENCE | FAULT_ENCODER_JUMP | FAULT_ENCODER_STUCK | FAULT_STALL
@@ -93,7 +101,7 @@ def test_the_cores_step_is_the_numpy_step_bit_for_bit(name):
         )
         for r, g in zip(ref, got, strict=True):
             assert np.array_equal(r.view(np.uint32), g.view(np.uint32)), (name, n)
-        for field in STATE_FIELDS + ("integrator_v",):
+        for field in (*STATE_FIELDS, "integrator_v"):
             assert np.array_equal(getattr(states[0], field), getattr(states[1], field)), field
         seen |= np.bitwise_or.reduce(states[0].fault)
         saturated |= bool(np.any(np.abs(ref[2]) >= ctl.constants["vq_limit"]))
@@ -122,7 +130,7 @@ def test_the_cores_fixed_point_step_is_the_integer_step_exactly(name):
         got = kernel.q_controller_step(q, states[1], counts[:, n], omega_ref[:, n])
         for r, g in zip(ref, got, strict=True):
             assert np.array_equal(np.float32(r * q.lsb), g), (name, n)
-        for field in STATE_FIELDS + ("integrator_q",):
+        for field in (*STATE_FIELDS, "integrator_q"):
             assert np.array_equal(getattr(states[0], field), getattr(states[1], field)), field
         seen |= np.bitwise_or.reduce(states[0].fault)
         saturated |= bool(np.any(np.abs(ref[2]) >= q.ints["vq_limit"]))

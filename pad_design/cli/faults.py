@@ -27,9 +27,7 @@ def register(sub: argparse._SubParsersAction) -> None:
         "table. Exit 1 when any scenario fails.",
     )
     p.add_argument("--params", metavar="FILE", help="parameter TOML (default: embedded preset)")
-    p.add_argument(
-        "--scenarios", default=None, help="comma list of scenario names (default: all)"
-    )
+    p.add_argument("--scenarios", default=None, help="comma list of scenario names (default: all)")
     p.add_argument(
         "--steps", default="python,c", help="comma list of python, c (default python,c)"
     )

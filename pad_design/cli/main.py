@@ -30,7 +30,14 @@ from pad_design.errors import InputError, PadDesignError
 
 #: subcommand modules, in the order --help lists them
 COMMANDS = (
-    "derive", "tune", "simulate", "pullout_map", "identify", "robustness", "faults", "warm_up"
+    "derive",
+    "tune",
+    "simulate",
+    "pullout_map",
+    "identify",
+    "robustness",
+    "faults",
+    "warm_up",
 )
 
 

@@ -7,17 +7,17 @@ vector, at the amplifier limit, first turns ``align_turns`` electric turns in op
 (the PAD runs synchronous there, whatever its start) and stops at electric angle 0.
 The rotor then swings about the vector (a lightly damped detent: with a lever's inertia
 it rings for about a second), so the offset is read only once the counter has not moved
-for ``align_rest_s`` (:data:`PHASE_SETTLE`; ``align_timeout_s`` without rest raises
-:data:`~.float_step.FAULT_ALIGNMENT`). Then the vector turns a quarter of an electric turn
-forward (:data:`PHASE_MOVE`) and, at rest again, the counter must have moved forward by at
+for ``align_rest_s`` (``PHASE_SETTLE``; ``align_timeout_s`` without rest raises
+``FAULT_ALIGNMENT``). Then the vector turns a quarter of an electric turn
+forward (``PHASE_MOVE``) and, at rest again, the counter must have moved forward by at
 least half of the CPR/(4k) counts that turn is: otherwise the encoder is wired the other
-way (or does not count) and :data:`~.float_step.FAULT_DIRECTION` latches. On success the
+way (or does not count) and ``FAULT_DIRECTION`` latches. On success the
 fault word, the integrator and the stuck count are cleared and the loop may close.
 
 A load torque τ holds the rotor behind the vector by e₁ = asin(τ / (k N ρ V)) electric
 (the detent: up to 53° under the paper's lever at the amplifier limit), which a single rest
-position cannot tell from the offset. So the rest is read twice (:data:`PHASE_SETTLE` at
-V_limit, :data:`PHASE_SETTLE_LOW` at r·V_limit, r = :data:`ALIGN_LOW_RATIO`): with d the
+position cannot tell from the offset. So the rest is read twice (``PHASE_SETTLE`` at
+V_limit, ``PHASE_SETTLE_LOW`` at r·V_limit, r = ``ALIGN_LOW_RATIO``): with d the
 electric angle the rotor fell back by, sin(e₁ + d) = sin(e₁)/r gives, exactly,
 
     tan e₁ = sin d / (1/r − cos d),
@@ -45,7 +45,6 @@ __all__ = [
     "ALIGN_DONE",
     "ALIGN_FAILED",
     "ALIGN_RUNNING",
-    "AlignmentState",
     "PHASE_DONE",
     "PHASE_FAILED_AT_TEST",
     "PHASE_FAILED_AT_ZERO",
@@ -53,14 +52,15 @@ __all__ = [
     "PHASE_SETTLE",
     "PHASE_SETTLE_LOW",
     "PHASE_SWEEP",
+    "AlignmentState",
     "align_logic",
     "align_output_f32",
+    "alignment_defines",
     "atan_f32",
     "cordic_atan2_turns",
+    "direction_counts",
     "load_angle_counts_f32",
     "load_angle_counts_q",
-    "alignment_defines",
-    "direction_counts",
 ]
 
 #: what an alignment step returns
@@ -78,7 +78,9 @@ ALIGN_LOW_RATIO = 0.85
 #: the CORDIC arctangent's iterations (its last angle 2^-23 rad: below a count)
 CORDIC_STEPS = 24
 #: atan(2^-i) as binary angles (2^32 = one turn), the CORDIC's table
-ATAN_TURNS_Q32 = tuple(round(math.atan(2.0**-i) / (2 * math.pi) * 2**32) for i in range(CORDIC_STEPS))
+ATAN_TURNS_Q32 = tuple(
+    round(math.atan(2.0**-i) / (2 * math.pi) * 2**32) for i in range(CORDIC_STEPS)
+)
 #: Cephes single-precision atanf: the range reduction's bounds and the polynomial
 ATAN_F32_CONSTANTS = {
     "PAD_TAN_3PI_8": F32(2.414213562373095),

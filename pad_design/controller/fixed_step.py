@@ -395,10 +395,10 @@ class FixedPointController:
             state.last_counts, counts, c.counter_bits, c.counter_modulus, c.encoder_direction
         )
         state.last_counts = counts.copy()
-        push = (np.abs(state.integrator_q) > i["stuck_vq"]) & (
-            np.abs(ref_q) >= i["stuck_ref_min"]
+        push = (np.abs(state.integrator_q) > i["stuck_vq"]) & (np.abs(ref_q) >= i["stuck_ref_min"])
+        state.stuck = np.where(
+            push & (delta == 0), np.minimum(state.stuck + 1, c.stuck_samples), 0
         )
-        state.stuck = np.where(push & (delta == 0), np.minimum(state.stuck + 1, c.stuck_samples), 0)
         backward = push & np.where(ref_q > 0, delta <= 0, delta >= 0)  # no count forward
         state.stall = np.where(backward, np.minimum(state.stall + 1, c.stall_samples), 0)
         change = np.abs(delta - state.last_delta)

@@ -14,6 +14,7 @@ import math
 import numpy as np
 
 __all__ = [
+    "DELTA_UNKNOWN",
     "F32",
     "FAULT_ALIGNMENT",
     "FAULT_DIRECTION",
@@ -24,15 +25,14 @@ __all__ = [
     "FAULT_NEEDS_ALIGNMENT",
     "FAULT_REFERENCE",
     "FAULT_STALL",
-    "DELTA_UNKNOWN",
-    "clear_fault",
-    "fault_names",
-    "hold_output_f32",
-    "hold_update",
     "SINCOS_F32_CONSTANTS",
+    "clear_fault",
     "count_delta",
     "electric_angle_f32",
     "fault_f32",
+    "fault_names",
+    "hold_output_f32",
+    "hold_update",
     "measure_f32",
     "select",
     "sincos_core_f32",
@@ -109,7 +109,7 @@ def fault_names(word: int) -> list[str]:
 def clear_fault(fault, hold_rate):
     """What clearing leaves of a fault word (as ``pad_ctrl_clear_fault``): nothing after a
     reference fault (the angle was tracked throughout, the loop closes again at once),
-    :data:`FAULT_NEEDS_ALIGNMENT` after an encoder fault (the angle is not trusted until
+    ``FAULT_NEEDS_ALIGNMENT`` after an encoder fault (the angle is not trusted until
     an alignment ends); the word unchanged while the reaction's stop still turns the
     vector (``hold_rate`` ≠ 0: the shaft is not at rest yet)."""
     fault = np.asarray(fault, np.uint8)
@@ -161,13 +161,13 @@ def fault_f32(fault, stuck, stall, integ, delta, last_delta, omega_ref, max_delt
 
     A count increment beyond ``max_delta`` (twice the verified top speed plus a margin),
     or one that differs from the last by more than ``max_change`` (more than the motor's
-    torque can accelerate its inertia in a sample, :data:`DELTA_UNKNOWN` skips it) raises
-    :data:`FAULT_ENCODER_JUMP`; a non-finite reference :data:`FAULT_REFERENCE`; and
+    torque can accelerate its inertia in a sample, ``DELTA_UNKNOWN`` skips it) raises
+    ``FAULT_ENCODER_JUMP``; a non-finite reference ``FAULT_REFERENCE``; and
     while the loop pushes (|integrator| > ``stuck_vq``, twice the Coulomb breakaway V_q)
     and the reference asks for motion (|Ω_ref| ≥ ``stuck_ref_min``): ``stuck_samples`` in a
-    row without a count (a frozen counter) :data:`FAULT_ENCODER_STUCK`, and ``stall_samples``
+    row without a count (a frozen counter) ``FAULT_ENCODER_STUCK``, and ``stall_samples``
     in a row without a count in the reference's direction (a load that holds the shaft or
-    drives it back) :data:`FAULT_STALL`. Bits latch.
+    drives it back) ``FAULT_STALL``. Bits latch.
     """
     push = (np.abs(integ) > stuck_vq) & (np.abs(omega_ref) >= stuck_ref_min)
     stuck_new = np.where(push & (delta == 0), np.minimum(stuck + 1, stuck_samples), 0)
@@ -320,7 +320,7 @@ def step_f32(
 
     ``position`` is the shaft position mod CPR, tracked through every increment, faulted
     or not (so that a fault's clear finds the angle right); ``offset`` the alignment's
-    electric offset (counts); ``fault`` the fault word (:data:`FAULT_NAMES`), ``hold``
+    electric offset (counts); ``fault`` the fault word (``FAULT_NAMES``), ``hold``
     the position (from the electric zero) latched when it was raised, ``stuck`` the
     stuck-encoder count (:func:`fault_f32`). While faulted the integrator holds and the
     output is the hold (:func:`hold_output_f32`). The reference is clamped to

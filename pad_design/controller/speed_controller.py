@@ -80,16 +80,17 @@ def fault_stop_decel_q16(params: PadParams) -> int:
 def max_delta_change_counts(params: PadParams) -> int:
     """The largest change of the count increment in one sample the motor can make: the
     amplifier limit's torque k N ρ V_limit plus the rated load over the inertia (shaft,
-    ring reflected, load), times T_s² CPR / 2π, times :data:`ACCELERATION_FACTOR`, plus
-    :data:`GLITCH_MARGIN_COUNTS` (a count's quantisation moves Δcounts by ±1 each side)."""
+    ring reflected, load), times T_s² CPR / 2π, times ``ACCELERATION_FACTOR``, plus
+    ``GLITCH_MARGIN_COUNTS`` (a count's quantisation moves Δcounts by ±1 each side)."""
     m, d, load = params.motor, params.drive, params.load
-    torque = m.gear_ratio * m.force_factor_n_per_v * m.orbit_radius_m * (
-        d.voltage_limit_v
-    ) + abs(m.rated_torque_nm)
+    torque = m.gear_ratio * m.force_factor_n_per_v * m.orbit_radius_m * (d.voltage_limit_v) + abs(
+        m.rated_torque_nm
+    )
     ring = (m.actuator_mass_kg + m.ring_mass_kg) * (m.gear_ratio * m.orbit_radius_m) ** 2
     inertia = m.shaft_inertia_kgm2 + ring + load.total_inertia_kgm2
     per_sample = torque / inertia * d.sample_time_s**2 * d.counts_per_rev / (2 * math.pi)
     return math.ceil(ACCELERATION_FACTOR * per_sample) + GLITCH_MARGIN_COUNTS
+
 
 #: step_f32's schedule arguments when V_d is the set-point (the speed shift −1: no table)
 _NO_SCHEDULE = (np.zeros(4, F32), 2, -1, F32(0.0))
@@ -104,7 +105,7 @@ class ControllerState:
     ``position`` is the shaft position mod CPR, tracked through the count increments
     (so counter wraps, faults and re-initialisation keep it); ``offset`` the electric
     offset the alignment found (counts); ``fault`` the fault word (uint8 bits,
-    :data:`~.float_step.FAULT_NAMES`; 0 clear), ``hold`` the position (from the
+    ``FAULT_NAMES``; 0 clear), ``hold`` the position (from the
     electric zero) latched with it, ``stuck`` the stuck-encoder sample count.
     """
 
@@ -122,7 +123,7 @@ class ControllerState:
 
     def clear_fault(self) -> None:
         """Clear the faults as ``pad_ctrl_clear_fault`` does (:func:`~.float_step.clear_fault`):
-        an encoder fault leaves :data:`~.float_step.FAULT_NEEDS_ALIGNMENT`."""
+        an encoder fault leaves ``FAULT_NEEDS_ALIGNMENT``."""
         moving = np.asarray(self.hold_rate) != 0  # refused until the stop has ended
         self.fault = clear_fault(self.fault, self.hold_rate)
         self.stuck = np.where(moving, self.stuck, 0)
@@ -185,7 +186,7 @@ class SpeedController:
         every output 0 (which drops a hanging load).
     stuck_vq_v, stuck_time_s
         The stuck-encoder fault: no count for ``stuck_time_s`` while |integrator| >
-        ``stuck_vq_v`` and |Ω_ref| asks for at least :data:`STUCK_WINDOW_COUNTS`
+        ``stuck_vq_v`` and |Ω_ref| asks for at least ``STUCK_WINDOW_COUNTS``
         counts in that time (``from_params``: twice the Coulomb breakaway V_q,
         2·T_C/(k N ρ)).
     stall_time_s
@@ -450,7 +451,7 @@ class SpeedController:
     def with_speed_range(self, top_electric_hz: float) -> SpeedController:
         """This controller for a verified speed range |f_e| ≤ ``top_electric_hz``: the
         reference clamped to it (Ω = 2π f_e / k) and the encoder-jump threshold set to
-        :data:`GLITCH_RATE_FACTOR` times its count rate plus :data:`GLITCH_MARGIN_COUNTS`
+        ``GLITCH_RATE_FACTOR`` times its count rate plus ``GLITCH_MARGIN_COUNTS``
         (never above one electric turn)."""
         from dataclasses import replace
 
@@ -459,9 +460,7 @@ class SpeedController:
         rate = omega * self.counts_per_rev * self.ts_s / (2.0 * math.pi)  # counts/sample
         threshold = math.ceil(OVERSPEED_FACTOR * rate) + GLITCH_MARGIN_COUNTS
         turn = max_counts_per_sample(self.counts_per_rev, self.gear_ratio)
-        return replace(
-            self, max_delta_counts=min(threshold, turn), omega_ref_max_rad_s=omega
-        )
+        return replace(self, max_delta_counts=min(threshold, turn), omega_ref_max_rad_s=omega)
 
     @property
     def stop_decel_q16(self) -> int:
@@ -620,8 +619,20 @@ class SpeedController:
         if vd_v is not None:  # a V_d per member and sample instead of the set-point
             vd = np.ascontiguousarray(np.broadcast_to(np.asarray(vd_v, F32), counts.shape))
             constants = (*constants[:4], vd, *self.vd_override_constants[5:])
-        (v_x, v_y, v_q, state.integrator_v, state.position, state.fault, state.hold,
-         state.hold_frac, state.hold_rate, state.stuck, state.stall, state.last_delta) = impl(
+        (
+            v_x,
+            v_y,
+            v_q,
+            state.integrator_v,
+            state.position,
+            state.fault,
+            state.hold,
+            state.hold_frac,
+            state.hold_rate,
+            state.stuck,
+            state.stall,
+            state.last_delta,
+        ) = impl(
             state.integrator_v,
             state.last_counts,
             state.position,

@@ -6,7 +6,7 @@ Every scenario starts from the paper's Fig. 8 rig (the 30 g lever of 5 cm hangin
 injects one fault, and lets a supervisor do what firmware does: 0.1 s after a fault
 latches it clears it (``pad_ctrl_clear_fault``); when the clear asks for an alignment
 (an encoder fault) it runs one (``pad_ctrl_align_step``) and closes the loop again. After
-:data:`MAX_CLEARS` clears the fault stays latched: the safe state.
+``MAX_CLEARS`` clears the fault stays latched: the safe state.
 
 The pass criteria (:class:`Criteria`), printed with the table:
 
@@ -29,22 +29,16 @@ Written here rather than with a test framework's parametrisation because users r
 
 from __future__ import annotations
 
-import json
 import math
 import os
 from collections import deque
 from dataclasses import dataclass, field, replace
-from pathlib import Path
 
 import numpy as np
 
 from pad_design.controller.alignment import (
-    ALIGN_RUNNING,
     AlignmentState,
-    align_logic,
-    align_output_f32,
 )
-from pad_design.controller.fixed_step import round_shift, sincos_q30
 from pad_design.controller.float_step import (
     FAULT_NEEDS_ALIGNMENT,
     fault_names,
@@ -101,7 +95,7 @@ class Scenario:
     align
         The run starts with the alignment instead of an aligned controller.
     window_s
-        The injection's length, from :data:`T_INJECT_S` (0: one sample).
+        The injection's length, from ``T_INJECT_S`` (0: one sample).
     ref_value
         The speed reference during the window (NaN, ±inf).
     glitch_counts
@@ -191,8 +185,8 @@ class Criteria:
 
     runaway_factor: float = 1.5
     max_teeth_slipped: int = 1
-    #: the lever swings the speed ±47 % over a turn in the nominal run: the window's mean
-    #: is judged within this band of the reference
+    # the lever swings the speed ±47 % over a turn in the nominal run: the window's mean
+    # is judged within this band of the reference
     recovered_band: float = 0.35
     recovered_window_s: float = 0.5
 
@@ -399,8 +393,7 @@ class ScenarioResult:
     fault_at_end: tuple[str, ...]
     closed_loop_at_end: bool
     mean_speed_ratio_end: float
-    recover_s: float
-    """From the injection to the loop closed for good (NaN: never left it, or never back)."""
+    recover_s: float  # from the injection to the loop closed for good (NaN: never left it)
     t_s: np.ndarray = field(repr=False)
     speed_rad_s: np.ndarray = field(repr=False)
     fault_word: np.ndarray = field(repr=False)
@@ -432,7 +425,8 @@ class ScenarioResult:
 
 
 def _verdict(sc: Scenario, step: str, criteria: Criteria, ts: float, ref: float, speed_scale,
-             theta, teeth, losses, faults, modes, teeth_searching=0) -> ScenarioResult:  # fmt: skip
+             theta, teeth, losses, faults, modes,
+             teeth_searching=0) -> ScenarioResult:  # fmt: skip
     t = np.arange(theta.size) * ts
     speed = np.diff(theta, prepend=theta[0]) / ts
     window = max(round(1e-3 / ts), 1)  # 1 ms mean: the encoder-free shaft speed
@@ -488,7 +482,7 @@ def _group(scenarios):
 
 
 def rig_controller(params: PadParams, drive: tuple = ()):
-    """The campaign's controller: a PI tuned for :data:`BANDWIDTH_HZ` on Fig. 8's rig (V_d
+    """The campaign's controller: a PI tuned for ``BANDWIDTH_HZ`` on Fig. 8's rig (V_d
     10 V, the lever) over 0 and 100 Hz electric, with the scenario's drive settings."""
     from pad_design.tuning import tune
 
@@ -637,7 +631,7 @@ def fault_campaign(
     Parameters
     ----------
     scenarios
-        :class:`Scenario` objects or names (default :data:`SCENARIOS`).
+        :class:`Scenario` objects or names (default ``SCENARIOS``).
     steps
         ``"python"`` (the numpy step) and/or ``"c"`` (the firmware's C in the core).
     q_bits

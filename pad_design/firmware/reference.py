@@ -75,7 +75,10 @@ def reference_sources(q_bits: int | None = None) -> dict[str, str]:
     delta = delta.replace("@NAME@", "pad_count_delta" if q_bits is None else "pad_q_count_delta")
     faults = "\n".join(
         [f"#define PAD_FAULT_{n.upper()} {bit}U" for bit, n in FAULT_NAMES.items()]
-        + [f"#define PAD_FAULT_ENCODER {FAULT_ENCODER}U /* clearing these asks for an alignment */"]
+        + [
+            f"#define PAD_FAULT_ENCODER {FAULT_ENCODER}U"
+            " /* clearing these asks for an alignment */"
+        ]
         + [f"#define PAD_{name} {value}U" for name, value in alignment_defines().items()]
         + [f"#define PAD_DELTA_UNKNOWN (-{-DELTA_UNKNOWN - 1}L - 1L) /* no last increment */"]
     )
