@@ -81,7 +81,7 @@ def _variants():
 
 @pytest.mark.parametrize("name", sorted(_variants()))
 def test_the_cores_step_is_the_numpy_step_bit_for_bit(name):
-    ctl = _variants()[name]
+    ctl = replace(_variants()[name], stall_time_s=0.02)  # a stall within the sequences
     rng = np.random.default_rng(7)
     # the counts as the simulated encoder gives them (any int64; a modular counter's
     # reading is the core's to take)
@@ -117,7 +117,7 @@ def test_the_cores_fixed_point_step_is_the_integer_step_exactly(name):
     """The core's pad_controller_q.c (Q24, gains at run time) against
     FixedPointController.step, integer for integer, with and without the angle compensation
     (fig7 has none), for every counter kind and the V_d schedule."""
-    ctl = _variants()[name]
+    ctl = replace(_variants()[name], stall_time_s=0.02)  # a stall within the sequences
     q = ctl.fixed_point(24)
     rng = np.random.default_rng(11)
     starts, integ0, counts, omega_ref = sequences(rng, 64, 1500)

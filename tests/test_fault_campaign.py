@@ -25,8 +25,8 @@ from pad_design.controller.alignment import (
     PHASE_SETTLE_LOW,
     AlignmentState,
     load_angle_counts_f32,
-    load_angle_counts_q,
 )
+from pad_design.controller.fixed_step import load_angle_counts_q
 from pad_design.controller.float_step import FAULT_ALIGNMENT, FAULT_DIRECTION, FAULT_REFERENCE
 from pad_design.errors import InputError
 from pad_design.firmware import campaign as fc
@@ -193,3 +193,22 @@ def test_fast_math_is_refused_and_the_finiteness_check_survives_it(tmp_path):
     assert np.all(np.isfinite(out))
     assert np.any(out[0, 95:100, 2] != 0) and np.all(out[0, 100:200, 2] == 0)
     assert FAULT_REFERENCE == 1
+
+
+def test_the_reference_is_clamped_to_the_verified_range():
+    """tune verifies up to the grid's top plus its 100 Hz step; a reference beyond it gives
+    exactly the step of the range's top (numpy and C), and inside it is untouched."""
+    from pad_design.tuning import tune
+
+    ctl = tune(P, 13.0, speeds_hz=(0.0, 200.0)).controller
+    top = 2 * math.pi * 300.0 / ctl.gear_ratio
+    assert ctl.omega_ref_max_rad_s == pytest.approx(top)
+    for impl in (None, kernel.controller_step):
+        outs = []
+        for ref in (top, 10 * top, 0.5 * top, -10 * top, -top):
+            st = ctl.init_state(1, counts=0)
+            kw = {} if impl is None else {"impl": impl}
+            outs.append(ctl.step(st, np.array([3]), np.array([ref], np.float32), **kw))
+        assert all(np.array_equal(a, b) for a, b in zip(outs[0], outs[1], strict=True))
+        assert all(np.array_equal(a, b) for a, b in zip(outs[3], outs[4], strict=True))
+        assert not np.array_equal(outs[2][2], outs[0][2])

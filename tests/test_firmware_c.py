@@ -117,7 +117,7 @@ def test_c_controller_equals_python_step_bit_for_bit(build):
     # the sequences exercise what they claim to
     lim = ctl.constants["vq_limit"]
     sat = np.abs(py[:, :, 2]) == lim
-    assert 0.02 < sat.mean() < 0.8  # (faults hold V_q at 0 part of the time)
+    assert 0.01 < sat.mean() < 0.8  # (faults hold V_q at 0 part of the time)
     assert (sat[:, :-1] & ~sat[:, 1:]).sum() > 10  # leaves saturation (recovery) often
     assert (counts > 2**31).any() and (counts < -(2**31)).any() and (counts > 2**32).any()
     assert N_SEQ * N_STEPS >= 100_000

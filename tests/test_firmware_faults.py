@@ -81,15 +81,21 @@ def _bitwise_equal(a, b):
 
 
 # ------------------------------------------------------------------------- faults
-def _assert_holds(out, ctl, hold_counts, lsb=1.0):
-    """From the fault on: V_q = 0 and (V_x, V_y) = V_hold along the electric angle of
-    ``hold_counts`` (the last trusted position, from the electric zero), every sample."""
+def _assert_holds(out, ctl, trusted_counts, lsb=1.0):
+    """From the fault on: V_q = 0 and |(V_x, V_y)| = V_hold; the vector starts within one
+    sample's turn of the last trusted position's angle and turns on the way the shaft
+    went, each step no larger than the last (the reaction's stop), coming to rest."""
     v_x, v_y = out[..., 0] * lsb, out[..., 1] * lsb
     assert np.all(out[..., 2] == 0)
     assert np.allclose(np.hypot(v_x, v_y), ctl.constants["hold_v"], rtol=1e-6, atol=1e-4)
-    want = (np.mod(np.mod(hold_counts, CPR) * K, CPR) + 0.5 * K) * 2 * math.pi / CPR
-    err = np.angle(np.exp(1j * (np.arctan2(v_y, v_x) - want[:, None])))
-    assert np.all(np.abs(err) < 1e-5)
+    want = (np.mod(np.mod(trusted_counts, CPR) * K, CPR) + 0.5 * K) * 2 * math.pi / CPR
+    angle = np.unwrap(np.arctan2(v_y, v_x), axis=-1)
+    steps = np.diff(angle, axis=-1)
+    first = np.angle(np.exp(1j * (angle[:, 0] - want)))
+    count = 2 * math.pi * K / CPR  # a count of electric angle
+    assert np.all(np.abs(first) <= np.abs(steps[:, 0]) + 6 * count)  # (the ramp: ±5 counts)
+    assert np.all(np.diff(np.abs(steps), axis=-1) <= count + 1e-5)  # slowing down
+    assert np.all(np.abs(steps[:, -10:]) < 1e-6)  # at rest
 
 
 @pytest.mark.parametrize("ctl", [BASE, PI], ids=["I", "PI"])

@@ -126,7 +126,7 @@ def test_c_fixed_point_controller_matches_python_step(build_q):
     # the sequences exercise what they claim to
     counts = seqs[2]
     sat = np.abs(py[:, :, 2]) == fpc.ints["vq_limit"]
-    assert 0.02 < sat.mean() < 0.8  # (faults hold V_q at 0 part of the time)
+    assert 0.01 < sat.mean() < 0.8  # (faults hold V_q at 0 part of the time)
     assert (sat[:, :-1] & ~sat[:, 1:]).sum() > 10  # leaves saturation (recovery) often
     assert (counts > 2**31).any() and (counts < -(2**31)).any() and (counts > 2**32).any()
     assert N_SEQ * N_STEPS >= 100_000

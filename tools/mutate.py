@@ -114,9 +114,75 @@ T_PARAMS = (
     "tests/test_simulation_validation.py",
 )
 T_DERIV = ("tests/test_derivation.py", "tests/test_plant.py")
+T_SAFETY = ("tests/test_fault_campaign.py",)
 
 P = "pad_design/"
 MUTANTS: tuple[Mutant, ...] = (
+    # ---- safety: the fault rules of issue 25, judged by the campaign's verdicts
+    Mutant(
+        "safety",
+        P + "controller/speed_controller.py",
+        '"hold_v": float(self.v_limit_v if self.fault_hold_v is None else self.fault_hold_v),',
+        '"hold_v": 0.0,',
+        T_SAFETY,
+        "the fault reaction writes every output 0",
+    ),
+    Mutant(
+        "safety",
+        P + "controller/speed_controller.py",
+        "return self.max_delta_change_counts or 2**31 - 1",
+        "return 2**31 - 1",
+        T_SAFETY,
+        "no check of the count rate's change (a 40-count glitch passes)",
+    ),
+    Mutant(
+        "safety",
+        P + "controller/float_step.py",
+        "return np.where(np.asarray(hold_rate) != 0, fault, cleared).astype(np.uint8)",
+        "return cleared.astype(np.uint8)",
+        T_SAFETY,
+        "a clear accepted while the reaction's stop still turns",
+    ),
+    Mutant(
+        "safety",
+        P + "controller/speed_controller.py",
+        "return max(int(self.fault_stop_decel_q16 or DEFAULT_STOP_DECEL_Q16), 1)",
+        "return 2**30",
+        T_SAFETY,
+        "the reaction freezes the vector at speed (no stop)",
+    ),
+    Mutant(
+        "safety",
+        P + "controller/speed_controller.py",
+        "stall_time_s: float = 0.3",
+        "stall_time_s: float = 300.0",
+        T_SAFETY,
+        "no stall fault (an over-torque never latches)",
+    ),
+    Mutant(
+        "safety",
+        P + "controller/alignment.py",
+        "forward = 2 * moved >= c.align_direction_counts",
+        "forward = moved == moved",
+        T_SAFETY,
+        "no direction check in the alignment",
+    ),
+    Mutant(
+        "safety",
+        P + "controller/alignment.py",
+        "den = controller.align_inv_ratio_f32 - co  # > 0: 1/r > 1",
+        "den = controller.align_inv_ratio_f32 + co  # > 0: 1/r > 1",
+        T_SAFETY,
+        "the load angle's 1/r - cos d with the wrong sign",
+    ),
+    Mutant(
+        "safety",
+        P + "controller/speed_controller.py",
+        '"ref_max": min(float(self.omega_ref_max_rad_s), FLOAT32_MAX),',
+        '"ref_max": FLOAT32_MAX,',
+        T_SAFETY,
+        "the reference not clamped to the verified range",
+    ),
     # ---- plant: the sampled engaged plant
     Mutant(
         "plant",
@@ -578,7 +644,8 @@ MUTANTS: tuple[Mutant, ...] = (
     Mutant(
         "core",
         P + "simulation/csrc/pad_sil.c",
-        "    ctrl->fault = s.fault;",
+        "    pad_ctrl_step(&s, counts, omega_ref, &o);\n    PAD_CORE_CTRL_OUT(s, ctrl);",
+        "    pad_ctrl_step(&s, counts, omega_ref, &o);\n    PAD_CORE_CTRL_OUT(s, ctrl);\n"
         "    ctrl->fault = 0U;",
         T_CORE,
         "software in the loop: the firmware's latched fault dropped between steps",
@@ -861,8 +928,8 @@ MUTANTS: tuple[Mutant, ...] = (
     Mutant(
         "faults",
         P + "controller/float_step.py",
-        "return fault | (np.abs(delta) > max_delta) | np.logical_not(np.isfinite(omega_ref))",
-        "return fault | np.logical_not(np.isfinite(omega_ref))",
+        "jump = (np.abs(delta) > max_delta) | ((last_delta != DELTA_UNKNOWN) & (change > max_change))",
+        "jump = np.abs(delta) < 0",
         T_FAULTS,
         "no plausibility check on the count jump",
     ),

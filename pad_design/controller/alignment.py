@@ -23,7 +23,7 @@ electric angle the rotor fell back by, sin(e₁ + d) = sin(e₁)/r gives, exactl
     tan e₁ = sin d / (1/r − cos d),
 
 and the offset is read at the rotor, e₁ behind the vector (:func:`load_angle_counts_f32`,
-:func:`load_angle_counts_q`; the fixed-point step computes the arctangent by CORDIC).
+:func:`pad_design.controller.fixed_step.load_angle_counts_q`: a CORDIC arctangent).
 """
 
 from __future__ import annotations
@@ -60,7 +60,6 @@ __all__ = [
     "cordic_atan2_turns",
     "direction_counts",
     "load_angle_counts_f32",
-    "load_angle_counts_q",
 ]
 
 #: what an alignment step returns
@@ -174,29 +173,13 @@ def cordic_atan2_turns(y: np.ndarray, x: np.ndarray) -> np.ndarray:
     return ang
 
 
-def load_angle_counts_q(controller, d_counts: np.ndarray) -> np.ndarray:
-    """The load angle e₁ in shaft counts from ``d_counts`` (fixed-point step): the Q30
-    sine and cosine of d, the CORDIC arctangent, and turns·CPR/(k·2^32) rounded half up."""
-    from pad_design.controller.fixed_step import sincos_q30
-
-    cpr, k = controller.counts_per_rev, controller.gear_ratio
-    d = np.asarray(d_counts, np.int64)
-    half = 2 * np.mod(np.mod(d, cpr) * k, cpr)  # half counts of 2π/(2 CPR), from 0
-    turns = ((np.mod(half, 2 * cpr) << 32) + cpr) // (2 * cpr) & 0xFFFFFFFF
-    s, co = sincos_q30(turns)
-    e1 = cordic_atan2_turns(s, controller.align_inv_ratio_q30 - co)
-    num = e1 * cpr
-    den = k << 32
-    return (2 * num + den) // (2 * den)
-
-
 def align_logic(controller, state, align: AlignmentState, counts: np.ndarray, load_angle):
     """One alignment sample's integer logic, shared by the float and the fixed-point step.
 
     Updates ``state`` (a :class:`~.speed_controller.ControllerState` or
     :class:`~.fixed_step.FixedPointState`: the counter, the tracked position, and at the
     end the offset, the fault word, the integrator and the stuck count) and ``align`` in
-    place; ``load_angle`` (:func:`load_angle_counts_f32` or :func:`load_angle_counts_q`)
+    place; ``load_angle`` (:func:`load_angle_counts_f32`, or the fixed-point step's ``load_angle_counts_q``)
     turns the second rest's fall-back into the load angle. Returns (status, angle steps,
     which step, low): the output's electric angle is ``steps`` times the sweep's step
     (``which`` 0) or the direction test's (``which`` 1), at ALIGN_LOW_RATIO of the limit

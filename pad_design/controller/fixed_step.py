@@ -13,6 +13,7 @@ from typing import Any
 
 import numpy as np
 
+from pad_design.controller.alignment import cordic_atan2_turns
 from pad_design.controller.float_step import (
     DELTA_UNKNOWN,
     FAULT_ENCODER_JUMP,
@@ -76,6 +77,20 @@ def sincos_q30_constants() -> dict[str, int]:
     }
     out["PAD_Q28_TWO_PI"] = quantise("PAD_Q28_TWO_PI", 2.0 * math.pi, TWO_PI_Q_BITS).integer
     return out
+
+
+def load_angle_counts_q(controller, d_counts: np.ndarray) -> np.ndarray:
+    """The load angle e₁ in shaft counts from ``d_counts`` (fixed-point step): the Q30
+    sine and cosine of d, the CORDIC arctangent, and turns·CPR/(k·2^32) rounded half up."""
+    cpr, k = controller.counts_per_rev, controller.gear_ratio
+    d = np.asarray(d_counts, np.int64)
+    half = 2 * np.mod(np.mod(d, cpr) * k, cpr)  # half counts of 2π/(2 CPR), from 0
+    turns = ((np.mod(half, 2 * cpr) << 32) + cpr) // (2 * cpr) & 0xFFFFFFFF
+    s, co = sincos_q30(turns)
+    e1 = cordic_atan2_turns(s, controller.align_inv_ratio_q30 - co)
+    num = e1 * cpr
+    den = k << 32
+    return (2 * num + den) // (2 * den)
 
 
 def round_shift(x: np.ndarray, shift: int) -> np.ndarray:
@@ -335,7 +350,7 @@ class FixedPointController:
     def align_step(self, state: FixedPointState, align, counts: np.ndarray):
         """One alignment sample in Q\\ *N* (as :meth:`SpeedController.align_step`): returns
         (V_x, V_y) in Q\\ *N* and the status."""
-        from pad_design.controller.alignment import align_logic, load_angle_counts_q
+        from pad_design.controller.alignment import align_logic
 
         c = self.controller
         status, steps, which, low = align_logic(c, state, align, counts, load_angle_counts_q)

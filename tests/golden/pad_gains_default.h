@@ -36,7 +36,7 @@
 /** 1: every criterion held at every grid speed; 0: written with --allow-unverified */
 #define PAD_GAINS_VERIFIED 1
 /** CRC-32 (zlib) of this file without this line; report it over telemetry */
-#define PAD_GAINS_CRC32 0xA512F8C1UL
+#define PAD_GAINS_CRC32 0xADE4AABAUL
 
 /* ---- loop rate, and the firmware's own (build fails on a mismatch) ----- */
 
@@ -133,6 +133,10 @@
 #define PAD_STUCK_VQ_V 1.61964381f
 /** stuck encoder: counted only while |Omega_ref| asks for 4 counts in PAD_STUCK_SAMPLES [rad/s] */
 #define PAD_STUCK_REF_MIN_RAD_S 0.0251327418f
+/** fault reaction: the open-loop vector's deceleration, counts per sample^2 x 2^16 (half of what the limit's torque leaves over the rated load, over the inertia) */
+#define PAD_FAULT_STOP_DECEL_Q16 184787L
+/** stall: this many samples (300 ms) without a count in the reference's direction while the loop pushes latch PAD_FAULT_STALL */
+#define PAD_STALL_SAMPLES 1200L
 /** stuck encoder: this many samples (25 ms) without a count latch PAD_FAULT_ENCODER_STUCK */
 #define PAD_STUCK_SAMPLES 100L
 #if !defined(PAD_FIRMWARE_ENCODER_CPR)
@@ -166,6 +170,14 @@
 #define PAD_ALIGN_DIRECTION_SAMPLES 80L
 /** alignment: the shaft counts of that quarter turn, CPR/(4k); the counter must move forward by half of it, else PAD_FAULT_DIRECTION */
 #define PAD_ALIGN_DIRECTION_COUNTS 56L
+/** alignment: the second rest's voltage (0.85 x the limit): the load angle is read from how far the rotor falls back [V] */
+#define PAD_ALIGN_LOW_V 42.5f
+/** alignment: the limit over that voltage, 1/0.85 (tan e1 = sin d / (this - cos d)) */
+#define PAD_ALIGN_INV_RATIO 1.17647064f
+/** the same in Q30, for the Q controller */
+#define PAD_ALIGN_INV_RATIO_Q30 1263225675L
+/** CPR/(2 pi k): shaft counts per electric radian [counts/rad] */
+#define PAD_ALIGN_COUNTS_PER_ELECTRIC_RAD 35.7651558f
 /** alignment: the direction test's electric angle step per sample [rad] */
 #define PAD_ALIGN_DIRECTION_STEP_RAD 0.0196349546f
 /** the same step as a binary angle (2^32 = one turn), for the Q controller */
