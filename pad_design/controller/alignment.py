@@ -181,9 +181,9 @@ def align_logic(controller, state, align: AlignmentState, counts: np.ndarray, lo
     end the offset, the fault word, the integrator and the stuck count) and ``align`` in
     place; ``load_angle`` (:func:`load_angle_counts_f32`, or the fixed-point step's
     ``load_angle_counts_q``) turns the second rest's fall-back into the load angle.
-    Returns (status, angle steps, which step, low): the output's electric angle is ``steps`` times the sweep's step
-    (``which`` 0) or the direction test's (``which`` 1), at ALIGN_LOW_RATIO of the limit
-    where ``low``.
+    Returns (status, angle steps, which step, low): the output's electric angle is
+    ``steps`` times the sweep's step (``which`` 0) or the direction test's (``which`` 1),
+    at ALIGN_LOW_RATIO of the limit where ``low``.
     """
     c = controller
     cpr = c.counts_per_rev
