@@ -23,7 +23,7 @@ electric angle the rotor fell back by, sin(e₁ + d) = sin(e₁)/r gives, exactl
     tan e₁ = sin d / (1/r − cos d),
 
 and the offset is read at the rotor, e₁ behind the vector (:func:`load_angle_counts_f32`,
-:func:`pad_design.controller.fixed_step.load_angle_counts_q`: a CORDIC arctangent).
+``pad_design.controller.fixed_step.load_angle_counts_q``: a CORDIC arctangent).
 """
 
 from __future__ import annotations

@@ -166,17 +166,17 @@ class SpeedController:
         modulus (0: free-running; N: it counts 0 … N − 1).
     max_delta_counts
         The largest plausible count increment per sample; a larger one latches the
-        encoder-jump fault (0: one electric turn, CPR/k; :func:`pad_design.tune` sets
-        it from the verified top speed, :func:`glitch_threshold_counts`).
+        encoder-jump fault (0: one electric turn, CPR/k; ``pad_design.tune`` sets
+        it from the verified top speed, :meth:`with_speed_range`).
     max_delta_change_counts
         The largest plausible change of the count increment from one sample to the next;
         a larger one latches the encoder-jump fault (0: no such check; ``from_params``:
-        :func:`max_delta_change_counts`, what the amplifier limit's torque plus the rated
+        ``max_delta_change_counts``, what the amplifier limit's torque plus the rated
         load can do to the inertia in a sample).
     fault_stop_decel_q16
         The fault reaction's deceleration of its open-loop vector, counts per sample² ×
-        2^16 (0: :data:`DEFAULT_STOP_DECEL_Q16`; ``from_params``:
-        :func:`fault_stop_decel_q16`, half the torque the limit leaves over the rated load).
+        2^16 (0: ``DEFAULT_STOP_DECEL_Q16``; ``from_params``:
+        ``fault_stop_decel_q16``, half the torque the limit leaves over the rated load).
     omega_ref_max_rad_s
         The step clamps the speed reference to ±this (the verified range; ``inf``:
         no clamp).
@@ -204,7 +204,7 @@ class SpeedController:
         vector, at the amplifier limit, turns ``align_turns`` electric turns at
         ``align_frequency_hz`` in open loop (the PAD runs synchronous there, whatever
         its start); ``align_hold_s`` is the fixed hold at electric angle 0 of
-        :meth:`alignment_output` (the simulator's :class:`AlignmentDrive`).
+        :meth:`alignment_output` (the simulator's ``pad_design.simulation.drive.AlignmentDrive``).
     align_rest_s, align_timeout_s, align_direction_s
         The alignment's state machine (:meth:`align_step`): the rotor counts as at rest
         after ``align_rest_s`` without a count; ``align_timeout_s`` without rest is the
@@ -469,7 +469,8 @@ class SpeedController:
 
     @property
     def max_delta_change(self) -> int:
-        """The fault threshold on the change of Δcounts per sample (int32 max: none)."""
+        """The fault threshold on the change of Δcounts per sample (the int32 maximum when
+        there is none)."""
         return self.max_delta_change_counts or 2**31 - 1
 
     @property
@@ -514,8 +515,8 @@ class SpeedController:
 
     @property
     def align_direction_counts(self) -> int:
-        """The shaft counts a quarter electric turn is, CPR/(4k) rounded (≥ 1): the test
-        passes when the counter moved forward by at least half of it."""
+        """The shaft counts of a quarter electric turn, CPR/(4k) rounded, at least 1; the
+        direction test passes when the counter moved forward by at least half of it."""
         return direction_counts(self.counts_per_rev, self.gear_ratio)
 
     @property
@@ -558,7 +559,7 @@ class SpeedController:
 
     @property
     def align_counts_per_electric_rad_f32(self) -> np.float32:
-        """CPR/(2π k): shaft counts per electric radian, float32."""
+        """Shaft counts per electric radian, CPR/(2π k), in float32."""
         return F32(self.counts_per_rev / (2 * math.pi * self.gear_ratio))
 
     def alignment_output(self, n: np.ndarray | int) -> tuple[np.ndarray, np.ndarray]:
