@@ -114,7 +114,7 @@ T_PARAMS = (
     "tests/test_simulation_validation.py",
 )
 T_DERIV = ("tests/test_derivation.py", "tests/test_plant.py")
-T_SAFETY = ("tests/test_fault_campaign.py",)
+T_SAFETY = ("tests/test_fault_campaign.py", "tests/test_firmware_faults.py")
 
 P = "pad_design/"
 MUTANTS: tuple[Mutant, ...] = (
