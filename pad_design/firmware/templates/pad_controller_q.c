@@ -220,69 +220,13 @@ static int32_t pad_q_load_angle_counts(int32_t d)
     return (int32_t)pad_q_floor_div(2 * e1 * PAD_ENCODER_COUNTS_PER_REV + den, 2 * den);
 }
 
-/* x mod CPR into [-CPR/2, CPR/2) for |x| < CPR */
-static int32_t pad_q_signed_mod_cpr(int32_t x)
+/* the alignment's output in QN, as pad_align_output in pad_controller.c */
+static void pad_q_align_output(const pad_align_q_state_t *align, int32_t steps, int which,
+                               pad_ctrl_q_output_t *out)
 {
-    return pad_q_mod_cpr(x + PAD_ENCODER_COUNTS_PER_REV / 2) - PAD_ENCODER_COUNTS_PER_REV / 2;
-}
-
-void pad_ctrl_q_align_start(pad_align_q_state_t *align)
-{
-    align->phase = PAD_ALIGN_PHASE_SWEEP;
-    align->n = 0;
-    align->rest = 0;
-    align->mark = 0;
-    align->base = 0;
-}
-
-void pad_ctrl_q_align_from_hold(const pad_ctrl_q_state_t *state, pad_align_q_state_t *align)
-{
-    /* the rotor sits in the fault reaction's detent: no sweep, the vector stays there */
-    align->phase = PAD_ALIGN_PHASE_SETTLE;
-    align->n = 0;
-    align->rest = 0;
-    align->mark = 0;
-    align->base = state->hold_counts;
-}
-
-uint16_t pad_ctrl_q_align_step(pad_ctrl_q_state_t *state, pad_align_q_state_t *align,
-                               uint32_t counts, pad_ctrl_q_output_t *out)
-{
-    int32_t delta, m;
-    int32_t steps = 0;
-    int which = 0; /* 0: the sweep's angle step, 1: the direction test's */
-    uint16_t status = PAD_ALIGN_RUNNING;
-    int at_rest;
     uint32_t turns, e_counts;
     int32_t s, co;
     int64_t amp;
-
-    /* the tracked position, as in pad_ctrl_step */
-    delta = pad_q_count_delta(counts, state->last_counts);
-    state->last_counts = counts;
-    state->last_delta = delta;
-    m = state->shaft_counts_mod + pad_q_mod_cpr(delta);
-    if (m >= PAD_ENCODER_COUNTS_PER_REV) {
-        m -= PAD_ENCODER_COUNTS_PER_REV;
-    }
-    state->shaft_counts_mod = m;
-
-    /* this sample's vector, from the phase as it stands */
-    if (align->phase == PAD_ALIGN_PHASE_SWEEP) {
-        steps = align->n;
-    } else if (align->phase == PAD_ALIGN_PHASE_MOVE) {
-        steps = (align->n < PAD_ALIGN_DIRECTION_SAMPLES) ? align->n : PAD_ALIGN_DIRECTION_SAMPLES;
-        which = 1;
-    } else if (align->phase == PAD_ALIGN_PHASE_FAILED_AT_TEST) {
-        steps = PAD_ALIGN_DIRECTION_SAMPLES;
-        which = 1;
-    }
-    if (align->phase == PAD_ALIGN_PHASE_FAILED_AT_ZERO ||
-        align->phase == PAD_ALIGN_PHASE_FAILED_AT_TEST) {
-        status = PAD_ALIGN_FAILED;
-    } else if (align->phase == PAD_ALIGN_PHASE_DONE) {
-        status = PAD_ALIGN_DONE;
-    }
     e_counts = ((uint32_t)pad_q_mod_cpr(align->base) * (uint32_t)PAD_GEAR_RATIO) %
                (uint32_t)PAD_ENCODER_COUNTS_PER_REV;
     turns = pad_q_turns(2 * (int64_t)e_counts + PAD_GEAR_RATIO) +
@@ -293,88 +237,9 @@ uint16_t pad_ctrl_q_align_step(pad_ctrl_q_state_t *state, pad_align_q_state_t *a
     out->v_x_q = (int32_t)pad_q_round_shift((int64_t)co * amp, 30);
     out->v_y_q = (int32_t)pad_q_round_shift((int64_t)s * amp, 30);
     out->v_q_q = 0;
-
-    /* the phase's next state */
-    if (align->phase == PAD_ALIGN_PHASE_SWEEP) {
-        if (align->n + 1 >= PAD_ALIGN_SWEEP_SAMPLES) {
-            align->phase = PAD_ALIGN_PHASE_SETTLE;
-            align->n = 0;
-            align->rest = 0;
-        } else {
-            align->n += 1;
-        }
-    } else if (align->phase == PAD_ALIGN_PHASE_SETTLE || align->phase == PAD_ALIGN_PHASE_SETTLE_LOW) {
-        align->rest = (delta == 0) ? align->rest + 1 : 0;
-        if (align->phase == PAD_ALIGN_PHASE_SETTLE_LOW && align->rest >= PAD_ALIGN_REST_SAMPLES) {
-            /* the second rest: the rotor, the load angle e1 behind the vector, is zero */
-            state->offset_counts = pad_q_mod_cpr(align->base - align->mark -
-                                               pad_q_load_angle_counts(pad_q_signed_mod_cpr(align->mark - state->shaft_counts_mod)));
-            align->phase = PAD_ALIGN_PHASE_MOVE;
-            align->n = 0;
-            align->rest = 0;
-        } else
-        if (align->rest >= PAD_ALIGN_REST_SAMPLES) { /* at rest: marked */
-            align->mark = state->shaft_counts_mod;
-            align->phase = PAD_ALIGN_PHASE_SETTLE_LOW;
-            align->n = 0;
-            align->rest = 0;
-        } else if (align->n + 1 >= PAD_ALIGN_TIMEOUT_SAMPLES) {
-            state->fault |= (uint16_t)PAD_FAULT_ALIGNMENT;
-            align->phase = PAD_ALIGN_PHASE_FAILED_AT_ZERO;
-            align->n = 0;
-            align->rest = 0;
-            status = PAD_ALIGN_FAILED;
-        } else {
-            align->n += 1;
-        }
-    } else if (align->phase == PAD_ALIGN_PHASE_MOVE) {
-        at_rest = 0;
-        if (align->n >= PAD_ALIGN_DIRECTION_SAMPLES) {
-            align->rest = (delta == 0) ? align->rest + 1 : 0;
-            at_rest = align->rest >= PAD_ALIGN_REST_SAMPLES;
-        }
-        if (at_rest) { /* the quarter turn must have moved the counter forward */
-            if (2 * pad_q_signed_mod_cpr(state->shaft_counts_mod - align->mark) >=
-                PAD_ALIGN_DIRECTION_COUNTS) {
-                state->fault = 0U;
-                state->integrator_q = 0;
-                state->stuck_samples = 0;
-                state->stall_samples = 0;
-                align->phase = PAD_ALIGN_PHASE_DONE;
-                status = PAD_ALIGN_DONE;
-            } else {
-                state->fault |= (uint16_t)PAD_FAULT_DIRECTION;
-                align->phase = PAD_ALIGN_PHASE_FAILED_AT_TEST;
-                status = PAD_ALIGN_FAILED;
-            }
-            align->n = 0;
-            align->rest = 0;
-        } else if (align->n + 1 >= PAD_ALIGN_DIRECTION_SAMPLES + PAD_ALIGN_TIMEOUT_SAMPLES) {
-            state->fault |= (uint16_t)PAD_FAULT_ALIGNMENT;
-            align->phase = PAD_ALIGN_PHASE_FAILED_AT_TEST;
-            align->n = 0;
-            align->rest = 0;
-            status = PAD_ALIGN_FAILED;
-        } else {
-            align->n += 1;
-        }
-    }
-    return status;
 }
 
-uint16_t pad_ctrl_q_clear_fault(pad_ctrl_q_state_t *state)
-{
-    if (state->fault != 0U && state->hold_rate != 0) {
-        return state->fault; /* the reaction's stop still turns the vector: not at rest */
-    }
-    /* the angle was tracked throughout; after an encoder fault it is not trusted */
-    state->fault = ((state->fault & (PAD_FAULT_ENCODER | PAD_FAULT_NEEDS_ALIGNMENT)) != 0U)
-                       ? (uint16_t)PAD_FAULT_NEEDS_ALIGNMENT
-                       : (uint16_t)0U;
-    state->stuck_samples = 0;
-    state->stall_samples = 0;
-    return state->fault;
-}
+@ALIGN_STEP@
 
 void pad_ctrl_q_step(pad_ctrl_q_state_t *state, uint32_t counts, int32_t omega_ref_q,
                      pad_ctrl_q_output_t *out)

@@ -203,6 +203,27 @@ static int32_t pad_load_angle_counts(int32_t d)
     return (int32_t)floorf(e1 * PAD_ALIGN_COUNTS_PER_ELECTRIC_RAD + 0.5f);
 }
 
+/* the alignment's output: the limit (PAD_ALIGN_LOW_V in the second rest) along the
+   base's electric angle plus steps of the sweep's (which 0) or the direction test's angle */
+static void pad_align_output(const pad_align_state_t *align, int32_t steps, int which,
+                             pad_ctrl_output_t *out)
+{
+    float psi, s, co, amp, start;
+    uint32_t e_counts = ((uint32_t)pad_mod_cpr(align->base) * (uint32_t)PAD_GEAR_RATIO) %
+                        (uint32_t)PAD_ENCODER_COUNTS_PER_REV;
+    start = (float)e_counts * PAD_ANGLE_SCALE_RAD_PER_COUNT + PAD_ANGLE_OFFSET_RAD;
+    psi = (float)steps * ((which != 0) ? PAD_ALIGN_DIRECTION_STEP_RAD : PAD_ALIGN_STEP_RAD);
+    pad_sincosf(start + psi, &s, &co);
+    amp = (align->phase == PAD_ALIGN_PHASE_SETTLE_LOW) ? PAD_ALIGN_LOW_V : PAD_V_LIMIT_V;
+    out->v_x_v = amp * co;
+    out->v_y_v = amp * s;
+    out->v_q_v = 0.0f;
+}
+
+/* The alignment state machine and the fault clear, shared by the float and the
+   fixed-point controller (reference.py renders pad, pad_ctrl and the types for each; each
+   file defines pad_align_output, pad_load_angle_counts and its helpers first). One source
+   for the integer logic that pad_design.controller.alignment mirrors. */
 /* x mod CPR into [-CPR/2, CPR/2) for |x| < CPR */
 static int32_t pad_signed_mod_cpr(int32_t x)
 {
@@ -231,13 +252,11 @@ void pad_ctrl_align_from_hold(const pad_ctrl_state_t *state, pad_align_state_t *
 uint16_t pad_ctrl_align_step(pad_ctrl_state_t *state, pad_align_state_t *align, uint32_t counts,
                              pad_ctrl_output_t *out)
 {
-    int32_t delta, m;
+    int32_t delta, m, e1;
     int32_t steps = 0;
     int which = 0; /* 0: the sweep's angle step, 1: the direction test's */
     uint16_t status = PAD_ALIGN_RUNNING;
     int at_rest;
-    float psi, s, co, amp, start;
-    uint32_t e_counts;
 
     /* the tracked position, as in pad_ctrl_step */
     delta = pad_count_delta(counts, state->last_counts);
@@ -265,15 +284,7 @@ uint16_t pad_ctrl_align_step(pad_ctrl_state_t *state, pad_align_state_t *align, 
     } else if (align->phase == PAD_ALIGN_PHASE_DONE) {
         status = PAD_ALIGN_DONE;
     }
-    e_counts = ((uint32_t)pad_mod_cpr(align->base) * (uint32_t)PAD_GEAR_RATIO) %
-               (uint32_t)PAD_ENCODER_COUNTS_PER_REV;
-    start = (float)e_counts * PAD_ANGLE_SCALE_RAD_PER_COUNT + PAD_ANGLE_OFFSET_RAD;
-    psi = (float)steps * ((which != 0) ? PAD_ALIGN_DIRECTION_STEP_RAD : PAD_ALIGN_STEP_RAD);
-    pad_sincosf(start + psi, &s, &co);
-    amp = (align->phase == PAD_ALIGN_PHASE_SETTLE_LOW) ? PAD_ALIGN_LOW_V : PAD_V_LIMIT_V;
-    out->v_x_v = amp * co;
-    out->v_y_v = amp * s;
-    out->v_q_v = 0.0f;
+    pad_align_output(align, steps, which, out);
 
     /* the phase's next state */
     if (align->phase == PAD_ALIGN_PHASE_SWEEP) {
@@ -284,17 +295,17 @@ uint16_t pad_ctrl_align_step(pad_ctrl_state_t *state, pad_align_state_t *align, 
         } else {
             align->n += 1;
         }
-    } else if (align->phase == PAD_ALIGN_PHASE_SETTLE || align->phase == PAD_ALIGN_PHASE_SETTLE_LOW) {
+    } else if (align->phase == PAD_ALIGN_PHASE_SETTLE ||
+               align->phase == PAD_ALIGN_PHASE_SETTLE_LOW) {
         align->rest = (delta == 0) ? align->rest + 1 : 0;
         if (align->phase == PAD_ALIGN_PHASE_SETTLE_LOW && align->rest >= PAD_ALIGN_REST_SAMPLES) {
             /* the second rest: the rotor, the load angle e1 behind the vector, is zero */
-            state->offset_counts = pad_mod_cpr(align->base - align->mark -
-                                               pad_load_angle_counts(pad_signed_mod_cpr(align->mark - state->shaft_counts_mod)));
+            e1 = pad_load_angle_counts(pad_signed_mod_cpr(align->mark - state->shaft_counts_mod));
+            state->offset_counts = pad_mod_cpr(align->base - align->mark - e1);
             align->phase = PAD_ALIGN_PHASE_MOVE;
             align->n = 0;
             align->rest = 0;
-        } else
-        if (align->rest >= PAD_ALIGN_REST_SAMPLES) { /* at rest: marked */
+        } else if (align->rest >= PAD_ALIGN_REST_SAMPLES) { /* at rest: marked */
             align->mark = state->shaft_counts_mod;
             align->phase = PAD_ALIGN_PHASE_SETTLE_LOW;
             align->n = 0;

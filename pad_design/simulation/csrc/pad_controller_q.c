@@ -247,6 +247,29 @@ static int32_t pad_q_load_angle_counts(int32_t d)
     return (int32_t)pad_q_floor_div(2 * e1 * PAD_ENCODER_COUNTS_PER_REV + den, 2 * den);
 }
 
+/* the alignment's output in QN, as pad_align_output in pad_controller.c */
+static void pad_q_align_output(const pad_align_q_state_t *align, int32_t steps, int which,
+                               pad_ctrl_q_output_t *out)
+{
+    uint32_t turns, e_counts;
+    int32_t s, co;
+    int64_t amp;
+    e_counts = ((uint32_t)pad_q_mod_cpr(align->base) * (uint32_t)PAD_GEAR_RATIO) %
+               (uint32_t)PAD_ENCODER_COUNTS_PER_REV;
+    turns = pad_q_turns(2 * (int64_t)e_counts + PAD_GEAR_RATIO) +
+            (uint32_t)steps *
+                ((which != 0) ? (uint32_t)PAD_ALIGN_DIRECTION_STEP_TURNS : (uint32_t)PAD_ALIGN_STEP_TURNS);
+    pad_sincos_q30(turns, &s, &co);
+    amp = (align->phase == PAD_ALIGN_PHASE_SETTLE_LOW) ? PAD_ALIGN_LOW_V_Q : PAD_V_LIMIT_V_Q;
+    out->v_x_q = (int32_t)pad_q_round_shift((int64_t)co * amp, 30);
+    out->v_y_q = (int32_t)pad_q_round_shift((int64_t)s * amp, 30);
+    out->v_q_q = 0;
+}
+
+/* The alignment state machine and the fault clear, shared by the float and the
+   fixed-point controller (reference.py renders pad_q, pad_ctrl_q and the types for each; each
+   file defines pad_q_align_output, pad_q_load_angle_counts and its helpers first). One source
+   for the integer logic that pad_design.controller.alignment mirrors. */
 /* x mod CPR into [-CPR/2, CPR/2) for |x| < CPR */
 static int32_t pad_q_signed_mod_cpr(int32_t x)
 {
@@ -272,19 +295,16 @@ void pad_ctrl_q_align_from_hold(const pad_ctrl_q_state_t *state, pad_align_q_sta
     align->base = state->hold_counts;
 }
 
-uint16_t pad_ctrl_q_align_step(pad_ctrl_q_state_t *state, pad_align_q_state_t *align,
-                               uint32_t counts, pad_ctrl_q_output_t *out)
+uint16_t pad_ctrl_q_align_step(pad_ctrl_q_state_t *state, pad_align_q_state_t *align, uint32_t counts,
+                             pad_ctrl_q_output_t *out)
 {
-    int32_t delta, m;
+    int32_t delta, m, e1;
     int32_t steps = 0;
     int which = 0; /* 0: the sweep's angle step, 1: the direction test's */
     uint16_t status = PAD_ALIGN_RUNNING;
     int at_rest;
-    uint32_t turns, e_counts;
-    int32_t s, co;
-    int64_t amp;
 
-    /* the tracked position, as in pad_ctrl_step */
+    /* the tracked position, as in pad_ctrl_q_step */
     delta = pad_q_count_delta(counts, state->last_counts);
     state->last_counts = counts;
     state->last_delta = delta;
@@ -310,16 +330,7 @@ uint16_t pad_ctrl_q_align_step(pad_ctrl_q_state_t *state, pad_align_q_state_t *a
     } else if (align->phase == PAD_ALIGN_PHASE_DONE) {
         status = PAD_ALIGN_DONE;
     }
-    e_counts = ((uint32_t)pad_q_mod_cpr(align->base) * (uint32_t)PAD_GEAR_RATIO) %
-               (uint32_t)PAD_ENCODER_COUNTS_PER_REV;
-    turns = pad_q_turns(2 * (int64_t)e_counts + PAD_GEAR_RATIO) +
-            (uint32_t)steps *
-                ((which != 0) ? (uint32_t)PAD_ALIGN_DIRECTION_STEP_TURNS : (uint32_t)PAD_ALIGN_STEP_TURNS);
-    pad_sincos_q30(turns, &s, &co);
-    amp = (align->phase == PAD_ALIGN_PHASE_SETTLE_LOW) ? PAD_ALIGN_LOW_V_Q : PAD_V_LIMIT_V_Q;
-    out->v_x_q = (int32_t)pad_q_round_shift((int64_t)co * amp, 30);
-    out->v_y_q = (int32_t)pad_q_round_shift((int64_t)s * amp, 30);
-    out->v_q_q = 0;
+    pad_q_align_output(align, steps, which, out);
 
     /* the phase's next state */
     if (align->phase == PAD_ALIGN_PHASE_SWEEP) {
@@ -330,17 +341,17 @@ uint16_t pad_ctrl_q_align_step(pad_ctrl_q_state_t *state, pad_align_q_state_t *a
         } else {
             align->n += 1;
         }
-    } else if (align->phase == PAD_ALIGN_PHASE_SETTLE || align->phase == PAD_ALIGN_PHASE_SETTLE_LOW) {
+    } else if (align->phase == PAD_ALIGN_PHASE_SETTLE ||
+               align->phase == PAD_ALIGN_PHASE_SETTLE_LOW) {
         align->rest = (delta == 0) ? align->rest + 1 : 0;
         if (align->phase == PAD_ALIGN_PHASE_SETTLE_LOW && align->rest >= PAD_ALIGN_REST_SAMPLES) {
             /* the second rest: the rotor, the load angle e1 behind the vector, is zero */
-            state->offset_counts = pad_q_mod_cpr(align->base - align->mark -
-                                               pad_q_load_angle_counts(pad_q_signed_mod_cpr(align->mark - state->shaft_counts_mod)));
+            e1 = pad_q_load_angle_counts(pad_q_signed_mod_cpr(align->mark - state->shaft_counts_mod));
+            state->offset_counts = pad_q_mod_cpr(align->base - align->mark - e1);
             align->phase = PAD_ALIGN_PHASE_MOVE;
             align->n = 0;
             align->rest = 0;
-        } else
-        if (align->rest >= PAD_ALIGN_REST_SAMPLES) { /* at rest: marked */
+        } else if (align->rest >= PAD_ALIGN_REST_SAMPLES) { /* at rest: marked */
             align->mark = state->shaft_counts_mod;
             align->phase = PAD_ALIGN_PHASE_SETTLE_LOW;
             align->n = 0;

@@ -16,6 +16,7 @@
 #define pad_ctrl_align_output PAD_SIM_SUFFIX(pad_ctrl_align_output)
 #define pad_ctrl_align_finish PAD_SIM_SUFFIX(pad_ctrl_align_finish)
 #define pad_ctrl_clear_fault PAD_SIM_SUFFIX(pad_ctrl_clear_fault)
+#define pad_align_output PAD_SIM_SUFFIX(pad_align_output)
 #define pad_load_angle_counts PAD_SIM_SUFFIX(pad_load_angle_counts)
 #define pad_atanf PAD_SIM_SUFFIX(pad_atanf)
 #define pad_signed_mod_cpr PAD_SIM_SUFFIX(pad_signed_mod_cpr)
@@ -73,6 +74,7 @@ static int32_t PAD_SIM_SUFFIX(pad_core_align)(pad_core_ctrl_t *ctrl, pad_core_al
 #undef pad_ctrl_align_output
 #undef pad_ctrl_align_finish
 #undef pad_ctrl_clear_fault
+#undef pad_align_output
 #undef pad_load_angle_counts
 #undef pad_atanf
 #undef pad_signed_mod_cpr

@@ -18,6 +18,7 @@
 #define pad_ctrl_q_align_output PAD_SIM_SUFFIX(pad_ctrl_q_align_output)
 #define pad_ctrl_q_align_finish PAD_SIM_SUFFIX(pad_ctrl_q_align_finish)
 #define pad_ctrl_q_clear_fault PAD_SIM_SUFFIX(pad_ctrl_q_clear_fault)
+#define pad_q_align_output PAD_SIM_SUFFIX(pad_q_align_output)
 #define pad_q_load_angle_counts PAD_SIM_SUFFIX(pad_q_load_angle_counts)
 #define pad_q_atan2_turns PAD_SIM_SUFFIX(pad_q_atan2_turns)
 #define pad_atan_turns_q32 PAD_SIM_SUFFIX(pad_atan_turns_q32)
@@ -81,6 +82,7 @@ static int32_t PAD_SIM_SUFFIX(pad_core_q_align)(pad_core_ctrl_t *ctrl, pad_core_
 #undef pad_ctrl_q_align_output
 #undef pad_ctrl_q_align_finish
 #undef pad_ctrl_q_clear_fault
+#undef pad_q_align_output
 #undef pad_q_load_angle_counts
 #undef pad_q_atan2_turns
 #undef pad_atan_turns_q32
