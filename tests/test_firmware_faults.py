@@ -26,6 +26,7 @@ from firmware_support import (
     run,
 )
 
+from pad_design.controller import SpeedController
 from pad_design.firmware.header import render_header
 from pad_design.firmware.reference import reference_sources
 from pad_design.params import preset
@@ -114,22 +115,57 @@ def test_a_glitch_latches_the_fault_and_the_output_holds_the_last_trusted_angle(
     assert _bitwise_equal(py0, c0) and np.all(py0[:, 300:] == 0)
 
 
-def test_a_jump_or_a_rate_change_within_the_bounds_is_not_a_fault():
-    """The two thresholds, at the edge: an increment of exactly ``max_delta`` reached by
-    changes of exactly ``max_delta_change`` passes; one count more on either latches."""
+def _largest_rate_change(p) -> int:
+    """The documented bound, written out from the preset's numbers: 1.5 × (k N ρ V_limit +
+    T_rated) / J · T_s² · CPR / 2π, + 2 counts; J the shaft, the ring reflected
+    (M_T k² ρ²) and the load."""
+    m, d = p.motor, p.drive
+    torque = m.gear_ratio * m.force_factor_n_per_v * m.orbit_radius_m * d.voltage_limit_v
+    torque += m.rated_torque_nm
+    j = (
+        m.shaft_inertia_kgm2
+        + (m.actuator_mass_kg + m.ring_mass_kg) * (m.gear_ratio * m.orbit_radius_m) ** 2
+        + p.load.lever_mass_kg * p.load.lever_length_m**2
+        + p.load.inertia_kgm2
+    )
+    per_sample = torque / j * d.sample_time_s**2 * d.counts_per_rev / (2 * math.pi)
+    return math.ceil(1.5 * per_sample) + 2
+
+
+def test_the_rate_change_bound_is_what_the_torque_can_do():
+    """79 counts per sample² on the bare motor, 3 with the paper's lever (docs/firmware.md)."""
+    lever = P.replace(load={"lever_mass_kg": 0.03, "lever_length_m": 0.05})
+    assert _largest_rate_change(P) == 79 and _largest_rate_change(lever) == 3
+    assert SpeedController.from_params(P, 35.0).max_delta_change == 79
+    assert SpeedController.from_params(lever, 35.0).max_delta_change == 3
+
+
+@pytest.mark.parametrize(
+    ("extra_rate", "extra_change", "faulted"),
+    [(0, 0, False), (1, 0, True), (0, 1, True), (0, -1, True)],
+    ids=["at both bounds", "rate + 1", "speeding up by bound + 1", "slowing by bound + 1"],
+)
+def test_a_jump_or_a_rate_change_within_the_bounds_is_not_a_fault(
+    extra_rate, extra_change, faulted
+):
+    """The two thresholds, at the edge, the bounds taken from the physics not from the
+    controller: an increment of exactly one electric turn reached by changes of exactly the
+    largest rate change passes; one count more on either (either way) latches."""
     ctl = BASE
-    lim, change = ctl.max_delta, ctl.max_delta_change
-    assert lim == math.ceil(CPR / K) == 225  # untuned: one electric turn
-    rate = np.minimum(np.arange(1, 400) * change, lim)  # up at the largest change, then top
-    for extra_rate, extra_change, faulted in ((0, 0, False), (1, 0, True), (0, 1, True)):
-        steps = rate.copy()
-        steps[-50:] += extra_rate  # one count above the top rate
-        steps[1] += extra_change  # one count above the largest change (and back)
-        counts = np.cumsum(steps)[None, :]
-        state = ctl.init_state(1, 0)
-        ref = np.full((1, counts.shape[1]), 1.0, np.float32)
-        python_outputs(ctl, state, counts, ref, np.float32)
-        assert bool(state.fault[0]) == faulted, (extra_rate, extra_change)
+    lim, change = math.ceil(CPR / K), _largest_rate_change(P)
+    assert lim == 225  # untuned: one electric turn
+    steps = np.minimum(np.arange(1, 400) * change, lim)  # up at the largest change, then top
+    steps[-50:] += extra_rate  # one count above the top rate
+    if extra_change > 0:
+        steps[1] += 1  # speeding up by one count more than the bound (and back)
+    elif extra_change < 0:
+        steps[200] -= change + 1  # slowing by one count more than the bound
+        steps[201] -= 1  # and back up by exactly the bound
+    counts = np.cumsum(steps)[None, :]
+    state = ctl.init_state(1, 0)
+    ref = np.full((1, counts.shape[1]), 1.0, np.float32)
+    python_outputs(ctl, state, counts, ref, np.float32)
+    assert bool(state.fault[0]) == faulted
 
 
 def test_a_non_finite_reference_is_a_fault_in_python_and_in_c(tmp_path):
