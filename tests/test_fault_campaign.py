@@ -212,3 +212,45 @@ def test_the_reference_is_clamped_to_the_verified_range():
         assert all(np.array_equal(a, b) for a, b in zip(outs[0], outs[1], strict=True))
         assert all(np.array_equal(a, b) for a, b in zip(outs[3], outs[4], strict=True))
         assert not np.array_equal(outs[2][2], outs[0][2])
+
+
+def test_the_alignment_reads_the_offset_at_the_rotor_under_the_lever():
+    """The alignment under the paper's lever, hanging, released at 45° and horizontal: at the
+    loop's first closing the controller's electric angle is the simulator's kθ within three
+    counts (4.8° electric: the count, the Coulomb dead band). Where a load is still on the
+    rotor at rest (released horizontal: the lever is still up when the sweep catches it),
+    the first rest alone, without the load angle, is off by more than 10°."""
+    from pad_design.simulation.integrate import simulate
+    from pad_design.simulation.model import PadModel
+
+    group = [s for s in fc.SCENARIOS if s.name.startswith("align_")]
+    ctl = fc.rig_controller(P)
+    drive = fc.SupervisedDrive(ctl, group, "c")
+    cpr, k = ctl.counts_per_rev, ctl.gear_ratio
+    seen = {}
+    sample = drive.sample
+
+    def watch(n, t_s, theta):
+        before = drive.mode_now.copy()
+        out = sample(n, t_s, theta)
+        for i in np.flatnonzero((before != 0) & (drive.mode_now == 0)):
+            if i not in seen:
+                st = drive.state
+                mine = np.mod((st.position[i] + st.offset[i]) % cpr * k, cpr)
+                seen[i] = (mine, theta[i], drive.align.mark[i], st.position[i])
+        return out
+
+    drive.sample = watch
+    theta0 = np.array([s.theta0_rad for s in group])
+    simulate(PadModel(P, len(group), loads=fc.LEVER), drive, 2.6, theta0_rad=theta0,
+             record_every=0)  # fmt: skip
+    assert sorted(seen) == [0, 1, 2]  # every alignment ended
+    errors, uncorrected = [], []
+    for _, (mine, theta, mark, pos) in sorted(seen.items()):
+        true = (k * theta) % (2 * math.pi)
+        for got, out in ((mine, errors), (np.mod(np.mod(pos - mark, cpr) * k, cpr), uncorrected)):
+            est = (got + 0.5 * k) * 2 * math.pi / cpr  # the step reads the count's middle
+            out.append(math.degrees(math.remainder(est - true, 2 * math.pi)))
+    count = 360.0 * k / cpr  # a count of electric angle, 1.6°
+    assert max(map(abs, errors)) <= 3 * count, errors
+    assert abs(uncorrected[2]) > 10.0 and abs(errors[2]) < abs(uncorrected[2]) / 4
