@@ -16,13 +16,10 @@ import numpy as np
 from pad_design.controller.alignment import cordic_atan2_turns
 from pad_design.controller.float_step import (
     DELTA_UNKNOWN,
-    FAULT_ENCODER_JUMP,
-    FAULT_ENCODER_STUCK,
-    FAULT_REFERENCE,
-    FAULT_STALL,
     SINCOS_F32_CONSTANTS,
     clear_fault,
     count_delta,
+    fault_f32,
     hold_update,
 )
 from pad_design.qformat import (
@@ -410,26 +407,14 @@ class FixedPointController:
             state.last_counts, counts, c.counter_bits, c.counter_modulus, c.encoder_direction
         )
         state.last_counts = counts.copy()
-        push = (np.abs(state.integrator_q) > i["stuck_vq"]) & (np.abs(ref_q) >= i["stuck_ref_min"])
-        state.stuck = np.where(
-            push & (delta == 0), np.minimum(state.stuck + 1, c.stuck_samples), 0
-        )
-        backward = push & np.where(ref_q > 0, delta <= 0, delta >= 0)  # no count forward
-        state.stall = np.where(backward, np.minimum(state.stall + 1, c.stall_samples), 0)
-        change = np.abs(delta - state.last_delta)
-        jump = (np.abs(delta) > c.max_delta) | (
-            (state.last_delta != DELTA_UNKNOWN) & (change > c.max_delta_change)
-        )
+        fault_new, state.stuck, state.stall = fault_f32(
+            state.fault, state.stuck, state.stall, state.integrator_q, delta, state.last_delta,
+            ref_q, c.max_delta, c.max_delta_change, i["stuck_vq"], i["stuck_ref_min"],
+            c.stuck_samples, c.stall_samples, ref_bad=(ref_q <= INT32_MIN) | (ref_q >= INT32_MAX),
+        )  # fmt: skip
         prev_delta = state.last_delta
         state.last_delta = delta.copy()
-        bits = (
-            np.where(jump, FAULT_ENCODER_JUMP, 0)
-            | np.where((ref_q <= INT32_MIN) | (ref_q >= INT32_MAX), FAULT_REFERENCE, 0)
-            | np.where(state.stuck >= c.stuck_samples, FAULT_ENCODER_STUCK, 0)
-            | np.where(state.stall >= c.stall_samples, FAULT_STALL, 0)
-        )
         cpr = c.counts_per_rev
-        fault_new = (state.fault | bits).astype(np.uint8)
         fault = fault_new != 0
         state.hold, state.hold_frac, state.hold_rate = hold_update(
             state.fault, fault, state.position, state.offset, prev_delta, state.hold,

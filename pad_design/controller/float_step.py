@@ -156,8 +156,12 @@ def measure_f32(delta: np.ndarray, speed_scale: np.float32):
 
 
 def fault_f32(fault, stuck, stall, integ, delta, last_delta, omega_ref, max_delta, max_change,
-              stuck_vq, stuck_ref_min, stuck_samples, stall_samples):  # fmt: skip
+              stuck_vq, stuck_ref_min, stuck_samples, stall_samples, ref_bad=None):  # fmt: skip
     """Step 1c: (fault word, stuck count, stall count) after this sample's checks.
+
+    The rules of both steps: the fixed-point step passes its Q values (integrator,
+    reference and thresholds in Q\\ *N*) and ``ref_bad``, its saturated-reference test
+    (default: the reference is not finite).
 
     A count increment beyond ``max_delta`` (twice the verified top speed plus a margin),
     or one that differs from the last by more than ``max_change`` (more than the motor's
@@ -177,7 +181,7 @@ def fault_f32(fault, stuck, stall, integ, delta, last_delta, omega_ref, max_delt
     jump = (np.abs(delta) > max_delta) | ((last_delta != DELTA_UNKNOWN) & (change > max_change))
     bits = (
         np.where(jump, FAULT_ENCODER_JUMP, 0)
-        | np.where(np.isfinite(omega_ref), 0, FAULT_REFERENCE)
+        | np.where(~np.isfinite(omega_ref) if ref_bad is None else ref_bad, FAULT_REFERENCE, 0)
         | np.where(stuck_new >= stuck_samples, FAULT_ENCODER_STUCK, 0)
         | np.where(stall_new >= stall_samples, FAULT_STALL, 0)
     )
