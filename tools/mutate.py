@@ -944,8 +944,8 @@ MUTANTS: tuple[Mutant, ...] = (
     Mutant(
         "faults",
         P + "controller/float_step.py",
-        "        d = select(d >= (counter_modulus + 1) // 2, d - counter_modulus, d)",
-        "        d = select(d >= counter_modulus, d - counter_modulus, d)",
+        "        d = np.where(d >= (counter_modulus + 1) // 2, d - counter_modulus, d)",
+        "        d = np.where(d >= counter_modulus, d - counter_modulus, d)",
         T_FAULTS,
         "a modular counter's backward step read as a long forward one",
     ),

@@ -34,7 +34,6 @@ __all__ = [
     "hold_output_f32",
     "hold_update",
     "measure_f32",
-    "select",
     "sincos_core_f32",
     "sincos_f32",
     "speed_law_f32",
@@ -123,13 +122,7 @@ def clear_fault(fault, hold_rate):
 # with numpy; the firmware's C mirrors them operation for operation, and the simulator's
 # core runs that C step (pad_design.simulation.kernel). Arguments are float32/int64
 # arrays of shape (batch,) and float32 scalars, or scalars: hence casts by the scalar
-# type (``F32(x)``, which casts arrays too) rather than ``.astype``, and every choice
-# through :func:`select` (written for a scalar build the simulator no longer makes).
-
-
-def select(condition, if_true, if_false):
-    """Elementwise ``if_true`` where ``condition`` else ``if_false`` (``np.where``)."""
-    return np.where(condition, if_true, if_false)
+# type (``F32(x)``, which casts arrays too) rather than ``.astype``.
 
 
 def count_delta(last_counts, counts, counter_bits, counter_modulus, direction):
@@ -143,7 +136,7 @@ def count_delta(last_counts, counts, counter_bits, counter_modulus, direction):
     raw = counts - last_counts
     if counter_modulus > 0:
         d = raw % counter_modulus
-        d = select(d >= (counter_modulus + 1) // 2, d - counter_modulus, d)
+        d = np.where(d >= (counter_modulus + 1) // 2, d - counter_modulus, d)
     else:
         half = np.int64(1) << np.int64(counter_bits - 1)
         d = ((raw + half) % (half + half)) - half
@@ -396,6 +389,6 @@ def sincos_core_f32(x: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     q = np.int64(n)
     # quadrant q: (sin, cos) = (s, c), (c, −s), (−s, −c), (−c, s); negation is exact
     odd = (q & 1) == 1
-    s1, c1 = select(odd, c, s), select(odd, -s, c)
+    s1, c1 = np.where(odd, c, s), np.where(odd, -s, c)
     upper = (q & 2) == 2
-    return select(upper, -s1, s1), select(upper, -c1, c1)
+    return np.where(upper, -s1, s1), np.where(upper, -c1, c1)
