@@ -225,10 +225,16 @@ class SupervisedDrive:
         s = self.scenarios
         self.zero = np.array([x.encoder_zero_counts for x in s], np.int64)
         self.wiring = np.array([-1 if x.reversed_encoder else 1 for x in s], np.int64)
-        n_inject = round(T_INJECT_S / self.ts_s)
-        self.window = [
-            (n_inject, n_inject + max(round(x.window_s / self.ts_s), 1)) for x in s
-        ]  # fmt: skip
+        # the injections per member, as arrays (the per-sample work stays vectorised)
+        self.lo = np.full(len(s), round(T_INJECT_S / self.ts_s), np.int64)
+        self.hi = self.lo + np.array([max(round(x.window_s / self.ts_s), 1) for x in s])
+        self.glitch = np.array([x.glitch_counts for x in s], np.int64)
+        self.stuck = np.array([x.stuck for x in s])
+        self.bad_ref = np.array([x.ref_value is not None for x in s])
+        self.ref_value = np.array([0.0 if x.ref_value is None else x.ref_value for x in s],
+                                  np.float32)  # fmt: skip
+        self.rail = np.array([x.channel_rail for x in s])
+        self.supply = np.array([x.supply_factor for x in s])
 
     # ---- the counter as wired, and the faults injected into it
     def _counter(self, theta):
@@ -261,25 +267,13 @@ class SupervisedDrive:
         self.log_mode: list[np.ndarray] = []
 
     def _reading(self, n, theta):
-        counts = self._counter(theta)
-        for i, x in enumerate(self.scenarios):
-            lo, hi = self.window[i]
-            if x.glitch_counts and n == lo:
-                counts[i] += x.glitch_counts
-            if x.stuck:
-                if n == lo:
-                    self.frozen[i] = counts[i]
-                if lo <= n < hi:
-                    counts[i] = self.frozen[i]
-        return counts
+        counts = self._counter(theta) + np.where(n == self.lo, self.glitch, 0)
+        self.frozen = np.where(self.stuck & (n == self.lo), counts, self.frozen)
+        return np.where(self.stuck & (self.lo <= n) & (n < self.hi), self.frozen, counts)
 
     def _reference(self, n, t_s):
         ref = np.full(self.batch, self.top_rad_s * min(t_s / RAMP_S, 1.0), np.float32)
-        for i, x in enumerate(self.scenarios):
-            lo, hi = self.window[i]
-            if x.ref_value is not None and lo <= n < hi:
-                ref[i] = np.float32(x.ref_value)
-        return ref
+        return np.where(self.bad_ref & (self.lo <= n) & (n < self.hi), self.ref_value, ref)
 
     def _supervise(self, counts):
         """Clear a fault CLEAR_DELAY_S after it latched (at most MAX_CLEARS times); an
@@ -362,14 +356,10 @@ class SupervisedDrive:
         self.mode_now = np.where(done, _RUN, np.where(failed, _FAILED, self.mode_now))
         # the amplifiers: a channel at its rail, the supply's limit lowered
         lim = self.controller.v_limit_v
-        for i, x in enumerate(self.scenarios):
-            lo, hi = self.window[i]
-            if lo <= n < hi:
-                if x.channel_rail:
-                    v_x[i] = lim
-                if x.supply_factor != 1.0:
-                    v_x[i] = np.clip(v_x[i], -lim * x.supply_factor, lim * x.supply_factor)
-                    v_y[i] = np.clip(v_y[i], -lim * x.supply_factor, lim * x.supply_factor)
+        now = (self.lo <= n) & (n < self.hi)
+        v_x = np.where(now & self.rail, lim, v_x)
+        cap = np.where(now, lim * self.supply, np.inf)
+        v_x, v_y = np.clip(v_x, -cap, cap), np.clip(v_y, -cap, cap)
         self.log_fault.append(self.state.fault.copy())
         self.log_mode.append(self.mode_now.copy())
         self.queue.append((v_x, v_y, v_q))
