@@ -47,7 +47,8 @@ SUBSET = ("ref_nan", "glitch_1", "glitch_40", "reversed", "over_torque")
 def campaigns():
     return {
         "float": fc.fault_campaign(SUBSET, ("python", "c")),
-        "q24": fc.fault_campaign(SUBSET, ("python", "c"), q_bits=24),
+        # the Q24 twins are compared with each other: three scenarios, three verdict kinds
+        "q24": fc.fault_campaign(("ref_nan", "glitch_1", "reversed"), ("python", "c"), q_bits=24),
     }
 
 
@@ -86,14 +87,15 @@ def test_each_scenario_reached_its_condition(campaigns):
     assert "stall" in res["over_torque"].faults_seen and res["over_torque"].fault_at_end
 
 
-def test_the_hold_keeps_the_lever_where_all_zero_drops_it():
+def test_the_hold_keeps_the_lever_where_all_zero_drops_it(campaigns):
     """The same NaN reference with the reaction that writes every output 0: the ring leaves
     the gear and the lever falls through the teeth; the hold keeps it (0 teeth)."""
 
     def zero(params, drive=()):
         return replace(fc.rig_controller(params, drive), fault_hold_v=0.0)
 
-    held = fc.run_scenarios([s for s in fc.SCENARIOS if s.name == "ref_nan"], "c")[0]
+    held = next(r for r in campaigns["float"].results
+                if r.step == "c" and r.scenario.name == "ref_nan")  # fmt: skip
     dropped = fc.run_scenarios([s for s in fc.SCENARIOS if s.name == "ref_nan"], "c",
                                controller_fn=zero)[0]  # fmt: skip
     assert held.passed and held.teeth_slipped == 0
@@ -254,3 +256,28 @@ def test_the_alignment_reads_the_offset_at_the_rotor_under_the_lever():
     count = 360.0 * k / cpr  # a count of electric angle, 1.6°
     assert max(map(abs, errors)) <= 3 * count, errors
     assert abs(uncorrected[2]) > 10.0 and abs(errors[2]) < abs(uncorrected[2]) / 4
+
+
+def test_what_the_header_ships_gives_the_same_verdicts(campaigns, tmp_path):
+    """The rig: the header and the reference C a user gets (`tune --header DIR/pad_gains.h
+    --reference-c DIR` for the campaign's controller) in closed loop, faults, clears and
+    re-alignment included, give the verdicts of the core's built-in step, scenario by
+    scenario, with the same faults seen and the same teeth."""
+    from pad_design.firmware.reference import write_reference_sources
+
+    names = ("ref_nan", "glitch_40", "reversed")
+    ctl = fc.rig_controller(P)
+    (tmp_path / "pad_gains.h").write_text(render_header(header_inputs(ctl, P)))
+    write_reference_sources(tmp_path)
+    shipped = fc.fault_campaign(names, firmware_dir=tmp_path)
+    assert {r.step for r in shipped.results} == {f"firmware:{tmp_path}"}
+    builtin = {r.scenario.name: r for r in campaigns["float"].results if r.step == "c"}
+    for r in shipped.results:
+        b = builtin[r.scenario.name]
+        assert (r.passed, r.faults_seen, r.fault_at_end, r.teeth_slipped) == (
+            b.passed,
+            b.faults_seen,
+            b.fault_at_end,
+            b.teeth_slipped,
+        ), r.scenario.name
+        assert np.array_equal(r.fault_word, b.fault_word)

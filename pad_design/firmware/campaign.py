@@ -265,6 +265,7 @@ class SupervisedDrive:
         self.queue = deque([hold] * ctl.delay_samples)
         self.log_fault: list[np.ndarray] = []
         self.log_mode: list[np.ndarray] = []
+        self.log_stall: list[np.ndarray] = []  # the stall count, per sample
 
     def _reading(self, n, theta):
         counts = self._counter(theta) + np.where(n == self.lo, self.glitch, 0)
@@ -361,6 +362,7 @@ class SupervisedDrive:
         cap = np.where(now, lim * self.supply, np.inf)
         v_x, v_y = np.clip(v_x, -cap, cap), np.clip(v_y, -cap, cap)
         self.log_fault.append(self.state.fault.copy())
+        self.log_stall.append(self.state.stall.copy())
         self.log_mode.append(self.mode_now.copy())
         self.queue.append((v_x, v_y, v_q))
         o_x, o_y, o_q = self.queue.popleft()
@@ -388,6 +390,7 @@ class ScenarioResult:
     speed_rad_s: np.ndarray = field(repr=False)
     fault_word: np.ndarray = field(repr=False)
     reference_rad_s: float = 0.0
+    teeth_while_searching: int = 0  # an alignment's slips before the loop first closed
 
     def to_dict(self) -> dict:
         """The verdict as JSON-ready values (NaN as None)."""
@@ -411,6 +414,7 @@ class ScenarioResult:
             "closed_loop_at_end": self.closed_loop_at_end,
             "mean_speed_ratio_end": num(self.mean_speed_ratio_end),
             "recover_s": num(self.recover_s),
+            "teeth_while_searching": self.teeth_while_searching,
         }
 
 
@@ -460,7 +464,7 @@ def _verdict(sc: Scenario, step: str, criteria: Criteria, ts: float, ref: float,
     return ScenarioResult(
         sc, step, not reasons, tuple(reasons), max_ratio, teeth, int(losses),
         tuple(fault_names(seen_word)), tuple(fault_names(end_word)), closed, mean_end,
-        recover, t, speed, faults, ref,
+        recover, t, speed, faults, ref, int(teeth_searching),
     )  # fmt: skip
 
 

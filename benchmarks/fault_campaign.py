@@ -1,0 +1,59 @@
+"""The fault campaign's figures that docs/firmware.md states, printed from one run.
+
+1. the whole campaign on the numpy step and the firmware's C (float32): its table, and how
+   many scenarios pass on each;
+2. the nominal rig's speed swing with the 13 Hz PI against the campaign's 20 Hz one (the
+   lever's torque against the integral loop's position stiffness);
+3. the teeth a lever released at 45° slips while the alignment searches for its angle;
+4. how long the paper's lever released horizontal drives the shaft back at the start of
+   the loop, while the integrator builds (the stall fault's time must exceed it).
+
+Run: ``python benchmarks/fault_campaign.py`` (about 4 minutes on 2 cores).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import replace
+
+import numpy as np
+
+from pad_design.firmware import campaign as fc
+from pad_design.params import preset
+from pad_design.simulation.integrate import simulate
+from pad_design.simulation.model import PadModel
+from pad_design.tuning import tune
+
+
+def main() -> None:
+    p = preset()
+    camp = fc.fault_campaign()
+    print(camp.table())
+    for step in fc.STEPS:
+        mine = [r for r in camp.results if r.step == step]
+        print(f"{step}: {sum(r.passed for r in mine)} of {len(mine)} scenarios pass")
+
+    def at_13hz(params, drive=()):
+        rig = params.replace(load={"lever_mass_kg": 0.03, "lever_length_m": 0.05})
+        return tune(rig, 13.0, controller="pi", speeds_hz=(0.0, fc.REFERENCE_HZ)).controller
+
+    nominal = [s for s in fc.SCENARIOS if s.name == "nominal"]
+    r13 = fc.run_scenarios(nominal, "c", controller_fn=at_13hz)[0]
+    r20 = fc.run_scenarios(nominal, "c")[0]
+    print(f"nominal |Omega|/ref peak: 13 Hz PI {r13.max_speed_ratio:.2f}, "
+          f"{fc.BANDWIDTH_HZ:g} Hz PI {r20.max_speed_ratio:.2f}")  # fmt: skip
+    align = [r for r in camp.results if r.step == "c" and r.scenario.name == "align_45deg"]
+    print(f"align_45deg: {align[0].teeth_while_searching} teeth slipped while searching")
+
+    # the backdrive at the start: the stall count's longest run, the fault itself off
+    ctl = replace(fc.rig_controller(p), stall_time_s=1e3)
+    drive = fc.SupervisedDrive(ctl, nominal, "c")
+    simulate(PadModel(p, 1, loads=fc.LEVER), drive, 1.0, theta0_rad=np.array([math.pi / 2]),
+             record_every=0)  # fmt: skip
+    longest = int(np.max(drive.log_stall))
+    print(f"lever released horizontal: no forward count for {longest * ctl.ts_s:.3f} s "
+          f"(the stall fault at {fc.rig_controller(p).stall_time_s:g} s)")  # fmt: skip
+
+
+if __name__ == "__main__":
+    main()
