@@ -82,7 +82,8 @@ def reference_sources(q_bits: int | None = None) -> dict[str, str]:
         + [f"#define PAD_{name} {value}U" for name, value in alignment_defines().items()]
         + [f"#define PAD_DELTA_UNKNOWN (-{-DELTA_UNKNOWN - 1}L - 1L) /* no last increment */"]
     )
-    # the alignment and the clear: one snippet, in both controllers under their own names
+    # the fault checks, the alignment and the clear: snippets, in both controllers under
+    # their own names
     names_q = {
         "@P@": "pad_q", "@CTRL@": "pad_ctrl_q", "@STATE_T@": "pad_ctrl_q_state_t",
         "@ALIGN_T@": "pad_align_q_state_t", "@OUTPUT_T@": "pad_ctrl_q_output_t",
@@ -93,15 +94,21 @@ def reference_sources(q_bits: int | None = None) -> dict[str, str]:
         "@ALIGN_T@": "pad_align_state_t", "@OUTPUT_T@": "pad_ctrl_output_t",
         "@INTEGRATOR_ZERO@": "integrator_v = 0.0f",
     }  # fmt: skip
-    align = templates.joinpath("align_step.c.in").read_text("utf-8").rstrip("\n")
-    for placeholder, value in (names_f if q_bits is None else names_q).items():
-        align = align.replace(placeholder, value)
+    snippets = {}
+    for placeholder, file in (("@ALIGN_STEP@", "align_step.c.in"),
+                              ("@FAULT_CHECKS@", "fault_checks.c.in")):  # fmt: skip
+        text = templates.joinpath(file).read_text("utf-8").rstrip("\n")
+        for marker, value in (names_f if q_bits is None else names_q).items():
+            text = text.replace(marker, value)
+        snippets[placeholder] = text
     out = {}
     for name in names:
         text = templates.joinpath(name).read_text("utf-8")
         text = text.replace("@VERSION@", __version__).replace(key, consts)
-        text = text.replace("@COUNT_DELTA@", delta).replace("@ALIGN_STEP@", align)
-        out[name] = text.replace("@FAULT_DEFINES@", faults)
+        text = text.replace("@COUNT_DELTA@", delta).replace("@FAULT_DEFINES@", faults)
+        for placeholder, snippet in snippets.items():
+            text = text.replace(placeholder, snippet)
+        out[name] = text
     return out
 
 

@@ -185,6 +185,8 @@ static void pad_align_output(const pad_align_state_t *align, int32_t steps, int 
 
 @ALIGN_STEP@
 
+@FAULT_CHECKS@
+
 void pad_ctrl_step(pad_ctrl_state_t *state, uint32_t counts, float omega_ref_rad_s,
                    pad_ctrl_output_t *out)
 {
@@ -193,10 +195,6 @@ void pad_ctrl_step(pad_ctrl_state_t *state, uint32_t counts, float omega_ref_rad
     float v_d = PAD_VD_V;
     int32_t delta;
     int32_t m;
-    uint16_t bits;
-    int push;
-    int32_t prev_delta, rate;
-    int64_t change, acc, whole;
     uint32_t e_counts;
     float omega_meas, err, p, integ, v_q, angle, adv, s, co, v_x, v_y;
 
@@ -205,50 +203,10 @@ void pad_ctrl_step(pad_ctrl_state_t *state, uint32_t counts, float omega_ref_rad
        non-finite reference or a stuck counter latches a fault bit */
     delta = pad_count_delta(counts, state->last_counts);
     state->last_counts = counts;
-    bits = 0U;
-    change = (int64_t)delta - (int64_t)state->last_delta;
-    change = (change < 0) ? -change : change;
-    if (delta > PAD_MAX_DELTA_COUNTS || delta < -PAD_MAX_DELTA_COUNTS ||
-        (state->last_delta != PAD_DELTA_UNKNOWN && change > PAD_MAX_DELTA_CHANGE_COUNTS)) {
-        bits |= (uint16_t)PAD_FAULT_ENCODER_JUMP;
-    }
-    prev_delta = state->last_delta;
-    state->last_delta = delta;
-    if (!pad_is_finite(omega_ref_rad_s)) {
-        bits |= (uint16_t)PAD_FAULT_REFERENCE;
-    }
-    push = fabsf(state->integrator_v) > PAD_STUCK_VQ_V && fabsf(omega_ref_rad_s) >= PAD_STUCK_REF_MIN_RAD_S;
-    if (push && delta == 0) { /* no count */
-        if (state->stuck_samples < PAD_STUCK_SAMPLES) {
-            state->stuck_samples += 1;
-        }
-    } else {
-        state->stuck_samples = 0;
-    }
-    if (state->stuck_samples >= PAD_STUCK_SAMPLES) {
-        bits |= (uint16_t)PAD_FAULT_ENCODER_STUCK;
-    }
-    if (push && ((omega_ref_rad_s > 0) ? (delta <= 0) : (delta >= 0))) { /* no count forward */
-        if (state->stall_samples < PAD_STALL_SAMPLES) {
-            state->stall_samples += 1;
-        }
-    } else {
-        state->stall_samples = 0;
-    }
-    if (state->stall_samples >= PAD_STALL_SAMPLES) {
-        bits |= (uint16_t)PAD_FAULT_STALL;
-    }
-    if (state->fault == 0U && bits != 0U) {
-        /* the reaction starts at the last trusted sample: its position and count rate */
-        m = state->shaft_counts_mod + state->offset_counts;
-        state->hold_counts = (m >= PAD_ENCODER_COUNTS_PER_REV) ? m - PAD_ENCODER_COUNTS_PER_REV : m;
-        state->hold_frac = 0;
-        rate = (prev_delta == PAD_DELTA_UNKNOWN) ? 0
-               : (prev_delta > PAD_MAX_DELTA_COUNTS) ? PAD_MAX_DELTA_COUNTS
-               : (prev_delta < -PAD_MAX_DELTA_COUNTS) ? -PAD_MAX_DELTA_COUNTS : prev_delta;
-        state->hold_rate = rate * 65536;
-    }
-    state->fault |= bits;
+    pad_fault_checks(state, delta, !pad_is_finite(omega_ref_rad_s),
+                     fabsf(state->integrator_v) > PAD_STUCK_VQ_V &&
+                         fabsf(omega_ref_rad_s) >= PAD_STUCK_REF_MIN_RAD_S,
+                     omega_ref_rad_s > 0);
     m = pad_mod_cpr(delta);
     m = state->shaft_counts_mod + m; /* both in [0, CPR): no overflow */
     if (m >= PAD_ENCODER_COUNTS_PER_REV) {
@@ -260,24 +218,7 @@ void pad_ctrl_step(pad_ctrl_state_t *state, uint32_t counts, float omega_ref_rad
            its rate brought to 0 by PAD_FAULT_STOP_DECEL_Q16 a sample (the PAD follows it:
            the shaft is stopped, then held as by a detent), V_d = the hold voltage along
            it and V_q = 0 (a hold voltage of 0: every output 0) */
-        if (state->hold_rate > 0) {
-            state->hold_rate = (state->hold_rate > PAD_FAULT_STOP_DECEL_Q16)
-                                   ? state->hold_rate - PAD_FAULT_STOP_DECEL_Q16 : 0;
-        } else {
-            state->hold_rate = (state->hold_rate < -PAD_FAULT_STOP_DECEL_Q16)
-                                   ? state->hold_rate + PAD_FAULT_STOP_DECEL_Q16 : 0;
-        }
-        acc = (int64_t)state->hold_frac + state->hold_rate;
-        whole = acc / 65536; /* floor division: C rounds towards zero */
-        acc -= whole * 65536;
-        if (acc < 0) {
-            acc += 65536;
-            whole -= 1;
-        }
-        state->hold_frac = (int32_t)acc;
-        state->hold_counts = pad_mod_cpr(state->hold_counts + (int32_t)whole);
-        e_counts = ((uint32_t)state->hold_counts * (uint32_t)PAD_GEAR_RATIO) %
-                   (uint32_t)PAD_ENCODER_COUNTS_PER_REV;
+        e_counts = pad_hold_advance(state);
         pad_sincosf((float)e_counts * PAD_ANGLE_SCALE_RAD_PER_COUNT + PAD_ANGLE_OFFSET_RAD, &s,
                     &co);
         out->v_x_v = pad_clampf(co * PAD_FAULT_HOLD_V, -vlim, vlim);

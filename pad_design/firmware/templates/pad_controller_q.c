@@ -241,6 +241,8 @@ static void pad_q_align_output(const pad_align_q_state_t *align, int32_t steps, 
 
 @ALIGN_STEP@
 
+@FAULT_CHECKS@
+
 void pad_ctrl_q_step(pad_ctrl_q_state_t *state, uint32_t counts, int32_t omega_ref_q,
                      pad_ctrl_q_output_t *out)
 {
@@ -250,11 +252,8 @@ void pad_ctrl_q_step(pad_ctrl_q_state_t *state, uint32_t counts, int32_t omega_r
     const int64_t i32_min = -(int64_t)0x7FFFFFFF - 1;
     const int64_t i32_max = (int64_t)0x7FFFFFFF;
     int32_t delta, m, err, p, s, co;
-    uint16_t bits;
-    int push;
     uint32_t e_counts, turns;
-    int64_t integ, v_q, a, v_x, v_y, ref, change, acc, whole;
-    int32_t prev_delta, rate;
+    int64_t integ, v_q, a, v_x, v_y, ref;
 
     /* 1. speed error from counts: backward difference, wrap-safe; QN rad/s. The position
        is tracked through every increment, faulted or not. A jump beyond the verified top
@@ -262,50 +261,11 @@ void pad_ctrl_q_step(pad_ctrl_q_state_t *state, uint32_t counts, int32_t omega_r
        out of range) or a stuck counter latches a fault bit */
     delta = pad_q_count_delta(counts, state->last_counts);
     state->last_counts = counts;
-    bits = 0U;
-    change = (int64_t)delta - (int64_t)state->last_delta;
-    change = (change < 0) ? -change : change;
-    if (delta > PAD_MAX_DELTA_COUNTS || delta < -PAD_MAX_DELTA_COUNTS ||
-        (state->last_delta != PAD_DELTA_UNKNOWN && change > PAD_MAX_DELTA_CHANGE_COUNTS)) {
-        bits |= (uint16_t)PAD_FAULT_ENCODER_JUMP;
-    }
-    prev_delta = state->last_delta;
-    state->last_delta = delta;
-    if ((int64_t)omega_ref_q <= i32_min || (int64_t)omega_ref_q >= i32_max) {
-        bits |= (uint16_t)PAD_FAULT_REFERENCE;
-    }
-    push = pad_q_abs64(state->integrator_q) > PAD_STUCK_VQ_V_Q && pad_q_abs64(omega_ref_q) >= PAD_STUCK_REF_MIN_RAD_S_Q;
-    if (push && delta == 0) { /* no count */
-        if (state->stuck_samples < PAD_STUCK_SAMPLES) {
-            state->stuck_samples += 1;
-        }
-    } else {
-        state->stuck_samples = 0;
-    }
-    if (state->stuck_samples >= PAD_STUCK_SAMPLES) {
-        bits |= (uint16_t)PAD_FAULT_ENCODER_STUCK;
-    }
-    if (push && ((omega_ref_q > 0) ? (delta <= 0) : (delta >= 0))) { /* no count forward */
-        if (state->stall_samples < PAD_STALL_SAMPLES) {
-            state->stall_samples += 1;
-        }
-    } else {
-        state->stall_samples = 0;
-    }
-    if (state->stall_samples >= PAD_STALL_SAMPLES) {
-        bits |= (uint16_t)PAD_FAULT_STALL;
-    }
-    if (state->fault == 0U && bits != 0U) {
-        /* the reaction starts at the last trusted sample: its position and count rate */
-        m = state->shaft_counts_mod + state->offset_counts;
-        state->hold_counts = (m >= PAD_ENCODER_COUNTS_PER_REV) ? m - PAD_ENCODER_COUNTS_PER_REV : m;
-        state->hold_frac = 0;
-        rate = (prev_delta == PAD_DELTA_UNKNOWN) ? 0
-               : (prev_delta > PAD_MAX_DELTA_COUNTS) ? PAD_MAX_DELTA_COUNTS
-               : (prev_delta < -PAD_MAX_DELTA_COUNTS) ? -PAD_MAX_DELTA_COUNTS : prev_delta;
-        state->hold_rate = rate * 65536;
-    }
-    state->fault |= bits;
+    pad_q_fault_checks(state, delta,
+                       (int64_t)omega_ref_q <= i32_min || (int64_t)omega_ref_q >= i32_max,
+                       pad_q_abs64(state->integrator_q) > PAD_STUCK_VQ_V_Q &&
+                           pad_q_abs64(omega_ref_q) >= PAD_STUCK_REF_MIN_RAD_S_Q,
+                       omega_ref_q > 0);
     m = pad_q_mod_cpr(delta);
     m = state->shaft_counts_mod + m; /* both in [0, CPR): no overflow */
     if (m >= PAD_ENCODER_COUNTS_PER_REV) {
@@ -317,24 +277,7 @@ void pad_ctrl_q_step(pad_ctrl_q_state_t *state, uint32_t counts, int32_t omega_r
            its rate brought to 0 by PAD_FAULT_STOP_DECEL_Q16 a sample (the PAD follows it:
            the shaft is stopped, then held as by a detent), V_d = the hold voltage along
            it and V_q = 0 (a hold voltage of 0: every output 0) */
-        if (state->hold_rate > 0) {
-            state->hold_rate = (state->hold_rate > PAD_FAULT_STOP_DECEL_Q16)
-                                   ? state->hold_rate - PAD_FAULT_STOP_DECEL_Q16 : 0;
-        } else {
-            state->hold_rate = (state->hold_rate < -PAD_FAULT_STOP_DECEL_Q16)
-                                   ? state->hold_rate + PAD_FAULT_STOP_DECEL_Q16 : 0;
-        }
-        acc = (int64_t)state->hold_frac + state->hold_rate;
-        whole = acc / 65536; /* floor division: C rounds towards zero */
-        acc -= whole * 65536;
-        if (acc < 0) {
-            acc += 65536;
-            whole -= 1;
-        }
-        state->hold_frac = (int32_t)acc;
-        state->hold_counts = pad_q_mod_cpr(state->hold_counts + (int32_t)whole);
-        e_counts = ((uint32_t)state->hold_counts * (uint32_t)PAD_GEAR_RATIO) %
-                   (uint32_t)PAD_ENCODER_COUNTS_PER_REV;
+        e_counts = pad_q_hold_advance(state);
         pad_sincos_q30(pad_q_turns(2 * (int64_t)e_counts + PAD_GEAR_RATIO), &s, &co);
         out->v_x_q = (int32_t)pad_q_clamp(
             pad_q_round_shift((int64_t)co * PAD_FAULT_HOLD_V_Q, 30), -vlim, vlim);

@@ -16,6 +16,8 @@
 #define pad_ctrl_align_output PAD_SIM_SUFFIX(pad_ctrl_align_output)
 #define pad_ctrl_align_finish PAD_SIM_SUFFIX(pad_ctrl_align_finish)
 #define pad_ctrl_clear_fault PAD_SIM_SUFFIX(pad_ctrl_clear_fault)
+#define pad_hold_advance PAD_SIM_SUFFIX(pad_hold_advance)
+#define pad_fault_checks PAD_SIM_SUFFIX(pad_fault_checks)
 #define pad_align_output PAD_SIM_SUFFIX(pad_align_output)
 #define pad_load_angle_counts PAD_SIM_SUFFIX(pad_load_angle_counts)
 #define pad_atanf PAD_SIM_SUFFIX(pad_atanf)
@@ -74,6 +76,8 @@ static int32_t PAD_SIM_SUFFIX(pad_core_align)(pad_core_ctrl_t *ctrl, pad_core_al
 #undef pad_ctrl_align_output
 #undef pad_ctrl_align_finish
 #undef pad_ctrl_clear_fault
+#undef pad_hold_advance
+#undef pad_fault_checks
 #undef pad_align_output
 #undef pad_load_angle_counts
 #undef pad_atanf

@@ -18,6 +18,8 @@
 #define pad_ctrl_q_align_output PAD_SIM_SUFFIX(pad_ctrl_q_align_output)
 #define pad_ctrl_q_align_finish PAD_SIM_SUFFIX(pad_ctrl_q_align_finish)
 #define pad_ctrl_q_clear_fault PAD_SIM_SUFFIX(pad_ctrl_q_clear_fault)
+#define pad_q_hold_advance PAD_SIM_SUFFIX(pad_q_hold_advance)
+#define pad_q_fault_checks PAD_SIM_SUFFIX(pad_q_fault_checks)
 #define pad_q_align_output PAD_SIM_SUFFIX(pad_q_align_output)
 #define pad_q_load_angle_counts PAD_SIM_SUFFIX(pad_q_load_angle_counts)
 #define pad_q_atan2_turns PAD_SIM_SUFFIX(pad_q_atan2_turns)
@@ -82,6 +84,8 @@ static int32_t PAD_SIM_SUFFIX(pad_core_q_align)(pad_core_ctrl_t *ctrl, pad_core_
 #undef pad_ctrl_q_align_output
 #undef pad_ctrl_q_align_finish
 #undef pad_ctrl_q_clear_fault
+#undef pad_q_hold_advance
+#undef pad_q_fault_checks
 #undef pad_q_align_output
 #undef pad_q_load_angle_counts
 #undef pad_q_atan2_turns
