@@ -6,9 +6,12 @@
    lever's torque against the integral loop's position stiffness);
 3. the teeth a lever released at 45° slips while the alignment searches for its angle;
 4. how long the paper's lever released horizontal drives the shaft back at the start of
-   the loop, while the integrator builds (the stall fault's time must exceed it).
+   the loop, while the integrator builds (the stall fault's time must exceed it);
+5. a NaN reference, a 40-count glitch and a 10 ms stuck encoder injected at ten phases
+   over a turn of the lever (0.5 to 2.3 s): how many pass, and how many slip a tooth (the
+   reference fault's stop is closed loop; the encoder faults' open loop).
 
-Run: ``python benchmarks/fault_campaign.py`` (about 4 minutes on 2 cores).
+Run: ``python benchmarks/fault_campaign.py`` (about 6 minutes on 2 cores).
 """
 
 from __future__ import annotations
@@ -53,6 +56,15 @@ def main() -> None:
     longest = int(np.max(drive.log_stall))
     print(f"lever released horizontal: no forward count for {longest * ctl.ts_s:.3f} s "
           f"(the stall fault at {fc.rig_controller(p).stall_time_s:g} s)")  # fmt: skip
+
+    times = np.round(np.linspace(0.5, 2.3, 10), 2)
+    for name in ("ref_nan", "glitch_40", "stuck_10ms"):
+        base = next(s for s in fc.SCENARIOS if s.name == name)
+        runs = fc.run_scenarios([replace(base, name=f"{name}@{t}", t_inject_s=float(t))
+                                 for t in times], "c")  # fmt: skip
+        slipped = [f"{t:g}" for t, r in zip(times, runs, strict=True) if r.teeth_slipped > 1]
+        print(f"{name} at ten phases (0.5-2.3 s): {sum(r.passed for r in runs)} of 10 pass; "
+              f"a slip at {', '.join(slipped) or 'none'}")  # fmt: skip
 
 
 if __name__ == "__main__":

@@ -233,7 +233,8 @@ def test_the_users_gains_are_the_ones_in_the_loop(tmp_path):
 
 
 def test_a_fault_latched_in_the_loop_is_the_firmwares(tmp_path):
-    """A NaN reference mid-run latches the step's fault (outputs 0) in both loops alike."""
+    """A NaN reference mid-run latches the step's fault in both loops alike: the loop
+    stays closed on the stop's ramp and holds the shaft at rest (the counter is trusted)."""
     ctl = controllers(P)["default"]
 
     def ref(t):
@@ -245,9 +246,11 @@ def test_a_fault_latched_in_the_loop_is_the_firmwares(tmp_path):
         for fw in (None, _firmware_dir(tmp_path, ctl))
     ]
     _assert_same(*runs)
-    v_q = runs[0]["v_q"]
-    t = np.arange(v_q.shape[0]) * ctl.ts_s
-    assert np.all(v_q[t > 0.25] == 0.0) and np.all(np.abs(v_q[t < 0.19]).max(axis=0) > 1.0)
+    omega = runs[0]["omega"]
+    t = np.arange(omega.shape[0]) * ctl.ts_s
+    one_count = float(ctl.constants["speed_scale"])
+    assert np.all(np.abs(omega[(t > 0.15) & (t < 0.19)] - [6.0, 12.0]) < 0.1 * 12.0)
+    assert np.all(np.abs(omega[t > 0.25]) < one_count)  # at rest, 10 ms after the NaN ends
 
 
 def test_a_firmware_that_does_not_build_is_refused_with_the_compilers_line(tmp_path):

@@ -88,18 +88,47 @@ def test_each_scenario_reached_its_condition(campaigns):
 
 
 def test_the_hold_keeps_the_lever_where_all_zero_drops_it(campaigns):
-    """The same NaN reference with the reaction that writes every output 0: the ring leaves
-    the gear and the lever falls through the teeth; the hold keeps it (0 teeth)."""
+    """The same 40-count glitch (an encoder fault: the reaction's open-loop stop and hold)
+    with the reaction that writes every output 0: the ring leaves the gear and the lever
+    falls through the teeth; the hold keeps it (0 teeth)."""
 
     def zero(params, drive=()):
         return replace(fc.rig_controller(params, drive), fault_hold_v=0.0)
 
     held = next(r for r in campaigns["float"].results
-                if r.step == "c" and r.scenario.name == "ref_nan")  # fmt: skip
-    dropped = fc.run_scenarios([s for s in fc.SCENARIOS if s.name == "ref_nan"], "c",
+                if r.step == "c" and r.scenario.name == "glitch_40")  # fmt: skip
+    dropped = fc.run_scenarios([s for s in fc.SCENARIOS if s.name == "glitch_40"], "c",
                                controller_fn=zero)[0]  # fmt: skip
     assert held.passed and held.teeth_slipped == 0
     assert not dropped.passed and dropped.teeth_slipped > 1
+
+
+def test_a_reference_fault_stops_the_lever_in_closed_loop_at_every_phase():
+    """A NaN reference leaves the counter trusted: the loop stays closed on the stop's ramp
+    from the last good reference. Injected at ten phases over a turn of the lever (its
+    torque assisting, at its peak, resisting): no tooth slipped, no runaway, the loop
+    closed at the end, in every run (the open-loop stop this replaced slipped at 1.45 s).
+    All but the runs stopped with the lever resisting near its peak pass outright; from
+    there the 20 Hz PI lifts the lever at a crawl (0.1 x the reference, its V_q dragged by
+    the count-quantised P term: issue 27), so the last turn's mean is below the band."""
+    base = next(s for s in fc.SCENARIOS if s.name == "ref_nan")
+    times = np.round(np.linspace(0.5, 2.3, 10), 2)
+    runs = fc.run_scenarios([replace(base, name=f"ref_nan@{t}", t_inject_s=float(t))
+                             for t in times], "python")  # fmt: skip
+    for r in runs:
+        assert r.teeth_slipped == 0 and r.closed_loop_at_end, r.reasons
+        assert all(x.startswith("the speed at the end") for x in r.reasons), r.reasons
+        assert r.mean_speed_ratio_end > 0.05  # forward, over the lever: not stalled
+    assert sum(r.passed for r in runs) >= 8, [r.reasons for r in runs]
+    # the scenario reached its condition: the fault latched and the stop ran, at phases
+    # where the lever's torque pushes the shaft at > 90 % of its peak and where it resists
+    ts = P.drive.sample_time_s
+    sines = []
+    for t, r in zip(times, runs, strict=True):
+        n = round(t / ts)
+        assert r.faults_seen == ("reference",) and r.fault_word[n] == FAULT_REFERENCE
+        sines.append(math.sin(np.sum(r.speed_rad_s[: n + 1]) * ts))
+    assert min(sines) < -0.9 and max(sines) > 0.5
 
 
 def test_unknown_scenarios_and_steps_are_refused():
@@ -192,9 +221,14 @@ def test_fast_math_is_refused_and_the_finiteness_check_survives_it(tmp_path):
     ref[0, 100] = np.nan
     out = c_outputs(tmp_path / "h", tmp_path, counts[:, 0], np.zeros(1, np.float32), counts,
                     ref, "<f4")  # fmt: skip
+    # the fault latched: the outputs are those of the step without fast-math (the loop
+    # closed on the stop's ramp), within fast-math's rounding; a NaN that passed would
+    # put V_q at a limit or NaN
+    state = ctl.init_state(1, counts[:, 0])
+    want = np.array([ctl.step(state, counts[:, n], ref[:, n]) for n in range(200)])
     assert np.all(np.isfinite(out))
-    assert np.any(out[0, 95:100, 2] != 0) and np.all(out[0, 100:200, 2] == 0)
-    assert FAULT_REFERENCE == 1
+    assert state.fault[0] == FAULT_REFERENCE
+    assert np.allclose(out[0], want[:, :, 0], atol=1e-3)
 
 
 def test_the_reference_is_clamped_to_the_verified_range():

@@ -27,6 +27,7 @@ from firmware_support import (
 )
 
 from pad_design.controller import SpeedController
+from pad_design.controller.float_step import FAULT_REFERENCE
 from pad_design.firmware.header import render_header
 from pad_design.firmware.reference import reference_sources
 from pad_design.params import preset
@@ -169,21 +170,40 @@ def test_a_jump_or_a_rate_change_within_the_bounds_is_not_a_fault(
 
 
 def test_a_non_finite_reference_is_a_fault_in_python_and_in_c(tmp_path):
-    """One bad sample latches the fault; the harness's clear (after step CLEAR_EVERY - 1)
-    closes the loop again at once, where the position was tracked throughout."""
+    """One bad sample latches the reference fault; the counter is trusted, so the loop
+    stays closed and its reference ramps from the last good one to rest by exactly the
+    stop's deceleration a sample (a closed form of the rule, read from the state); the
+    harness's clear (after step CLEAR_EVERY - 1) is taken."""
     starts, counts, ref = _ramp(n_seq=3)
     ref[0, 100] = np.nan
     ref[1, 150] = np.inf
     ref[2, 200] = -np.inf
     py, c = _both(tmp_path, BASE, starts, counts, ref)
     assert _bitwise_equal(py, c)
-    cleared = CLEAR_EVERY  # the first step after the clear
+    state = BASE.init_state(3, starts)
+    rates, words = [], []
+    for n in range(CLEAR_EVERY):
+        BASE.step(state, counts[:, n], ref[:, n])
+        rates.append(state.hold_rate.copy())
+        words.append(state.fault.copy())
+    rates, words = np.array(rates), np.array(words)
+    decel = BASE.stop_decel_q16
+    scale = float(BASE.constants["speed_scale"])
     for i, n in enumerate((100, 150, 200)):
         assert np.all(np.isfinite(py[i]))
-        # the hold is at the angle of the sample before, until the clear
-        _assert_holds(py[i : i + 1, n:cleared], BASE, counts[i : i + 1, n - 1])
-        # then closed loop, from the integrator it held: V_q as before the fault
-        assert abs(py[i, cleared, 2] - py[i, n - 1, 2]) < 0.2 * abs(py[i, n - 1, 2])
+        assert np.all(words[:n, i] == 0) and np.all(words[n:, i] == FAULT_REFERENCE)
+        # while the loop ran, the state kept the last reference's count rate (x 2^16)
+        r0 = rates[n - 1, i]
+        assert r0 == pytest.approx(ref[i, n - 1] / scale * 65536, abs=1.0)
+        j = np.arange(1, CLEAR_EVERY - n + 1)
+        assert np.array_equal(rates[n:, i], np.maximum(r0 - j * decel, 0))
+        assert rates[-1, i] == 0  # at rest before the clear, so the clear is taken
+        # the loop stayed closed: its V_q (an integral law here) falls as the ramp brakes,
+        # where the hold's is 0
+        assert np.all(np.diff(py[i, n : n + 20, 2]) < 0) and np.all(py[i, n:, 2] != 0)
+        assert np.max(np.abs(np.hypot(py[i, n:, 0], py[i, n:, 1]) - BASE.constants["hold_v"])) > 1
+    state.clear_fault()
+    assert np.all(state.fault == 0)  # taken: every stop is at rest
 
 
 def test_the_pi_integrator_is_bounded_by_its_limit(tmp_path):

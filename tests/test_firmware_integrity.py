@@ -69,11 +69,61 @@ def test_a_verified_header_says_so_and_builds(tmp_path):
     assert res.returncode == 1  # PAD_GAINS_VERIFIED 1
 
 
+def test_the_header_says_what_verified_means(tmp_path, capsys, monkeypatch):
+    """A design verified only up to 200 Hz with PM 40° says so in its header: the grid
+    and the criteria tune held are macros the firmware can check (compiled), so that
+    'PAD_GAINS_VERIFIED 1' is not read as the whole speed range at the default margins."""
+    monkeypatch.chdir(tmp_path)
+    args = ["tune", "--bandwidth", "13Hz", "--speeds", "0,100,200Hz", "--phase-margin",
+            "40deg", "--header", "pad_gains.h", "--quiet"]  # fmt: skip
+    assert main(args) == 0
+    text = Path("pad_gains.h").read_text()
+    assert "#define PAD_GAINS_VERIFIED 1" in text
+    assert "#define PAD_VERIFIED_PM_MIN_DEG 40.0f" in text
+    assert (
+        "#define PAD_VERIFIED_GM_MIN_DB 6.0f" in text
+        and "#define PAD_VERIFIED_MS_MAX 2.0f" in text
+    )
+    src = (
+        '#include "pad_gains.h"\n'
+        "static const float grid[] = PAD_VERIFIED_GRID_HZ;\n"
+        "int main(void) {\n"
+        "    if (sizeof grid / sizeof grid[0] != PAD_VERIFIED_GRID_POINTS) return 1;\n"
+        "    if (grid[0] != 0.0f || grid[2] != 200.0f) return 2;\n"
+        "    if (PAD_VERIFIED_TOP_HZ != 200.0f) return 2;\n"
+        "    return PAD_VERIFIED_GRID_POINTS == 3 ? 0 : 3;\n"
+        "}\n"
+    )
+    res = _compile(tmp_path, src, run_it=True)
+    assert res.returncode == 0, (res.returncode, res.stderr)
+
+
 def test_the_api_refuses_an_unverified_header_unless_asked():
     unverified = replace(header_inputs(CTL, P), verified=False, verification="FAIL over 0-0 Hz")
     with pytest.raises(InputError, match=r"not verified.*allow_unverified"):
         render_header(unverified)
     assert "#define PAD_GAINS_VERIFIED 0" in render_header(unverified, allow_unverified=True)
+
+
+def test_an_unverified_design_whose_figures_are_not_finite_still_gets_its_header(tmp_path):
+    """--allow-unverified writes a header for every design tune can compute: the Fig. 8
+    lever's PI never settles (settling time NaN) and may have no phase crossover; such a
+    figure is a ``_NOT_FINITE`` flag, not a crash, and the header builds only with the
+    opt-in define, as any unverified one."""
+    inputs = replace(header_inputs(CTL, P), verified=False, verification="FAIL over 0-0 Hz",
+                     settling_s=math.nan, pm_deg=math.inf)  # fmt: skip
+    with pytest.raises(InputError, match="not verified"):
+        render_header(inputs)
+    text = render_header(inputs, allow_unverified=True)
+    assert "#define PAD_SETTLING_TIME_S_NOT_FINITE 1" in text
+    assert "#define PAD_PHASE_MARGIN_DEG_NOT_FINITE 1" in text
+    values = [ln.split()[2] for ln in text.splitlines() if ln.startswith("#define ")
+              and len(ln.split()) > 2]  # fmt: skip
+    assert not any("nan" in v or "inf" in v for v in values)
+    (tmp_path / "pad_gains.h").write_text(text)
+    src = '#include "pad_gains.h"\nint main(void) { return PAD_SETTLING_TIME_S_NOT_FINITE; }\n'
+    assert _compile(tmp_path, src).returncode != 0
+    assert _compile(tmp_path, src, "-DPAD_ALLOW_UNVERIFIED_GAINS", run_it=True).returncode == 1
 
 
 # --------------------------------------------------- 5. accurate, not only representable

@@ -444,13 +444,14 @@ def test_a_non_finite_state_is_an_error_not_a_verdict():
     with pytest.raises(PadDesignError, match="must be finite"):
         pd.VectorDrive(ctrl, math.nan)
     # a reference that turns NaN during the run latches the controller's fault, as on
-    # the target: V_q goes to 0 and the V_d hold stays (tests/test_firmware_faults.py)
-    drive = pd.VectorDrive(ctrl, lambda t: 3.0 if t < 0.02 else math.nan)
-    run = pd.simulate(pd.PadModel(P), drive, 0.05)
+    # the target: the loop, closed on the stop's ramp, brings the shaft to rest and holds
+    # it there (tests/test_firmware_faults.py); every output finite
+    drive = pd.VectorDrive(ctrl, lambda t: 3.0 if t < 0.2 else math.nan)
+    run = pd.simulate(pd.PadModel(P), drive, 0.35)
     assert drive.state.fault.all() and np.isfinite(run.final_state).all()
-    late = run.t_s > 0.021
-    assert np.all(run["v_q"][late] == 0)
-    assert np.allclose(np.hypot(run["v_x"][late], run["v_y"][late]), ctrl.constants["hold_v"])
+    assert np.isfinite(run["v_q"]).all() and np.isfinite(run["v_x"]).all()
+    assert abs(float(run["omega"][run.t_s < 0.2][-1, 0]) - 3.0) < 0.3  # it ran, then:
+    assert np.all(np.abs(run["omega"][run.t_s > 0.3]) < ctrl.constants["speed_scale"])
 
 
 def test_a_drive_that_cannot_carry_its_load_fails_naming_the_limit(capsys, tmp_path):

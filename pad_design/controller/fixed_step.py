@@ -16,6 +16,7 @@ import numpy as np
 from pad_design.controller.alignment import cordic_atan2_turns
 from pad_design.controller.float_step import (
     DELTA_UNKNOWN,
+    FAULT_REFERENCE,
     SINCOS_F32_CONSTANTS,
     clear_fault,
     count_delta,
@@ -162,7 +163,9 @@ class FixedPointState:
     def clear_fault(self) -> None:
         """Clear the faults as ``pad_ctrl_q_clear_fault`` does
         (:func:`~.float_step.clear_fault`)."""
-        moving = np.asarray(self.hold_rate) != 0  # refused until the stop has ended
+        # refused while a fault's stop still turns (the running loop keeps its
+        # reference's rate in hold_rate: not a stop)
+        moving = (np.asarray(self.fault) != 0) & (np.asarray(self.hold_rate) != 0)
         self.fault = clear_fault(self.fault, self.hold_rate)
         self.stuck = np.where(moving, self.stuck, 0)
         self.stall = np.where(moving, self.stall, 0)
@@ -415,15 +418,24 @@ class FixedPointController:
         prev_delta = state.last_delta
         state.last_delta = delta.copy()
         cpr = c.counts_per_rev
-        fault = fault_new != 0
         state.hold, state.hold_frac, state.hold_rate = hold_update(
-            state.fault, fault, state.position, state.offset, prev_delta, state.hold,
+            state.fault, fault_new, state.position, state.offset, prev_delta, state.hold,
             state.hold_frac, state.hold_rate, cpr, c.max_delta, c.stop_decel_q16,
         )  # fmt: skip
         state.fault = fault_new
         state.position = np.mod(state.position + delta, cpr)
+        # a reference fault: the loop stays closed on the stop's ramp (as the float step)
+        ramp = fault_new == FAULT_REFERENCE
+        state.hold = np.where(ramp, np.mod(state.position + state.offset, cpr), state.hold)
+        state.hold_frac = np.where(ramp, 0, state.hold_frac)
+        fault = (fault_new != 0) & ~ramp
         delta = np.where(fault, 0, delta)
-        ref = np.where(fault, 0, np.minimum(np.maximum(ref_q, -i["ref_max"]), i["ref_max"]))
+        ref = np.where(ramp, round_shift(state.hold_rate * i["speed_scale"], 16), ref_q)
+        ref = np.where(fault, 0, np.minimum(np.maximum(ref, -i["ref_max"]), i["ref_max"]))
+        # while the loop runs, hold_rate keeps the reference's rate (a reference fault's
+        # stop starts there): ref·2^16 / speed_scale, truncated as C's division
+        run_rate = np.sign(ref) * ((np.abs(ref) << 16) // i["speed_scale"])
+        state.hold_rate = np.where(fault | ramp, state.hold_rate, run_rate)
         err = _sat32(ref - delta * i["speed_scale"])
         # 2. speed law with clamping anti-windup, the integrator bounded by the limit
         p = _sat32(round_shift(i["kp"] * err, n))

@@ -34,6 +34,8 @@ __all__ = [
     "hold_output_f32",
     "hold_update",
     "measure_f32",
+    "ramp_speed_f32",
+    "reference_rate_f32",
     "sincos_core_f32",
     "sincos_f32",
     "speed_law_f32",
@@ -181,7 +183,7 @@ def fault_f32(fault, stuck, stall, integ, delta, last_delta, omega_ref, max_delt
     return (np.asarray(fault, np.uint8) | bits).astype(np.uint8), stuck_new, stall_new
 
 
-def hold_update(fault, faulted, position, offset, prev_delta, hold, hold_frac, hold_rate,
+def hold_update(fault, fault_new, position, offset, prev_delta, hold, hold_frac, hold_rate,
                 cpr, max_delta, decel_q16):  # fmt: skip
     """The fault reaction's vector position (integers, the same in every step): latched at
     the last trusted position (``position`` + ``offset``, counts from the electric zero)
@@ -189,10 +191,17 @@ def hold_update(fault, faulted, position, offset, prev_delta, hold, hold_frac, h
     ``decel_q16`` (counts per sample², × 2^16) each sample: the PAD follows a turning vector
     synchronously (the alignment's sweep), so the shaft is stopped, not caught at speed by a
     detent it would slip through, and then held by it. Returns (hold, hold_frac, hold_rate):
-    counts mod CPR, the fraction × 2^16 in [0, 2^16), the rate × 2^16."""
+    counts mod CPR, the fraction × 2^16 in [0, 2^16), the rate × 2^16.
+
+    ``fault``, ``fault_new``: the fault word before and after this sample's checks. A
+    reference fault alone starts the stop at the last good reference (``hold_rate`` holds
+    its rate while the loop runs: :func:`reference_rate_f32`), so that the loop, which stays
+    closed on it (:func:`ramp_speed_f32`), sees no step in its error."""
     prev = np.asarray(prev_delta, np.int64)
+    faulted = fault_new != 0
     fresh = (np.asarray(fault) == 0) & faulted
     rate0 = np.where(prev == DELTA_UNKNOWN, 0, np.clip(prev, -max_delta, max_delta)) * 65536
+    rate0 = np.where(fault_new == FAULT_REFERENCE, hold_rate, rate0)
     hold = np.where(fresh, (position + offset) % cpr, hold)
     hold_frac = np.where(fresh, 0, hold_frac)
     hold_rate = np.where(fresh, rate0, hold_rate)
@@ -204,6 +213,18 @@ def hold_update(fault, faulted, position, offset, prev_delta, hold, hold_frac, h
     hold = np.where(faulted, (hold + np.floor_divide(acc, 65536)) % cpr, hold)
     hold_frac = np.where(faulted, np.mod(acc, 65536), hold_frac)
     return hold, hold_frac, rate
+
+
+def reference_rate_f32(ref, speed_scale):
+    """The reference's count rate × 2^16 (truncated), kept in ``hold_rate`` while the loop
+    runs: where a reference fault's stop starts (:func:`hold_update`)."""
+    return np.trunc(ref * (F32(65536.0) / speed_scale)).astype(np.int64)
+
+
+def ramp_speed_f32(hold_rate, speed_scale):
+    """The stop's speed (rad/s) for a reference fault: its rate (counts per sample × 2^16,
+    :func:`hold_update`) times the speed scale; the loop tracks it to rest."""
+    return (F32(hold_rate) * speed_scale) * F32(1.0 / 65536.0)
 
 
 def hold_output_f32(hold, cpr, k, angle_scale, angle_offset, hold_v, v_lim):
@@ -333,15 +354,23 @@ def step_f32(
     faulted = fault_new != 0
     # the reaction starts from the last trusted sample: the position before this increment
     hold_new, frac_new, rate_new = hold_update(
-        fault, faulted, position, offset, last_delta, hold, hold_frac, hold_rate, cpr,
+        fault, fault_new, position, offset, last_delta, hold, hold_frac, hold_rate, cpr,
         max_delta, stop_decel,
     )  # fmt: skip
     position_new = (position + delta) % cpr
+    # a reference fault leaves the counter trusted: the loop stays closed (damped) on the
+    # stop's ramp, and the hold follows the shaft (the start of an encoder fault's stop)
+    ramp = fault_new == FAULT_REFERENCE
+    hold_new = np.where(ramp, (position_new + offset) % cpr, hold_new)
+    frac_new = np.where(ramp, 0, frac_new)
+    faulted = faulted & ~ramp
     delta = np.where(faulted, 0, delta)
     omega_meas = measure_f32(delta, speed_scale)
     ref = np.where(faulted, F32(0.0), omega_ref)
+    ref = np.where(ramp, ramp_speed_f32(rate_new, speed_scale), ref)
     ref = np.minimum(np.maximum(ref, -ref_max), ref_max)
     v_q, integ_new = speed_law_f32(integ, omega_meas, ref, ki_ts, kp, vq_lim)
+    rate_new = np.where(faulted | ramp, rate_new, reference_rate_f32(ref, speed_scale))
     if vd_speed_shift >= 0:
         vd_now = vd_schedule_f32(delta, v_q, vd_table, vd_n_vq, vd_speed_shift, vd_vq_scale)
     else:

@@ -124,7 +124,9 @@ class ControllerState:
     def clear_fault(self) -> None:
         """Clear the faults as ``pad_ctrl_clear_fault`` does (:func:`~.float_step.clear_fault`):
         an encoder fault leaves ``FAULT_NEEDS_ALIGNMENT``."""
-        moving = np.asarray(self.hold_rate) != 0  # refused until the stop has ended
+        # refused while a fault's stop still turns (the running loop keeps its
+        # reference's rate in hold_rate: not a stop)
+        moving = (np.asarray(self.fault) != 0) & (np.asarray(self.hold_rate) != 0)
         self.fault = clear_fault(self.fault, self.hold_rate)
         self.stuck = np.where(moving, self.stuck, 0)
         self.stall = np.where(moving, self.stall, 0)

@@ -2,10 +2,11 @@
 controller step as Python runs it and as the firmware's C runs it (float or Q\\ *N*).
 
 Every scenario starts from the paper's Fig. 8 rig (the 30 g lever of 5 cm hanging at
-θ = 0, a PI tuned for 13 Hz, V_d = 10 V, the speed ramped to 100 Hz electric in 0.2 s),
+θ = 0, a PI tuned for 20 Hz, V_d = 10 V, the speed ramped to 100 Hz electric in 0.2 s),
 injects one fault, and lets a supervisor do what firmware does: 0.1 s after a fault
 latches it clears it (``pad_ctrl_clear_fault``); when the clear asks for an alignment
-(an encoder fault) it runs one (``pad_ctrl_align_step``) and closes the loop again. After
+(an encoder fault) it runs one (``pad_ctrl_align_step``) and closes the loop again; each
+time the loop closes again the set-point ramps up anew from 0, as at the start. After
 ``MAX_CLEARS`` clears the fault stays latched: the safe state.
 
 The pass criteria (:class:`Criteria`), printed with the table:
@@ -18,9 +19,10 @@ The pass criteria (:class:`Criteria`), printed with the table:
   load before it knows its angle (the teeth a released lever slips while the alignment
   searches are reported, not judged);
 * **a fault latched when, and only when, the scenario warrants it**;
-* **recovered**: a holdable scenario ends in closed loop, its mean speed over the last
-  0.25 s within 20 % of the reference; the time from the injection to the loop closed
-  for good is reported.
+* **recovered**: a holdable scenario ends in closed loop, its mean speed over the run's
+  last shaft turn (at the reference; the lever's torque averages out over a turn) within
+  20 % of the reference; the time from the injection to the loop closed for good is
+  reported.
 
 Written here rather than with a test framework's parametrisation because users run it:
 ``pad-design faults`` (table, JSON, plots, exit 1 when a scenario fails) and
@@ -70,7 +72,9 @@ REFERENCE_HZ = 100.0
 #: all (notes sec. 7); at 20 Hz the swing is 1.47 x, within the runaway criterion
 BANDWIDTH_HZ = 20.0
 RAMP_S = 0.2
-DURATION_S = 4.0
+#: long enough for a re-alignment (~1.1 s from the injection), the set-point's ramp and a
+#: full turn (1.8 s) after it, over which the recovery is judged
+DURATION_S = 5.0
 T_INJECT_S = 1.5
 
 
@@ -95,7 +99,7 @@ class Scenario:
     align
         The run starts with the alignment instead of an aligned controller.
     window_s
-        The injection's length, from ``T_INJECT_S`` (0: one sample).
+        The injection's length, from ``t_inject_s`` (0: one sample).
     ref_value
         The speed reference during the window (NaN, ±inf).
     glitch_counts
@@ -110,6 +114,9 @@ class Scenario:
         Channel x driven to its +limit during the window.
     torque_nm
         An extra load torque from the injection on (N·m).
+    t_inject_s
+        When the fault is injected (default ``T_INJECT_S``, where the lever's torque is
+        near its assisting peak); ``dataclasses.replace`` a scenario to move it.
     """
 
     name: str
@@ -128,6 +135,7 @@ class Scenario:
     supply_factor: float = 1.0
     channel_rail: bool = False
     torque_nm: float = 0.0
+    t_inject_s: float = T_INJECT_S
 
 
 SCENARIOS: tuple[Scenario, ...] = (
@@ -185,10 +193,10 @@ class Criteria:
 
     runaway_factor: float = 1.5
     max_teeth_slipped: int = 1
-    # the lever swings the speed ±47 % over a turn in the nominal run: the window's mean
-    # is judged within this band of the reference
-    recovered_band: float = 0.35
-    recovered_window_s: float = 0.5
+    # the lever swings the speed 0.6-1.47 x the reference within a turn in the nominal run:
+    # the mean is judged over the run's last turn (at the reference), where the lever's
+    # torque averages out, and only that window, so the verdict does not hang on its phase
+    recovered_band: float = 0.2
 
     def lines(self) -> list[str]:
         """The criteria as printed with the table."""
@@ -199,8 +207,8 @@ class Criteria:
             "a scenario no drive can hold: the fault latched at the end, or recovered "
             "without a slip",
             "a fault latched when, and only when, the scenario warrants it",
-            f"recovered: closed loop at the end, mean speed over the last "
-            f"{self.recovered_window_s:g} s within {self.recovered_band:.0%} of the reference",
+            "recovered: closed loop at the end, mean speed over the run's last shaft turn "
+            f"within {self.recovered_band:.0%} of the reference",
         ]
 
 
@@ -226,7 +234,7 @@ class SupervisedDrive:
         self.zero = np.array([x.encoder_zero_counts for x in s], np.int64)
         self.wiring = np.array([-1 if x.reversed_encoder else 1 for x in s], np.int64)
         # the injections per member, as arrays (the per-sample work stays vectorised)
-        self.lo = np.full(len(s), round(T_INJECT_S / self.ts_s), np.int64)
+        self.lo = np.array([round(x.t_inject_s / self.ts_s) for x in s], np.int64)
         self.hi = self.lo + np.array([max(round(x.window_s / self.ts_s), 1) for x in s])
         self.glitch = np.array([x.glitch_counts for x in s], np.int64)
         self.stuck = np.array([x.stuck for x in s])
@@ -257,6 +265,7 @@ class SupervisedDrive:
         self.frozen = c0.copy()
         self.since = np.full(b, np.nan)
         self.clears = np.zeros(b, np.int64)
+        self.resumed = np.zeros(b)  # when the loop last closed after a fault
         # before t = 0 the drive held V_d along the measured angle (the aligned members)
         alpha = np.asarray(ctl.electric_angle(self.state.position + self.state.offset,
                                               np.zeros(b, np.float32)), float)  # fmt: skip
@@ -273,7 +282,10 @@ class SupervisedDrive:
         return np.where(self.stuck & (self.lo <= n) & (n < self.hi), self.frozen, counts)
 
     def _reference(self, n, t_s):
-        ref = np.full(self.batch, self.top_rad_s * min(t_s / RAMP_S, 1.0), np.float32)
+        # the set-point ramps up at the start and again each time the loop closes after a
+        # fault (a clear, or an alignment's end), as a drive's ramp generator does
+        ramp = np.minimum((t_s - self.resumed) / RAMP_S, 1.0)
+        ref = (self.top_rad_s * ramp).astype(np.float32)
         return np.where(self.bad_ref & (self.lo <= n) & (n < self.hi), self.ref_value, ref)
 
     def _supervise(self, counts):
@@ -292,6 +304,7 @@ class SupervisedDrive:
         st.fault = np.where(due, st.fault, before).astype(np.uint8)
         due &= st.fault != before  # refused while the reaction's stop still turns
         self.clears += due
+        self.resumed = np.where(due, t, self.resumed)
         self.since = np.where(due, np.nan, self.since)
         realign = due & ((st.fault & FAULT_NEEDS_ALIGNMENT) != 0)
         if realign.any():
@@ -340,8 +353,8 @@ class SupervisedDrive:
 
         self._t = t_s
         counts = self._reading(n, theta_rad)
-        ref = self._reference(n, t_s)
         self._supervise(counts)
+        ref = self._reference(n, t_s)
         run = self.mode_now == _RUN
         run_state, align_state = self._copy(), self._copy()
         v_x, v_y, v_q = (np.asarray(v, float) for v in self._closed_loop(run_state, counts, ref))
@@ -355,6 +368,7 @@ class SupervisedDrive:
         done = ~run & (status == 1)
         failed = ~run & (status == 2)
         self.mode_now = np.where(done, _RUN, np.where(failed, _FAILED, self.mode_now))
+        self.resumed = np.where(done, t_s, self.resumed)
         # the amplifiers: a channel at its rail, the supply's limit lowered
         lim = self.controller.v_limit_v
         now = (self.lo <= n) & (n < self.hi)
@@ -433,16 +447,16 @@ def _verdict(sc: Scenario, step: str, criteria: Criteria, ts: float, ref: float,
     seen_word = int(np.bitwise_or.reduce(faults))
     end_word = int(faults[-1])
     closed = bool(modes[-1] == _RUN and end_word == 0)
-    tail = t > t[-1] - criteria.recovered_window_s
+    tail = t > t[-1] - 2 * math.pi / ref  # the last turn at the reference
     mean_end = float(np.mean(speed[tail]) / ref)
     recovered = closed and abs(mean_end - 1) <= criteria.recovered_band
-    n0 = round(T_INJECT_S / ts)
+    n0 = round(sc.t_inject_s / ts)
     good = (modes == _RUN) & (faults == 0)
     bad_after = np.flatnonzero(~good[n0:])
     if bad_after.size == 0:
         recover = math.nan  # never left closed loop
     elif closed:
-        recover = float((n0 + bad_after[-1] + 1) * ts - T_INJECT_S)
+        recover = float((n0 + bad_after[-1] + 1) * ts - sc.t_inject_s)
     else:
         recover = math.inf
     reasons = []
@@ -508,9 +522,10 @@ def run_scenarios(scenarios, step: str = "python", q_bits: int | None = None,
         kind = "c" if (step == "c" or firmware is not None) else "python"
         drive = SupervisedDrive(ctl, group, kind, q_bits, firmware)
         torques = np.array([sc.torque_nm for sc in group])
+        t_on = np.array([sc.t_inject_s for sc in group])
 
-        def torque_fn(t_s, theta, omega, torques=torques):
-            return np.where(t_s >= T_INJECT_S, torques, 0.0)
+        def torque_fn(t_s, theta, omega, torques=torques, t_on=t_on):
+            return np.where(t_s >= t_on, torques, 0.0)
 
         model = PadModel(params, len(group), loads=LEVER,
                          torque_fn=torque_fn if np.any(torques) else None)  # fmt: skip

@@ -112,6 +112,9 @@ class HeaderInputs:
         Whether the design passed every criterion at every grid speed. A header is
         rendered for an unverified design only with ``allow_unverified``, and then
         refuses to build unless the firmware defines ``PAD_ALLOW_UNVERIFIED_GAINS``.
+    grid_hz, pm_min_deg, gm_min_db, ms_max
+        What "verified" means: the electric speeds of the grid (Hz) and the criteria
+        held at each (``PAD_VERIFIED_*``); empty / None when unknown.
     """
 
     controller: SpeedController
@@ -129,6 +132,10 @@ class HeaderInputs:
     verification: str = ""
     verified: bool = False
     max_quantisation_error: float = DEFAULT_MAX_QUANTISATION_ERROR
+    grid_hz: tuple[float, ...] = ()
+    pm_min_deg: float | None = None
+    gm_min_db: float | None = None
+    ms_max: float | None = None
 
     @classmethod
     def from_tuning(cls, result: TuningResult, command: str) -> HeaderInputs:
@@ -159,6 +166,10 @@ class HeaderInputs:
             crossover_of=crossover_of,
             verification=_verification_line(result),
             verified=bool(result.passed),
+            grid_hz=tuple(float(p.f_e_hz) for p in result.points),
+            pm_min_deg=float(result.criteria.pm_min_deg),
+            gm_min_db=float(result.criteria.gm_min_db),
+            ms_max=float(result.criteria.ms_max),
         )
 
 
@@ -226,6 +237,12 @@ def _summary(inputs: HeaderInputs, q_bits: int | None) -> dict[str, Any]:
             "settling_time_s": float(inputs.settling_s),
             "discretisation": inputs.discretisation,
             "verification": inputs.verification,
+            "verified_grid_electric_hz": [float(f) for f in inputs.grid_hz],
+            "criteria": {
+                "phase_margin_min_deg": inputs.pm_min_deg,
+                "gain_margin_min_db": inputs.gm_min_db,
+                "max_sensitivity_max": inputs.ms_max,
+            },
         },
         "loop": {
             "fs_hz": 1.0 / c.ts_s,
@@ -307,6 +324,15 @@ class _Writer:
 
 def _g(x: float) -> str:
     return f"{x:.9g}"
+
+
+def _figure(w, name: str, value: float, comment: str) -> None:
+    """A design figure the step does not use: its value, or, where the design gives none
+    (a step response that never settles: an unverified design), ``NAME_NOT_FINITE 1``."""
+    if math.isfinite(value):
+        w.define(name, format_f32(value), comment)
+    else:
+        w.define(f"{name}_NOT_FINITE", "1", f"{comment.rsplit(' [', 1)[0]}: {value} in the design")
 
 
 def render_header(
@@ -412,6 +438,23 @@ def render_header(
         "1" if inputs.verified else "0",
         "1: every criterion held at every grid speed; 0: written with --allow-unverified",
     )
+    if inputs.grid_hz:
+        grid = sorted(inputs.grid_hz)
+        w.define(
+            "PAD_VERIFIED_GRID_POINTS", f"{len(grid)}", "electric speeds the loop was verified at"
+        )
+        w.define("PAD_VERIFIED_GRID_HZ", "{ " + ", ".join(format_f32(f) for f in grid) + " }",
+                 "those speeds, electric [Hz], as a float initialiser")  # fmt: skip
+        w.define("PAD_VERIFIED_TOP_HZ", format_f32(grid[-1]),
+                 "the grid's top, electric [Hz] (the reference's clamp, "
+                 "PAD_OMEGA_REF_MAX_RAD_S, adds tune's step test)")  # fmt: skip
+    for name, value, doc in (
+        ("PAD_VERIFIED_PM_MIN_DEG", inputs.pm_min_deg, "criterion: phase margin at least [deg]"),
+        ("PAD_VERIFIED_GM_MIN_DB", inputs.gm_min_db, "criterion: gain margin at least [dB]"),
+        ("PAD_VERIFIED_MS_MAX", inputs.ms_max, "criterion: peak sensitivity Ms at most [1]"),
+    ):
+        if value is not None:
+            _figure(w, name, value, f"{doc}, at every grid speed")
     if not inputs.verified:
         w.raw(
             "#if !defined(PAD_ALLOW_UNVERIFIED_GAINS)",
@@ -470,12 +513,9 @@ def render_header(
         format_f32(t["target_bandwidth_hz"]),
         "target bandwidth of the tuning [Hz]",
     )
-    w.define(
-        "PAD_CROSSOVER_HZ",
-        format_f32(t["crossover_hz"]),
-        "achieved gain crossover of the discrete loop [Hz]",
-    )
-    w.define("PAD_PHASE_MARGIN_DEG", format_f32(t["phase_margin_deg"]), "phase margin [deg]")
+    _figure(w, "PAD_CROSSOVER_HZ", t["crossover_hz"],
+            "achieved gain crossover of the discrete loop [Hz]")  # fmt: skip
+    _figure(w, "PAD_PHASE_MARGIN_DEG", t["phase_margin_deg"], "phase margin [deg]")
     if math.isfinite(t["gain_margin_db"]):
         w.define("PAD_GAIN_MARGIN_DB", format_f32(t["gain_margin_db"]), "gain margin [dB]")
         w.define(
@@ -485,16 +525,10 @@ def render_header(
         )
     else:
         w.define("PAD_GAIN_MARGIN_INFINITE", "1", "the loop has no phase crossover")
-    w.define(
-        "PAD_SENSITIVITY_PEAK",
-        format_f32(t["sensitivity_peak_ms"]),
-        "peak sensitivity Ms = max |1/(1+L)| [1]",
-    )
-    w.define(
-        "PAD_SETTLING_TIME_S",
-        format_f32(t["settling_time_s"]),
-        "settling time of the speed step response [s]",
-    )
+    _figure(w, "PAD_SENSITIVITY_PEAK", t["sensitivity_peak_ms"],
+            "peak sensitivity Ms = max |1/(1+L)| [1]")  # fmt: skip
+    _figure(w, "PAD_SETTLING_TIME_S", t["settling_time_s"],
+            "settling time of the speed step response [s]")  # fmt: skip
 
     w.section("speed controller (paper sec. IV-B): V_q = Kp*e + I, e = Omega_ref - Omega_meas")
     w.define(

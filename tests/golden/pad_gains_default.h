@@ -35,8 +35,20 @@
 #define PAD_GAINS_FORMAT "float"
 /** 1: every criterion held at every grid speed; 0: written with --allow-unverified */
 #define PAD_GAINS_VERIFIED 1
+/** electric speeds the loop was verified at */
+#define PAD_VERIFIED_GRID_POINTS 6
+/** those speeds, electric [Hz], as a float initialiser */
+#define PAD_VERIFIED_GRID_HZ { 0.0f, 100.0f, 200.0f, 300.0f, 400.0f, 500.0f }
+/** the grid's top, electric [Hz] (the reference's clamp, PAD_OMEGA_REF_MAX_RAD_S, adds tune's step test) */
+#define PAD_VERIFIED_TOP_HZ 500.0f
+/** criterion: phase margin at least [deg], at every grid speed */
+#define PAD_VERIFIED_PM_MIN_DEG 45.0f
+/** criterion: gain margin at least [dB], at every grid speed */
+#define PAD_VERIFIED_GM_MIN_DB 6.0f
+/** criterion: peak sensitivity Ms at most [1], at every grid speed */
+#define PAD_VERIFIED_MS_MAX 2.0f
 /** CRC-32 (zlib) of this file without this line; report it over telemetry */
-#define PAD_GAINS_CRC32 0xADE4AABAUL
+#define PAD_GAINS_CRC32 0x6F89E269UL
 
 /* ---- loop rate, and the firmware's own (build fails on a mismatch) ----- */
 

@@ -196,7 +196,7 @@ void pad_ctrl_step(pad_ctrl_state_t *state, uint32_t counts, float omega_ref_rad
     int32_t delta;
     int32_t m;
     uint32_t e_counts;
-    float omega_meas, err, p, integ, v_q, angle, adv, s, co, v_x, v_y;
+    float omega_meas, ref, err, p, integ, v_q, angle, adv, s, co, v_x, v_y;
 
     /* 1. speed from counts: backward difference, wrap-safe; the position is tracked
        through every increment, faulted or not. A jump beyond the verified top speed, a
@@ -213,7 +213,13 @@ void pad_ctrl_step(pad_ctrl_state_t *state, uint32_t counts, float omega_ref_rad
         m -= PAD_ENCODER_COUNTS_PER_REV;
     }
     state->shaft_counts_mod = m;
-    if (state->fault != 0U) {
+    if (state->fault == (uint16_t)PAD_FAULT_REFERENCE) {
+        /* a reference fault leaves the counter trusted: the loop stays closed on the
+           stop's ramp (damped), the hold follows the shaft (an encoder fault's start) */
+        pad_ramp_advance(state);
+        omega_ref_rad_s =
+            ((float)state->hold_rate * PAD_SPEED_SCALE_RAD_S_PER_COUNT) * (1.0f / 65536.0f);
+    } else if (state->fault != 0U) {
         /* the reaction: the vector turns on in open loop from the last trusted position,
            its rate brought to 0 by PAD_FAULT_STOP_DECEL_Q16 a sample (the PAD follows it:
            the shaft is stopped, then held as by a detent), V_d = the hold voltage along
@@ -229,8 +235,12 @@ void pad_ctrl_step(pad_ctrl_state_t *state, uint32_t counts, float omega_ref_rad
     omega_meas = (float)delta * PAD_SPEED_SCALE_RAD_S_PER_COUNT;
 
     /* 2. speed law with clamping anti-windup; the reference clamped to the verified range */
-    err = pad_clampf(omega_ref_rad_s, -PAD_OMEGA_REF_MAX_RAD_S, PAD_OMEGA_REF_MAX_RAD_S) -
-          omega_meas;
+    ref = pad_clampf(omega_ref_rad_s, -PAD_OMEGA_REF_MAX_RAD_S, PAD_OMEGA_REF_MAX_RAD_S);
+    if (state->fault == 0U) {
+        /* the reference's count rate x 2^16: where a reference fault's stop starts */
+        state->hold_rate = (int32_t)(ref * (65536.0f / PAD_SPEED_SCALE_RAD_S_PER_COUNT));
+    }
+    err = ref - omega_meas;
     p = PAD_KP_V_S_PER_RAD * err;
     integ = state->integrator_v + PAD_KI_TS_V_S_PER_RAD * err;
     integ = pad_clampf(integ, -lim - p, lim - p);

@@ -31,7 +31,7 @@ typedef struct {
     int32_t offset_counts;     /**< electric offset [counts] set by the alignment */
     int32_t hold_counts;       /**< the fault reaction's vector position from the electric zero */
     int32_t hold_frac;         /**< its fraction of a count, x 2^16 */
-    int32_t hold_rate;         /**< its rate, counts per sample x 2^16 */
+    int32_t hold_rate;         /**< its rate, counts per sample x 2^16 (the loop running: the reference's) */
     int32_t stuck_samples;     /**< samples without a count while the loop pushes */
     int32_t stall_samples;     /**< samples without a count forward while the loop pushes */
     int32_t last_delta;        /**< the last count increment (PAD_DELTA_UNKNOWN after init) */

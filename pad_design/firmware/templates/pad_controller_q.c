@@ -272,7 +272,13 @@ void pad_ctrl_q_step(pad_ctrl_q_state_t *state, uint32_t counts, int32_t omega_r
         m -= PAD_ENCODER_COUNTS_PER_REV;
     }
     state->shaft_counts_mod = m;
-    if (state->fault != 0U) {
+    ref = omega_ref_q;
+    if (state->fault == (uint16_t)PAD_FAULT_REFERENCE) {
+        /* a reference fault leaves the counter trusted: the loop stays closed on the
+           stop's ramp (damped), the hold follows the shaft (an encoder fault's start) */
+        pad_q_ramp_advance(state);
+        ref = pad_q_round_shift((int64_t)state->hold_rate * PAD_SPEED_SCALE_RAD_S_PER_COUNT_Q, 16);
+    } else if (state->fault != 0U) {
         /* the reaction: the vector turns on in open loop from the last trusted position,
            its rate brought to 0 by PAD_FAULT_STOP_DECEL_Q16 a sample (the PAD follows it:
            the shaft is stopped, then held as by a detent), V_d = the hold voltage along
@@ -286,8 +292,12 @@ void pad_ctrl_q_step(pad_ctrl_q_state_t *state, uint32_t counts, int32_t omega_r
         out->v_q_q = 0;
         return;
     }
-    ref = pad_q_clamp(omega_ref_q, -(int64_t)PAD_OMEGA_REF_MAX_RAD_S_Q,
+    ref = pad_q_clamp(ref, -(int64_t)PAD_OMEGA_REF_MAX_RAD_S_Q,
                       (int64_t)PAD_OMEGA_REF_MAX_RAD_S_Q); /* the verified range */
+    if (state->fault == 0U) {
+        /* the reference's count rate x 2^16: where a reference fault's stop starts */
+        state->hold_rate = (int32_t)((ref * 65536) / PAD_SPEED_SCALE_RAD_S_PER_COUNT_Q);
+    }
     err = pad_q_sat32(ref - (int64_t)delta * PAD_SPEED_SCALE_RAD_S_PER_COUNT_Q);
 
     /* 2. speed law with clamping anti-windup; QN V */

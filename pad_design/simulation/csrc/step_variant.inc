@@ -17,6 +17,7 @@
 #define pad_ctrl_align_finish PAD_SIM_SUFFIX(pad_ctrl_align_finish)
 #define pad_ctrl_clear_fault PAD_SIM_SUFFIX(pad_ctrl_clear_fault)
 #define pad_hold_advance PAD_SIM_SUFFIX(pad_hold_advance)
+#define pad_ramp_advance PAD_SIM_SUFFIX(pad_ramp_advance)
 #define pad_fault_checks PAD_SIM_SUFFIX(pad_fault_checks)
 #define pad_align_output PAD_SIM_SUFFIX(pad_align_output)
 #define pad_load_angle_counts PAD_SIM_SUFFIX(pad_load_angle_counts)
@@ -77,6 +78,7 @@ static int32_t PAD_SIM_SUFFIX(pad_core_align)(pad_core_ctrl_t *ctrl, pad_core_al
 #undef pad_ctrl_align_finish
 #undef pad_ctrl_clear_fault
 #undef pad_hold_advance
+#undef pad_ramp_advance
 #undef pad_fault_checks
 #undef pad_align_output
 #undef pad_load_angle_counts

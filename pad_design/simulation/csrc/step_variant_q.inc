@@ -19,6 +19,7 @@
 #define pad_ctrl_q_align_finish PAD_SIM_SUFFIX(pad_ctrl_q_align_finish)
 #define pad_ctrl_q_clear_fault PAD_SIM_SUFFIX(pad_ctrl_q_clear_fault)
 #define pad_q_hold_advance PAD_SIM_SUFFIX(pad_q_hold_advance)
+#define pad_q_ramp_advance PAD_SIM_SUFFIX(pad_q_ramp_advance)
 #define pad_q_fault_checks PAD_SIM_SUFFIX(pad_q_fault_checks)
 #define pad_q_align_output PAD_SIM_SUFFIX(pad_q_align_output)
 #define pad_q_load_angle_counts PAD_SIM_SUFFIX(pad_q_load_angle_counts)
@@ -85,6 +86,7 @@ static int32_t PAD_SIM_SUFFIX(pad_core_q_align)(pad_core_ctrl_t *ctrl, pad_core_
 #undef pad_ctrl_q_align_finish
 #undef pad_ctrl_q_clear_fault
 #undef pad_q_hold_advance
+#undef pad_q_ramp_advance
 #undef pad_q_fault_checks
 #undef pad_q_align_output
 #undef pad_q_load_angle_counts
