@@ -183,6 +183,22 @@ MUTANTS: tuple[Mutant, ...] = (
         T_SAFETY,
         "the reference not clamped to the verified range",
     ),
+    Mutant(
+        "safety",
+        P + "controller/float_step.py",
+        "ramp = fault_new == FAULT_REFERENCE",
+        "ramp = fault_new == 255",
+        T_SAFETY,
+        "a reference fault takes the open-loop stop (the loop not kept closed)",
+    ),
+    Mutant(
+        "safety",
+        P + "controller/float_step.py",
+        "rate0 = np.where(fault_new == FAULT_REFERENCE, hold_rate, rate0)",
+        "rate0 = rate0",
+        T_SAFETY,
+        "a reference fault's stop starts at the measured rate, not the last reference",
+    ),
     # ---- plant: the sampled engaged plant
     Mutant(
         "plant",
@@ -1098,9 +1114,14 @@ def main() -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--only", help="run the mutants of this module only (e.g. plant)")
     ap.add_argument("--list", action="store_true", help="print the mutants and stop")
+    ap.add_argument(
+        "--match",
+        help="run only the mutants whose description contains one of these |-separated texts",
+    )
     ap.add_argument("--timeout", type=float, default=600.0, help="seconds per mutant")
     args = ap.parse_args()
-    mutants = [m for m in MUTANTS if args.only in (None, m.module)]
+    mutants = [m for m in MUTANTS if args.only in (None, m.module)
+               and (args.match is None or any(t in m.what for t in args.match.split("|")))]  # fmt: skip
     for m in mutants:  # each mutant must match exactly once in the pristine tree
         n = (REPO / m.path).read_text().count(m.old)
         if n != 1:
