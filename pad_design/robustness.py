@@ -35,7 +35,7 @@ import numpy as np
 
 from pad_design.errors import InputError
 from pad_design.params import Load, PadParams, field_specs
-from pad_design.units import ascii_unit, parse_quantity
+from pad_design.units import parse_quantity
 
 __all__ = [
     "DEFAULT_WIDTH",
@@ -287,22 +287,21 @@ class RobustnessResult:
         return [int(i) for i in np.argsort(self.score())[:count]]
 
     def motor_toml(self, index: int) -> str:
-        """Motor ``index`` as a parameter file (ready for ``--params``)."""
-        lines = [
-            f"# motor {index} of a robustness study ({self.method}, seed {self.seed}, "
-            f"{self.n} motors); failed: {', '.join(self.failed(index)) or 'none'}",
-            'base = "pad7344"',
-            f'name = "robustness_{index}"',
-            "",
-            "[motor]",
-        ]
-        for t, v in zip(self.tolerances, self.sample[index], strict=True):
-            unit = ascii_unit(field_specs("motor")[t.name]["dimension"])
-            lines.append(
-                f'{t.name} = {{ value = {float(f"{v:.10g}")!r}, unit = "{unit}", '
-                'source = "robustness sample" }'
-            )
-        return "\n".join(lines) + "\n"
+        """Motor ``index`` as a parameter file (ready for ``--params``): the study's whole
+        set with the motor's sampled values, written by
+        :func:`pad_design.params_toml.params_file` (a study on an 8 kHz drive writes 8 kHz
+        motors)."""
+        from pad_design.params_toml import params_file
+
+        failed = ", ".join(self.failed(index)) or "none"
+        comment = [f"motor {index} of a robustness study ({self.method}, seed {self.seed}, "
+                   f"{self.n} motors); failed: {failed}"]  # fmt: skip
+        sampled = {t.name: float(v) for t, v in zip(self.tolerances, self.sample[index],
+                                                    strict=True)}  # fmt: skip
+        # the whole motor: the study's set (its drive, load, base motor) with the sample
+        motor = self.params.replace(name=f"robustness_{index}", motor=sampled)
+        sources = {f"motor.{k}": "robustness sample" for k in sampled}
+        return params_file(motor, f"the study's set {self.params.name!r}", comment, sources)
 
     def failed(self, index: int) -> list[str]:
         """The criteria motor ``index`` fails."""

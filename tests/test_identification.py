@@ -11,6 +11,7 @@ interval, and the interval must be narrower than :data:`MAX_WIDTH` (not vacuous)
 
 import math
 import re
+from dataclasses import replace
 
 import numpy as np
 import pytest
@@ -183,7 +184,8 @@ def test_identify_tune_header_is_verified_on_the_generating_motor(identified, tm
     true, _, _, result = identified["C"]
     toml = tmp_path / "motor_c.toml"
     # C needs more than the preset's 10 V of V_d at 500 Hz (tune says so): the user's edit
-    text = result.to_toml().replace("[drive]\n", '[drive]\nvd_setpoint_v = "12V"\n')
+    text = result.to_toml() + '\n[drive.vd_setpoint_v]\nvalue = 12.0\nunit = "V"\n'
+    assert "drive.vd_setpoint_v" not in result.to_toml()
     toml.write_text(text)
     header = tmp_path / "pad_gains.h"
     args = ["tune", "--bandwidth", "13Hz", "--params", str(toml), "--header", str(header)]
@@ -206,10 +208,15 @@ def test_identify_tune_header_is_verified_on_the_generating_motor(identified, tm
 
 
 def test_the_toml_reproduces_the_identified_parameters(identified, tmp_path):
+    """The written file loads back to the identified values, under a hostile name (quotes,
+    a backslash, a newline that would inject a key, non-ASCII) that round-trips exactly."""
     _true, _, _, result = identified["B"]
+    hostile = 'bench "B" \\ µ\nvd_setpoint_v = 40'
+    result = replace(result, params=result.params.replace(name=hostile))
     path = tmp_path / "b.toml"
-    path.write_text(result.to_toml())
+    path.write_text(result.to_toml(), encoding="utf-8")
     loaded = load_params(path)
+    assert loaded.name == hostile and loaded.drive.vd_setpoint_v == P.drive.vd_setpoint_v
     for key, v in result.values.items():
         section, name = key.split(".")
         assert getattr(getattr(loaded, section), name) == pytest.approx(v.value, rel=1e-5)

@@ -195,8 +195,8 @@ def hold_update(fault, fault_new, position, offset, prev_delta, hold, hold_frac,
 
     ``fault``, ``fault_new``: the fault word before and after this sample's checks. A
     reference fault alone starts the stop at the last good reference (``hold_rate`` holds
-    its rate while the loop runs: :func:`reference_rate_f32`), so that the loop, which stays
-    closed on it (:func:`ramp_speed_f32`), sees no step in its error."""
+    its rate while the loop runs: ``reference_rate_f32``), so that the loop, which stays
+    closed on it (``ramp_speed_f32``), sees no step in its error."""
     prev = np.asarray(prev_delta, np.int64)
     faulted = fault_new != 0
     fresh = (np.asarray(fault) == 0) & faulted

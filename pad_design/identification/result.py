@@ -38,7 +38,7 @@ from pad_design.identification.frf import FrequencyResponse, ModeFit, fit_mode
 from pad_design.identification.shaft import ShaftFit, fit_shaft
 from pad_design.identification.stall import ThresholdFit, fit_threshold
 from pad_design.params import PadParams, field_specs, preset
-from pad_design.units import ascii_unit, si_unit
+from pad_design.units import si_unit
 
 __all__ = ["IdentificationResult", "IdentifiedValue", "identify"]
 
@@ -157,19 +157,19 @@ class IdentificationResult:
 
         Each value is written in SI with its provenance (``source = "identified"``,
         the files and the 95 % interval in ``note``); values not determined are left
-        out (the base's stand).
+        out (the base's stand). Written by :func:`pad_design.params_toml.parameter_file`.
         """
-        out = [f"# POOR FIT: {problem}" for problem in self.problems]
-        out += [
-            "# Parameters identified by pad-design identify from bench data.",
-            "# Values not listed are the embedded preset's; each note names the data used.",
-            'base = "pad7344"',
-            f'name = "{self.params.name}"',
-            "",
+        from pad_design.params_toml import Entry, parameter_file
+
+        comment = [f"POOR FIT: {problem}" for problem in self.problems]
+        comment += [
+            "Parameters identified by pad-design identify from bench data.",
+            "Values not listed are the embedded preset's; each note names the data used.",
         ]
         reference = preset()
+        sections: dict[str, dict[str, Entry]] = {}
         for section in ("motor", "drive", "load"):
-            rows = []
+            rows: dict[str, Entry] = {}
             for v in self.values.values():
                 if v.section == section and v.status != "not determined":
                     note = f"identified from {', '.join(v.sources)}"
@@ -177,36 +177,20 @@ class IdentificationResult:
                         note += f"; 95 % interval [{v.interval[0]:.4g}, {v.interval[1]:.4g}]"
                     if v.note:
                         note += f"; {v.note}"
-                    rows.append((v.name, v.value, "identified", note))
+                    spec = field_specs(section)[v.name]
+                    value = v.value
+                    if not ("choices" in spec or "boolean" in spec or isinstance(value, str)):
+                        value = int(value) if spec.get("integer") else float(f"{value:.6g}")
+                    rows[v.name] = Entry(value, "identified", note)
             # the base's own values where they differ from the preset (a base file)
             if self.base is not None:
                 for fname, value in self.base.to_dict()[section].items():
                     if f"{section}.{fname}" in self.values:
                         continue
                     if value != reference.to_dict()[section][fname]:
-                        rows.append(
-                            (fname, value, "base", f"from the base set {self.base.name!r}")
-                        )
-            if not rows:
-                continue
-            out.append(f"[{section}]")
-            for fname, value, source, note in rows:
-                spec = field_specs(section)[fname]
-                note = note.replace("\\", "/").replace('"', "'")
-                if "choices" in spec or "boolean" in spec:
-                    text = f'"{value}"' if isinstance(value, str) else str(value).lower()
-                    out.append(
-                        f'{fname} = {{ value = {text}, source = "{source}", note = "{note}" }}'
-                    )
-                    continue
-                unit = ascii_unit(spec.get("dimension", "dimensionless"))
-                number = int(value) if spec.get("integer") else float(f"{value:.6g}")
-                out.append(
-                    f'{fname} = {{ value = {number!r}, unit = "{unit}", source = "{source}", '
-                    f'note = "{note}" }}'
-                )
-            out.append("")
-        return "\n".join(out)
+                        rows[fname] = Entry(value, "base", f"from the base set {self.base.name!r}")
+            sections[section] = rows
+        return parameter_file(self.params.name, sections, comment)
 
     def to_dict(self) -> dict[str, Any]:
         """JSON-ready: values with intervals and status, the groups, fits and problems."""
