@@ -15,7 +15,10 @@ ROOT = pathlib.Path(__file__).resolve().parents[1] / "pad_design"
 
 #: the layers, lowest first (CONTRIBUTING.md); a module belongs to the first prefix it matches
 LAYERS = (
-    ("foundation", ("errors", "units", "io", "qformat", "margins", "lti", "params", "data")),
+    (
+        "foundation",
+        ("errors", "units", "io", "qformat", "margins", "lti", "params", "params_toml", "data"),
+    ),
     ("symbolic model", ("symbolic", "_equations", "model")),
     ("plant and controller", ("controller", "plant", "sampled_plant", "loop", "contact")),
     (
