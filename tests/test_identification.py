@@ -239,6 +239,11 @@ def test_without_a_known_load_and_stall_tests_the_scale_and_radius_are_condition
     n = result.values["motor.force_factor_n_per_v"]
     assert n.status == "conditional" and "base J_eq" in n.note and "orbit radius" in n.note
     assert any("known load" in note for note in result.notes)
+    # so the run does not say PASS: its last line names what is not determined and how
+    assert not result.passed and not result.problems
+    last = result.table().splitlines()[-1]
+    assert last.startswith("NOT DETERMINED") and "known load" in last
+    assert "the base's, not measured" in result.table()  # J_eq's interval is not [x, x]
     # what steady speeds fix without a torque of known size: the speed per volt G/B and the
     # friction's T_c/B (J_eq/B, a 2 ms time constant, is weakly determined: docs)
     rc = rigid_coefficients(true)

@@ -103,9 +103,16 @@ class IdentificationResult:
     base: PadParams | None = field(default=None, repr=False)
 
     @property
+    def scale_known(self) -> bool:
+        """The shaft logs fix the torque scale (one had a known load), so G, B and J_eq
+        are measured; without, they rest on the base's J_eq (no shaft logs: True)."""
+        return self.shaft is None or bool(self.shaft.scale_known)
+
+    @property
     def passed(self) -> bool:
-        """Every fit is good (no problems)."""
-        return not self.problems
+        """Every fit is good (no problems) and the rigid groups the file writes are
+        determined, not conditional on the base's J_eq."""
+        return not self.problems and self.scale_known
 
     @property
     def intervals(self) -> dict[str, tuple[float, float]]:
@@ -126,7 +133,9 @@ class IdentificationResult:
         lines.append("measured groups:")
         for k, x in self.derived.items():
             iv = self.derived_intervals.get(k)
-            ivs = f"[{iv[0]:.5g}, {iv[1]:.5g}]" if iv else "—"
+            # a zero-width interval is a value the data did not move: the base's
+            measured = iv is not None and iv[1] > iv[0]
+            ivs = f"[{iv[0]:.5g}, {iv[1]:.5g}]" if measured else "— (the base's, not measured)"
             lines.append(f"  {k:30s} {x:12.5g}   {ivs:>27s}")
         for fit, axis in ((self.frf_x, "x"), (self.frf_y, "y")):
             if fit is not None:
@@ -149,7 +158,15 @@ class IdentificationResult:
             )
         lines += [f"note: {n}" for n in self.notes]
         lines += [f"POOR: {p}" for p in self.problems]
-        lines.append("PASS: every fit is good" if self.passed else "FAIL: see POOR above")
+        if self.problems:
+            lines.append("FAIL: see POOR above")
+        elif not self.scale_known:
+            lines.append(
+                "NOT DETERMINED: G, B and J_eq (and what rests on them) are conditional on "
+                "the base's J_eq; a log under a known load (--log FILE@TORQUE) determines them"
+            )
+        else:
+            lines.append("PASS: every fit is good")
         return "\n".join(lines)
 
     def to_toml(self) -> str:
