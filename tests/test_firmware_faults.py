@@ -174,13 +174,17 @@ def test_a_non_finite_reference_is_a_fault_in_python_and_in_c(tmp_path):
     stays closed and its reference ramps from the last good one to rest by exactly the
     stop's deceleration a sample (a closed form of the rule, read from the state); the
     harness's clear (after step CLEAR_EVERY - 1) is taken."""
-    starts, counts, ref = _ramp(n_seq=3)
+    starts, counts, ref = _ramp(n_seq=4)
+    # the fourth runs backwards: the ramp up to 0 from below (the other side of the stop)
+    counts[3] = 2 * starts[3] - counts[3]
+    ref[3] = -ref[3]
     ref[0, 100] = np.nan
     ref[1, 150] = np.inf
     ref[2, 200] = -np.inf
+    ref[3, 120] = np.nan
     py, c = _both(tmp_path, BASE, starts, counts, ref)
     assert _bitwise_equal(py, c)
-    state = BASE.init_state(3, starts)
+    state = BASE.init_state(4, starts)
     rates, words = [], []
     for n in range(CLEAR_EVERY):
         BASE.step(state, counts[:, n], ref[:, n])
@@ -189,18 +193,20 @@ def test_a_non_finite_reference_is_a_fault_in_python_and_in_c(tmp_path):
     rates, words = np.array(rates), np.array(words)
     decel = BASE.stop_decel_q16
     scale = float(BASE.constants["speed_scale"])
-    for i, n in enumerate((100, 150, 200)):
+    for i, n in enumerate((100, 150, 200, 120)):
         assert np.all(np.isfinite(py[i]))
         assert np.all(words[:n, i] == 0) and np.all(words[n:, i] == FAULT_REFERENCE)
         # while the loop ran, the state kept the last reference's count rate (x 2^16)
         r0 = rates[n - 1, i]
         assert r0 == pytest.approx(ref[i, n - 1] / scale * 65536, abs=1.0)
         j = np.arange(1, CLEAR_EVERY - n + 1)
-        assert np.array_equal(rates[n:, i], np.maximum(r0 - j * decel, 0))
+        assert np.sign(r0) == np.sign(ref[i, n - 1]) != 0
+        assert np.array_equal(rates[n:, i], np.sign(r0) * np.maximum(abs(r0) - j * decel, 0))
         assert rates[-1, i] == 0  # at rest before the clear, so the clear is taken
-        # the loop stayed closed: its V_q (an integral law here) falls as the ramp brakes,
-        # where the hold's is 0
-        assert np.all(np.diff(py[i, n : n + 20, 2]) < 0) and np.all(py[i, n:, 2] != 0)
+        # the loop stayed closed: its V_q (an integral law here) brakes as the ramp does
+        # (falls going forward, rises going backward), where the hold's is 0
+        braking = -np.sign(r0) * np.diff(py[i, n : n + 20, 2])
+        assert np.all(braking > 0) and np.all(py[i, n:, 2] != 0)
         assert np.max(np.abs(np.hypot(py[i, n:, 0], py[i, n:, 1]) - BASE.constants["hold_v"])) > 1
     state.clear_fault()
     assert np.all(state.fault == 0)  # taken: every stop is at rest

@@ -138,8 +138,8 @@ MUTANTS: tuple[Mutant, ...] = (
     Mutant(
         "safety",
         P + "controller/float_step.py",
-        "return np.where(np.asarray(hold_rate) != 0, fault, cleared).astype(np.uint8)",
-        "return cleared.astype(np.uint8)",
+        "return (np.asarray(fault) != 0) & (np.asarray(hold_rate) != 0)",
+        "return np.asarray(fault) != np.asarray(fault)",
         T_SAFETY,
         "a clear accepted while the reaction's stop still turns",
     ),
@@ -186,8 +186,8 @@ MUTANTS: tuple[Mutant, ...] = (
     Mutant(
         "safety",
         P + "controller/float_step.py",
-        "ramp = fault_new == FAULT_REFERENCE",
-        "ramp = fault_new == 255",
+        "ramp = np.asarray(fault_new) == FAULT_REFERENCE",
+        "ramp = np.asarray(fault_new) == 255",
         T_SAFETY,
         "a reference fault takes the open-loop stop (the loop not kept closed)",
     ),

@@ -16,12 +16,13 @@ import numpy as np
 from pad_design.controller.alignment import cordic_atan2_turns
 from pad_design.controller.float_step import (
     DELTA_UNKNOWN,
-    FAULT_REFERENCE,
     SINCOS_F32_CONSTANTS,
     clear_fault,
     count_delta,
     fault_f32,
     hold_update,
+    ramp_hold,
+    stop_turning,
 )
 from pad_design.qformat import (
     DEFAULT_MAX_QUANTISATION_ERROR,
@@ -163,9 +164,7 @@ class FixedPointState:
     def clear_fault(self) -> None:
         """Clear the faults as ``pad_ctrl_q_clear_fault`` does
         (:func:`~.float_step.clear_fault`)."""
-        # refused while a fault's stop still turns (the running loop keeps its
-        # reference's rate in hold_rate: not a stop)
-        moving = (np.asarray(self.fault) != 0) & (np.asarray(self.hold_rate) != 0)
+        moving = stop_turning(self.fault, self.hold_rate)  # refused: the stop turns
         self.fault = clear_fault(self.fault, self.hold_rate)
         self.stuck = np.where(moving, self.stuck, 0)
         self.stall = np.where(moving, self.stall, 0)
@@ -425,9 +424,9 @@ class FixedPointController:
         state.fault = fault_new
         state.position = np.mod(state.position + delta, cpr)
         # a reference fault: the loop stays closed on the stop's ramp (as the float step)
-        ramp = fault_new == FAULT_REFERENCE
-        state.hold = np.where(ramp, np.mod(state.position + state.offset, cpr), state.hold)
-        state.hold_frac = np.where(ramp, 0, state.hold_frac)
+        ramp, state.hold, state.hold_frac = ramp_hold(
+            fault_new, state.position, state.offset, state.hold, state.hold_frac, cpr
+        )
         fault = (fault_new != 0) & ~ramp
         delta = np.where(fault, 0, delta)
         ref = np.where(ramp, round_shift(state.hold_rate * i["speed_scale"], 16), ref_q)

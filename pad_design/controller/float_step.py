@@ -34,12 +34,14 @@ __all__ = [
     "hold_output_f32",
     "hold_update",
     "measure_f32",
+    "ramp_hold",
     "ramp_speed_f32",
     "reference_rate_f32",
     "sincos_core_f32",
     "sincos_f32",
     "speed_law_f32",
     "step_f32",
+    "stop_turning",
     "vd_schedule_f32",
 ]
 
@@ -116,7 +118,14 @@ def clear_fault(fault, hold_rate):
     fault = np.asarray(fault, np.uint8)
     needs = (fault & (FAULT_ENCODER | FAULT_NEEDS_ALIGNMENT)) != 0
     cleared = np.where(needs, np.uint8(FAULT_NEEDS_ALIGNMENT), np.uint8(0))
-    return np.where(np.asarray(hold_rate) != 0, fault, cleared).astype(np.uint8)
+    return np.where(stop_turning(fault, hold_rate), fault, cleared).astype(np.uint8)
+
+
+def stop_turning(fault, hold_rate):
+    """A fault's stop still turns (a clear is refused, as ``pad_ctrl_clear_fault``): a
+    fault latched and its rate not 0 (while the loop runs, ``hold_rate`` keeps the
+    reference's rate: not a stop)."""
+    return (np.asarray(fault) != 0) & (np.asarray(hold_rate) != 0)
 
 
 # ---- the float32 step as pure array functions --------------------------------------------
@@ -213,6 +222,18 @@ def hold_update(fault, fault_new, position, offset, prev_delta, hold, hold_frac,
     hold = np.where(faulted, (hold + np.floor_divide(acc, 65536)) % cpr, hold)
     hold_frac = np.where(faulted, np.mod(acc, 65536), hold_frac)
     return hold, hold_frac, rate
+
+
+def ramp_hold(fault_new, position_new, offset, hold, hold_frac, cpr):
+    """A reference fault alone (``ramp``, returned first) keeps the loop closed on the stop's
+    ramp; its hold follows the tracked shaft, where an encoder fault's open-loop stop
+    would start (``pad_ramp_advance`` in C). Returns (ramp, hold, hold_frac)."""
+    ramp = np.asarray(fault_new) == FAULT_REFERENCE
+    return (
+        ramp,
+        np.where(ramp, (position_new + offset) % cpr, hold),
+        np.where(ramp, 0, hold_frac),
+    )
 
 
 def reference_rate_f32(ref, speed_scale):
@@ -359,10 +380,9 @@ def step_f32(
     )  # fmt: skip
     position_new = (position + delta) % cpr
     # a reference fault leaves the counter trusted: the loop stays closed (damped) on the
-    # stop's ramp, and the hold follows the shaft (the start of an encoder fault's stop)
-    ramp = fault_new == FAULT_REFERENCE
-    hold_new = np.where(ramp, (position_new + offset) % cpr, hold_new)
-    frac_new = np.where(ramp, 0, frac_new)
+    # stop's ramp
+    ramp, hold_new, frac_new = ramp_hold(fault_new, position_new, offset, hold_new,
+                                         frac_new, cpr)  # fmt: skip
     faulted = faulted & ~ramp
     delta = np.where(faulted, 0, delta)
     omega_meas = measure_f32(delta, speed_scale)

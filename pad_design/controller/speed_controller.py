@@ -30,6 +30,7 @@ from pad_design.controller.float_step import (
     sincos_core_f32,
     speed_law_f32,
     step_f32,
+    stop_turning,
 )
 from pad_design.controller.vd_schedule import VdSchedule
 from pad_design.params import PadParams, max_counts_per_sample
@@ -124,9 +125,7 @@ class ControllerState:
     def clear_fault(self) -> None:
         """Clear the faults as ``pad_ctrl_clear_fault`` does (:func:`~.float_step.clear_fault`):
         an encoder fault leaves ``FAULT_NEEDS_ALIGNMENT``."""
-        # refused while a fault's stop still turns (the running loop keeps its
-        # reference's rate in hold_rate: not a stop)
-        moving = (np.asarray(self.fault) != 0) & (np.asarray(self.hold_rate) != 0)
+        moving = stop_turning(self.fault, self.hold_rate)  # refused: the stop turns
         self.fault = clear_fault(self.fault, self.hold_rate)
         self.stuck = np.where(moving, self.stuck, 0)
         self.stall = np.where(moving, self.stall, 0)

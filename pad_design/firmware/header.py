@@ -49,6 +49,7 @@ from pad_design.qformat import (
 
 if TYPE_CHECKING:  # annotation only: the tuning layer passes its result in
     from pad_design.tuning import TuningResult
+    from pad_design.verification import Criteria
 
 __all__ = [
     "CRC_DEFINE",
@@ -112,9 +113,10 @@ class HeaderInputs:
         Whether the design passed every criterion at every grid speed. A header is
         rendered for an unverified design only with ``allow_unverified``, and then
         refuses to build unless the firmware defines ``PAD_ALLOW_UNVERIFIED_GAINS``.
-    grid_hz, pm_min_deg, gm_min_db, ms_max
-        What "verified" means: the electric speeds of the grid (Hz) and the criteria
-        held at each (``PAD_VERIFIED_*``); empty / None when unknown.
+    grid_hz, criteria
+        What "verified" means: the electric speeds of the grid (Hz) and the
+        :class:`~pad_design.verification.Criteria` held at each (``PAD_VERIFIED_*``);
+        empty / None when unknown.
     """
 
     controller: SpeedController
@@ -133,9 +135,7 @@ class HeaderInputs:
     verified: bool = False
     max_quantisation_error: float = DEFAULT_MAX_QUANTISATION_ERROR
     grid_hz: tuple[float, ...] = ()
-    pm_min_deg: float | None = None
-    gm_min_db: float | None = None
-    ms_max: float | None = None
+    criteria: Criteria | None = None
 
     @classmethod
     def from_tuning(cls, result: TuningResult, command: str) -> HeaderInputs:
@@ -167,9 +167,7 @@ class HeaderInputs:
             verification=_verification_line(result),
             verified=bool(result.passed),
             grid_hz=tuple(float(p.f_e_hz) for p in result.points),
-            pm_min_deg=float(result.criteria.pm_min_deg),
-            gm_min_db=float(result.criteria.gm_min_db),
-            ms_max=float(result.criteria.ms_max),
+            criteria=result.criteria,
         )
 
 
@@ -238,10 +236,12 @@ def _summary(inputs: HeaderInputs, q_bits: int | None) -> dict[str, Any]:
             "discretisation": inputs.discretisation,
             "verification": inputs.verification,
             "verified_grid_electric_hz": [float(f) for f in inputs.grid_hz],
-            "criteria": {
-                "phase_margin_min_deg": inputs.pm_min_deg,
-                "gain_margin_min_db": inputs.gm_min_db,
-                "max_sensitivity_max": inputs.ms_max,
+            "criteria": None
+            if (cr := inputs.criteria) is None
+            else {
+                "phase_margin_min_deg": cr.pm_min_deg,
+                "gain_margin_min_db": cr.gm_min_db,
+                "max_sensitivity_max": cr.ms_max,
             },
         },
         "loop": {
@@ -448,12 +448,12 @@ def render_header(
         w.define("PAD_VERIFIED_TOP_HZ", format_f32(grid[-1]),
                  "the grid's top, electric [Hz] (the reference's clamp, "
                  "PAD_OMEGA_REF_MAX_RAD_S, adds tune's step test)")  # fmt: skip
-    for name, value, doc in (
-        ("PAD_VERIFIED_PM_MIN_DEG", inputs.pm_min_deg, "criterion: phase margin at least [deg]"),
-        ("PAD_VERIFIED_GM_MIN_DB", inputs.gm_min_db, "criterion: gain margin at least [dB]"),
-        ("PAD_VERIFIED_MS_MAX", inputs.ms_max, "criterion: peak sensitivity Ms at most [1]"),
-    ):
-        if value is not None:
+    if (cr := inputs.criteria) is not None:
+        for name, value, doc in (
+            ("PAD_VERIFIED_PM_MIN_DEG", cr.pm_min_deg, "criterion: phase margin at least [deg]"),
+            ("PAD_VERIFIED_GM_MIN_DB", cr.gm_min_db, "criterion: gain margin at least [dB]"),
+            ("PAD_VERIFIED_MS_MAX", cr.ms_max, "criterion: peak sensitivity Ms at most [1]"),
+        ):
             _figure(w, name, value, f"{doc}, at every grid speed")
     if not inputs.verified:
         w.raw(
