@@ -1,7 +1,7 @@
 """The fault campaign's figures that docs/firmware.md states, printed from one run.
 
 1. the whole campaign on the numpy step and the firmware's C (float32): its table, and how
-   many scenarios pass on each;
+   many scenarios pass on each; the Q24 C step's count and its failing scenarios;
 2. the nominal rig's speed swing with the 13 Hz PI against the campaign's 20 Hz one (the
    lever's torque against the integral loop's position stiffness);
 3. the teeth a lever released at 45° slips while the alignment searches for its angle;
@@ -11,7 +11,7 @@
    over a turn of the lever (0.5 to 2.3 s): how many pass, and how many slip a tooth (the
    reference fault's stop is closed loop; the encoder faults' open loop).
 
-Run: ``python benchmarks/fault_campaign.py`` (about 6 minutes on 2 cores).
+Run: ``python benchmarks/fault_campaign.py`` (about 8 minutes on 2 cores).
 """
 
 from __future__ import annotations
@@ -35,6 +35,9 @@ def main() -> None:
     for step in fc.STEPS:
         mine = [r for r in camp.results if r.step == step]
         print(f"{step}: {sum(r.passed for r in mine)} of {len(mine)} scenarios pass")
+    q24 = [r for r in fc.fault_campaign(steps=("c",), q_bits=24).results]
+    print(f"q24 c: {sum(r.passed for r in q24)} of {len(q24)} pass; failing: "
+          f"{', '.join(r.scenario.name for r in q24 if not r.passed) or 'none'}")  # fmt: skip
 
     def at_13hz(params, drive=()):
         rig = params.replace(load={"lever_mass_kg": 0.03, "lever_length_m": 0.05})
