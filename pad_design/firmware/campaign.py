@@ -9,7 +9,7 @@ latches it clears it (``pad_ctrl_clear_fault``); when the clear asks for an alig
 time the loop closes again the set-point ramps up anew from 0, as at the start. After
 ``MAX_CLEARS`` clears the fault stays latched: the safe state.
 
-The pass criteria (:class:`Criteria`), printed with the table:
+The pass criteria (:class:`CampaignCriteria`), printed with the table:
 
 * **no runaway**: |Ω| never above 1.5 |Ω_ref| plus one count per sample;
 * **at most one tooth slipped**;
@@ -53,7 +53,7 @@ __all__ = [
     "CLEAR_DELAY_S",
     "MAX_CLEARS",
     "SCENARIOS",
-    "Criteria",
+    "CampaignCriteria",
     "FaultCampaign",
     "Scenario",
     "ScenarioResult",
@@ -188,7 +188,7 @@ _RUN, _ALIGN, _FAILED = 0, 1, 2
 
 
 @dataclass(frozen=True)
-class Criteria:
+class CampaignCriteria:
     """The campaign's pass criteria (see the module's docstring)."""
 
     runaway_factor: float = 1.5
@@ -432,7 +432,7 @@ class ScenarioResult:
         }
 
 
-def _verdict(sc: Scenario, step: str, criteria: Criteria, ts: float, ref: float, speed_scale,
+def _verdict(sc: Scenario, step: str, criteria: CampaignCriteria, ts: float, ref: float, speed_scale,
              theta, teeth, losses, faults, modes,
              teeth_searching=0) -> ScenarioResult:  # fmt: skip
     t = np.arange(theta.size) * ts
@@ -502,7 +502,7 @@ def rig_controller(params: PadParams, drive: tuple = ()):
 
 def run_scenarios(scenarios, step: str = "python", q_bits: int | None = None,
                   firmware_dir: str | os.PathLike[str] | None = None,
-                  params: PadParams | None = None, criteria: Criteria | None = None,
+                  params: PadParams | None = None, criteria: CampaignCriteria | None = None,
                   duration_s: float = DURATION_S,
                   controller_fn=None) -> list[ScenarioResult]:  # fmt: skip
     """Run ``scenarios`` on one step implementation; see :func:`fault_campaign`
@@ -512,7 +512,7 @@ def run_scenarios(scenarios, step: str = "python", q_bits: int | None = None,
     from pad_design.simulation.model import PadModel
 
     params = preset() if params is None else params
-    criteria = criteria or Criteria()
+    criteria = criteria or CampaignCriteria()
     out = {}
     for drive_set, group in _group(scenarios).items():
         ctl = (controller_fn or rig_controller)(params, drive_set)
@@ -559,7 +559,7 @@ class FaultCampaign:
     """The campaign's verdicts: one :class:`ScenarioResult` per scenario and step."""
 
     results: tuple[ScenarioResult, ...]
-    criteria: Criteria
+    criteria: CampaignCriteria
 
     @property
     def passed(self) -> bool:
@@ -632,7 +632,7 @@ def fault_campaign(
     q_bits: int | None = None,
     firmware_dir: str | os.PathLike[str] | None = None,
     params: PadParams | None = None,
-    criteria: Criteria | None = None,
+    criteria: CampaignCriteria | None = None,
     duration_s: float = DURATION_S,
 ) -> FaultCampaign:
     """Inject every scenario into the simulated rig in closed loop and judge it.
@@ -677,7 +677,7 @@ def fault_campaign(
         raise InputError(f"steps {bad or steps!r}: allowed {', '.join(STEPS)}")
     if firmware_dir is not None:
         steps = ("c",)
-    criteria = criteria or Criteria()
+    criteria = criteria or CampaignCriteria()
     results = []
     for step in steps:
         results += run_scenarios(chosen, step, q_bits, firmware_dir, params, criteria,
