@@ -432,8 +432,8 @@ class ScenarioResult:
         }
 
 
-def _verdict(sc: Scenario, step: str, criteria: CampaignCriteria, ts: float, ref: float, speed_scale,
-             theta, teeth, losses, faults, modes,
+def _verdict(sc: Scenario, step: str, criteria: CampaignCriteria, ts: float, ref: float,
+             speed_scale, theta, teeth, losses, faults, modes,
              teeth_searching=0) -> ScenarioResult:  # fmt: skip
     t = np.arange(theta.size) * ts
     speed = np.diff(theta, prepend=theta[0]) / ts
