@@ -25,6 +25,7 @@ __version__ = "0.1.0"
 #: façade name -> the module that defines it
 API = {
     "PadParams": "pad_design.params",
+    "Rigid": "pad_design.params",
     "preset": "pad_design.params",
     "load_params": "pad_design.params",
     "PadDesignError": "pad_design.errors",

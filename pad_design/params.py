@@ -26,6 +26,7 @@ from importlib import resources
 from pathlib import Path
 from typing import Any
 
+from pad_design import _equations as _eq
 from pad_design.errors import ParameterError
 from pad_design.units import InputError, allowed_units, parse_quantity, si_unit
 
@@ -35,6 +36,7 @@ __all__ = [
     "Motor",
     "PadParams",
     "ParameterError",
+    "Rigid",
     "load_params",
     "max_counts_per_sample",
     "preset",
@@ -58,6 +60,22 @@ def _q(
             "integer": integer,
             "doc": doc,
         }
+    )
+
+
+def _group(dimension: str, hi: float, doc: str) -> Any:
+    """An optional override (None: follows from the motor's physical values), in (0, hi]."""
+    return field(
+        default=None,
+        metadata={
+            "dimension": dimension,
+            "lo": 0.0,
+            "hi": hi,
+            "lo_open": True,
+            "integer": False,
+            "optional": True,
+            "doc": doc,
+        },
     )
 
 
@@ -284,23 +302,143 @@ class Load:
 
 
 @dataclass(frozen=True)
+class Rigid:
+    """Measured groups of the engaged shaft equation (13b), ``J_eq Ω̇ + B Ω = G V_q + T``.
+
+    What a bench fixes without the full physical split (``pad-design identify`` from drive
+    logs): each field left None follows from the motor's physical values; one that is set
+    overrides them *everywhere*, because :class:`PadParams` folds it into the physical
+    field it fixes (with the others as they stand, eq. (13b) derived):
+
+    * ``torque_constant_nm_per_v`` G = k N ρ fixes N = G / (k ρ);
+    * ``inertia_kgm2`` J_eq = J_r + M_T k² ρ² (the motor's, no load) fixes J_r;
+    * ``damping_nms`` B = k² d ρ² + B_visc fixes B_visc.
+
+    The plant, the tuner, the simulator, the header and the studies all read the
+    physical values, so they all see the groups. What needs ρ, N or M_T apart (the
+    contact force (13a), the free ring) rests on the values the groups were folded
+    with: :meth:`PadParams.rigid_basis` names them. The Coulomb torque T_c and the
+    encoder direction are physical fields already (``motor.coulomb_nm``,
+    ``drive.encoder_direction``).
+    """
+
+    def __post_init__(self) -> None:
+        _validate_section("rigid", self)
+
+    torque_constant_nm_per_v: float | None = _group(
+        "torque_constant", 1.0, "G = k N ρ, shaft torque per volt of V_q (overrides N)"
+    )
+    inertia_kgm2: float | None = _group(
+        "inertia", 1.0, "J_eq = J_r + M_T k² ρ², the motor's without load (overrides J_r)"
+    )
+    damping_nms: float | None = _group(
+        "rotary_damping", 1.0, "B = k² d ρ² + B_visc, total shaft damping (overrides B_visc)"
+    )
+
+    @property
+    def is_set(self) -> bool:
+        """Any group overrides the motor."""
+        return any(getattr(self, f.name) is not None for f in fields(self))
+
+    def fixes(self) -> dict[str, str]:
+        """``motor field`` → ``rigid field`` for every override that is set."""
+        return {
+            physical: group
+            for group, physical in _FIXES.items()
+            if getattr(self, group) is not None
+        }
+
+    def folded(self, motor: Motor) -> Motor:
+        """``motor`` with the physical fields the set groups fix solved for (eq. (13b)).
+
+        Raises
+        ------
+        ParameterError
+            When a group is below what the motor's other values already give it (J_eq
+            under the ring's reflected M_T k² ρ², B under the benders' k² d ρ²).
+        """
+        m = motor
+        # (J_eq, B_ring, G) of the derivation; linear in J_r and N
+        j_ring, b_ring, g_per_n = _eq.rigid_coefficients(
+            m.gear_ratio, m.orbit_radius_m, m.total_mass_kg, 0.0, 1.0, m.damping_mean_ns_per_m
+        )
+        values: dict[str, float] = {}
+        if self.torque_constant_nm_per_v is not None:
+            values["force_factor_n_per_v"] = self.torque_constant_nm_per_v / g_per_n
+        if self.inertia_kgm2 is not None:
+            values["shaft_inertia_kgm2"] = self.inertia_kgm2 - j_ring
+            if values["shaft_inertia_kgm2"] <= 0:
+                raise ParameterError(
+                    f"rigid.inertia_kgm2 = {self.inertia_kgm2:.4g} kg·m² is not above the "
+                    f"ring's reflected M_T k² ρ² = {j_ring:.4g} kg·m² of the motor's masses "
+                    "and orbit radius; lower motor.actuator_mass_kg/ring_mass_kg or "
+                    "motor.orbit_radius_m"
+                )
+        if self.damping_nms is not None:
+            values["viscous_nms"] = self.damping_nms - b_ring
+            if values["viscous_nms"] < 0:
+                raise ParameterError(
+                    f"rigid.damping_nms = {self.damping_nms:.4g} N·m·s is below the benders' "
+                    f"reflected k² d ρ² = {b_ring:.4g} N·m·s of the motor's damping and orbit "
+                    "radius; lower motor.zeta_x/zeta_y or motor.orbit_radius_m"
+                )
+        return replace(m, **values) if values else m
+
+
+#: the physical motor field each group fixes
+_FIXES = {
+    "torque_constant_nm_per_v": "force_factor_n_per_v",
+    "inertia_kgm2": "shaft_inertia_kgm2",
+    "damping_nms": "viscous_nms",
+}
+#: the physical values a fold takes as they stand, per group
+_FOLD_BASIS = {
+    "torque_constant_nm_per_v": ("gear_ratio", "orbit_radius_m"),
+    "inertia_kgm2": ("gear_ratio", "orbit_radius_m", "actuator_mass_kg", "ring_mass_kg"),
+    "damping_nms": ("gear_ratio", "orbit_radius_m", "zeta_x", "zeta_y", "f_x_hz", "f_y_hz",
+                    "actuator_mass_kg", "ring_mass_kg"),
+}  # fmt: skip
+
+
+@dataclass(frozen=True)
 class PadParams:
     """Motor, drive and load together, with the name of the set they came from."""
 
     def __post_init__(self) -> None:
-        for section, cls in (("motor", Motor), ("drive", Drive), ("load", Load)):
+        for section, cls in _SECTIONS.items():
             if not isinstance(getattr(self, section), cls):
                 raise ParameterError(
                     f"{section} must be a {cls.__name__}, got {getattr(self, section)!r}"
                 )
         if not isinstance(self.name, str):
             raise ParameterError(f"name must be a string, got {self.name!r}")
+        if self.rigid.is_set:  # the override wins: fold it into the physical values
+            object.__setattr__(self, "motor", self.rigid.folded(self.motor))
         _validate_cross(self)
 
     motor: Motor
     drive: Drive
     load: Load
     name: str = "pad7344"
+    #: measured groups of (13b) that override the motor's physical values (:class:`Rigid`)
+    rigid: Rigid = field(default_factory=lambda: Rigid())
+
+    def physical(self) -> PadParams:
+        """The same motor with the :class:`Rigid` overrides dropped: they are folded into
+        the physical values already, which may then be changed freely (a tolerance study
+        perturbs them)."""
+        return replace(self, rigid=Rigid())
+
+    def rigid_basis(self) -> tuple[str, ...]:
+        """The motor fields the set groups were folded with, as they stand (``()`` with no
+        override): what a result needing ρ, N or M_T apart (the contact force, the free
+        ring) rests on besides the measured groups."""
+        basis = {
+            name: None
+            for group in self.rigid.fixes().values()
+            for name in _FOLD_BASIS[group]
+        }
+        return tuple(f"motor.{name}" for name in basis)
 
     def replace(self, **sections: Any) -> PadParams:
         """Return a copy with whole sections or fields replaced.
@@ -315,16 +453,22 @@ class PadParams:
                 continue
             if key not in _SECTIONS:
                 raise ParameterError(
-                    f"replace: unknown section {key!r}; allowed: motor, drive, load, name"
+                    f"replace: unknown section {key!r}; allowed: motor, drive, load, rigid, name"
                 )
             current = getattr(self, key)
             if isinstance(value, dict):
                 specs = field_specs(key)
                 parsed = {}
+                fixed = self.rigid.fixes() if key == "motor" else {}
                 for name, v in value.items():
                     if name not in specs:
                         raise ParameterError(
                             f"{key}: unknown field {name!r}; allowed: {', '.join(specs)}"
+                        )
+                    if name in fixed and "rigid" not in sections:
+                        raise ParameterError(
+                            f"motor.{name} is fixed by the override rigid.{fixed[name]}; change "
+                            f"that (replace(rigid={{...}})) or drop the overrides (.physical())"
                         )
                     # SI numbers as they are; strings with units as in a TOML file
                     parsed[name] = (
@@ -342,8 +486,12 @@ class PadParams:
         return replace(self, **updates)
 
     def to_dict(self) -> dict[str, dict[str, Any]]:
-        """The parameter values as plain SI numbers, keyed by section and field."""
-        return {s: dataclasses.asdict(getattr(self, s)) for s in ("motor", "drive", "load")}
+        """The parameter values as plain SI numbers, keyed by section and field (``rigid``
+        only when an override is set, with the overrides that are)."""
+        out = {s: dataclasses.asdict(getattr(self, s)) for s in ("motor", "drive", "load")}
+        if self.rigid.is_set:
+            out["rigid"] = {k: v for k, v in dataclasses.asdict(self.rigid).items() if v is not None}
+        return out
 
     def sha256(self) -> str:
         """SHA-256 of the canonical parameter set (sorted keys, values printed with repr)."""
@@ -351,7 +499,7 @@ class PadParams:
         return hashlib.sha256(canonical.encode()).hexdigest()
 
 
-_SECTIONS: dict[str, type] = {"motor": Motor, "drive": Drive, "load": Load}
+_SECTIONS: dict[str, type] = {"motor": Motor, "drive": Drive, "load": Load, "rigid": Rigid}
 
 
 def field_specs(section: str) -> dict[str, dict[str, Any]]:
@@ -362,13 +510,14 @@ def field_specs(section: str) -> dict[str, dict[str, Any]]:
 def _parse_entry(section: str, name: str, raw: Any, spec: dict[str, Any]) -> Any:
     where = f"{section}.{name}"
     if isinstance(raw, dict):
-        unknown = set(raw) - {"value", "unit", "source", "note"}
+        unknown = set(raw) - set(ENTRY_KEYS)
         if unknown:
             raise ParameterError(
-                f"{where}: unknown key(s) {sorted(unknown)}; allowed: value, unit, source, note"
+                f"{where}: unknown key(s) {sorted(unknown)}; allowed: {', '.join(ENTRY_KEYS)}"
             )
         if "value" not in raw:
             raise ParameterError(f"{where}: table has no 'value'")
+        _check_provenance(where, raw)
         value, unit = raw["value"], raw.get("unit", "")
         if "choices" in spec or "boolean" in spec:
             raw = value
@@ -395,6 +544,32 @@ def _parse_entry(section: str, name: str, raw: Any, spec: dict[str, Any]) -> Any
     except InputError as exc:
         raise ParameterError(str(exc)) from None
     return _checked(where, raw, value, spec)
+
+
+#: the keys of a value's table: the value and its unit, and its provenance (where it came
+#: from, a note, its 95 % interval in the value's unit, its status: "identified", "conditional
+#: on …", as ``pad-design identify`` writes them)
+ENTRY_KEYS = ("value", "unit", "source", "note", "interval", "status")
+
+
+def _check_provenance(where: str, raw: dict[str, Any]) -> None:
+    for key in ("source", "note", "status"):
+        if key in raw and not isinstance(raw[key], str):
+            raise ParameterError(f"{where}: {key} must be a string, got {raw[key]!r}")
+    if "interval" in raw:
+        iv = raw["interval"]
+        ok = (
+            isinstance(iv, list)
+            and len(iv) == 2
+            and all(isinstance(x, (int, float)) and not isinstance(x, bool) for x in iv)
+            and all(math.isfinite(x) for x in iv)
+            and iv[0] <= iv[1]
+        )
+        if not ok:
+            raise ParameterError(
+                f"{where}: interval must be [lo, hi], two finite numbers with lo ≤ hi, "
+                f"got {iv!r}"
+            )
 
 
 def _checked(where: str, raw: Any, value: float, spec: dict[str, Any]) -> float | int:
@@ -424,6 +599,8 @@ def _validate_section(section: str, obj: Any) -> None:
             if not isinstance(value, bool):
                 raise ParameterError(f"{where}: expected true or false, got {value!r}")
         elif "dimension" in spec:
+            if value is None and spec.get("optional"):
+                continue
             if isinstance(value, bool) or not isinstance(value, (int, float)):
                 raise ParameterError(
                     f"{where}: expected a number in SI ({si_unit(spec['dimension']) or 'no unit'})"
@@ -480,7 +657,7 @@ def _build(data: dict[str, Any], base: PadParams | None, origin: str) -> PadPara
     if unknown:
         raise ParameterError(
             f"{origin}: unknown section(s) {sorted(unknown)}; "
-            "allowed: motor, drive, load, name, base"
+            "allowed: motor, drive, load, rigid, name, base"
         )
     built = {}
     for section, cls in _SECTIONS.items():
@@ -499,6 +676,8 @@ def _build(data: dict[str, Any], base: PadParams | None, origin: str) -> PadPara
                 values[fname] = _parse_entry(section, fname, raw_section[fname], spec)
             elif base is not None:
                 values[fname] = getattr(getattr(base, section), fname)
+            elif spec.get("optional"):
+                values[fname] = None
             else:
                 raise ParameterError(
                     f"{section}.{fname} is missing "
@@ -506,8 +685,39 @@ def _build(data: dict[str, Any], base: PadParams | None, origin: str) -> PadPara
                 )
         built[section] = cls(**values)
     params = PadParams(name=name, **built)
-    _validate_cross(params)
+    _check_fold(built["motor"], params, data.get("motor", {}), origin)
     return params
+
+
+def _check_fold(given: Motor, params: PadParams, raw_motor: dict[str, Any], origin: str) -> None:
+    """A file that sets a physical value a group fixes must agree with the group (to 1e-4 of
+    the group: a 6-digit file's rounding, magnified in J_r = J_eq − M_T k² ρ², stays in)."""
+    for physical, group in params.rigid.fixes().items():
+        if physical in raw_motor and not _same_group(given, params, group):
+            raise ParameterError(
+                f"{Path(origin).name}: motor.{physical} = {getattr(given, physical):.6g} "
+                f"disagrees with rigid.{group} = {getattr(params.rigid, group):.6g}, which "
+                f"gives {getattr(params.motor, physical):.6g} with the file's other values; "
+                "set one of them"
+            )
+
+
+def _same_group(given: Motor, params: PadParams, group: str) -> bool:
+    j_eq, b_ring, g = _eq.rigid_coefficients(
+        given.gear_ratio,
+        given.orbit_radius_m,
+        given.total_mass_kg,
+        given.shaft_inertia_kgm2,
+        given.force_factor_n_per_v,
+        given.damping_mean_ns_per_m,
+    )
+    mine = {
+        "torque_constant_nm_per_v": g,
+        "inertia_kgm2": j_eq,
+        "damping_nms": b_ring + given.viscous_nms,
+    }[group]
+    target = getattr(params.rigid, group)
+    return abs(mine - target) <= 1e-4 * target
 
 
 _PRESETS = ("pad7344",)

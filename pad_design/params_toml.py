@@ -2,7 +2,8 @@
 an identified motor, the worst motors of a study) is rendered here, through tomli-w.
 
 A parameter file is what :func:`pad_design.params.load_params` reads: ``base``, ``name``
-and per section ``field = {value, unit, source, note}``. tomli-w escapes every string
+and per section ``field = {value, unit, source, note, interval, status}``
+(:data:`pad_design.params.ENTRY_KEYS`). tomli-w escapes every string
 (quotes, backslashes, newlines, non-ASCII), so a name or a note cannot end a string or
 inject a key; the only text written by hand is the comment header, one ``#`` line per
 line of the comment.
@@ -25,11 +26,16 @@ __all__ = ["Entry", "parameter_file", "params_file"]
 
 @dataclass(frozen=True)
 class Entry:
-    """One value of a parameter file: in SI (the field's own unit), with provenance."""
+    """One value of a parameter file: in SI (the field's own unit), with provenance.
+
+    ``interval`` is its 95 % interval (SI), ``status`` what it rests on ("identified",
+    "conditional on …"): ``pad-design identify`` writes both."""
 
     value: float | int | str | bool
     source: str
     note: str = ""
+    interval: tuple[float, float] | None = None
+    status: str = ""
 
 
 def _table(section: str, name: str, entry: Entry) -> dict:
@@ -50,6 +56,13 @@ def _table(section: str, name: str, entry: Entry) -> dict:
     out["source"] = entry.source
     if entry.note:
         out["note"] = entry.note
+    if entry.interval is not None:
+        lo, hi = (float(x) for x in entry.interval)
+        if not (math.isfinite(lo) and math.isfinite(hi) and lo <= hi):
+            raise InputError(f"{section}.{name}: interval {entry.interval!r} cannot be written")
+        out["interval"] = [lo, hi]
+    if entry.status:
+        out["status"] = entry.status
     return out
 
 
@@ -94,7 +107,7 @@ def params_file(params: PadParams, source: str, comment: Iterable[str] = (),
         section: {
             k: Entry(v, sources.get(f"{section}.{k}", source))
             for k, v in values.items()
-            if v != ref[section][k]
+            if v is not None and v != ref.get(section, {}).get(k)
         }
         for section, values in mine.items()
     }

@@ -215,9 +215,12 @@ def sample_motors(
     hi = np.array([t.hi for t in tolerances])
     x = qmc.scale(unit, lo, hi) if np.all(hi > lo) else lo + unit * (hi - lo)
     sets = []
+    # measured groups (params.Rigid) are folded into the physical values already: the
+    # tolerances perturb those, about the measured motor
+    physical = params.physical()
     for row in x:
         motor = {t.name: float(v) for t, v in zip(tolerances, row, strict=True)}
-        sets.append(params.replace(motor=motor))
+        sets.append(physical.replace(motor=motor))
     return x, sets
 
 

@@ -17,9 +17,13 @@ ROOT = pathlib.Path(__file__).resolve().parents[1] / "pad_design"
 LAYERS = (
     (
         "foundation",
-        ("errors", "units", "io", "qformat", "margins", "lti", "params", "params_toml", "data"),
+        # _equations: the derivation's equations printed as numpy code; it imports nothing
+        # of the package (it is generated, not derived at import), so the parameter model
+        # folds the measured groups with it (params.Rigid)
+        ("errors", "units", "io", "qformat", "margins", "lti", "_equations", "params",
+         "params_toml", "data"),
     ),
-    ("symbolic model", ("symbolic", "_equations", "model")),
+    ("symbolic model", ("symbolic", "model")),
     ("plant and controller", ("controller", "plant", "sampled_plant", "loop", "contact")),
     (
         "tuning and verification",

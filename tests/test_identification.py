@@ -11,6 +11,7 @@ interval, and the interval must be narrower than :data:`MAX_WIDTH` (not vacuous)
 
 import math
 import re
+import tomllib
 from dataclasses import replace
 
 import numpy as np
@@ -26,7 +27,7 @@ from pad_design.identification.bench_data import (
     read_stall,
 )
 from pad_design.identification.frf import FrequencyResponse, fit_mode, modal_response
-from pad_design.identification.result import identify
+from pad_design.identification.result import BASE_J_EQ, BASE_RHO, identify
 from pad_design.model import rigid_coefficients
 from pad_design.params import load_params, preset
 from pad_design.tuning import tune
@@ -82,12 +83,12 @@ MAX_WIDTH = {
     "motor.orbit_radius_m": 0.30,
     "motor.force_factor_n_per_v": 0.30,
     "motor.shaft_inertia_kgm2": 0.10,
-    "motor.viscous_nms": 0.05,
+    "motor.viscous_nms": 0.07,
     "n_per_k_x_m_per_v": 0.01,
     "n_per_k_y_m_per_v": 0.01,
     "total_mass_kg": 0.30,
     "inertia_eq_kgm2": 0.05,
-    "damping_total_nms": 0.03,
+    "damping_total_nms": 0.06,  # the replay's resolution of B is ±2.5 % (shaft.py)
     "torque_constant_nm_per_v": 0.03,
     "contact_threshold_v": 0.30,
 }
@@ -201,7 +202,7 @@ def test_identify_tune_header_is_verified_on_the_generating_motor(identified, tm
     on_true = verify(true, mine)
     assert all(pt.passed for pt in on_true)
     crossover_hz = on_true[0].margins.crossover_w_rad_s / (2 * math.pi)
-    assert crossover_hz == pytest.approx(13.0, rel=0.03)
+    assert crossover_hz == pytest.approx(13.0, rel=0.02)
     preset_gains = tune(P, bandwidth_hz=13.0).controller
     on_c = verify(true, SpeedController.from_params(true, preset_gains.ki_v_per_rad))
     assert on_c[0].margins.crossover_w_rad_s / (2 * math.pi) < 0.5 * 13.0
@@ -224,8 +225,22 @@ def test_the_toml_reproduces_the_identified_parameters(identified, tmp_path):
     assert rc.torque_constant_nm_per_v == pytest.approx(
         result.derived["torque_constant_nm_per_v"], rel=2e-5
     )
-    assert 'source = "identified"' in path.read_text()
-    assert "95 % interval" in path.read_text()
+    # each value with its interval and status, as the table has them
+    written = tomllib.loads(path.read_text())
+    for key, v in result.values.items():
+        section, name = key.split(".")
+        if v.status == "not determined":
+            assert name not in written.get(section, {}), key
+            continue
+        entry = written[section][name]
+        assert entry["source"] == "identified" and entry["status"] == v.status_text
+        if v.interval is None:
+            assert "interval" not in entry
+        else:
+            assert entry["interval"] == pytest.approx(list(v.interval), rel=1e-5)
+            assert entry["interval"][0] <= entry["value"] <= entry["interval"][1], key
+    # the measured groups are written as what they are, and they are what loads
+    assert set(written["rigid"]) == {"torque_constant_nm_per_v", "inertia_kgm2", "damping_nms"}
 
 
 def test_without_a_known_load_and_stall_tests_the_scale_and_radius_are_conditional(
@@ -237,7 +252,8 @@ def test_without_a_known_load_and_stall_tests_the_scale_and_radius_are_condition
     assert result.values["motor.orbit_radius_m"].status == "not determined"
     assert result.values["motor.orbit_radius_m"].value == P.motor.orbit_radius_m
     n = result.values["motor.force_factor_n_per_v"]
-    assert n.status == "conditional" and "base J_eq" in n.note and "orbit radius" in n.note
+    assert n.status == "conditional" and set(n.conditions) == {BASE_J_EQ, BASE_RHO}
+    assert n.status_text == f"conditional on {BASE_RHO} and {BASE_J_EQ}"
     assert any("known load" in note for note in result.notes)
     # so the run does not say PASS: its last line names what is not determined and how
     assert not result.passed and not result.problems
@@ -253,7 +269,9 @@ def test_without_a_known_load_and_stall_tests_the_scale_and_radius_are_condition
     tc_over_b = result.values["motor.coulomb_nm"].value / d["damping_total_nms"]
     assert tc_over_b == pytest.approx(true.motor.coulomb_nm / rc.damping_nms, rel=0.05)
     # and what is not determined is not written
-    assert "orbit_radius_m" not in result.to_toml()
+    written = tomllib.loads(result.to_toml())
+    assert "orbit_radius_m" not in written["motor"] and "inertia_kgm2" not in written["rigid"]
+    assert written["rigid"]["damping_nms"]["status"] == f"conditional on {BASE_J_EQ}"
 
 
 # ------------------------------------------------------------------ FRF, closed forms

@@ -33,6 +33,7 @@ from pad_design.controller.float_step import (
     stop_turning,
 )
 from pad_design.controller.vd_schedule import VdSchedule
+from pad_design.model import rigid_coefficients
 from pad_design.params import PadParams, max_counts_per_sample
 
 if TYPE_CHECKING:  # fixed_step refers back to SpeedController (annotation only)
@@ -61,20 +62,14 @@ ACCELERATION_FACTOR = 1.5
 DEFAULT_STOP_DECEL_Q16 = 164
 
 
-def _inertia_kgm2(params: PadParams) -> float:
-    m = params.motor
-    ring = (m.actuator_mass_kg + m.ring_mass_kg) * (m.gear_ratio * m.orbit_radius_m) ** 2
-    return m.shaft_inertia_kgm2 + ring + params.load.total_inertia_kgm2
-
-
 def fault_stop_decel_q16(params: PadParams) -> int:
     """The fault reaction's deceleration: half of what the amplifier limit's torque
     k N ρ V_limit leaves over the rated load (at least a tenth of that torque), over the
     inertia, in counts per sample² × 2^16 (≥ 1)."""
-    m, d = params.motor, params.drive
-    torque = m.gear_ratio * m.force_factor_n_per_v * m.orbit_radius_m * d.voltage_limit_v
+    m, d, rc = params.motor, params.drive, rigid_coefficients(params)
+    torque = rc.torque_constant_nm_per_v * d.voltage_limit_v
     spare = max(0.5 * (torque - abs(m.rated_torque_nm)), 0.1 * torque)
-    per_sample = spare / _inertia_kgm2(params) * d.sample_time_s**2 * d.counts_per_rev
+    per_sample = spare / rc.inertia_kgm2 * d.sample_time_s**2 * d.counts_per_rev
     return max(round(per_sample / (2 * math.pi) * 65536), 1)
 
 
@@ -83,13 +78,9 @@ def max_delta_change_counts(params: PadParams) -> int:
     amplifier limit's torque k N ρ V_limit plus the rated load over the inertia (shaft,
     ring reflected, load), times T_s² CPR / 2π, times ``ACCELERATION_FACTOR``, plus
     ``GLITCH_MARGIN_COUNTS`` (a count's quantisation moves Δcounts by ±1 each side)."""
-    m, d, load = params.motor, params.drive, params.load
-    torque = m.gear_ratio * m.force_factor_n_per_v * m.orbit_radius_m * (d.voltage_limit_v) + abs(
-        m.rated_torque_nm
-    )
-    ring = (m.actuator_mass_kg + m.ring_mass_kg) * (m.gear_ratio * m.orbit_radius_m) ** 2
-    inertia = m.shaft_inertia_kgm2 + ring + load.total_inertia_kgm2
-    per_sample = torque / inertia * d.sample_time_s**2 * d.counts_per_rev / (2 * math.pi)
+    m, d, rc = params.motor, params.drive, rigid_coefficients(params)
+    torque = rc.torque_constant_nm_per_v * d.voltage_limit_v + abs(m.rated_torque_nm)
+    per_sample = torque / rc.inertia_kgm2 * d.sample_time_s**2 * d.counts_per_rev / (2 * math.pi)
     return math.ceil(ACCELERATION_FACTOR * per_sample) + GLITCH_MARGIN_COUNTS
 
 
@@ -253,7 +244,7 @@ class SpeedController:
     ) -> SpeedController:
         """Build the controller for a parameter set and gains."""
         d, m = params.drive, params.motor
-        torque_per_v = m.gear_ratio * m.force_factor_n_per_v * m.orbit_radius_m  # k N ρ
+        torque_per_v = rigid_coefficients(params).torque_constant_nm_per_v  # G = k N ρ
         return cls(
             ki_v_per_rad=float(ki_v_per_rad),
             kp_v_s_per_rad=float(kp_v_s_per_rad),

@@ -46,12 +46,27 @@ __all__ = ["IdentificationResult", "IdentifiedValue", "identify"]
 N_DRAWS = 4000
 
 
+#: the assumptions a value may be conditional on, and the data that would remove each
+BASE_J_EQ = "the base's J_eq"
+BASE_RHO = "the base's orbit radius"
+BASE_SPLIT = "the base's split of M_T into M and M_s"
+DETERMINED_BY = {
+    BASE_J_EQ: "a log under a known load (--log FILE@TORQUE)",
+    BASE_RHO: "stall tests (--stall) with both axes' FRFs",
+    BASE_SPLIT: "",
+}
+#: conditions no result rests on: the model uses only M_T = M + M_s (the split enters no
+#: equation; tests/test_identification.py checks the plant and the simulator on it)
+INERT_CONDITIONS = frozenset({BASE_SPLIT})
+
+
 @dataclass(frozen=True)
 class IdentifiedValue:
     """One parameter as identified.
 
-    ``status`` is ``"identified"``, ``"conditional"`` (computed with a base value the
-    data could not fix, named in ``note``) or ``"not determined"`` (the base value kept).
+    ``status`` is ``"identified"``, ``"conditional"`` (computed with base values the
+    data could not fix, named in ``conditions``) or ``"not determined"`` (the base value
+    kept; no interval).
     """
 
     section: str
@@ -61,11 +76,26 @@ class IdentifiedValue:
     status: str
     sources: tuple[str, ...]
     note: str = ""
+    conditions: tuple[str, ...] = ()
 
     @property
     def key(self) -> str:
         """``section.name``."""
         return f"{self.section}.{self.name}"
+
+    @property
+    def status_text(self) -> str:
+        """The status with what it rests on: ``"conditional on the base's J_eq"``."""
+        if self.status == "conditional":
+            return "conditional on " + " and ".join(self.conditions)
+        return self.status
+
+    @property
+    def determined(self) -> bool:
+        """Identified, or conditional only on what no result rests on (the mass split)."""
+        return self.status == "identified" or (
+            self.status == "conditional" and set(self.conditions) <= INERT_CONDITIONS
+        )
 
 
 @dataclass
@@ -110,9 +140,42 @@ class IdentificationResult:
 
     @property
     def passed(self) -> bool:
-        """Every fit is good (no problems) and the rigid groups the file writes are
-        determined, not conditional on the base's J_eq."""
-        return not self.problems and self.scale_known
+        """Every fit is good (no problems) and every value the file writes is determined
+        (:attr:`IdentifiedValue.determined`)."""
+        return not self.problems and not self.undetermined
+
+    @property
+    def undetermined(self) -> tuple[IdentifiedValue, ...]:
+        """The values the data left to the base: not determined, or conditional on it."""
+        return tuple(v for v in self.values.values() if not v.determined)
+
+    def verdict(self) -> str:
+        """The run's last line: PASS, FAIL (a poor fit) or NOT DETERMINED naming the values
+        and the data that would determine them."""
+        if self.problems:
+            return "FAIL: see POOR above"
+        if not self.undetermined:
+            return "PASS: every fit is good and every value written is determined"
+        names = ", ".join(v.key for v in self.undetermined)
+        needs = dict.fromkeys(
+            DETERMINED_BY[c]
+            for v in self.undetermined
+            for c in (v.conditions or self._missing(v))
+            if DETERMINED_BY.get(c)
+        )
+        return (
+            f"NOT DETERMINED: {names} rest on the base; "
+            + ("; ".join(needs) if needs else "more data")
+            + " would determine them"
+        )
+
+    @staticmethod
+    def _missing(v: IdentifiedValue) -> tuple[str, ...]:
+        """What determines a value the data did not touch."""
+        return {
+            "motor.orbit_radius_m": (BASE_RHO,),
+            "rigid.inertia_kgm2": (BASE_J_EQ,),
+        }.get(v.key, ())
 
     @property
     def intervals(self) -> dict[str, tuple[float, float]]:
@@ -127,8 +190,8 @@ class IdentificationResult:
             unit = si_unit(field_specs(v.section)[v.name].get("dimension", "dimensionless"))
             iv = f"[{v.interval[0]:.5g}, {v.interval[1]:.5g}]" if v.interval is not None else "—"
             lines.append(
-                f"{v.key:32s} {v.value:12.5g}   {iv:>27s}  {v.status}"
-                + (f" {unit}" if unit else "")
+                f"{v.key:32s} {v.value:12.5g}   {iv:>27s}  {v.status_text}"
+                + (f" ({unit})" if unit else "")
             )
         lines.append("measured groups:")
         for k, x in self.derived.items():
@@ -158,23 +221,18 @@ class IdentificationResult:
             )
         lines += [f"note: {n}" for n in self.notes]
         lines += [f"POOR: {p}" for p in self.problems]
-        if self.problems:
-            lines.append("FAIL: see POOR above")
-        elif not self.scale_known:
-            lines.append(
-                "NOT DETERMINED: G, B and J_eq (and what rests on them) are conditional on "
-                "the base's J_eq; a log under a known load (--log FILE@TORQUE) determines them"
-            )
-        else:
-            lines.append("PASS: every fit is good")
+        lines.append(self.verdict())
         return "\n".join(lines)
 
     def to_toml(self) -> str:
         """A parameter file that overrides the base with the identified values.
 
-        Each value is written in SI with its provenance (``source = "identified"``,
-        the files and the 95 % interval in ``note``); values not determined are left
-        out (the base's stand). Written by :func:`pad_design.params_toml.parameter_file`.
+        Each value is written in SI with its provenance: ``source = "identified"``, the
+        files in ``note``, its 95 % ``interval`` and its ``status`` ("identified",
+        "conditional on …"); the measured groups G, J_eq and B go to ``[rigid]``, where
+        they override the physical values (:class:`pad_design.params.Rigid`). Values not
+        determined are left out (the base's stand) and named in the comment header.
+        Written by :func:`pad_design.params_toml.parameter_file`.
         """
         from pad_design.params_toml import Entry, parameter_file
 
@@ -183,28 +241,35 @@ class IdentificationResult:
             "Parameters identified by pad-design identify from bench data.",
             "Values not listed are the embedded preset's; each note names the data used.",
         ]
+        comment += [
+            f"not determined (the base's value stands): {v.key}"
+            for v in self.values.values()
+            if v.status == "not determined"
+        ]
+        comment.append(self.verdict())
         reference = preset()
         sections: dict[str, dict[str, Entry]] = {}
-        for section in ("motor", "drive", "load"):
+        for section in ("motor", "drive", "load", "rigid"):
             rows: dict[str, Entry] = {}
             for v in self.values.values():
                 if v.section == section and v.status != "not determined":
                     note = f"identified from {', '.join(v.sources)}"
-                    if v.interval is not None:
-                        note += f"; 95 % interval [{v.interval[0]:.4g}, {v.interval[1]:.4g}]"
                     if v.note:
                         note += f"; {v.note}"
                     spec = field_specs(section)[v.name]
                     value = v.value
                     if not ("choices" in spec or "boolean" in spec or isinstance(value, str)):
                         value = int(value) if spec.get("integer") else float(f"{value:.6g}")
-                    rows[v.name] = Entry(value, "identified", note)
+                    interval = None
+                    if v.interval is not None:
+                        interval = tuple(float(f"{x:.6g}") for x in v.interval)
+                    rows[v.name] = Entry(value, "identified", note, interval, v.status_text)
             # the base's own values where they differ from the preset (a base file)
             if self.base is not None:
-                for fname, value in self.base.to_dict()[section].items():
+                for fname, value in self.base.to_dict().get(section, {}).items():
                     if f"{section}.{fname}" in self.values:
                         continue
-                    if value != reference.to_dict()[section][fname]:
+                    if value != reference.to_dict().get(section, {}).get(fname):
                         rows[fname] = Entry(value, "base", f"from the base set {self.base.name!r}")
             sections[section] = rows
         return parameter_file(self.params.name, sections, comment)
@@ -218,6 +283,8 @@ class IdentificationResult:
                     "value": v.value,
                     "interval_95": list(v.interval) if v.interval else None,
                     "status": v.status,
+                    "conditional_on": list(v.conditions),
+                    "determined": v.determined,
                     "sources": list(v.sources),
                     "note": v.note,
                 }
@@ -413,10 +480,10 @@ def _combine(
     notes: list[str] = []
     draws: dict[str, np.ndarray] = {}
 
-    def put(section, fname, nominal, samples, status, sources, note=""):
-        iv = None if samples is None else _interval(samples)
+    def put(section, fname, nominal, samples, status, sources, note="", conditions=()):
+        iv = None if samples is None or status == "not determined" else _interval(samples)
         values[f"{section}.{fname}"] = IdentifiedValue(
-            section, fname, float(nominal), iv, status, tuple(sources), note
+            section, fname, float(nominal), iv, status, tuple(sources), note, tuple(conditions)
         )
         if samples is not None:
             draws[f"{section}.{fname}"] = samples
@@ -489,6 +556,8 @@ def _combine(
             None if "offset_rad" not in shaft_d else shaft_d["offset_rad"] * counts,
         )
         status = "identified" if shaft.scale_known else "conditional"
+        scale_cond = () if shaft.scale_known else (BASE_J_EQ,)
+        why = "" if shaft.scale_known else "no log had a known load"
         put(
             "motor",
             "coulomb_nm",
@@ -496,8 +565,18 @@ def _combine(
             shaft_d["coulomb_nm"],
             status,
             srcs,
-            "" if shaft.scale_known else "conditional on the base J_eq: no log had a known load",
+            why,
+            scale_cond,
         )
+        # the measured groups themselves: they override the physical values (params.Rigid)
+        for sname in ("torque_constant_nm_per_v", "damping_nms"):
+            put("rigid", sname, shaft.values[sname], shaft_d[sname], status, srcs, why, scale_cond)
+        if shaft.scale_known:
+            put("rigid", "inertia_kgm2", shaft.values["inertia_kgm2"],
+                shaft_d["inertia_kgm2"], "identified", srcs)  # fmt: skip
+        else:
+            put("rigid", "inertia_kgm2", shaft.values["inertia_kgm2"], None, "not determined",
+                (), "kept from the base: no log had a known load")  # fmt: skip
         if not shaft.scale_known:
             notes.append(
                 "no log had a known load torque: the steady speeds fix G/B and T_c/B, the "
@@ -541,11 +620,11 @@ def _combine(
             c_d = rng.uniform(c_lo, c_hi, n)
             rho_nom, rho_d = 0.5 * (lo + hi), c_d * a_draw / w2_d
             group("contact_threshold_v", 0.5 * (c_lo + c_hi), c_d)
-            status, cond = "identified", ""
+            status, cond = "identified", ()
             stall_src = (Path(points[0].source).name,)
         else:
             rho_nom, rho_d = m.orbit_radius_m, None
-            status, cond = "conditional", "conditional on the base orbit radius (not determined)"
+            status, cond = "conditional", (BASE_RHO,)
             put(
                 "motor",
                 "orbit_radius_m",
@@ -574,25 +653,14 @@ def _combine(
         mt_nom, mt_d = n_nom / a_nom, n_d / a_draw
         if not shaft.scale_known:
             status = "conditional"
-            cond = "; ".join(filter(None, [cond, "conditional on the base J_eq"]))
-        put("motor", "force_factor_n_per_v", n_nom, n_d, status, srcs, cond)
+            cond = (*cond, BASE_J_EQ)
+        put("motor", "force_factor_n_per_v", n_nom, n_d, status, srcs, "", cond)
         share = m.actuator_mass_kg / m.total_mass_kg
-        mt_note = "; ".join(
-            filter(None, [cond, "only M_T = M + M_s is determined: split as in the base"])
-        )
+        mt_note = "only M_T = M + M_s is determined: split as in the base"
         group("total_mass_kg", mt_nom, mt_d)
-        put(
-            "motor", "actuator_mass_kg", share * mt_nom, share * mt_d, "conditional", srcs, mt_note
-        )
-        put(
-            "motor",
-            "ring_mass_kg",
-            (1 - share) * mt_nom,
-            (1 - share) * mt_d,
-            "conditional",
-            srcs,
-            mt_note,
-        )
+        for fname, part in (("actuator_mass_kg", share), ("ring_mass_kg", 1 - share)):
+            put("motor", fname, part * mt_nom, part * mt_d, "conditional", srcs, mt_note,
+                (*cond, BASE_SPLIT))  # fmt: skip
         # the ring's shares of J_eq and B, from the derivation (eq. (13b))
         jr_nom = j_nom - eq.rigid_coefficients(k, rho_nom, mt_nom, 0.0, 1.0, 0.0)[0]
         jr_d = j_d - eq.rigid_coefficients(k, rho_use, mt_d, 0.0, 1.0, 0.0)[0]
@@ -614,7 +682,7 @@ def _combine(
                     "inconsistent with the model"
                 )
                 continue
-            put("motor", fname, nom, dr, status, srcs, cond)
+            put("motor", fname, nom, dr, status, srcs, "", cond)
     params = _apply(base, values, name, problems)
     return IdentificationResult(
         params=params,
@@ -637,8 +705,9 @@ def _apply(base: PadParams, values: dict[str, IdentifiedValue], name: str, probl
     problem (the field keeps the base's)."""
     from pad_design.errors import ParameterError
 
-    params = base.replace(name=name)
-    for v in values.values():
+    params = base.physical().replace(name=name)
+    # the physical values first, then the groups that override them (as the file loads)
+    for v in sorted(values.values(), key=lambda v: v.section == "rigid"):
         if v.status == "not determined":
             continue
         value = int(v.value) if field_specs(v.section)[v.name].get("integer") else v.value

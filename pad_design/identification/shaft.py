@@ -28,7 +28,9 @@ residuals' autocorrelation (Newey–West), with the replay's own resolution
 transmission error against the encoder's quantisation and the x/y stiffness asymmetry
 (the replay's ring is massless), moves the estimates on the synthetic motors of
 ``tests/test_identification.py`` (one with twice the base's ε, one with f_x, f_y 70 Hz
-apart) by nearly as much: without it their true values fall outside the statistical
+apart) by nearly as much, and B by 1.9 % on the motor of ``tests/test_bench_to_rig.py``
+(N = 0.09 N/V, three ``pad-design simulate`` logs at 100 and 300 Hz electric; 0.7–1.1 %
+with ε = 0, the rest is the mesh's ripple): without it their true values fall outside the statistical
 intervals (``tools/mutate.py``, mutant "the replay's resolution left out"). δ is known
 only to the half count by which floor() lags. These are the limits of this
 method measured on those motors, not a guarantee for others.
@@ -56,7 +58,7 @@ _OMEGA_S = 0.05
 #: J_eq, B and G, N·m for T_c, counts (electric angle of one count) for δ
 METHOD_RESOLUTION = {
     "inertia_kgm2": 0.01,
-    "damping_nms": 0.01,
+    "damping_nms": 0.025,
     "torque_constant_nm_per_v": 0.01,
     "coulomb_nm": 12e-6,
     "offset_rad": 0.5,
