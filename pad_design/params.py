@@ -434,9 +434,7 @@ class PadParams:
         override): what a result needing ρ, N or M_T apart (the contact force, the free
         ring) rests on besides the measured groups."""
         basis = {
-            name: None
-            for group in self.rigid.fixes().values()
-            for name in _FOLD_BASIS[group]
+            name: None for group in self.rigid.fixes().values() for name in _FOLD_BASIS[group]
         }
         return tuple(f"motor.{name}" for name in basis)
 
@@ -490,7 +488,8 @@ class PadParams:
         only when an override is set, with the overrides that are)."""
         out = {s: dataclasses.asdict(getattr(self, s)) for s in ("motor", "drive", "load")}
         if self.rigid.is_set:
-            out["rigid"] = {k: v for k, v in dataclasses.asdict(self.rigid).items() if v is not None}
+            rigid = dataclasses.asdict(self.rigid)
+            out["rigid"] = {k: v for k, v in rigid.items() if v is not None}
         return out
 
     def sha256(self) -> str:
@@ -567,8 +566,7 @@ def _check_provenance(where: str, raw: dict[str, Any]) -> None:
         )
         if not ok:
             raise ParameterError(
-                f"{where}: interval must be [lo, hi], two finite numbers with lo ≤ hi, "
-                f"got {iv!r}"
+                f"{where}: interval must be [lo, hi], two finite numbers with lo ≤ hi, got {iv!r}"
             )
 
 

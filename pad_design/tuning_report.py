@@ -54,6 +54,7 @@ def report_table(result: TuningResult) -> str:
         f"mesh (transmission error) stiffness up to "
         f"{max((p.mesh_stiffness_nm_per_rad for p in result.points), default=0.0):.3g} "
         "N·m/rad at α",
+        *_rigid_lines(result.params),
         "",
         " f_e(Hz)  fc(Hz)  PM(deg)  GM(dB) at(Hz)    Ms   BW(Hz)  DM(ms)  settle(ms)  "
         "OS(%)  Vq_pk(V)  dip(rad/s)  γ_per   ok",
@@ -101,6 +102,18 @@ def report_table(result: TuningResult) -> str:
         lines.append(f"result: FAIL ({crit}):")
         lines += [f"  - {f}" for f in result.failures]
     return "\n".join(lines) + "\n"
+
+
+def _rigid_lines(params) -> list[str]:
+    """Where the plant's groups came from when a file measured them (params.Rigid)."""
+    fixes = params.rigid.fixes()
+    if not fixes:
+        return []
+    groups = ", ".join(f"rigid.{g}" for g in fixes.values())
+    return [
+        f"  measured  {groups} (override the physical values); the contact margin and the "
+        f"free ring also rest on {', '.join(params.rigid_basis())} as the file gives them"
+    ]
 
 
 def _contact_table(result: TuningResult) -> list[str]:

@@ -20,8 +20,18 @@ LAYERS = (
         # _equations: the derivation's equations printed as numpy code; it imports nothing
         # of the package (it is generated, not derived at import), so the parameter model
         # folds the measured groups with it (params.Rigid)
-        ("errors", "units", "io", "qformat", "margins", "lti", "_equations", "params",
-         "params_toml", "data"),
+        (
+            "errors",
+            "units",
+            "io",
+            "qformat",
+            "margins",
+            "lti",
+            "_equations",
+            "params",
+            "params_toml",
+            "data",
+        ),
     ),
     ("symbolic model", ("symbolic", "model")),
     ("plant and controller", ("controller", "plant", "sampled_plant", "loop", "contact")),

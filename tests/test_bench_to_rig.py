@@ -91,8 +91,8 @@ def test_tune_on_the_file_crosses_over_at_13hz_on_the_true_motor(identified, tmp
     motor: the crossover within 2 % of the 13 Hz asked for at rest and of the true motor's
     own design at every speed of the grid, every point verified. Unloaded, the integral
     controller's crossover (far below B/J_eq) rests on G/B, which the preset has within
-    2 % of this motor's; under the lever, J_eq counts and the preset's design crosses 25 %
-    low: the file is what makes it right."""
+    2 % of this motor's; under the lever, G/J counts and the preset's design crosses more
+    than 20 % low: the file is what makes it right."""
     _, path = identified
     true, kind, speeds, grid = TRUE, "i", [], (0.0, 100.0, 200.0, 300.0, 400.0, 500.0)
     if load == "lever":  # the lever's speeds (Fig. 8): above 100 Hz the contact fails
@@ -206,7 +206,7 @@ def test_an_override_conflicting_with_the_physics_is_refused(tmp_path):
     """J_eq below what the ring alone reflects, a file setting N and G apart, a motor field
     the override fixes changed through replace: each a one-line error naming it."""
     ring = rigid_coefficients(P).inertia_kgm2 - P.motor.shaft_inertia_kgm2
-    with pytest.raises(ParameterError, match="rigid.inertia_kgm2.*ring's reflected"):
+    with pytest.raises(ParameterError, match=r"rigid\.inertia_kgm2.*ring's reflected"):
         P.replace(rigid={"inertia_kgm2": 0.5 * ring})
     over = P.replace(rigid={"torque_constant_nm_per_v": 3e-4})
     with pytest.raises(ParameterError, match="fixed by the override"):
@@ -217,7 +217,7 @@ def test_an_override_conflicting_with_the_physics_is_refused(tmp_path):
         '[motor]\nforce_factor_n_per_v = "0.2 N/V"\n'
         '[rigid]\ntorque_constant_nm_per_v = "3e-4 N*m/V"\n'
     )
-    with pytest.raises(ParameterError, match="disagrees with rigid.torque_constant"):
+    with pytest.raises(ParameterError, match=r"disagrees with rigid\.torque_constant"):
         load_params(path)
     # agreeing ones load (identify writes both when the FRFs split G into N and ρ)
     n = 3e-4 / (P.motor.gear_ratio * P.motor.orbit_radius_m)
@@ -246,10 +246,39 @@ def test_the_mass_split_no_result_rests_on(tmp_path):
     ctrl = tune(a, bandwidth_hz=13.0).controller
     assert tune(b, bandwidth_hz=13.0).controller.ki_v_per_rad == ctrl.ki_v_per_rad
     assert contact_margins(a, ctrl, [100.0, 400.0]) == contact_margins(b, ctrl, [100.0, 400.0])
-    for drive in (VectorDrive(ctrl, 2 * math.pi * 1.0), OpenLoopDrive(5.0, 300.0, P.drive.sample_time_s, 178)):
+    open_loop = OpenLoopDrive(5.0, 300.0, P.drive.sample_time_s, 178)
+    for drive in (VectorDrive(ctrl, 2 * math.pi * 1.0), open_loop):
         runs = [simulate(PadModel(p), drive, 0.1) for p in (a, b)]
         assert runs[0].contact_losses[0] == runs[1].contact_losses[0]
         np.testing.assert_allclose(runs[0]["omega"], runs[1]["omega"], rtol=1e-9, atol=1e-12)
         assert np.max(np.abs(runs[0]["omega"])) > 0.5  # the shaft turned
     # and the free ring is in the second run: a 300 Hz step at 5 V loses the contact
     assert runs[0].contact_losses[0] > 0
+
+
+@pytest.mark.parametrize(
+    ("entry", "needle"),
+    [
+        ('torque_constant_nm_per_v = "nan N*m/V"', "torque_constant_nm_per_v"),
+        ('torque_constant_nm_per_v = "-3e-4 N*m/V"', "outside the allowed range"),
+        ('torque_constant_nm_per_v = "0 N*m/V"', "outside the allowed range"),
+        ('torque_constant_nm_per_v = "3e-4 N/V"', "N·m/V"),
+        ("inertia_kgm2 = 4e-7", "inertia_kgm2"),
+        ('damping_nms = { value = 1e-4, unit = "N*m*s", interval = [2e-4, 1e-4] }', "interval"),
+        ('damping_nms = { value = 1e-4, unit = "N*m*s", status = 3 }', "status"),
+        ('damping_nms = "1e-9 N*m*s"', "below the benders' reflected"),
+        ('stiffness = "1 N/m"', "unknown key"),
+    ],
+)
+def test_a_bad_rigid_entry_is_one_line_and_exit_2(tmp_path, capsys, entry, needle):
+    path = tmp_path / "bad.toml"
+    path.write_text(f"[rigid]\n{entry}\n")
+    with pytest.raises(ParameterError, match=re.escape(needle)):
+        load_params(path)
+    header = tmp_path / "pad_gains.h"
+    header.write_text("keep me")
+    args = ["tune", "--bandwidth", "13Hz", "--params", str(path), "--header", str(header)]
+    assert main(args) == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and needle.split()[0] in err
+    assert header.read_text() == "keep me"

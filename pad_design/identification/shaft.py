@@ -30,8 +30,8 @@ transmission error against the encoder's quantisation and the x/y stiffness asym
 ``tests/test_identification.py`` (one with twice the base's ε, one with f_x, f_y 70 Hz
 apart) by nearly as much, and B by 1.9 % on the motor of ``tests/test_bench_to_rig.py``
 (N = 0.09 N/V, three ``pad-design simulate`` logs at 100 and 300 Hz electric; 0.7–1.1 %
-with ε = 0, the rest is the mesh's ripple): without it their true values fall outside the statistical
-intervals (``tools/mutate.py``, mutant "the replay's resolution left out"). δ is known
+with ε = 0, the rest is the mesh's ripple): without it their true values fall outside the
+statistical intervals (``tools/mutate.py``, mutant "the replay's resolution left out"). δ is known
 only to the half count by which floor() lags. These are the limits of this
 method measured on those motors, not a guarantee for others.
 """
