@@ -80,6 +80,9 @@ def test_the_file_holds_the_measured_groups_and_they_contain_the_true_motor(iden
         assert abs(getattr(got, attr) / t - 1) < 0.1 * abs(getattr(before, attr) / t - 1)
     lo, hi = written["motor"]["coulomb_nm"]["interval"]
     assert lo <= TRUE.motor.coulomb_nm <= hi
+    # the file says which physical values the groups were folded with (the base's)
+    head = path.read_text().split("base =")[0]
+    assert "folded into the physical values with the base's motor.orbit_radius_m" in head
 
 
 LEVER = {"lever_mass_kg": 0.015, "lever_length_m": 0.05}  # half Fig. 8's: G is 25 % lower

@@ -246,6 +246,13 @@ class IdentificationResult:
             for v in self.values.values()
             if v.status == "not determined"
         ]
+        basis = [k for k in self.params.rigid_basis() if k not in self.values]
+        if basis:  # the groups are folded with values the data did not give
+            comment.append(
+                "[rigid] is folded into the physical values with the base's "
+                + ", ".join(basis)
+                + ": the contact force and the free ring rest on them"
+            )
         comment.append(self.verdict())
         reference = preset()
         sections: dict[str, dict[str, Entry]] = {}
