@@ -82,7 +82,8 @@ def test_the_file_holds_the_measured_groups_and_they_contain_the_true_motor(iden
     assert lo <= TRUE.motor.coulomb_nm <= hi
     # the file says which physical values the groups were folded with (the base's)
     head = path.read_text().split("base =")[0]
-    assert "folded into the physical values with the base's motor.orbit_radius_m" in head
+    assert "[rigid] is folded into the physical values with the base's" in head
+    assert "motor.orbit_radius_m" in head and "motor.actuator_mass_kg" in head
 
 
 LEVER = {"lever_mass_kg": 0.015, "lever_length_m": 0.05}  # half Fig. 8's: G is 25 % lower
