@@ -34,6 +34,11 @@ from pad_design.contact import (
 )
 from pad_design.controller import SpeedController
 from pad_design.errors import InfeasibleError, InputError
+from pad_design.load_tuning import (
+    StiffnessPoint,
+    design_for_band,
+    verify_load_stiffness,
+)
 from pad_design.loop import DiscreteLoop
 from pad_design.margins import LoopMargins, loop_margins
 from pad_design.model import RigidCoefficients, rigid_coefficients
@@ -192,6 +197,12 @@ class TuningResult:
     vd_schedule_check
         With ``tune(..., vd_schedule=True)``: the V_d schedule against the contact margin
         on a dense grid (:class:`pad_design.vd_schedule.VdScheduleCheck`); None otherwise.
+    load_stiffness
+        With a lever: the loop at each grid speed over the lever's stiffness range
+        (:class:`pad_design.load_tuning.StiffnessPoint`); a failed point fails the design.
+    speed_band
+        The speed band the lever's ripple is held to (a share of the reference), None
+        when not asked.
     """
 
     params: PadParams
@@ -207,6 +218,8 @@ class TuningResult:
     contact_rated: list[ContactPoint] = field(default_factory=list)
     command_line: str | None = None
     vd_schedule_check: VdScheduleCheck | None = None
+    load_stiffness: list[StiffnessPoint] = field(default_factory=list)
+    speed_band: float | None = None
     rigid: RigidCoefficients = field(init=False)
 
     def __post_init__(self) -> None:
@@ -223,7 +236,9 @@ class TuningResult:
         (and a V_d schedule, if designed, keeps it wherever the constant V_d does)."""
         schedule_ok = self.vd_schedule_check is None or self.vd_schedule_check.passed
         return (
-            all(p.passed for p in self.points) and all(c.passed for c in self.contact)
+            all(p.passed for p in self.points)
+            and all(c.passed for c in self.contact)
+            and all(p.passed for p in self.load_stiffness)
         ) and schedule_ok
 
     @property
@@ -231,6 +246,7 @@ class TuningResult:
         """Every failed criterion, naming the speed and frequency (or the load)."""
         out = [f for p in self.points for f in p.failures]
         out += [c.failure() for c in self.contact if not c.passed]
+        out += [p.failure() for p in self.load_stiffness if not p.passed]
         chk = self.vd_schedule_check
         if chk is not None and not chk.passed:
             out.append(
@@ -380,6 +396,7 @@ def tune(
     command_line: str | None = None,
     contact_margin_n: float = DEFAULT_CONTACT_MARGIN_N,
     vd_schedule: bool = False,
+    speed_band: float | None = None,
 ) -> TuningResult:
     """Tune the speed controller for a crossover and verify it over a speed grid.
 
@@ -409,6 +426,15 @@ def tune(
         the grid's top speed, never above the set-point), give it to the controller,
         verify the loop and the contact with the V_d it applies, and check the table on
         a dense grid (:attr:`TuningResult.vd_schedule_check`).
+    speed_band
+        With a lever in the parameters: the share of the reference the speed must keep
+        through the lever's torque profile (e.g. 0.1, ±10 %; default None: not asked).
+        A PI gets the integral gain the band needs
+        (:func:`pad_design.load_tuning.design_for_band`, Kp solved again for the
+        crossover); either controller is verified over the lever's stiffness range
+        (:func:`pad_design.load_tuning.verify_load_stiffness`). Opt-in while the step
+        measures speed by count differences: the larger gains step V_q harder on each
+        count (docs/tuning.md, "Under a lever").
 
     Returns
     -------
@@ -445,6 +471,10 @@ def tune(
         raise InputError(f"criteria must be a Criteria, got {criteria!r}")
     _check_criteria(criteria)
     ctrl = design_controller(params, bandwidth_hz, controller, design_speed_hz)
+    if speed_band is not None and controller == "pi":  # the band's floor on Ki
+        ctrl = design_for_band(
+            params, ctrl, bandwidth_hz, speed_band, max(speeds), design_speed_hz
+        )
     # the step clamps the reference to the verified range and flags count jumps beyond it:
     # the grid's top plus the time-domain step test's STEP_ELECTRIC_HZ above each speed
     ctrl = ctrl.with_speed_range(max(abs(s) for s in speeds) + STEP_ELECTRIC_HZ)
@@ -457,6 +487,10 @@ def tune(
         check = verify_vd_schedule(params, ctrl, max(top, 1.0), contact_margin_n)
     margins_at_design = design_margins(params, ctrl, design_speed_hz)
     points = verify(params, ctrl, speeds, criteria)
+    stiffness = (
+        [] if speed_band is None
+        else verify_load_stiffness(params, ctrl, speeds, criteria, speed_band)
+    )  # fmt: skip
     contact = contact_margins(params, ctrl, speeds, contact_margin_n)
     rated_nm = -params.motor.rated_torque_nm
     contact_rated = (
@@ -478,6 +512,8 @@ def tune(
         contact_rated,
         command_line,
         check,
+        stiffness,
+        None if speed_band is None else float(speed_band),
     )
 
 

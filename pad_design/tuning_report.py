@@ -75,6 +75,7 @@ def report_table(result: TuningResult) -> str:
         )
     lines += _contact_table(result)
     lines += _schedule_table(result)
+    lines += _lever_lines(result)
     c1 = 2 * math.pi / (c.counts_per_rev * c.ts_s)
     lines.append(
         f"encoder: one count per sample is {c1:.4g} rad/s of speed; it steps V_q by "
@@ -96,12 +97,41 @@ def report_table(result: TuningResult) -> str:
     crit = f"PM ≥ {cr.pm_min_deg:g}°, GM ≥ {cr.gm_min_db:g} dB, Ms ≤ {cr.ms_max:g}"
     if result.contact:
         crit += f", contact margin ≥ {result.contact[0].margin_n:g} N"
+    if result.load_stiffness:
+        crit += f", the lever's speed ripple ≤ {result.speed_band:.0%}"
     if result.passed:
         lines.append(f"result: PASS ({crit} at every speed)")
     else:
         lines.append(f"result: FAIL ({crit}):")
         lines += [f"  - {f}" for f in result.failures]
     return "\n".join(lines) + "\n"
+
+
+def _lever_lines(result: TuningResult) -> list[str]:
+    """The lever: position stiffness against m g L, the ripple (★) and the stiffness check."""
+    pts = result.load_stiffness
+    if not pts:
+        return []
+    from pad_design.model import rigid_coefficients
+
+    c = result.controller
+    mgl = result.params.load.lever_torque_amplitude_nm
+    g = rigid_coefficients(result.params).torque_constant_nm_per_v
+    worst = max(pts, key=lambda p: p.ripple)
+    ok = all(p.passed for p in pts)
+    return [
+        "",
+        f"lever: position stiffness G·Ki {g * c.ki_v_per_rad * 1e3:.3g} mN·m/rad against "
+        f"m g L {mgl * 1e3:.3g} mN·m; speed ripple through a turn (first harmonic, "
+        f"load_tuning (★)) up to {worst.ripple:.1%} at {worst.f_e_hz:g} Hz electric "
+        f"(band {result.speed_band:.0%}); the loop over the lever's stiffness ±m g L at "
+        f"every grid speed: {'stable, Ms ' if ok else 'FAILS: '}"
+        + (
+            f"≤ {max(p.ms for p in pts):.3g}"
+            if ok
+            else "; ".join(p.failure() for p in pts if not p.passed)[:300]
+        ),
+    ]
 
 
 def _rigid_lines(params) -> list[str]:
@@ -250,6 +280,18 @@ def report_json(result: TuningResult) -> dict[str, Any]:
         "contact": [_contact_json(cp) for cp in result.contact],
         "contact_rated_load": [_contact_json(cp) for cp in result.contact_rated],
         "vd_schedule": _schedule_json(result),
+        "speed_band": result.speed_band,
+        "lever_stiffness": [
+            {
+                "speed_electric_hz": p.f_e_hz,
+                "stiffness_nm_per_rad": p.stiffness_nm_per_rad,
+                "stable": p.stable,
+                "max_sensitivity": _num(p.ms),
+                "speed_ripple": _num(p.ripple),
+                "passed": p.passed,
+            }
+            for p in result.load_stiffness
+        ],
         "points": [point(p) for p in result.points],
         "params": result.params.to_dict(),
     }

@@ -37,7 +37,7 @@ LAYERS = (
     ("plant and controller", ("controller", "plant", "sampled_plant", "loop", "contact")),
     (
         "tuning and verification",
-        ("verification", "tuning", "tuning_report", "vd_schedule", "plotting.loop"),
+        ("verification", "load_tuning", "tuning", "tuning_report", "vd_schedule", "plotting.loop"),
     ),
     ("simulation", ("simulation", "plotting.pullout", "plotting")),
     ("identification", ("identification", "plotting.identification")),

@@ -90,9 +90,34 @@ def register(sub: argparse._SubParsersAction) -> None:
         "each speed and |V_q|, at most the set-point), verify the loop and the contact "
         "with it, and put its table in the header",
     )
+    p.add_argument(
+        "--speed-band",
+        default=None,
+        metavar="BAND",
+        help="with a lever in the parameters: the speed band (e.g. 10%%) the loop keeps "
+        "through the lever's torque profile; a PI gets the integral gain it needs (Kp "
+        "solved again for the bandwidth), and either controller is verified over the "
+        "lever's stiffness range. Larger gains step V_q harder on each encoder count",
+    )
     add_output_options(p, "write bode.png, nyquist.png and steps.png into DIR")
     add_header_options(p)  # --header, --format, --header-json, --reference-c
     p.set_defaults(run=run)
+
+
+def _parse_band(text: str) -> float:
+    """``10%`` or ``0.1``: a share in (0, 1)."""
+    from pad_design.errors import InputError
+
+    raw = text.strip()
+    try:
+        value = float(raw[:-1]) / 100 if raw.endswith("%") else float(raw)
+    except ValueError:
+        raise InputError(
+            f"--speed-band {text!r}: a share of the reference, e.g. 10% or 0.1"
+        ) from None
+    if not (value == value and 0 < value < 1):
+        raise InputError(f"--speed-band {text!r} must be in (0 %, 100 %), e.g. 10%")
+    return value
 
 
 def _parse_speeds(text: str) -> list[float]:
@@ -144,6 +169,7 @@ def run(args: argparse.Namespace) -> int:
         ),
     )
     contact_margin_n = parse_quantity(args.contact_margin, "force", name="--contact-margin")
+    speed_band = None if args.speed_band is None else _parse_band(args.speed_band)
     command_line = cli_command_line(args)
     check_header_options(args)
     check_reference_output(args, params.drive.output_updates)
@@ -166,6 +192,7 @@ def run(args: argparse.Namespace) -> int:
         command_line=command_line,
         contact_margin_n=contact_margin_n,
         vd_schedule=args.vd_schedule,
+        speed_band=speed_band,
     )
 
     # ---- print
