@@ -4,8 +4,9 @@ A lever's gravity torque ``T(θ) = −m g L cos(θ − θ0)`` is, to the speed l
 (docs/tuning.md, "Under a lever"):
 
 * a **stiffness** ``k_s = dT/dθ = m g L sin(θ − θ0)`` that sweeps [−m g L, m g L] every
-  turn; where it pulls the shaft on (k_s > 0) it is a negative spring, and the loop holds
-  only with more position stiffness than that (G·Ki > m g L, quasi-statically);
+  turn; where it is positive (θ − θ0 in (0, π): the torque grows in the direction of
+  motion) it is a negative spring, and the loop holds only with more position stiffness
+  than that (G·Ki > m g L, quasi-statically);
 * a **disturbance** at the shaft speed Ω. With V_q = Kp e_Ω + Ki e_θ on the rigid shaft
   J Ω̇ = G V_q − B Ω + T, the position error obeys J ë + (B + G Kp) ė + G Ki e = −T(t), so
   the speed ripple the lever leaves, relative to the speed, is the first harmonic
@@ -87,8 +88,9 @@ def lever_ripple(
 
 
 def ki_floor(params: PadParams, speed_band: float, top_speed_hz: float) -> float:
-    """The smallest Ki (V/rad) whose ripple (★) is within ``speed_band`` / LOAD_MARGIN up to
-    ``top_speed_hz`` electric with Kp = 0 (0 without a lever)."""
+    """A Ki (V/rad) whose ripple (★) is within ``speed_band`` / LOAD_MARGIN at every speed up
+    to ``top_speed_hz`` electric whatever Kp ≥ 0 (the damping terms left out only help;
+    0 without a lever)."""
     band = _band(speed_band)
     mgl = params.load.lever_torque_amplitude_nm
     if mgl <= 0:
@@ -146,7 +148,7 @@ def design_for_band(
 
 def with_stiffness(plant: SampledPlant, stiffness_nm_per_rad: float) -> SampledPlant:
     """``plant`` with a load torque ``k_s · θ`` closed around its θ → t_load path (positive
-    ``k_s``: a negative spring, the lever pulling the shaft on)."""
+    ``k_s``: the torque grows with θ, a negative spring)."""
     i, o = INPUTS.index("t_load"), OUTPUTS.index("theta")
     if plant.d[o, i] != 0:
         raise InputError("the sampled plant has a direct t_load → θ term; cannot close it")
@@ -184,7 +186,7 @@ class StiffnessPoint:
             f"{self.f_e_hz:g} Hz electric"
         )
         if not self.stable:
-            return f"load: the loop is unstable {where} (G·Ki below m g L)"
+            return f"load: the loop is unstable {where}"
         if self.ms > self.ms_max:
             return f"load: Ms {self.ms:.3g} > {self.ms_max:g} {where}"
         return (

@@ -442,7 +442,10 @@ class PadParams:
         """Return a copy with whole sections or fields replaced.
 
         ``params.replace(load={"lever_mass_kg": 0.03})`` replaces fields of a
-        section; ``params.replace(load=Load(...))`` replaces the section.
+        section; ``params.replace(load=Load(...))`` replaces the section. A motor field
+        that a :class:`Rigid` override (the current one, or one given here) fixes cannot
+        be changed: the fold would put it back (``physical()`` drops the overrides and
+        keeps their values; un-setting one, ``rigid={"…": None}``, keeps the folded value).
         """
         updates: dict[str, Any] = {}
         for key, value in sections.items():
@@ -457,16 +460,10 @@ class PadParams:
             if isinstance(value, dict):
                 specs = field_specs(key)
                 parsed = {}
-                fixed = self.rigid.fixes() if key == "motor" else {}
                 for name, v in value.items():
                     if name not in specs:
                         raise ParameterError(
                             f"{key}: unknown field {name!r}; allowed: {', '.join(specs)}"
-                        )
-                    if name in fixed and "rigid" not in sections:
-                        raise ParameterError(
-                            f"motor.{name} is fixed by the override rigid.{fixed[name]}; change "
-                            f"that (replace(rigid={{...}})) or drop the overrides (.physical())"
                         )
                     # SI numbers as they are; strings with units as in a TOML file
                     parsed[name] = (
@@ -481,6 +478,14 @@ class PadParams:
                     f"got {type(value).__name__}"
                 )
             updates[key] = value
+        if "motor" in updates:  # a field an override fixes would be folded back: refuse
+            fixed = updates.get("rigid", self.rigid).fixes()
+            for name, group in fixed.items():
+                if getattr(updates["motor"], name) != getattr(self.motor, name):
+                    raise ParameterError(
+                        f"motor.{name} is fixed by the override rigid.{group}; change that "
+                        "(replace(rigid={...})) or drop the overrides (.physical())"
+                    )
         return replace(self, **updates)
 
     def to_dict(self) -> dict[str, dict[str, Any]]:

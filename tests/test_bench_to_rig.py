@@ -10,6 +10,7 @@ known 4 mN·m brake) go through ``pad-design identify -o``; the written file is 
 import math
 import re
 import tomllib
+from dataclasses import replace
 
 import numpy as np
 import pytest
@@ -215,6 +216,15 @@ def test_an_override_conflicting_with_the_physics_is_refused(tmp_path):
     over = P.replace(rigid={"torque_constant_nm_per_v": 3e-4})
     with pytest.raises(ParameterError, match="fixed by the override"):
         over.replace(motor={"force_factor_n_per_v": 0.1})
+    with pytest.raises(ParameterError, match="fixed by the override"):  # a whole Motor
+        over.replace(motor=replace(over.motor, force_factor_n_per_v=0.1))
+    with pytest.raises(ParameterError, match="fixed by the override"):  # with another group
+        over.replace(motor={"force_factor_n_per_v": 0.1}, rigid={"inertia_kgm2": 6e-7})
+    with pytest.raises(ParameterError, match="fixed by the override"):  # a group added now
+        P.replace(motor={"viscous_nms": 2e-4}, rigid={"damping_nms": 3e-4})
+    # a field no override fixes moves freely, and the override still holds
+    moved = over.replace(motor={"orbit_radius_m": 20e-6})
+    assert rigid_coefficients(moved).torque_constant_nm_per_v == pytest.approx(3e-4)
     assert over.physical().replace(motor={"force_factor_n_per_v": 0.1}).rigid.is_set is False
     path = tmp_path / "both.toml"
     path.write_text(

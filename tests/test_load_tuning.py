@@ -2,9 +2,10 @@
 
 The closed form (★) of :mod:`pad_design.load_tuning` — the speed ripple a lever leaves,
 m g L / |G Ki − J Ω² + jΩ(B + G Kp)| — is checked against the nonlinear simulator's
-tooth-averaged speed through full turns, at 20 and 100 Hz electric and two lever zero
-angles, for the default PI (which cannot hold the speed: the issue's 0.16–1.63×) and
-for the PI ``tune --speed-band 10%`` designs.
+tooth-averaged speed through full turns: term by term under a light lever at 300 and
+500 Hz electric (where the loop is linear and every term counts), and on Fig. 8's lever
+at 20 and 100 Hz electric and two lever zero angles, for the default PI (which cannot
+hold the speed) and for the PI ``tune --speed-band 10%`` designs.
 """
 
 import math
@@ -35,6 +36,7 @@ from pad_design.tuning import design_margins, tune
 from pad_design.verification import Criteria
 
 GRID = (0.0, 20.0, 100.0)
+K_GEAR = preset().motor.gear_ratio
 #: the first second is the start (the shaft from rest with the lever at its worst)
 SETTLED_S = 1.0
 
@@ -150,3 +152,33 @@ def test_a_bad_speed_band_is_one_line_and_exit_2(band, capsys):
 def test_a_bad_speed_band_from_the_api(band):
     with pytest.raises(InputError, match="speed band"):
         tune(_rig(), 13.0, controller="pi", speeds_hz=(0.0,), speed_band=band)
+
+
+@pytest.mark.parametrize("mass_kg", [0.003, 0.005])
+@pytest.mark.parametrize("f_e_hz", [300.0, 500.0])
+def test_the_ripple_closed_form_term_by_term_against_the_simulator(mass_kg, f_e_hz):
+    """A light lever (3 and 5 g at 5 cm), where the loop is linear, at speeds where every
+    term of (★) counts: the first harmonic (per shaft turn) of the simulated tooth-averaged
+    speed is (★) within 4 %, while (★) with B for B + G·Kp, or +JΩ² for −JΩ², misses by
+    more than 8 %."""
+    params = preset().replace(load={"lever_mass_kg": mass_kg, "lever_length_m": 0.05})
+    ctrl = tune(params, 13.0, controller="pi", speeds_hz=(0.0, f_e_hz)).controller
+    w = 2 * math.pi * f_e_hz / K_GEAR
+    run = simulate(PadModel(params), VectorDrive(ctrl, w), SETTLED_S + 2.2 * 2 * math.pi / w)
+    t, th = run.t_s, run["theta"][:, 0]
+    sel = t >= SETTLED_S
+    window = 2 * math.pi / (K_GEAR * w)
+    ratio = (th[sel] - np.interp(t[sel] - window, t, th)) / window / w
+    turns = int((th[sel][-1] - th[sel][0]) // (2 * math.pi))
+    assert turns >= 2 and run.teeth_slipped_abs[0] == 0 and run.contact_losses[0] == 0
+    whole = th[sel] <= th[sel][0] + turns * 2 * math.pi
+    measured = 2 * abs(np.mean((ratio[whole] - 1) * np.exp(-1j * th[sel][whole])))
+    star = lever_ripple(params, ctrl, [f_e_hz])[0]
+    assert measured == pytest.approx(star, rel=0.04)
+    rc, mgl = rigid_coefficients(params), params.load.lever_torque_amplitude_nm
+    g_ki = rc.torque_constant_nm_per_v * ctrl.ki_v_per_rad
+    g_kp = rc.torque_constant_nm_per_v * ctrl.kp_v_s_per_rad
+    b_only = mgl / abs(g_ki - rc.inertia_kgm2 * w**2 + 1j * w * rc.damping_nms)
+    plus_j = mgl / abs(g_ki + rc.inertia_kgm2 * w**2 + 1j * w * (rc.damping_nms + g_kp))
+    for wrong in (b_only, plus_j):
+        assert abs(wrong / measured - 1) > 0.08

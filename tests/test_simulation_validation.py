@@ -207,7 +207,12 @@ def test_500hz_full_load_saturates_vq_without_a_slip_and_recovers():
     late = t > T_EASE_S + 0.15
     assert np.mean(w[late]) == pytest.approx(ref, rel=0.01)
     assert np.all(np.abs(w[late] - ref) < 0.05 * ref)
-    assert rep.passed
+    assert not rep.pulled_out and rep.final_speed_rad_s == pytest.approx(ref, rel=0.05)
+    # judged tooth by tooth over the whole run, the speed was not held (the paper's claim
+    # is synchronism, not speed): it first came within 10 % only after the load eased,
+    # and was thrown past 2x the reference then
+    assert not rep.tracking and rep.settled_s > T_EASE_S and rep.speed_ratio_max > 2.0
+    assert any("does not hold the speed" in r for r in rep.reasons)
 
 
 def test_500hz_under_the_lever_saturates_while_it_brakes_and_reaches_168_rpm_as_it_eases():

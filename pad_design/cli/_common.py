@@ -88,12 +88,31 @@ def electric_hz(args, k: int) -> float:
     return speed * k / (2 * math.pi)
 
 
-def controller_for(params, bandwidth_hz: float, vd_v: float):
-    """The tuned controller (PI when the load adds inertia) at ``vd_v``."""
+def controller_for(params, bandwidth_hz: float, vd_v: float, speed_band: float | None = None):
+    """The tuned controller (PI when the load adds inertia) at ``vd_v`` (``speed_band``:
+    the lever's band, ``tune --speed-band``)."""
     from pad_design.simulation.drive import tuned_controller
 
     kind = "pi" if params.load.total_inertia_kgm2 > 0 else "i"
-    return tuned_controller(params, bandwidth_hz, vd_v=vd_v, controller=kind)[0]
+    return tuned_controller(
+        params, bandwidth_hz, vd_v=vd_v, controller=kind, speed_band=speed_band
+    )[0]
+
+
+def parse_band(text: str) -> float:
+    """``10%`` or ``0.1``: a share in (0, 1)."""
+    from pad_design.errors import InputError
+
+    raw = text.strip()
+    try:
+        value = float(raw[:-1]) / 100 if raw.endswith("%") else float(raw)
+    except ValueError:
+        raise InputError(
+            f"--speed-band {text!r}: a share of the reference, e.g. 10% or 0.1"
+        ) from None
+    if not (value == value and 0 < value < 1):
+        raise InputError(f"--speed-band {text!r} must be in (0 %, 100 %), e.g. 10%")
+    return value
 
 
 def write_csv(path: str, header: list[str], rows: list[list[object]]) -> None:

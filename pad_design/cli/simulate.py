@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import argparse
 import math
+import sys
 
 import numpy as np
 
@@ -18,6 +19,7 @@ from pad_design.cli._common import (
     default_duration_s,
     electric_hz,
     make_dir,
+    parse_band,
     parse_load,
     progress_bar,
     say,
@@ -43,6 +45,13 @@ def register(sub: argparse._SubParsersAction) -> None:
     g.add_argument("--frequency", help="electric frequency (Hz)")
     p.add_argument("--voltage", help="open-loop amplitude (--mode open; default 100Vpp)")
     p.add_argument("--vd", help="V_d of vector control (--mode vector; default the parameters')")
+    p.add_argument(
+        "--speed-band",
+        default=None,
+        metavar="BAND",
+        help="with a lever (--mode vector): design the PI for this speed band through the "
+        "lever's torque profile (e.g. 10%%), as tune --speed-band does",
+    )
     p.add_argument(
         "--vd-schedule",
         action="store_true",
@@ -81,6 +90,29 @@ def register(sub: argparse._SubParsersAction) -> None:
     )
     add_output_options(p, "write run.png (speed, Δα in electric rad, F_N) into DIR")
     p.set_defaults(run=run)
+
+
+def _check_vq_room(params, ctrl, vd_v: float, vd_text: str | None) -> None:
+    """Refuse a V_d that leaves V_q no room (circle limiting at the amplifier limit); say
+    when V_q's limit is below what the load's largest braking torque needs."""
+    from pad_design.model import rigid_coefficients
+
+    d = params.drive
+    if ctrl.vq_limit_v <= 0:
+        raise InputError(
+            f"--vd {vd_text or vd_v}: with circle limiting V_d {vd_v:g} V leaves V_q a limit of "
+            f"{ctrl.vq_limit_v:g} V (|V| ≤ {d.voltage_limit_v:g} V): the motor cannot turn; "
+            f'lower V_d or set drive.limit_strategy = "channel" (Fig. 7 ran at 50 V)'
+        )
+    need_nm = abs(params.load.torque_nm) + params.load.lever_torque_amplitude_nm
+    need_v = need_nm / rigid_coefficients(params).torque_constant_nm_per_v
+    if need_v > ctrl.vq_limit_v:
+        print(
+            f"note: the load's largest torque {need_nm * 1e3:.3g} mN·m needs V_q "
+            f"{need_v:.3g} V, above the V_q limit {ctrl.vq_limit_v:.3g} V at V_d {vd_v:g} V "
+            f"({d.limit_strategy} limiting): the drive cannot carry it there",
+            file=sys.stderr,
+        )
 
 
 def run(args: argparse.Namespace) -> int:
@@ -144,7 +176,9 @@ def run(args: argparse.Namespace) -> int:
                 f"--vd {args.vd}: exceeds the {params.drive.voltage_limit_v:g} V amplifier limit"
             )
         bw = parse_quantity(args.bandwidth, "frequency", name="--bandwidth", allow_zero=False)
-        ctrl = controller_for(params, bw, vd)
+        band = None if args.speed_band is None else parse_band(args.speed_band)
+        ctrl = controller_for(params, bw, vd, band)
+        _check_vq_room(params, ctrl, vd, args.vd)
         if args.vd_schedule:  # covering the run's speed with room to spare
             from pad_design.vd_schedule import design_vd_schedule, with_vd_schedule
 

@@ -8,7 +8,14 @@ from __future__ import annotations
 
 import argparse
 
-from pad_design.cli._common import add_output_options, check_outputs, make_dir, say, write_json
+from pad_design.cli._common import (
+    add_output_options,
+    check_outputs,
+    make_dir,
+    parse_band,
+    say,
+    write_json,
+)
 from pad_design.cli._common import command_line as cli_command_line
 from pad_design.cli.firmware_options import (
     add_header_options,
@@ -104,22 +111,6 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.set_defaults(run=run)
 
 
-def _parse_band(text: str) -> float:
-    """``10%`` or ``0.1``: a share in (0, 1)."""
-    from pad_design.errors import InputError
-
-    raw = text.strip()
-    try:
-        value = float(raw[:-1]) / 100 if raw.endswith("%") else float(raw)
-    except ValueError:
-        raise InputError(
-            f"--speed-band {text!r}: a share of the reference, e.g. 10% or 0.1"
-        ) from None
-    if not (value == value and 0 < value < 1):
-        raise InputError(f"--speed-band {text!r} must be in (0 %, 100 %), e.g. 10%")
-    return value
-
-
 def _parse_speeds(text: str) -> list[float]:
     from pad_design.errors import InputError
     from pad_design.units import parse_quantity
@@ -169,7 +160,7 @@ def run(args: argparse.Namespace) -> int:
         ),
     )
     contact_margin_n = parse_quantity(args.contact_margin, "force", name="--contact-margin")
-    speed_band = None if args.speed_band is None else _parse_band(args.speed_band)
+    speed_band = None if args.speed_band is None else parse_band(args.speed_band)
     command_line = cli_command_line(args)
     check_header_options(args)
     check_reference_output(args, params.drive.output_updates)

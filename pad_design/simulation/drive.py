@@ -738,18 +738,22 @@ class AlignmentDrive:
 
 
 def tuned_controller(
-    params, bandwidth_hz: float = 13.0, vd_v: float | None = None, controller: str = "i"
+    params,
+    bandwidth_hz: float = 13.0,
+    vd_v: float | None = None,
+    controller: str = "i",
+    speed_band: float | None = None,
 ) -> tuple[SpeedController, float]:
     """The tuned speed controller for ``params`` and the 2 % settling time its tuning reports.
 
     A thin wrapper over :func:`pad_design.tuning.tune` (``controller`` is
     ``"i"``, the paper's integral controller, or ``"pi"``, which cancels the
     mechanical pole: use it with the lever's inertia). ``vd_v`` overrides the
-    V_d set-point of ``params`` first.
+    V_d set-point of ``params`` first; ``speed_band`` is :func:`~pad_design.tuning.tune`'s.
     """
     from pad_design.tuning import tune
 
     if vd_v is not None:
         params = params.replace(drive={"vd_setpoint_v": float(vd_v)})
-    result = tune(params, bandwidth_hz=bandwidth_hz, controller=controller)
+    result = tune(params, bandwidth_hz=bandwidth_hz, controller=controller, speed_band=speed_band)
     return result.controller, float(result.settling_s)

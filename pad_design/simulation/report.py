@@ -10,12 +10,51 @@ import numpy as np
 from pad_design.params import Load
 from pad_design.simulation.integrate import SimulationResult
 
-__all__ = ["PulloutReport", "lever_peak_angle_rad", "pullout_report"]
+__all__ = ["PulloutReport", "lever_peak_angle_rad", "pullout_report", "speed_through_run"]
 
 #: a run has stalled when its mean speed over the last tenth is below this share of the target
 STALL_SPEED_FRACTION = 0.5
 #: a run tracks when its mean speed over the last tenth is within this share of the target
 TRACKING_TOLERANCE = 0.05
+#: … and when, once settled, its speed over every tooth stays within this share of it
+SPEED_BAND = 0.10
+
+
+def speed_through_run(
+    t_s: np.ndarray, theta: np.ndarray, target_rad_s: float, k: float, band: float = SPEED_BAND
+) -> tuple[float, float, float, float, float]:
+    """The speed through the run, tooth by tooth: (settled at s, worst low ratio, worst high
+    ratio, t of the worst, θ of the worst).
+
+    The speed is the mean over one tooth's travel at the target (2π/k of shaft angle,
+    the mesh ripple's period) ending at each record, over the target; the run has
+    settled at the first record where that ratio is within ``band``; the worst ratios
+    are over every record after it. (NaN, …) when it never settles; the worst is the one
+    furthest from 1. Independent of where a lever's zero is: every tooth counts.
+    """
+    nan5 = (math.nan,) * 5
+    if not (math.isfinite(target_rad_s) and target_rad_s != 0) or t_s.size < 3:
+        return nan5
+    window = 2 * math.pi / (k * abs(target_rad_s))
+    start = t_s[0] + window
+    if t_s[-1] <= start:
+        return nan5
+    sel = t_s >= start
+    back = np.interp(t_s[sel] - window, t_s, theta)
+    ratio = (theta[sel] - back) / window / target_rad_s
+    inside = np.flatnonzero(np.abs(ratio - 1) <= band)
+    if inside.size == 0:
+        return nan5
+    after = ratio[inside[0] :]
+    times, angles = t_s[sel][inside[0] :], theta[sel][inside[0] :]
+    i = int(np.argmax(np.abs(after - 1)))
+    return (
+        float(times[0]),
+        float(after.min()),
+        float(after.max()),
+        float(times[i]),
+        float(angles[i]),
+    )
 
 
 def lever_peak_angle_rad(load: Load, theta_start_rad: float) -> float:
@@ -47,7 +86,9 @@ class PulloutReport:
     pulled_out
         The pull-out verdict: a tooth slipped (synchronism lost).
     tracking
-        The tracking verdict: the final speed within ``TRACKING_TOLERANCE`` of the target.
+        The tracking verdict: the final speed within ``TRACKING_TOLERANCE`` of the target,
+        and once settled the speed over every tooth within ``SPEED_BAND`` of it
+        (:func:`speed_through_run`; vector mode with a recorded θ).
     stalled
         Mean speed over the last tenth of the run below half the target speed.
     contact_losses
@@ -61,6 +102,10 @@ class PulloutReport:
     first_slip_angle_rad
         Shaft angle at the first tooth skip (NaN: none). Near open-loop pull-out the contact
         grazes and this angle is chaotic (it moves with the step size).
+    settled_s, speed_ratio_min, speed_ratio_max, worst_t_s, worst_theta_rad
+        :func:`speed_through_run`: when the tooth-averaged speed first came within
+        ``SPEED_BAND`` of the target, its extremes after that (a share of the target) and
+        where the worst was (NaN: not measured, or never settled).
     stall_angle_rad
         When the shaft stopped (stalled or slipped, and first fell back by more than a
         tooth): the furthest angle it had reached then, in the direction of the target —
@@ -96,6 +141,11 @@ class PulloutReport:
     reasons: tuple[str, ...]
     warnings: tuple[str, ...] = ()
     stall_angle_rad: float = math.nan
+    settled_s: float = math.nan
+    speed_ratio_min: float = math.nan
+    speed_ratio_max: float = math.nan
+    worst_t_s: float = math.nan
+    worst_theta_rad: float = math.nan
 
     def to_dict(self) -> dict:
         """Plain values (for CSV/JSON)."""
@@ -123,7 +173,15 @@ class PulloutReport:
                 else ")"
             )
         )
-        track = f"{'yes' if self.tracking else 'no'} (final speed {ratio:.1%} of the target)"
+        track = f"{'yes' if self.tracking else 'no'} (final speed {ratio:.1%} of the target"
+        if math.isfinite(self.speed_ratio_min):
+            track += (
+                f"; after settling at {self.settled_s:.3g} s, every tooth "
+                f"{self.speed_ratio_min:.1%}–{self.speed_ratio_max:.1%}, the worst at "
+                f"t = {self.worst_t_s:.3g} s, θ = {self.worst_theta_rad:.3f} rad)"
+            )
+        else:
+            track += ")"
         return "\n".join(
             [
                 f"mode                 {self.mode}",
@@ -214,16 +272,29 @@ def pullout_report(
     )
     min_fn = float(result.min_normal_force_n[index])
     slipped = int(result.teeth_slipped_abs[index])
-    tracking = bool(
+    final_ok = bool(
         math.isfinite(target_speed_rad_s)
         and abs(final - target_speed_rad_s) <= TRACKING_TOLERANCE * abs(target_speed_rad_s)
     )
+    through = (math.nan,) * 5
+    if result.mode == "vector" and t.size >= 3:
+        through = speed_through_run(t, result["theta"][:, index], target_speed_rad_s, k)
+    settled_s, r_lo, r_hi, worst_t, worst_th = through
+    band_ok = not math.isfinite(r_lo) or (r_lo >= 1 - SPEED_BAND and r_hi <= 1 + SPEED_BAND)
+    tracking = final_ok and band_ok
     reasons = []
     if slipped:
         reasons.append(f"pull-out: {slipped} teeth slipped")
-    if not tracking:
+    if not final_ok:
         reasons.append(
             f"does not track: speed {final:.3g} rad/s against {target_speed_rad_s:.3g} rad/s"
+        )
+    elif not band_ok:
+        worst = r_lo if abs(r_lo - 1) >= abs(r_hi - 1) else r_hi
+        reasons.append(
+            f"does not hold the speed: after settling at {settled_s:.3g} s a tooth ran at "
+            f"{worst:.1%} of the target (band ±{SPEED_BAND:.0%}) at t = {worst_t:.3g} s, "
+            f"θ = {worst_th:.3f} rad"
         )
     losses = int(result.contact_losses[index])
     warnings = (
@@ -280,4 +351,9 @@ def pullout_report(
         reasons=tuple(reasons),
         warnings=warnings,
         stall_angle_rad=stall_angle,
+        settled_s=settled_s,
+        speed_ratio_min=r_lo,
+        speed_ratio_max=r_hi,
+        worst_t_s=worst_t,
+        worst_theta_rad=worst_th,
     )
