@@ -9,7 +9,7 @@ A lever's gravity torque ``T(θ) = −m g L cos(θ − θ0)`` is, to the speed l
   than that (G·Ki > m g L, quasi-statically);
 * a **disturbance** at the shaft speed Ω. With V_q = Kp e_Ω + Ki e_θ on the rigid shaft
   J Ω̇ = G V_q − B Ω + T, the position error obeys J ë + (B + G Kp) ė + G Ki e = −T(t), so
-  the speed ripple the lever leaves, relative to the speed, is the first harmonic
+  the speed ripple the lever leaves, relative to the speed, is the first harmonic ::
 
       r(Ω) = |ė|/Ω = m g L / |G Ki − J Ω² + j Ω (B + G Kp)|                         (★)
 
@@ -55,8 +55,8 @@ __all__ = [
 
 #: the speed band a lever's run must keep by default (±10 % of the reference)
 DEFAULT_SPEED_BAND = 0.10
-#: the floor's margin on the first-harmonic ripple (★): the count quantisation, the
-#: lever's higher harmonics through the loop and the contact's nonlinearity add to it
+#: the floor's margin on the first-harmonic ripple (star), for what the count
+#: quantisation, the lever's higher harmonics and the contact's nonlinearity add to it
 LOAD_MARGIN = 1.5
 
 
@@ -67,7 +67,8 @@ def _shaft_speeds(params: PadParams, speeds_hz: Sequence[float]) -> np.ndarray:
 def lever_ripple(
     params: PadParams, controller: SpeedController, speeds_hz: Sequence[float]
 ) -> np.ndarray:
-    """The speed ripple (★) the lever leaves at each electric speed, a share of the speed.
+    """The speed ripple the lever leaves at each electric speed (the module's closed form),
+    as a share of the speed.
 
     0 without a lever. First harmonic of the rigid shaft with the PI's position and speed
     stiffness; the sampled loop's phase lag at Ω (a fraction of a degree below 1 Hz
@@ -88,9 +89,9 @@ def lever_ripple(
 
 
 def ki_floor(params: PadParams, speed_band: float, top_speed_hz: float) -> float:
-    """A Ki (V/rad) whose ripple (★) is within ``speed_band`` / LOAD_MARGIN at every speed up
-    to ``top_speed_hz`` electric whatever Kp ≥ 0 (the damping terms left out only help;
-    0 without a lever)."""
+    """A Ki (V/rad) whose ripple (the closed form) is within ``speed_band`` / LOAD_MARGIN at
+    every speed up to ``top_speed_hz`` electric whatever Kp ≥ 0 (the damping terms left
+    out only help; 0 without a lever)."""
     band = _band(speed_band)
     mgl = params.load.lever_torque_amplitude_nm
     if mgl <= 0:
@@ -163,7 +164,8 @@ class StiffnessPoint:
     """The sampled loop at one grid speed and one lever stiffness.
 
     ``stable``: every closed-loop pole inside the unit circle; ``ms``: the peak of
-    |1/(1 + L)| on the dense grid; ``ripple``: the lever's speed ripple (★) at that speed.
+    |1/(1 + L)| on the dense grid; ``ripple``: the lever's speed ripple at that speed (the
+    module's closed form).
     """
 
     f_e_hz: float

@@ -550,9 +550,9 @@ def _parse_entry(section: str, name: str, raw: Any, spec: dict[str, Any]) -> Any
     return _checked(where, raw, value, spec)
 
 
-#: the keys of a value's table: the value and its unit, and its provenance (where it came
-#: from, a note, its 95 % interval in the value's unit, its status: "identified", "conditional
-#: on …", as ``pad-design identify`` writes them)
+#: the keys of a value's table, the value and its unit and its provenance (where it came
+#: from, a note, its 95 % interval in the value's unit and its status, "identified" or
+#: "conditional on …", as ``pad-design identify`` writes them)
 ENTRY_KEYS = ("value", "unit", "source", "note", "interval", "status")
 
 

@@ -103,3 +103,9 @@ def test_a_vq_limit_below_the_load_is_said_with_the_numbers(capsys):
           "0.2s", "--quiet"])  # fmt: skip
     err = capsys.readouterr().err
     assert "needs V_q" in err and "above the V_q limit" in err
+
+
+def test_speed_band_in_open_loop_is_refused(capsys):
+    assert main(["simulate", "--mode", "open", "--speed-band", "10%", "--duration", "0.1s"]) == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and "--speed-band" in err and "--mode open" in err

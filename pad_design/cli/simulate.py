@@ -128,6 +128,9 @@ def run(args: argparse.Namespace) -> int:
         raise InputError("--voltage is the open-loop amplitude; with --mode vector give --vd")
     if args.mode == "open" and args.vd is not None:
         raise InputError("--vd is vector control's V_d; with --mode open give --voltage")
+    if args.mode == "open" and args.speed_band is not None:
+        raise InputError("--speed-band designs vector control's PI; it has no meaning with "
+                         "--mode open")  # fmt: skip
     from pad_design.qformat import parse_format
 
     q_bits = parse_format(args.format)

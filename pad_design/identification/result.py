@@ -85,7 +85,7 @@ class IdentifiedValue:
 
     @property
     def status_text(self) -> str:
-        """The status with what it rests on: ``"conditional on the base's J_eq"``."""
+        """The status with what it rests on, e.g. ``"conditional on the base's J_eq"``."""
         if self.status == "conditional":
             return "conditional on " + " and ".join(self.conditions)
         return self.status
@@ -146,7 +146,7 @@ class IdentificationResult:
 
     @property
     def undetermined(self) -> tuple[IdentifiedValue, ...]:
-        """The values the data left to the base: not determined, or conditional on it."""
+        """The values the data left to the base (not determined, or conditional on it)."""
         return tuple(v for v in self.values.values() if not v.determined)
 
     def verdict(self) -> str:
