@@ -21,6 +21,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass, field
+from statistics import NormalDist
 
 import numpy as np
 
@@ -77,7 +78,8 @@ MIN_BINS_PER_BANDWIDTH = 5
 #: stabilisation: the mode alone and among all modes agree within these
 STABLE_FREQUENCY_REL = 0.005
 STABLE_DAMPING_REL = 0.15
-Z95 = 1.959963984540054
+#: the two-sided 95 % quantile of the normal distribution (every 95 % interval of identify)
+Z95 = NormalDist().inv_cdf(0.975)
 
 
 def h1_estimate(

@@ -34,7 +34,7 @@ from pad_design.identification.bench_data import (
     read_log,
     read_stall,
 )
-from pad_design.identification.frf import FrequencyResponse, ModeFit, fit_mode
+from pad_design.identification.frf import Z95, FrequencyResponse, ModeFit, fit_mode
 from pad_design.identification.shaft import ShaftFit, fit_shaft
 from pad_design.identification.stall import ThresholdFit, fit_threshold
 from pad_design.params import PadParams, field_specs, preset
@@ -343,18 +343,18 @@ def _mode_draws(fit: ModeFit, rng: np.random.Generator, n: int) -> dict[str, np.
     """Draws of (f, ζ, g) from the fit's intervals (normal in ln f, ln ζ and in g)."""
 
     def lognormal(lo, hi, centre):
-        sd = (math.log(hi) - math.log(lo)) / (2 * 1.959963984540054)
+        sd = (math.log(hi) - math.log(lo)) / (2 * Z95)
         return centre * np.exp(rng.normal(0.0, sd, n))
 
     g_lo, g_hi = fit.intervals["gain"]
     out = {
         "f": lognormal(*fit.intervals["f_hz"], fit.f_hz),
         "zeta": lognormal(*fit.intervals["zeta"], fit.zeta),
-        "gain": fit.gain + rng.normal(0.0, (g_hi - g_lo) / (2 * 1.959963984540054), n),
+        "gain": fit.gain + rng.normal(0.0, (g_hi - g_lo) / (2 * Z95), n),
     }
     if fit.capacitance_f is not None:
         c_lo, c_hi = fit.intervals["capacitance_f"]
-        out["c"] = fit.capacitance_f + rng.normal(0.0, (c_hi - c_lo) / 3.92, n)
+        out["c"] = fit.capacitance_f + rng.normal(0.0, (c_hi - c_lo) / (2 * Z95), n)
     return out
 
 

@@ -45,11 +45,11 @@ import numpy as np
 
 from pad_design.errors import InputError
 from pad_design.identification.bench_data import NO_LOAD, DriveLog
+from pad_design.identification.frf import Z95
 from pad_design.params import PadParams
 
 __all__ = ["ShaftFit", "fit_shaft"]
 
-Z95 = 1.959963984540054
 #: a fit whose RMS speed error exceeds this fraction of the RMS measured speed is poor
 MAX_RELATIVE_RMS = 0.10
 #: the Coulomb smoothing of the simulator (ContactModel's default)
