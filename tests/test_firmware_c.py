@@ -218,3 +218,60 @@ def test_error_guards_fail_the_firmware_build(tmp_path, preset_params, q_bits, d
     assert message in res.stderr
     good = [*FIRMWARE] + (["-DPAD_FIRMWARE_Q_BITS=24"] if q_bits else [])
     assert _compile(tmp_path, GCC, C_FLAGS, src, *good).returncode == 0
+
+
+def _without(prefix: str) -> list[str]:
+    return [d for d in FIRMWARE if not d.startswith(prefix)]
+
+
+_SETTING_GUARDS = [
+    ("-DPAD_FIRMWARE_ENCODER_CPR", "40000", "80000", "encoder's counts per revolution",
+     "PAD_FIRMWARE_ENCODER_CPR disagrees with the 40000"),
+    ("-DPAD_FIRMWARE_COUNTER_BITS", "32", "16", "its counter width",
+     "PAD_FIRMWARE_COUNTER_BITS disagrees with the 32"),
+    ("-DPAD_FIRMWARE_DELAY_SAMPLES", "1", "2", "the samples between encoder read and output",
+     "PAD_FIRMWARE_DELAY_SAMPLES disagrees with the 1"),
+]  # fmt: skip
+
+
+@pytest.mark.parametrize("q_bits", [None, 24])
+@pytest.mark.parametrize(("define", "right", "wrong", "missing", "mismatch"), _SETTING_GUARDS)
+def test_every_setting_guard_fails_the_build_missing_or_mismatched(
+    tmp_path, preset_params, q_bits, define, right, wrong, missing, mismatch
+):
+    """Each firmware setting the gains were verified for (encoder CPR, counter width,
+    delay), float and Q24 alike: left undefined, the build stops naming it; defined to
+    another value, it stops saying it disagrees; the verified value builds."""
+    ctl = controllers(preset_params)["default"]
+    (tmp_path / "pad_gains.h").write_text(render_header(header_inputs(ctl, preset_params), q_bits))
+    src = '#include "pad_gains.h"\nint pad_unit = 1;\n'
+    q = ["-DPAD_FIRMWARE_Q_BITS=24"] if q_bits else []
+    assert f"{define}={right}" in FIRMWARE
+    res = _compile(tmp_path, GCC, C_FLAGS, src, *_without(define), *q)
+    assert res.returncode != 0 and f"define {define[2:]}" in res.stderr and missing in res.stderr
+    res = _compile(tmp_path, GCC, C_FLAGS, src, *_without(define), f"{define}={wrong}", *q)
+    assert res.returncode != 0 and mismatch in res.stderr
+    assert _compile(tmp_path, GCC, C_FLAGS, src, *FIRMWARE, *q).returncode == 0
+
+
+def test_the_vd_schedule_guard_and_the_q_controller_on_a_float_header(tmp_path, preset_params):
+    """A firmware built for a V_d schedule against a header without one (and the reverse)
+    stops; the fixed-point controller refuses a float header."""
+    ctls = controllers(preset_params)
+    src = '#include "pad_gains.h"\nint pad_unit = 1;\n'
+    for name, has in (("default", 0), ("schedule", 1)):
+        header = render_header(header_inputs(ctls[name], preset_params))
+        (tmp_path / "pad_gains.h").write_text(header)
+        assert f"#define PAD_VD_SCHEDULE {has}" in header
+        res = _compile(tmp_path, GCC, C_FLAGS, src, *FIRMWARE,
+                       f"-DPAD_FIRMWARE_VD_SCHEDULE={1 - has}")  # fmt: skip
+        assert res.returncode != 0 and "PAD_FIRMWARE_VD_SCHEDULE disagrees" in res.stderr
+        ok = _compile(tmp_path, GCC, C_FLAGS, src, *FIRMWARE, f"-DPAD_FIRMWARE_VD_SCHEDULE={has}")
+        assert ok.returncode == 0, ok.stderr
+    (tmp_path / "pad_gains.h").write_text(
+        render_header(header_inputs(ctls["default"], preset_params))
+    )
+    sources = reference_sources(24)
+    (tmp_path / "pad_controller_q.h").write_text(sources["pad_controller_q.h"])
+    res = _compile(tmp_path, GCC, C_FLAGS, sources["pad_controller_q.c"], *FIRMWARE)
+    assert res.returncode != 0 and "needs a fixed-point pad_gains.h" in res.stderr
