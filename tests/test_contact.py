@@ -175,3 +175,31 @@ def test_the_reported_tooth_force_balances_the_shaft_on_its_own():
     kappa = gear_angle(x[4], K, m.transmission_error_rad, m.transmission_error_phase_rad)[1]
     lam = (load.torque_nm + t_loss - P.motor.shaft_inertia_kgm2 * out[5]) / kappa
     np.testing.assert_allclose(cf["f_t"], lam / P.motor.orbit_radius_m, rtol=1e-9)
+
+
+@pytest.mark.parametrize("compensated", [True, False])
+def test_the_v_q_limit_margin_is_the_worse_of_driving_and_braking_at_the_limit(compensated):
+    """margin@Vq_lim covers both signs of V_q at its limit: at each speed it is the smaller
+    of the two holds. With the angle advance the held vector's lag interval is centred
+    (ψ ∈ [−a, a]), and the two signs give the same margin; without it the vector lags by
+    ω_e T_s(d + ½) on average, and braking at the limit (−V_q,lim) is the worse side at
+    every speed above standstill — a margin that looked at one side would miss it."""
+    from pad_design.contact import contact_margins
+
+    params = P.replace(drive={"angle_compensation": compensated})
+    ctrl = SpeedController.from_params(params, 35.0)
+    speeds = [0.0, 100.0, 300.0, 500.0]
+    points = contact_margins(params, ctrl, speeds)
+    lim = ctrl.vq_limit_v
+    for f_e, cp in zip(speeds, points, strict=True):
+        w = 2 * math.pi * f_e
+        lo, hi = psi_interval(params, w)
+        drive = hold_margins(params, w, ctrl.vd_v, lim, cp.load_torque_nm)[1]
+        brake = hold_margins(params, w, ctrl.vd_v, -lim, cp.load_torque_nm)[1]
+        assert cp.margin_limit_n == pytest.approx(min(drive, brake), abs=1e-12)
+        if compensated or f_e == 0:
+            assert lo == pytest.approx(-hi, abs=1e-12)
+            assert brake == pytest.approx(drive, abs=1e-9)
+        else:
+            assert hi < 0  # the vector lags the ring throughout the hold
+            assert brake < drive - 0.5  # braking at the limit is the binding side
