@@ -421,7 +421,7 @@ class PadParams:
     load: Load
     name: str = "pad7344"
     #: measured groups of (13b) that override the motor's physical values (:class:`Rigid`)
-    rigid: Rigid = field(default_factory=lambda: Rigid())
+    rigid: Rigid = field(default_factory=Rigid)
 
     def physical(self) -> PadParams:
         """The same motor with the :class:`Rigid` overrides dropped: they are folded into

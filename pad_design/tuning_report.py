@@ -112,11 +112,9 @@ def _lever_lines(result: TuningResult) -> list[str]:
     pts = result.load_stiffness
     if not pts:
         return []
-    from pad_design.model import rigid_coefficients
-
     c = result.controller
     mgl = result.params.load.lever_torque_amplitude_nm
-    g = rigid_coefficients(result.params).torque_constant_nm_per_v
+    g = result.rigid.torque_constant_nm_per_v
     worst = max(pts, key=lambda p: p.ripple)
     ok = all(p.passed for p in pts)
     return [

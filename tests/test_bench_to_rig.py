@@ -81,6 +81,10 @@ def test_the_file_holds_the_measured_groups_and_they_contain_the_true_motor(iden
         assert abs(getattr(got, attr) / t - 1) < 0.1 * abs(getattr(before, attr) / t - 1)
     lo, hi = written["motor"]["coulomb_nm"]["interval"]
     assert lo <= TRUE.motor.coulomb_nm <= hi
+    # the replay's bias on B that sets its 2.5 % resolution (shaft.METHOD_RESOLUTION;
+    # the 1 % it had would have missed the truth here)
+    b_error = written["rigid"]["damping_nms"]["value"] / truth.damping_nms - 1
+    assert 0.01 < abs(b_error) < 0.025
     # the file says which physical values the groups were folded with (the base's)
     head = path.read_text().split("base =")[0]
     assert "[rigid] is folded into the physical values with the base's" in head

@@ -97,12 +97,19 @@ def test_a_vd_that_leaves_vq_no_room_is_refused(tmp_path, capsys):
 
 
 def test_a_vq_limit_below_the_load_is_said_with_the_numbers(capsys):
-    """A 30 g lever at 5 cm (14.7 mN·m) with V_d 45 V: V_q's limit (21.8 V) is below the
-    39.7 V the lever's peak needs; simulate says so before it runs."""
+    """A 30 g lever at 5 cm (14.7 mN·m) with V_d 45 V: V_q's limit (21.8 V) is below the V_q
+    its peak needs at the run's speed (the sampled plant's operating point, B·Ω and the
+    hold included: more than m g L/G = 39.7 V); simulate says so before it runs. With the
+    preset's V_d = 10 V (limit 49 V) it does not."""
+    import re
+
     main(["simulate", "--load", "lever:mass=30g,length=5cm", "--vd", "45V", "--duration",
           "0.2s", "--quiet"])  # fmt: skip
     err = capsys.readouterr().err
-    assert "needs V_q" in err and "above the V_q limit" in err
+    need = float(re.search(r"needs V_q ([0-9.]+) V", err)[1])
+    assert 39.7 < need < 45 and "above the V_q limit 21.8 V" in err
+    main(["simulate", "--load", "lever:mass=30g,length=5cm", "--duration", "0.2s", "--quiet"])
+    assert "needs V_q" not in capsys.readouterr().err
 
 
 def test_speed_band_in_open_loop_is_refused(capsys):

@@ -92,10 +92,13 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.set_defaults(run=run)
 
 
-def _check_vq_room(params, ctrl, vd_v: float, vd_text: str | None) -> None:
+def _check_vq_room(params, ctrl, vd_v: float, vd_text: str | None, f_e_hz: float) -> None:
     """Refuse a V_d that leaves V_q no room (circle limiting at the amplifier limit); say
-    when V_q's limit is below what the load's largest braking torque needs."""
-    from pad_design.model import rigid_coefficients
+    when V_q's limit is below what the load's largest braking torque needs at the run's
+    speed (the sampled plant's operating point, as tune's verification finds it)."""
+    from pad_design.contact import design_load_torque_nm
+    from pad_design.errors import InfeasibleError
+    from pad_design.sampled_plant import operating_point
 
     d = params.drive
     if ctrl.vq_limit_v <= 0:
@@ -104,12 +107,16 @@ def _check_vq_room(params, ctrl, vd_v: float, vd_text: str | None) -> None:
             f"{ctrl.vq_limit_v:g} V (|V| ≤ {d.voltage_limit_v:g} V): the motor cannot turn; "
             f'lower V_d or set drive.limit_strategy = "channel" (Fig. 7 ran at 50 V)'
         )
-    need_nm = abs(params.load.torque_nm) + params.load.lever_torque_amplitude_nm
-    need_v = need_nm / rigid_coefficients(params).torque_constant_nm_per_v
+    need_nm = design_load_torque_nm(params)
+    try:
+        need_v = abs(operating_point(params, 2 * math.pi * f_e_hz, vd_v, need_nm).vq_v)
+    except InfeasibleError:  # no periodic orbit to be found: the run will show it
+        return
     if need_v > ctrl.vq_limit_v:
         print(
-            f"note: the load's largest torque {need_nm * 1e3:.3g} mN·m needs V_q "
-            f"{need_v:.3g} V, above the V_q limit {ctrl.vq_limit_v:.3g} V at V_d {vd_v:g} V "
+            f"note: the load's largest torque {abs(need_nm) * 1e3:.3g} mN·m needs V_q "
+            f"{need_v:.3g} V at {f_e_hz:g} Hz electric, above the V_q limit "
+            f"{ctrl.vq_limit_v:.3g} V at V_d {vd_v:g} V "
             f"({d.limit_strategy} limiting): the drive cannot carry it there",
             file=sys.stderr,
         )
@@ -181,7 +188,7 @@ def run(args: argparse.Namespace) -> int:
         bw = parse_quantity(args.bandwidth, "frequency", name="--bandwidth", allow_zero=False)
         band = None if args.speed_band is None else parse_band(args.speed_band)
         ctrl = controller_for(params, bw, vd, band)
-        _check_vq_room(params, ctrl, vd, args.vd)
+        _check_vq_room(params, ctrl, vd, args.vd, f_e)
         if args.vd_schedule:  # covering the run's speed with room to spare
             from pad_design.vd_schedule import design_vd_schedule, with_vd_schedule
 

@@ -65,8 +65,9 @@ class IdentifiedValue:
     """One parameter as identified.
 
     ``status`` is ``"identified"``, ``"conditional"`` (computed with base values the
-    data could not fix, named in ``conditions``) or ``"not determined"`` (the base value
-    kept; no interval).
+    data could not fix) or ``"not determined"`` (the base value kept; no interval);
+    ``conditions`` names the base values it rests on (for a value not determined, the one
+    it is), each a key of :data:`DETERMINED_BY`.
     """
 
     section: str
@@ -133,12 +134,6 @@ class IdentificationResult:
     base: PadParams | None = field(default=None, repr=False)
 
     @property
-    def scale_known(self) -> bool:
-        """The shaft logs fix the torque scale (one had a known load), so G, B and J_eq
-        are measured; without, they rest on the base's J_eq (no shaft logs: True)."""
-        return self.shaft is None or bool(self.shaft.scale_known)
-
-    @property
     def passed(self) -> bool:
         """Every fit is good (no problems) and every value the file writes is determined
         (:attr:`IdentifiedValue.determined`)."""
@@ -160,7 +155,7 @@ class IdentificationResult:
         needs = dict.fromkeys(
             DETERMINED_BY[c]
             for v in self.undetermined
-            for c in (v.conditions or self._missing(v))
+            for c in v.conditions
             if DETERMINED_BY.get(c)
         )
         return (
@@ -168,14 +163,6 @@ class IdentificationResult:
             + ("; ".join(needs) if needs else "more data")
             + " would determine them"
         )
-
-    @staticmethod
-    def _missing(v: IdentifiedValue) -> tuple[str, ...]:
-        """What determines a value the data did not touch."""
-        return {
-            "motor.orbit_radius_m": (BASE_RHO,),
-            "rigid.inertia_kgm2": (BASE_J_EQ,),
-        }.get(v.key, ())
 
     @property
     def intervals(self) -> dict[str, tuple[float, float]]:
@@ -290,7 +277,7 @@ class IdentificationResult:
                     "value": v.value,
                     "interval_95": list(v.interval) if v.interval else None,
                     "status": v.status,
-                    "conditional_on": list(v.conditions),
+                    "rests_on": list(v.conditions),
                     "determined": v.determined,
                     "sources": list(v.sources),
                     "note": v.note,
@@ -583,7 +570,7 @@ def _combine(
                 shaft_d["inertia_kgm2"], "identified", srcs)  # fmt: skip
         else:
             put("rigid", "inertia_kgm2", shaft.values["inertia_kgm2"], None, "not determined",
-                (), "kept from the base: no log had a known load")  # fmt: skip
+                (), "kept from the base: no log had a known load", (BASE_J_EQ,))  # fmt: skip
         if not shaft.scale_known:
             notes.append(
                 "no log had a known load torque: the steady speeds fix G/B and T_c/B, the "
@@ -632,15 +619,8 @@ def _combine(
         else:
             rho_nom, rho_d = m.orbit_radius_m, None
             status, cond = "conditional", (BASE_RHO,)
-            put(
-                "motor",
-                "orbit_radius_m",
-                rho_nom,
-                None,
-                "not determined",
-                (),
-                "kept from the base",
-            )
+            put("motor", "orbit_radius_m", rho_nom, None, "not determined", (),
+                "kept from the base", (BASE_RHO,))  # fmt: skip
         if rho_d is not None:
             put("motor", "orbit_radius_m", rho_nom, rho_d, status, stall_src)
         rho_use = rho_d if rho_d is not None else np.full(n, rho_nom)
