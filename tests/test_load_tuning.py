@@ -32,6 +32,7 @@ from pad_design.sampled_plant import sampled_plant_matrices
 from pad_design.simulation.drive import VectorDrive
 from pad_design.simulation.integrate import simulate
 from pad_design.simulation.model import PadModel
+from pad_design.simulation.report import tooth_speed_ratio
 from pad_design.tuning import design_margins, tune
 from pad_design.verification import Criteria
 
@@ -48,21 +49,15 @@ def _rig(zero_rad: float = 0.0):
 
 
 def _tooth_ratios(params, controller, f_e_hz: float, turns: float = 1.1):
-    """Tooth-averaged speed over the reference, through ``turns`` after SETTLED_S; the run."""
+    """Tooth-averaged speed over the reference (report.tooth_speed_ratio), through
+    ``turns`` after SETTLED_S; the run."""
     k = params.motor.gear_ratio
     target = 2 * math.pi * f_e_hz / k
-    run = simulate(
-        PadModel(params), VectorDrive(controller, target), SETTLED_S + turns * 2 * math.pi / target
-    )
-    t, th = run.t_s, run["theta"][:, 0]
-    sel = t >= SETTLED_S
-    if not np.all(np.diff(th[sel]) > 0):
-        return None, run
-    edges = np.arange(th[sel][0], th[sel][-1], 2 * math.pi / k)
-    times = np.interp(edges, th[sel], t[sel])
-    turned = (th[sel][-1] - th[sel][0]) / (2 * math.pi)
-    assert turned >= 1.0, turned  # a whole turn: the lever's every angle, its peak included
-    return (2 * math.pi / k) / np.diff(times) / target, run
+    run = simulate(PadModel(params), VectorDrive(controller, target),
+                   SETTLED_S + turns * 2 * math.pi / target)  # fmt: skip
+    t, th, ratio = tooth_speed_ratio(run.t_s, run["theta"][:, 0], target, k)
+    after = t >= SETTLED_S
+    return ratio[after], th[after], run
 
 
 @pytest.mark.parametrize("zero_rad", [0.0, math.pi / 2])
@@ -72,8 +67,8 @@ def test_the_band_design_holds_the_speed_through_every_turn(zero_rad, f_e_hz):
     the closed form's (★) within 40 %; independent of where the lever's zero is."""
     params = _rig(zero_rad)
     ctrl = tune(params, 13.0, controller="pi", speeds_hz=GRID, speed_band=0.10).controller
-    ratio, run = _tooth_ratios(params, ctrl, f_e_hz)
-    assert ratio is not None
+    ratio, theta, run = _tooth_ratios(params, ctrl, f_e_hz)
+    assert (theta[-1] - theta[0]) / (2 * math.pi) >= 1.0  # a whole turn: the lever's peak
     assert 0.90 <= ratio.min() and ratio.max() <= 1.10, (ratio.min(), ratio.max())
     assert run.teeth_slipped_abs[0] == 0 and run.contact_losses[0] == 0
     ripple = 0.5 * (ratio.max() - ratio.min())
@@ -93,8 +88,8 @@ def test_the_default_pi_cannot_hold_the_speed_and_the_closed_form_says_so(f_e_hz
     assert g * ctrl.ki_v_per_rad < params.load.lever_torque_amplitude_nm
     predicted = lever_ripple(params, ctrl, [f_e_hz])[0]
     assert predicted > 0.5
-    ratio, _ = _tooth_ratios(params, ctrl, f_e_hz)
-    assert ratio is None or 0.5 * (ratio.max() - ratio.min()) > 0.4
+    ratio, _, _ = _tooth_ratios(params, ctrl, f_e_hz)
+    assert 0.5 * (ratio.max() - ratio.min()) > 0.4  # (or the shaft turned back)
     points = verify_load_stiffness(params, ctrl, [f_e_hz], Criteria(), 0.10)
     by_k = {round(p.stiffness_nm_per_rad * 1e3, 3): p for p in points}
     mgl = round(params.load.lever_torque_amplitude_nm * 1e3, 3)
@@ -164,15 +159,11 @@ def test_the_ripple_closed_form_term_by_term_against_the_simulator(mass_kg, f_e_
     params = preset().replace(load={"lever_mass_kg": mass_kg, "lever_length_m": 0.05})
     ctrl = tune(params, 13.0, controller="pi", speeds_hz=(0.0, f_e_hz)).controller
     w = 2 * math.pi * f_e_hz / K_GEAR
-    run = simulate(PadModel(params), VectorDrive(ctrl, w), SETTLED_S + 2.2 * 2 * math.pi / w)
-    t, th = run.t_s, run["theta"][:, 0]
-    sel = t >= SETTLED_S
-    window = 2 * math.pi / (K_GEAR * w)
-    ratio = (th[sel] - np.interp(t[sel] - window, t, th)) / window / w
-    turns = int((th[sel][-1] - th[sel][0]) // (2 * math.pi))
+    ratio, th, run = _tooth_ratios(params, ctrl, f_e_hz, turns=2.2)
+    turns = int((th[-1] - th[0]) // (2 * math.pi))
     assert turns >= 2 and run.teeth_slipped_abs[0] == 0 and run.contact_losses[0] == 0
-    whole = th[sel] <= th[sel][0] + turns * 2 * math.pi
-    measured = 2 * abs(np.mean((ratio[whole] - 1) * np.exp(-1j * th[sel][whole])))
+    whole = th <= th[0] + turns * 2 * math.pi
+    measured = 2 * abs(np.mean((ratio[whole] - 1) * np.exp(-1j * th[whole])))
     star = lever_ripple(params, ctrl, [f_e_hz])[0]
     assert measured == pytest.approx(star, rel=0.04)
     rc, mgl = rigid_coefficients(params), params.load.lever_torque_amplitude_nm

@@ -10,7 +10,13 @@ import numpy as np
 from pad_design.params import Load
 from pad_design.simulation.integrate import SimulationResult
 
-__all__ = ["PulloutReport", "lever_peak_angle_rad", "pullout_report", "speed_through_run"]
+__all__ = [
+    "PulloutReport",
+    "lever_peak_angle_rad",
+    "pullout_report",
+    "speed_through_run",
+    "tooth_speed_ratio",
+]
 
 #: a run has stalled when its mean speed over the last tenth is below this share of the target
 STALL_SPEED_FRACTION = 0.5
@@ -20,14 +26,25 @@ TRACKING_TOLERANCE = 0.05
 SPEED_BAND = 0.10
 
 
+def tooth_speed_ratio(
+    t_s: np.ndarray, theta: np.ndarray, target_rad_s: float, k: float
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """The speed over one tooth's travel at the target (2π/k of shaft angle, the mesh
+    ripple's period) ending at each record, over the target: (t, θ, ratio) at the records
+    a whole window after the start (empty arrays when the run is shorter)."""
+    window = 2 * math.pi / (k * abs(target_rad_s))
+    sel = t_s >= t_s[0] + window
+    back = np.interp(t_s[sel] - window, t_s, theta)
+    return t_s[sel], theta[sel], (theta[sel] - back) / window / target_rad_s
+
+
 def speed_through_run(
     t_s: np.ndarray, theta: np.ndarray, target_rad_s: float, k: float, band: float = SPEED_BAND
 ) -> tuple[float, float, float, float, float]:
     """The speed through the run, tooth by tooth: (settled at s, worst low ratio, worst high
     ratio, t of the worst, θ of the worst).
 
-    The speed is the mean over one tooth's travel at the target (2π/k of shaft angle,
-    the mesh ripple's period) ending at each record, over the target; the run has
+    The speed is :func:`tooth_speed_ratio`'s; the run has
     settled at the first record where that ratio is within ``band``; the worst ratios
     are over every record after it. (NaN, …) when it never settles; the worst is the one
     furthest from 1. Independent of where a lever's zero is: every tooth counts.
@@ -35,18 +52,12 @@ def speed_through_run(
     nan5 = (math.nan,) * 5
     if not (math.isfinite(target_rad_s) and target_rad_s != 0) or t_s.size < 3:
         return nan5
-    window = 2 * math.pi / (k * abs(target_rad_s))
-    start = t_s[0] + window
-    if t_s[-1] <= start:
-        return nan5
-    sel = t_s >= start
-    back = np.interp(t_s[sel] - window, t_s, theta)
-    ratio = (theta[sel] - back) / window / target_rad_s
+    t_end, angle_end, ratio = tooth_speed_ratio(t_s, theta, target_rad_s, k)
     inside = np.flatnonzero(np.abs(ratio - 1) <= band)
     if inside.size == 0:
         return nan5
     after = ratio[inside[0] :]
-    times, angles = t_s[sel][inside[0] :], theta[sel][inside[0] :]
+    times, angles = t_end[inside[0] :], angle_end[inside[0] :]
     i = int(np.argmax(np.abs(after - 1)))
     return (
         float(times[0]),
