@@ -67,7 +67,7 @@ class IdentifiedValue:
     ``status`` is ``"identified"``, ``"conditional"`` (computed with base values the
     data could not fix) or ``"not determined"`` (the base value kept; no interval);
     ``conditions`` names the base values it rests on (for a value not determined, the one
-    it is), each a key of :data:`DETERMINED_BY`.
+    it is), each a key of ``DETERMINED_BY`` in this module.
     """
 
     section: str
